@@ -1,0 +1,51 @@
+import math
+
+import pytest
+
+import tethermodel as tm
+
+
+@pytest.mark.parametrize("kw, name", [
+    ({"eps_m": 0.0, "eps_L": 0.1}, "eps_m"),
+    ({"eps_m": -1.0, "eps_L": 0.1}, "eps_m"),
+    ({"eps_m": 0.5, "eps_L": 0.0}, "eps_L"),
+    ({"eps_m": 0.5, "eps_L": -1.0}, "eps_L"),
+    ({"eps_m": 0.5, "eps_L": 0.1, "e": 1.0}, "e"),
+    ({"eps_m": 0.5, "eps_L": 0.1, "e": -0.1}, "e"),
+    ({"eps_m": math.nan, "eps_L": 0.1}, "eps_m"),
+    ({"eps_m": 0.5, "eps_L": math.nan}, "eps_L"),
+    ({"eps_m": 0.5, "eps_L": 0.1, "e": math.nan}, "e"),
+    ({"eps_m": 0.5, "eps_L": 0.1, "lam": 0.0}, "lam"),
+    ({"eps_m": 0.5, "eps_L": 0.1, "lam": -0.01}, "lam"),
+    ({"eps_m": 0.5, "eps_L": 0.1, "lam": math.inf}, "lam"),
+    ({"eps_m": "abc", "eps_L": 0.1}, "eps_m"),
+])
+def test_invalid_params_name_parameter_and_range(kw, name):
+    with pytest.raises(ValueError, match=rf"^{name} must be .*in [\[(]"):
+        tm.Params(**kw)
+
+
+def test_params_frozen_and_replace_validates():
+    p = tm.Params(0.5, 0.05, 0.01)
+    with pytest.raises(AttributeError):
+        p.e = 0.2
+    assert p.replace(e=0.0).e == 0.0
+    with pytest.raises(ValueError, match="e must"):
+        p.replace(e=2.0)
+
+
+def test_exact_model_requires_lam():
+    with pytest.raises(ValueError, match="lam"):
+        tm.simulate(tm.Params(0.5, 0.05), 1, model="exact")
+
+
+def test_bad_model_and_orbits():
+    p = tm.Params(0.5, 0.05)
+    with pytest.raises(ValueError, match="model must be one of"):
+        tm.simulate(p, 1, model="nope")
+    with pytest.raises(ValueError, match="orbits"):
+        tm.simulate(p, -1)
+    with pytest.raises(ValueError, match="orbits must be an integer"):
+        tm.strobe(p, 2.5)
+    with pytest.raises(ValueError, match="y0"):
+        tm.simulate(p, 1, y0=(0, 0, 0))

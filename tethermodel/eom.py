@@ -1,0 +1,208 @@
+"""Equations of motion in true anomaly for every model (docs/model.md Sec. 2).
+
+All functions are written with numpy ufuncs so that they accept scalars, arrays (a batch
+of states) and complex numbers (complex-step linearisation in :mod:`tethermodel.linear`).
+State ``y = [alpha1, alpha2, alpha1', alpha2']`` [rad, rad, -, -], ``()' = d/dtheta``,
+theta [rad] the true anomaly, zero at perigee.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .params import Params
+
+MODELS = ("note", "tidal", "exact", "note-linear")
+NONLINEAR_MODELS = ("note", "tidal", "exact")
+
+
+def check_model(model: str) -> str:
+    """Return ``model`` if it is a known model name, else raise ``ValueError``."""
+    if model not in MODELS:
+        raise ValueError(f"model must be one of {', '.join(MODELS)}, got {model!r}")
+    return model
+
+
+def _exact_f(l, x):
+    """Return ((1 + x)^(-3/2) - 1) / l and (1 + x)^(-3/2) without cancellation for small x."""
+    lg = -1.5 * np.log1p(x)
+    return np.expm1(lg) / l, np.exp(lg)
+
+
+def gravity(model: str, p: Params, a1, a2, k):
+    """Gravity-gradient generalised forces (G1, G2), docs/model.md Sec. 2 (NOTES Sec. 2).
+
+    Parameters
+    ----------
+    model : {"note", "tidal", "exact"}
+    p : Params
+    a1, a2 : array_like
+        Pitch angles [rad].
+    k : array_like
+        1 + e cos(theta) [-].
+
+    Returns
+    -------
+    G1, G2 : ndarray
+        In units of m1 L1^2 mu / r^3; G_j = dU/dalpha_j with U from :func:`potential`.
+    """
+    eps, eL = p.eps_m, p.eps_L
+    s1, c1, s2, c2 = np.sin(a1), np.cos(a1), np.sin(a2), np.cos(a2)
+    if model == "note":
+        G1 = 1.5 * (1 + eps) * np.sin(2 * a1)  # Eq. (3), last term of the left side
+        return G1, 0.0 * G1
+    if model == "tidal":
+        G1 = (1.5 * (1 + eps) * np.sin(2 * a1)  # model.md Sec. 2, tidal G1
+              + eps * eL * (2 * s1 * c2 + c1 * s2))
+        G2 = eps * eL * (2 * c1 * s2 + s1 * c2) + 1.5 * eps * eL**2 * np.sin(2 * a2)
+        return G1, G2
+    if model == "exact":
+        if p.lam is None:
+            raise ValueError("the 'exact' model needs lam = L1/p in (0, 1/(1+eps_L)); got None")
+        l = p.lam * k  # l = L1/r
+        cd = np.cos(a1 - a2)
+        g1, f1 = _exact_f(l, -2 * l * c1 + l**2)  # model.md Sec. 2, f1
+        g2, f2 = _exact_f(l, -2 * l * (c1 + eL * c2) + l**2 * (1 + eL**2 + 2 * eL * cd))
+        sd = np.sin(a1 - a2)
+        G1 = g1 * s1 + eps * g2 * s1 - eps * eL * f2 * sd  # model.md Sec. 2, exact G1
+        G2 = eps * eL * (g2 * s2 + f2 * sd)  # model.md Sec. 2, exact G2
+        return G1, G2
+    raise ValueError(f"gravity is defined for 'note', 'tidal', 'exact', got {model!r}")
+
+
+def potential(model: str, p: Params, a1, a2, k=1.0):
+    """Gravity potential U [m1 L1^2 mu / r^3] of each model (docs/model.md Sec. 3).
+
+    The constant part is dropped; G_j = dU/dalpha_j.
+    """
+    eps, eL = p.eps_m, p.eps_L
+    c1, c2, s1, s2 = np.cos(a1), np.cos(a2), np.sin(a1), np.sin(a2)
+    U = -0.5 * (1 + eps) * (3 * c1**2 - 1)  # model.md Sec. 3, U_note
+    if model == "note":
+        return U
+    if model == "tidal":
+        return U - 0.5 * eps * eL * (4 * c1 * c2 - 2 * s1 * s2 + eL * (3 * c2**2 - 1))
+    if model == "exact":
+        l = p.lam * k
+        r1 = np.sqrt(1 - 2 * l * c1 + l**2)
+        r2 = np.sqrt(1 - 2 * l * (c1 + eL * c2) + l**2 * (1 + eL**2 + 2 * eL * np.cos(a1 - a2)))
+        return -(1 / r1 + eps / r2) / l**2 + ((1 + eps) * c1 + eps * eL * c2) / l
+    raise ValueError(f"potential is defined for 'note', 'tidal', 'exact', got {model!r}")
+
+
+def accelerations(model: str, p: Params, theta, y, q1=0.0, q2=0.0):
+    """Second derivatives (alpha1'', alpha2'') of the chosen model.
+
+    Parameters
+    ----------
+    model : str
+        One of :data:`MODELS`.
+    p : Params
+    theta : array_like
+        True anomaly [rad].
+    y : array_like, shape (4, ...)
+        State [alpha1, alpha2, alpha1', alpha2'].
+    q1, q2 : array_like
+        Generalised forces, q_j = (r^3/mu) Q_j / (m1 L1^2) [-] (NOTES notation).
+
+    Returns
+    -------
+    dd1, dd2 : ndarray
+        alpha1'', alpha2'' [rad].
+    """
+    a1, a2, d1, d2 = y[0], y[1], y[2], y[3]
+    eps, eL, e = p.eps_m, p.eps_L, p.e
+    k = 1 + e * np.cos(theta)
+    es = 2 * e * np.sin(theta)
+    if model == "note-linear":
+        ec = e * np.cos(theta)
+        # Eq. (5) as printed, row 1 and row 2; forces from the linearised right sides of (3), (4)
+        r1 = es * d1 - (3 + eps * (4 + ec + eL)) * a1 + eps * (1 + eL) * k * a2 + es \
+            + q1 - q2 / eL
+        r2 = (es * eL * d2 + ((1 + eps) * (4 + ec) + eps * eL) * a1
+              - (1 + eps + eps * eL) * k * a2 + eL * es
+              - q1 + (1 + eps) / (eps * eL) * q2)
+        return r1 / k, r2 / (eL * k)
+    G1, G2 = gravity(model, p, a1, a2, k)
+    da = a1 - a2
+    sd, cd = np.sin(da), np.cos(da)
+    # model.md Sec. 2: (1+eps) X1 + eps eL cd X2 = R1,  cd X1 + eL X2 = R2
+    R1 = -eps * eL * k * (d2 + 1) ** 2 * sd - G1 + q1
+    R2 = k * (d1 + 1) ** 2 * sd - (G2 - q2) / (eps * eL)
+    det = eL * (1 + eps * sd**2)  # = (1+eps) eL - eps eL cd^2 > 0
+    X1 = (eL * R1 - eps * eL * cd * R2) / det
+    X2 = ((1 + eps) * R2 - cd * R1) / det
+    # X_j = k alpha_j'' - 2 e sin(theta) (alpha_j' + 1)
+    return (X1 + es * (d1 + 1)) / k, (X2 + es * (d2 + 1)) / k
+
+
+def jacobi(model: str, p: Params, y):
+    """Jacobi integral at e = 0 without drag, docs/model.md Sec. 3 [m1 L1^2 n^2].
+
+    Parameters
+    ----------
+    y : array_like, shape (4, ...)
+        States [alpha1, alpha2, alpha1', alpha2'].
+    """
+    a1, a2, d1, d2 = y[0], y[1], y[2], y[3]
+    eps, eL = p.eps_m, p.eps_L
+    T = (0.5 * (1 + eps) * (d1**2 - 1) + 0.5 * eps * eL**2 * (d2**2 - 1)
+         + eps * eL * (d1 * d2 - 1) * np.cos(a1 - a2))
+    return T + potential(model, p, a1, a2, 1.0)
+
+
+def tensions(model: str, p: Params, theta, y, dd, fd=(0.0, 0.0)):
+    """Tension in the upper and lower tether segments (docs/model.md Sec. 4).
+
+    Parameters
+    ----------
+    model : str
+        Model whose gravity field is used ("note" and "note-linear" use the tidal field,
+        the consistent field of the Note's own expansion order).
+    theta : array_like
+        True anomaly [rad].
+    y : array_like, shape (4, ...)
+        States.
+    dd : tuple of array_like
+        (alpha1'', alpha2'') from :func:`accelerations`.
+    fd : tuple of array_like
+        Probe drag forces (F1, F2) in units of m1 L1 mu / p^3 (from :mod:`tethermodel.drag`).
+
+    Returns
+    -------
+    T1, T2 : ndarray
+        Tensions in units of m1 L1 mu / p^3 (= m1 L1 n^2 on a circular orbit).
+    """
+    a1, a2, d1, d2 = y[0], y[1], y[2], y[3]
+    eps, eL, e = p.eps_m, p.eps_L, p.e
+    k = 1 + e * np.cos(theta)
+    es = 2 * e * np.sin(theta)
+    s1, c1, s2, c2 = np.sin(a1), np.cos(a1), np.sin(a2), np.cos(a2)
+    sd, cd = np.sin(a1 - a2), np.cos(a1 - a2)
+    X1 = k * dd[0] - es * (d1 + 1)  # k^3 X1 = phi1 double dot [mu/p^3]
+    if model == "exact":
+        # gravity difference (g(R_j) - g(r)) . u_j / L1 in units mu/p^3, orbital frame (r, t)
+        lam = p.lam
+        r = 1 / k
+        x1, z1 = r - lam * c1, -lam * s1
+        x2, z2 = x1 - lam * eL * c2, z1 - lam * eL * s2
+        n1 = (x1**2 + z1**2) ** 1.5
+        n2 = (x2**2 + z2**2) ** 1.5
+        g1 = (-(x1 / n1 - 1 / r**2) * c1 - z1 / n1 * s1) / lam
+        g2 = (-(x2 / n2 - 1 / r**2) * c2 - z2 / n2 * s2) / lam
+    else:
+        g1 = k**3 * (1 - 3 * c1**2)  # tidal field, model.md Sec. 4
+        g2 = k**3 * (cd + eL - 3 * (c1 + eL * c2) * c2)
+    T2 = eps * (k**3 * X1 * sd + k**4 * (1 + d1) ** 2 * cd + eL * k**4 * (1 + d2) ** 2 - g2) \
+        + fd[1] * s2  # model.md Sec. 4, lower segment
+    T1 = k**4 * (1 + d1) ** 2 - g1 + T2 * cd + fd[0] * s1  # model.md Sec. 4, upper segment
+    return T1, T2
+
+
+def dumbbell_acceleration(e: float, theta, y, q=0.0):
+    """alpha'' of the single-tether (dumbbell) pitch equation (docs/model.md Sec. 3).
+
+    (1 + e cos theta) alpha'' - 2 e sin theta (alpha' + 1) + 3/2 sin 2 alpha = q.
+    """
+    k = 1 + e * np.cos(theta)
+    return (2 * e * np.sin(theta) * (y[1] + 1) - 1.5 * np.sin(2 * y[0]) + q) / k

@@ -1,0 +1,76 @@
+"""Dimensionless parameters of the dual-probe tether (the Note, Sec. II)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+def check_range(name: str, value: float, lo: float | None, hi: float | None, *,
+                lo_open: bool = True, hi_open: bool = True) -> float:
+    """Return ``value`` as float or raise ``ValueError`` naming ``name`` and its range.
+
+    Parameters
+    ----------
+    name : str
+        Parameter name used in the message.
+    value : float
+        Value to check; NaN and infinities are always refused.
+    lo, hi : float or None
+        Bounds of the valid interval (None = unbounded).
+    lo_open, hi_open : bool
+        Whether each bound is excluded.
+    """
+    left = "(" if lo_open or lo is None else "["
+    right = ")" if hi_open or hi is None else "]"
+    rng = f"{left}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{right}"
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number in {rng}, got {value!r}") from None
+    ok = math.isfinite(v)
+    if ok and lo is not None:
+        ok = v > lo if lo_open else v >= lo
+    if ok and hi is not None:
+        ok = v < hi if hi_open else v <= hi
+    if not ok:
+        raise ValueError(f"{name} must be in {rng}, got {value!r}")
+    return v
+
+
+@dataclass(frozen=True)
+class Params:
+    """Dimensionless parameters of the system.
+
+    Parameters
+    ----------
+    eps_m : float
+        Probe mass ratio m2/m1 [-], > 0.
+    eps_L : float
+        Tether length ratio L2/L1 [-], > 0.
+    e : float
+        Orbiter orbit eccentricity [-], in [0, 1).
+    lam : float or None
+        L1/p, upper tether length over the orbit's semi-latus rectum [-]; needed only by
+        the ``"exact"`` model. Must satisfy 0 < lam and lam (1 + eps_L) < 1 (the chain
+        ends above the attracting centre).
+    """
+
+    eps_m: float
+    eps_L: float
+    e: float = 0.0
+    lam: float | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "eps_m", check_range("eps_m", self.eps_m, 0.0, None))
+        object.__setattr__(self, "eps_L", check_range("eps_L", self.eps_L, 0.0, None))
+        object.__setattr__(self, "e", check_range("e", self.e, 0.0, 1.0, lo_open=False))
+        if self.lam is not None:
+            lam = check_range("lam", self.lam, 0.0, 1.0 / (1.0 + self.eps_L))
+            object.__setattr__(self, "lam", lam)
+
+    def replace(self, **changes: float | None) -> Params:
+        """Return a copy with some fields changed (validated again)."""
+        fields = {"eps_m": self.eps_m, "eps_L": self.eps_L, "e": self.e, "lam": self.lam}
+        fields.update(changes)
+        return Params(**fields)

@@ -1,0 +1,197 @@
+"""Reference integration with scipy (DOP853): time histories and perigee maps."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .eom import accelerations, check_model, dumbbell_acceleration, tensions
+from .params import Params, check_range
+
+RTOL = 1e-10
+ATOL = 1e-12
+
+
+class IntegrationError(RuntimeError):
+    """The integrator could not reach the requested true anomaly."""
+
+
+class GeneralisedForces(Protocol):
+    """What ``drag=`` accepts: see :class:`tethermodel.drag.Drag`."""
+
+    def forces(self, p: Params, theta, y) -> tuple:  # pragma: no cover - protocol
+        """Return (q1, q2, F1, F2): generalised forces and probe drag forces."""
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """A time history of the pitch motion.
+
+    Attributes
+    ----------
+    theta : ndarray
+        True anomaly [rad], 0 at perigee.
+    alpha1, alpha2 : ndarray
+        Pitch angles of the upper and lower tether segment [rad].
+    dalpha1, dalpha2 : ndarray
+        d alpha_j / d theta [-].
+    tension1, tension2 : ndarray
+        Tension in the upper and lower segment [m1 L1 mu / p^3].
+    slack : bool
+        A tension was <= 0 at an output point: the taut-tether model no longer holds.
+    tumbled : bool
+        |alpha1| or |alpha2| exceeded pi/2.
+    model : str
+    params : Params
+    """
+
+    theta: np.ndarray
+    alpha1: np.ndarray
+    alpha2: np.ndarray
+    dalpha1: np.ndarray
+    dalpha2: np.ndarray
+    tension1: np.ndarray
+    tension2: np.ndarray
+    slack: bool
+    tumbled: bool
+    model: str
+    params: Params
+
+    @property
+    def regular(self) -> bool:
+        """True when the tether stayed taut and no segment tumbled."""
+        return not (self.slack or self.tumbled)
+
+
+def _forces(drag, p, theta, y):
+    if drag is None:
+        return 0.0, 0.0, 0.0, 0.0
+    return drag.forces(p, theta, y)
+
+
+def _solve(fun, y0, theta_end, t_eval, rtol, atol):
+    sol = solve_ivp(fun, (0.0, theta_end), np.asarray(y0, float), method="DOP853",
+                    t_eval=t_eval, rtol=rtol, atol=atol)
+    if sol.status != 0 or not np.all(np.isfinite(sol.y)):
+        reached = f"{sol.t[-1]:.6g}" if len(sol.t) else "0"
+        raise IntegrationError(f"integration failed: last output at theta = {reached} rad "
+                               f"of {theta_end:.6g} rad: {sol.message}")
+    return sol.y
+
+
+def _check_y0(y0) -> np.ndarray:
+    y = np.asarray(y0, dtype=float)
+    if y.shape != (4,) or not np.all(np.isfinite(y)):
+        raise ValueError("y0 must be 4 finite numbers [alpha1, alpha2, alpha1', alpha2'], "
+                         f"got {y0!r}")
+    return y
+
+
+def rhs(model: str, p: Params, drag=None):
+    """Return f(theta, y) -> y' for the chosen model (first-order form)."""
+    check_model(model)
+
+    def f(theta, y):
+        q1, q2, _, _ = _forces(drag, p, theta, y)
+        dd1, dd2 = accelerations(model, p, theta, y, q1, q2)
+        return np.array([y[2], y[3], dd1, dd2])
+
+    return f
+
+
+def simulate(params: Params, orbits: float, *, model: str = "note",
+             y0=(0.0, 0.0, 0.0, 0.0), drag: GeneralisedForces | None = None,
+             points_per_orbit: int = 200, rtol: float = RTOL, atol: float = ATOL
+             ) -> SimResult:
+    """Integrate the pitch motion from perigee over ``orbits`` orbits.
+
+    Parameters
+    ----------
+    params : Params
+    orbits : float
+        Number of orbits [-], > 0.
+    model : {"note", "tidal", "exact", "note-linear"}
+    y0 : sequence of 4 floats
+        Initial state at perigee [alpha1, alpha2, alpha1', alpha2'] [rad, rad, -, -].
+    drag : Drag, optional
+        Generalised drag forces (:mod:`tethermodel.drag`); None for no drag.
+    points_per_orbit : int
+        Output points per orbit.
+    rtol, atol : float
+        Tolerances of the DOP853 integrator.
+
+    Returns
+    -------
+    SimResult
+
+    Raises
+    ------
+    ValueError
+        Invalid arguments. IntegrationError if the integrator fails.
+    """
+    check_model(model)
+    orbits = check_range("orbits", orbits, 0.0, 1e5)
+    ppo = int(check_range("points_per_orbit", points_per_orbit, 1, 1e6, lo_open=False))
+    y0 = _check_y0(y0)
+    end = 2 * np.pi * orbits
+    n = max(int(np.ceil(orbits * ppo)), 1) + 1
+    th = np.linspace(0.0, end, n)
+    y = _solve(rhs(model, params, drag), y0, end, th, rtol, atol)
+    q1, q2, f1, f2 = _forces(drag, params, th, y)
+    dd = accelerations(model, params, th, y, q1, q2)
+    t1, t2 = tensions(model, params, th, y, dd, (f1, f2))
+    return SimResult(theta=th, alpha1=y[0], alpha2=y[1], dalpha1=y[2], dalpha2=y[3],
+                     tension1=t1, tension2=t2,
+                     slack=bool(np.any(t1 <= 0) or np.any(t2 <= 0)),
+                     tumbled=bool(np.any(np.abs(y[:2]) > np.pi / 2)),
+                     model=model, params=params)
+
+
+def strobe(params: Params, orbits: int, *, model: str = "note", y0=(0.0, 0.0, 0.0, 0.0),
+           drag: GeneralisedForces | None = None, rtol: float = RTOL, atol: float = ATOL
+           ) -> np.ndarray:
+    """States at every perigee passage theta = 2 pi k, k = 0..orbits (stroboscopic map).
+
+    Parameters
+    ----------
+    params : Params
+    orbits : int
+        Number of orbits, >= 1.
+    model, y0, drag, rtol, atol
+        As for :func:`simulate`.
+
+    Returns
+    -------
+    ndarray, shape (orbits + 1, 4)
+        [alpha1, alpha2, alpha1', alpha2'] at each perigee [rad, rad, -, -].
+    """
+    check_model(model)
+    n = int(check_range("orbits", orbits, 1, 1e5, lo_open=False))
+    if n != orbits:
+        raise ValueError(f"orbits must be an integer in [1, 100000], got {orbits!r}")
+    y0 = _check_y0(y0)
+    th = 2 * np.pi * np.arange(n + 1)
+    return _solve(rhs(model, params, drag), y0, th[-1], th, rtol, atol).T
+
+
+def dumbbell(e: float, orbits: float, *, y0=(0.0, 0.0), points_per_orbit: int = 200,
+             rtol: float = RTOL, atol: float = ATOL) -> tuple[np.ndarray, np.ndarray]:
+    """Single-tether (dumbbell) pitch alpha(theta) by numerics (docs/model.md Sec. 3).
+
+    Returns
+    -------
+    theta, alpha : ndarray
+        True anomaly [rad] and pitch [rad].
+    """
+    e = check_range("e", e, 0.0, 1.0, lo_open=False)
+    orbits = check_range("orbits", orbits, 0.0, 1e5)
+    end = 2 * np.pi * orbits
+    th = np.linspace(0.0, end, max(int(np.ceil(orbits * points_per_orbit)), 1) + 1)
+
+    def f(theta, y):
+        return np.array([y[1], dumbbell_acceleration(e, theta, y)])
+
+    return th, _solve(f, y0, end, th, rtol, atol)[0]
