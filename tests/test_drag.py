@@ -1,0 +1,207 @@
+"""Drag: virtual work, closed forms, steady state, atmospheres, mission validation (issue 3)."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import tethermodel as tm
+from tethermodel.atmosphere import NRLMSIS, USSA1976, Exponential
+from tethermodel.drag import phi1, phi2
+from tethermodel.mission import R_EARTH, Mission
+from tethermodel.steady import (
+    lowest_probe_altitude,
+    steady_pitch,
+    steady_pitch_small,
+    steady_ratio,
+)
+
+rng = np.random.default_rng(3)
+MISSION = Mission(eps_L=2 / 98)  # NOTES Sec. 5: L2 = 2 km of 100 km
+
+
+def _drag_power_direct(m: Mission, theta, y):
+    """Work rate of the drag forces by quadrature over the tether, in the same units as
+    sum q_j alpha_j' (independent of the closed forms in tethermodel.drag)."""
+    p, d = m.params(), m.drag()
+    a1, a2 = y[0], y[1]
+    k = 1 + p.e * np.cos(theta)
+    L1, eL = 1.0, p.eps_L
+    hor = 1 / (d.lam * k) - d.re
+
+    def rho(h):
+        return d.density(h)[0]
+
+    n1 = np.array([np.sin(a1), -np.cos(a1)])  # d(unit vector of segment)/d alpha in (r, t)
+    n2 = np.array([np.sin(a2), -np.cos(a2)])
+    wind = np.array([0.0, -1.0])  # air relative to the tether, per unit V
+    s = (np.arange(4000) + 0.5) / 4000
+    power = 0.0
+    for j, (n, L, h_top) in enumerate(((n1, L1, hor), (n2, eL, hor - np.cos(a1)))):
+        c = np.cos(a1 if j == 0 else a2)
+        h = h_top - s * L * c
+        vn = wind @ n  # normal relative wind
+        f = d.bt * rho(h) * abs(vn) * vn  # force per length along n
+        # velocity of the element: j = 0: s L1 a1' n1; j = 1: L1 a1' n1 + s L2 a2' n2
+        v = (s * y[2] * (n1 @ n) if j == 0 else y[2] * (n1 @ n) + s * eL * y[3])
+        power += np.sum(f * v) * L / s.size
+    for j, (pos_rate, a) in enumerate(((y[2] * n1, 1.0), (y[2] * n1 + eL * y[3] * n2, d.a23))):
+        hj = hor - np.cos(a1) - (eL * np.cos(a2) if j else 0.0)
+        power += d.bp * a * rho(hj) * (wind @ pos_rate)
+    return power / k
+
+
+def test_virtual_power_equals_sum_q_alpha_dot():
+    m = replace(MISSION, e=0.01)
+    p, d = m.params(), m.drag()
+    for _ in range(10):
+        th = rng.uniform(-0.3, 0.3)
+        y = np.r_[rng.uniform(-0.6, 0.6, 2), rng.normal(size=2)]
+        q1, q2, _, _ = d.forces(p, th, y)
+        direct = _drag_power_direct(m, th, y)
+        assert q1 * y[2] + q2 * y[3] == pytest.approx(direct, rel=1e-5)
+
+
+def test_phi_series_continuous():
+    for f in (phi1, phi2):
+        x = np.array([-1.001e-3, -0.999e-3, -1.001e-4, -0.999e-4, 0, 0.999e-4, 1.001e-4,
+                      0.999e-3, 1.001e-3])
+        assert np.all(np.abs(np.diff(f(x))) < 1e-3)
+    assert phi1(0.0) == 1 and phi2(0.0) == 0.5
+
+
+def test_q_small_angle_closed_forms():
+    """At alpha = 0 the forces reduce to q1 = bp f2 D and q2 = eps_L bp f2 N (NOTES Sec. 5)."""
+    m = MISSION
+    p, d = m.params(), m.drag()
+    q1, q2, _, _ = d.forces(p, 0.0, np.zeros(4))
+    H, L1, L2, eps = 10e3, m.L1, m.L2, m.eps_m
+    lt = m.cd_tether / m.cd_probe * m.tether_diameter * H / m.area1
+    x = np.exp(-L2 / H)
+    N = lt * (1 - H / L2 + H / L2 * x) + eps ** (2 / 3)
+    D = lt * (1 - H / L1 * x * (1 - np.exp(-L1 / H))) + x + eps ** (2 / 3)
+    f2 = 1.0  # rho_ref is the density at the lower probe
+    assert q1 == pytest.approx(d.bp * f2 * D, rel=1e-9)
+    assert q2 == pytest.approx(p.eps_L * d.bp * f2 * N, rel=1e-9)
+    # NOTES Sec. 5 mission numbers: q1 ~ 0.19, q2 ~ 5e-4
+    assert q1 == pytest.approx(0.19, rel=0.1) and q2 == pytest.approx(5e-4, rel=0.1)
+
+
+@pytest.mark.parametrize("model, formula", [("note", "note"), ("tidal", "consistent")])
+def test_steady_formulas_match_nonlinear_equilibrium(model, formula):
+    eq = steady_pitch(MISSION, model)
+    assert steady_ratio(MISSION, formula) == pytest.approx(eq.alpha2 / eq.alpha1, rel=0.01)
+    small = steady_pitch_small(MISSION, model)
+    np.testing.assert_allclose(small, eq, rtol=0.02)  # O(alpha^2) and altitude shift
+
+
+def test_printed_ratio_is_note_formula_truncated():
+    """The printed formula drops H/L1 and eps_L N: it differs from the note formula by
+    O(eps_L + H/L1) relative, and agrees when they are made small."""
+    a, b = steady_ratio(MISSION, "printed"), steady_ratio(MISSION, "note")
+    assert abs(a / b - 1) < 3 * (MISSION.eps_L + 10e3 / MISSION.L1)
+
+
+def test_steady_pitch_mission_numbers():
+    """NOTES Sec. 5: about 2.4 / 0.9 deg consistent vs 2.4 / 5.2 deg for the Note."""
+    c, n = np.degrees(steady_pitch(MISSION, "tidal")), np.degrees(steady_pitch(MISSION, "note"))
+    assert c[0] == pytest.approx(2.4, abs=0.2) and c[1] == pytest.approx(0.9, abs=0.1)
+    assert n[0] == pytest.approx(2.4, abs=0.2) and n[1] == pytest.approx(5.2, abs=0.3)
+
+
+def test_identical_probes_without_tether_drag_hang_straight():
+    """eps = 1, no tether drag, L2 << H: the consistent chain hangs straight; the Note's
+    model leans the lower link about 4x more."""
+    m = Mission(eps_m=1.0, eps_L=0.002, cd_tether=1e-12)
+    c, n = steady_pitch(m, "tidal"), steady_pitch(m, "note")
+    assert c.alpha2 / c.alpha1 == pytest.approx(1.0, abs=0.03)
+    assert n.alpha2 / n.alpha1 > 3.5
+
+
+def test_drag_vanishes_above_atmosphere():
+    """Apogee of an eccentric orbit: density underflows to exactly zero, no NaN."""
+    m = replace(MISSION, e=0.3)
+    p, d = m.params(), m.drag()
+    q = d.forces(p, np.pi, np.array([0.1, 0.2, 0.0, 0.0]))
+    assert all(v == 0.0 for v in q)
+    hi = d.density(np.array([1e9]))[0]
+    assert hi[0] == 0.0 and np.isfinite(hi[0])
+
+
+def test_eccentric_orbit_drag_acts_near_perigee():
+    m = replace(MISSION, e=0.01)
+    p, d = m.params(), m.drag()
+    th = np.linspace(0, 2 * np.pi, 361)
+    q1 = d.forces(p, th, np.zeros((4, th.size)))[0]
+    assert q1[0] == q1.max() and q1[180] < 1e-4 * q1[0]  # 2 a e ~ 130 km ~ 13 H
+
+
+def test_drag_changes_the_motion_and_runs_through_models():
+    p, d = MISSION.params(), MISSION.drag()
+    for model in ("note", "tidal", "exact", "note-linear"):
+        r = tm.simulate(p, 1, model=model, drag=d, points_per_orbit=20)
+        assert r.alpha1.max() > 0.01  # pushed back by about 2.5 deg
+    s = tm.strobe(p, 2, model="tidal", drag=d)
+    assert np.all(s[1:, 0] > 0)
+
+
+def test_ussa1976_table_values():
+    """NOTES Sec. 5 / USSA 1976 tables: rho(120, 130, 140, 150 km)."""
+    rho = USSA1976().density(np.array([120e3, 130e3, 140e3, 150e3]))
+    np.testing.assert_allclose(rho, [2.24e-8, 8.24e-9, 3.88e-9, 2.11e-9], rtol=0.01)
+    H = USSA1976().scale_height(np.array([125e3, 135e3]))
+    np.testing.assert_allclose(H, [10e3, 13e3], rtol=0.05)
+
+
+def test_nrlmsis_offline_and_plausible():
+    msis = NRLMSIS(f107=150, f107a=150, ap=4)
+    rho = msis.density(130e3)
+    assert 2e-9 < rho < 2e-8  # within a factor ~3 of USSA 1976 at 130 km
+    fit = msis.fitted(130e3)
+    assert fit.density(130e3) == pytest.approx(rho)
+    assert 5e3 < fit.H < 20e3
+    assert NRLMSIS(f107=250).density(300e3) > NRLMSIS(f107=70).density(300e3)
+
+
+def test_exponential_fit_reproduces_local_density_and_slope():
+    fit = USSA1976().fitted(130e3)
+    assert fit.density(130.5e3) == pytest.approx(USSA1976().density(130.5e3), rel=2e-3)
+
+
+def test_mission_params_and_geometry():
+    m = MISSION
+    p = m.params()
+    assert p.eps_L == pytest.approx(2 / 98) and p.lam == pytest.approx(m.L1 / (R_EARTH + 230e3))
+    assert m.L1 + m.L2 == pytest.approx(100e3)
+    assert m.probe_perigee_altitude == pytest.approx(130e3)
+    assert m.drag().a23 == pytest.approx(0.5 ** (2 / 3))
+
+
+@pytest.mark.parametrize("kw, name", [
+    ({"m1": -1}, "m1"), ({"eps_m": 0}, "eps_m"), ({"M": 100}, "M"), ({"length": 0}, "length"),
+    ({"eps_L": -0.1}, "eps_L"), ({"e": 1.0}, "e"), ({"tether_diameter": 0}, "tether_diameter"),
+    ({"cd_tether": -1}, "cd_tether"), ({"cd_probe": np.nan}, "cd_probe"), ({"area1": 0}, "area1"),
+    ({"perigee_altitude": 180e3}, "perigee_altitude"),  # lower probe at 80 km < 90 km
+    ({"atmosphere": "air"}, "atmosphere"),
+])
+def test_bad_mission_inputs(kw, name):
+    with pytest.raises(ValueError, match=rf"^{name} must"):
+        Mission(**kw)
+
+
+def test_bad_atmosphere_inputs():
+    with pytest.raises(ValueError, match="^H must be in"):
+        Exponential(H=0.0)
+    with pytest.raises(ValueError, match="^f107 must be in"):
+        NRLMSIS(f107=10)
+
+
+def test_feasibility_bisection_brackets_the_tumble():
+    """The returned altitude is bounded, 2 km lower is not (resolution tol)."""
+    m = Mission(eps_L=0.05)
+    h = lowest_probe_altitude(m, 2, model="note", top=160e3, tol=2e3)
+    from tethermodel.steady import is_bounded
+
+    assert is_bounded(m.with_probe_altitude(h), 2, "note")
+    if h > 90e3:
+        assert not is_bounded(m.with_probe_altitude(h - 2e3), 2, "note")

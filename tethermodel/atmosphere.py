@@ -1,0 +1,139 @@
+"""Atmospheric density models: the Note's exponential air, USSA 1976 and NRLMSIS 2.1."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .params import check_range
+
+# Altitude grid [m] on which every atmosphere is tabulated for the equations of motion;
+# above its top the density is taken as zero (drag never acts above the atmosphere).
+TABLE_BOTTOM = 60e3
+TABLE_TOP = 1000e3
+TABLE_STEP = 250.0
+
+
+class Atmosphere:
+    """Base class: subclasses give ``density(h)``; the rest derives from it."""
+
+    name = "atmosphere"
+
+    def density(self, h) -> np.ndarray:  # pragma: no cover - abstract
+        """Mass density [kg/m^3] at geometric altitude h [m]."""
+        raise NotImplementedError
+
+    def scale_height(self, h) -> np.ndarray:
+        """Local density scale height H = -rho / (d rho/dh) [m] at altitude h [m]."""
+        h = np.asarray(h, dtype=float)
+        dh = 100.0
+        return 2 * dh / (np.log(self.density(h - dh)) - np.log(self.density(h + dh)))
+
+    def table(self) -> tuple[np.ndarray, np.ndarray]:
+        """(h [m], ln rho [ln(kg/m^3)]) on the uniform grid used by :mod:`tethermodel.drag`."""
+        h = np.arange(TABLE_BOTTOM, TABLE_TOP + TABLE_STEP / 2, TABLE_STEP)
+        return h, np.log(self.density(h))
+
+    def fitted(self, h: float) -> Exponential:
+        """The exponential atmosphere through this one's density and scale height at h [m]."""
+        return Exponential(rho_ref=float(self.density(h)), h_ref=float(h),
+                           H=float(self.scale_height(h)))
+
+
+@dataclass(frozen=True)
+class Exponential(Atmosphere):
+    """The Note's exponential air rho = rho_ref exp(-(h - h_ref)/H) (Note Sec. III.B).
+
+    Parameters
+    ----------
+    rho_ref : float
+        Density at h_ref [kg/m^3]; default: USSA 1976 at 130 km.
+    h_ref : float
+        Reference altitude [m].
+    H : float
+        Scale height [m], in [1 km, 100 km].
+    """
+
+    rho_ref: float = 8.24e-9
+    h_ref: float = 130e3
+    H: float = 10e3
+    name = "exponential"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "rho_ref", check_range("rho_ref", self.rho_ref, 0.0, 1.0))
+        object.__setattr__(self, "h_ref", check_range("h_ref", self.h_ref, 0.0, 1e6,
+                                                      lo_open=False))
+        object.__setattr__(self, "H", check_range("H", self.H, 1e3, 1e5, lo_open=False,
+                                                  hi_open=False))
+
+    def density(self, h) -> np.ndarray:
+        """Mass density [kg/m^3] at altitude h [m]."""
+        return self.rho_ref * np.exp(-(np.asarray(h, dtype=float) - self.h_ref) / self.H)
+
+    def scale_height(self, h) -> np.ndarray:
+        """The constant scale height [m]."""
+        return np.full_like(np.asarray(h, dtype=float), self.H)
+
+
+@dataclass(frozen=True)
+class USSA1976(Atmosphere):
+    """U.S. Standard Atmosphere 1976 (package ``ussa1976``), valid 0-1000 km."""
+
+    name = "ussa1976"
+
+    def density(self, h) -> np.ndarray:
+        """Mass density [kg/m^3] at altitude h [m] (clipped to 0-1000 km)."""
+        import ussa1976
+
+        z = np.clip(np.asarray(h, dtype=float), 0.0, 1000e3)
+        grid = np.unique(z)
+        rho = ussa1976.compute(z=grid, variables=["rho"])["rho"].values
+        return np.interp(z, grid, rho)
+
+
+@dataclass(frozen=True)
+class NRLMSIS(Atmosphere):
+    """NRLMSIS 2.1 (package ``pymsis``) with explicit space weather (nothing is downloaded).
+
+    Parameters
+    ----------
+    f107 : float
+        Daily solar flux F10.7 [sfu], in [50, 400].
+    f107a : float
+        81-day mean F10.7 [sfu], in [50, 400].
+    ap : float
+        Daily geomagnetic index Ap [-], in [0, 400].
+    lat, lon : float
+        Geodetic latitude and longitude [deg].
+    date : str
+        UTC date and time (ISO 8601).
+    """
+
+    f107: float = 150.0
+    f107a: float = 150.0
+    ap: float = 4.0
+    lat: float = 0.0
+    lon: float = 0.0
+    date: str = "2020-03-20T12:00"
+    name = "nrlmsis"
+
+    def __post_init__(self) -> None:
+        check_range("f107", self.f107, 50.0, 400.0, lo_open=False, hi_open=False)
+        check_range("f107a", self.f107a, 50.0, 400.0, lo_open=False, hi_open=False)
+        check_range("ap", self.ap, 0.0, 400.0, lo_open=False, hi_open=False)
+        check_range("lat", self.lat, -90.0, 90.0, lo_open=False, hi_open=False)
+        check_range("lon", self.lon, -180.0, 360.0, lo_open=False, hi_open=False)
+
+    def density(self, h) -> np.ndarray:
+        """Total mass density [kg/m^3] at altitude h [m]."""
+        import pymsis
+
+        h = np.asarray(h, dtype=float)
+        out = pymsis.calculate(np.datetime64(self.date), self.lon, self.lat,
+                               np.clip(h, 0.0, 1000e3).ravel() / 1e3, f107s=[self.f107],
+                               f107as=[self.f107a], aps=[[self.ap] * 7], version=2.1)
+        return np.asarray(out, dtype=float)[..., 0].reshape(h.shape)
+
+
+ATMOSPHERES = {"exponential": Exponential, "ussa1976": USSA1976, "nrlmsis": NRLMSIS}

@@ -1,0 +1,131 @@
+"""Mission parameters in SI units: the edge between the world and the unitless core."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .atmosphere import TABLE_STEP, Atmosphere, Exponential
+from .drag import Drag
+from .params import Params, check_range
+
+MU_EARTH = 3.986004418e14  # [m^3/s^2]
+R_EARTH = 6378.137e3  # [m], equatorial
+LOWEST_PROBE_ALTITUDE = 90e3  # [m], bottom of the validity of the drag model
+
+
+@dataclass(frozen=True)
+class Mission:
+    """A dual-probe mission (the Note's typical values as defaults, Sec. II and NOTES Sec. 5).
+
+    Parameters
+    ----------
+    m1 : float
+        Upper probe mass [kg], in (0, 1e5].
+    eps_m : float
+        Probe mass ratio m2/m1 [-], > 0.
+    M : float
+        Orbiter mass [kg], > (1 + eps_m) m1 (the orbiter is taken to follow its Kepler orbit).
+    length : float
+        Total tether length L1 + L2 [m], in (0, 1000 km].
+    eps_L : float
+        Length ratio L2/L1 [-], > 0.
+    perigee_altitude : float
+        Orbiter perigee altitude [m]; the lower probe's, perigee_altitude - length, must lie in
+        [90 km, perigee_altitude).
+    e : float
+        Eccentricity [-], in [0, 1).
+    tether_diameter : float
+        [m], in (0, 0.1].
+    cd_tether, cd_probe : float
+        Drag coefficients [-], in (0, 10].
+    area1 : float
+        Frontal area of probe 1 [m^2], in (0, 100]; A2 = A1 eps_m^(2/3).
+    atmosphere : Atmosphere
+        Density model; default the Note's exponential air with H = 10 km.
+    """
+
+    m1: float = 200.0
+    eps_m: float = 0.5
+    M: float = 90_000.0
+    length: float = 100e3
+    eps_L: float = 0.02
+    perigee_altitude: float = 230e3
+    e: float = 0.0
+    tether_diameter: float = 1e-3
+    cd_tether: float = 2.2
+    cd_probe: float = 2.2
+    area1: float = 0.5
+    atmosphere: Atmosphere = field(default_factory=Exponential)
+
+    def __post_init__(self) -> None:
+        s = object.__setattr__
+        s(self, "m1", check_range("m1", self.m1, 0.0, 1e5, hi_open=False))
+        s(self, "eps_m", check_range("eps_m", self.eps_m, 0.0, None))
+        s(self, "M", check_range("M", self.M, (1 + self.eps_m) * self.m1, None))
+        s(self, "length", check_range("length", self.length, 0.0, 1e6, hi_open=False))
+        s(self, "eps_L", check_range("eps_L", self.eps_L, 0.0, None))
+        s(self, "perigee_altitude", check_range(
+            "perigee_altitude", self.perigee_altitude, LOWEST_PROBE_ALTITUDE + self.length,
+            2e6, lo_open=False, hi_open=False))
+        s(self, "e", check_range("e", self.e, 0.0, 1.0, lo_open=False))
+        s(self, "tether_diameter", check_range("tether_diameter", self.tether_diameter,
+                                               0.0, 0.1, hi_open=False))
+        s(self, "cd_tether", check_range("cd_tether", self.cd_tether, 0.0, 10.0, hi_open=False))
+        s(self, "cd_probe", check_range("cd_probe", self.cd_probe, 0.0, 10.0, hi_open=False))
+        s(self, "area1", check_range("area1", self.area1, 0.0, 100.0, hi_open=False))
+        if not isinstance(self.atmosphere, Atmosphere):
+            raise ValueError(f"atmosphere must be an Atmosphere, got {self.atmosphere!r}")
+
+    @property
+    def L1(self) -> float:
+        """Upper segment length [m]."""
+        return self.length / (1 + self.eps_L)
+
+    @property
+    def L2(self) -> float:
+        """Lower segment length [m]."""
+        return self.length - self.L1
+
+    @property
+    def p(self) -> float:
+        """Semi-latus rectum of the orbiter's orbit [m]."""
+        return (R_EARTH + self.perigee_altitude) * (1 + self.e)
+
+    @property
+    def probe_perigee_altitude(self) -> float:
+        """Lower probe altitude at perigee when hanging straight [m]."""
+        return self.perigee_altitude - self.length
+
+    @property
+    def orbital_rate(self) -> float:
+        """Mean motion n [rad/s]."""
+        a = self.p / (1 - self.e**2)
+        return math.sqrt(MU_EARTH / a**3)
+
+    @property
+    def tension_unit(self) -> float:
+        """Unit of the tensions of :func:`tethermodel.simulate`, m1 L1 mu / p^3 [N]."""
+        return self.m1 * self.L1 * MU_EARTH / self.p**3
+
+    def with_probe_altitude(self, h: float) -> Mission:
+        """The same mission with the lower probe's perigee altitude h [m]."""
+        return replace(self, perigee_altitude=h + self.length)
+
+    def params(self) -> Params:
+        """Dimensionless parameters, with lam = L1/p."""
+        return Params(eps_m=self.eps_m, eps_L=self.eps_L, e=self.e, lam=self.L1 / self.p)
+
+    def drag(self) -> Drag:
+        """Dimensionless drag data; rho_ref is the density at the lower probe's perigee altitude
+        (docs/drag.md Sec. 4)."""
+        rho_ref = float(self.atmosphere.density(self.probe_perigee_altitude))
+        h, lnrho = self.atmosphere.table()
+        L1, p = self.L1, self.p
+        return Drag(bt=self.cd_tether * self.tether_diameter * p**2 * rho_ref / (2 * self.m1),
+                    bp=self.cd_probe * self.area1 * p**2 * rho_ref / (2 * self.m1 * L1),
+                    a23=self.eps_m ** (2 / 3), lam=L1 / p, re=R_EARTH / L1, h0=h[0] / L1,
+                    dh=TABLE_STEP / L1, lnf=np.asarray(lnrho - math.log(rho_ref)))
+

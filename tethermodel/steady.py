@@ -1,0 +1,144 @@
+"""Drag equilibrium on a circular orbit and the feasibility altitude (docs/drag.md Sec. 6-7)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import NamedTuple
+
+import numpy as np
+from scipy.optimize import root
+
+from .eom import NONLINEAR_MODELS, accelerations
+from .mission import LOWEST_PROBE_ALTITUDE, Mission
+from .params import check_range
+from .simulate import IntegrationError, simulate
+
+
+class Pitch(NamedTuple):
+    """Steady pitch angles [rad]."""
+
+    alpha1: float
+    alpha2: float
+
+
+def _circular(mission: Mission):
+    m = replace(mission, e=0.0)
+    return m.params(), m.drag()
+
+
+def steady_pitch_small(mission: Mission, model: str = "tidal") -> Pitch:
+    """Small-angle drag equilibrium on a circular orbit (docs/drag.md Sec. 6).
+
+    ``"note"``: alpha1 = (q1 + q2)/(3 (1+eps)), alpha2 = alpha1 + q2/(eps eps_L);
+    ``"tidal"``/``"exact"``: alpha1 = q1/(3 (1+eps+eps eps_L)), alpha2 = q2/(3 eps eps_L (1+eps_L)),
+    with q_j the drag forces at alpha = 0.
+    """
+    p, d = _circular(mission)
+    eps, eL = p.eps_m, p.eps_L
+    q1, q2, _, _ = d.forces(p, 0.0, np.zeros(4))
+    if model == "note":
+        a1 = (q1 + q2) / (3 * (1 + eps))  # drag.md Sec. 6, note model
+        return Pitch(float(a1), float(a1 + q2 / (eps * eL)))
+    if model in ("tidal", "exact"):
+        return Pitch(float(q1 / (3 * (1 + eps + eps * eL))),  # drag.md Sec. 6, consistent
+                     float(q2 / (3 * eps * eL * (1 + eL))))
+    raise ValueError(f"model must be one of note, tidal, exact, got {model!r}")
+
+
+def steady_ratio(mission: Mission, formula: str = "consistent") -> float:
+    """Small-angle steady pitch ratio alpha2s/alpha1s from the closed forms (NOTES Sec. 5).
+
+    Parameters
+    ----------
+    formula : {"printed", "note", "consistent"}
+        ``printed``: the Note's formula (Sec. III.B) as printed; ``note``: the same model
+        without the Note's two further truncations; ``consistent``: the tidal model.
+    """
+    atm = mission.atmosphere
+    H = float(atm.scale_height(mission.probe_perigee_altitude))
+    L1, L2, eps = mission.L1, mission.L2, mission.eps_m
+    lt = mission.cd_tether / mission.cd_probe * mission.tether_diameter * H / mission.area1
+    a23 = eps ** (2 / 3)
+    x = math.exp(-L2 / H)
+    N = lt * (1 - H / L2 + H / L2 * x) + a23  # drag.md Sec. 6, N
+    D = lt * (1 - H / L1 * x * (1 - math.exp(-L1 / H))) + x + a23  # drag.md Sec. 6, D
+    if formula == "printed":
+        return 1 + 3 * (1 + eps) / eps * N / (lt + x + a23)  # Note Sec. III.B ratio
+    if formula == "note":
+        return 1 + 3 * (1 + eps) / eps * N / (D + mission.eps_L * N)
+    if formula == "consistent":
+        eL = mission.eps_L
+        return (1 + eps + eps * eL) * N / (eps * (1 + eL) * D)
+    raise ValueError(f"formula must be 'printed', 'note' or 'consistent', got {formula!r}")
+
+
+def steady_pitch(mission: Mission, model: str = "tidal") -> Pitch:
+    """Nonlinear drag equilibrium (alpha1s, alpha2s) on a circular orbit at the mission's
+    perigee altitude [rad].
+
+    Solves accelerations = 0 with zero rates and the drag at the equilibrium's own altitudes
+    (scipy ``root``), starting from :func:`steady_pitch_small`.
+    """
+    if model not in NONLINEAR_MODELS:
+        raise ValueError(f"model must be one of {', '.join(NONLINEAR_MODELS)}, got {model!r}")
+    p, d = _circular(mission)
+
+    def residual(a):
+        y = np.array([a[0], a[1], 0.0, 0.0])
+        q1, q2, _, _ = d.forces(p, 0.0, y)
+        return np.array(accelerations(model, p, 0.0, y, q1, q2), dtype=float)
+
+    sol = root(residual, np.array(steady_pitch_small(mission, model)))
+    if np.max(np.abs(residual(sol.x))) > 1e-11 or np.max(np.abs(sol.x)) > np.pi / 2:
+        raise ValueError(f"no drag equilibrium with |alpha| < pi/2 for this mission "
+                         f"({sol.message})")
+    return Pitch(float(sol.x[0]), float(sol.x[1]))
+
+
+def is_bounded(mission: Mission, orbits: float = 20, model: str = "tidal") -> bool:
+    """True when, from zero initial conditions with drag, no segment tumbles and the tether
+    stays taut over ``orbits`` orbits."""
+    try:
+        r = simulate(mission.params(), orbits, model=model, drag=mission.drag(),
+                     points_per_orbit=100)
+    except IntegrationError:
+        return False
+    return r.regular
+
+
+def lowest_probe_altitude(mission: Mission, orbits: float = 20, *, model: str = "tidal",
+                          top: float = 200e3, tol: float = 250.0) -> float:
+    """Lowest perigee altitude of the lower probe with bounded motion [m], by bisection.
+
+    Parameters
+    ----------
+    mission : Mission
+        All but the altitude is kept (the orbiter perigee moves with the probe).
+    orbits : float
+        Span over which the motion must stay bounded [orbits].
+    model : str
+        Model of the dynamics.
+    top : float
+        Upper end of the search [m]; the motion must be bounded there.
+    tol : float
+        Altitude resolution [m].
+
+    Returns
+    -------
+    float
+        Altitude [m]; 90 km if the motion is bounded all the way down.
+    """
+    tol = check_range("tol", tol, 0.0, 1e5)
+    lo, hi = LOWEST_PROBE_ALTITUDE, check_range("top", top, LOWEST_PROBE_ALTITUDE, 2e6)
+    if not is_bounded(mission.with_probe_altitude(hi), orbits, model):
+        raise ValueError(f"the motion is not bounded even at top = {hi / 1e3:.1f} km")
+    if is_bounded(mission.with_probe_altitude(lo), orbits, model):
+        return lo
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if is_bounded(mission.with_probe_altitude(mid), orbits, model):
+            hi = mid
+        else:
+            lo = mid
+    return hi
