@@ -1,0 +1,76 @@
+"""Benchmark of the fast engine against a plain scipy solve_ivp (DOP853) loop, one run.
+
+Prints, for each workload of issue 4, the engine's warm time, the solve_ivp time on a
+subset scaled to the whole workload, their ratio and the accuracy achieved on the subset.
+Run: .venv/bin/python bench/engine.py
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+import tethermodel as tm
+from tethermodel.maps import bifurcation, history, parameter_map
+
+
+def best(f, n=3):
+    ts = []
+    for _ in range(n):
+        t = time.perf_counter()
+        out = f()
+        ts.append(time.perf_counter() - t)
+    return min(ts), out
+
+
+def scipy_strobe(p, orbits, model="note"):
+    return tm.strobe(p, orbits, model=model, rtol=1e-11, atol=1e-13)
+
+
+def row(name, t_engine, t_scipy, err):
+    print(f"{name:42s} engine {t_engine * 1e3:9.1f} ms   solve_ivp {t_scipy:8.1f} s   "
+          f"ratio {t_scipy / t_engine:8.0f}x   max error {err:.1e} rad")
+
+
+def main() -> None:
+    cold = subprocess.run(
+        [sys.executable, "-c", "import time; t = time.perf_counter();"
+         "import tethermodel as tm; from tethermodel.maps import bifurcation;"
+         "bifurcation(tm.Params(0.5, 0.05), [0.01], 2); print(time.perf_counter() - t)"],
+        capture_output=True, text=True, check=True)
+    print(f"first call in a fresh process (import + compile or disk cache): "
+          f"{float(cold.stdout):.2f} s")
+    p = tm.Params(0.5, 0.05, 0.01)
+    es = np.linspace(0.0, 0.01, 200)  # regular range of the Note's model
+    for flag in (True, False):
+        t, b = best(lambda flag=flag: bifurcation(p, es, 200, flag_chaos=flag))
+        sub = [0, 66, 133, 199]
+        t0 = time.perf_counter()
+        err = max(np.max(np.abs(b.states[i, :, :2]
+                                - scipy_strobe(p.replace(e=es[i]), 200)[:, :2])) for i in sub)
+        ts = (time.perf_counter() - t0) * len(es) / len(sub)
+        row(f"bifurcation 200 e x 200 orbits (chaos={flag})", t, ts, err)
+    t, (th, y) = best(lambda: history(p, 20, points_per_orbit=200), n=20)
+    t0 = time.perf_counter()
+    r = tm.simulate(p, 20, points_per_orbit=200, rtol=1e-11, atol=1e-13)
+    ts = time.perf_counter() - t0
+    row("history 20 orbits, 4001 points", t, ts, np.max(np.abs(y[:, 1] - r.alpha2)))
+    em, el = np.linspace(0.2, 1.0, 50), np.linspace(0.01, 0.3, 50)
+    t, m = best(lambda: parameter_map(p, ("eps_m", em), ("eps_L", el), 50), n=2)
+    sub = [(0, 0), (49, 49), (25, 10)]
+    t0 = time.perf_counter()
+    err = 0.0
+    for i, j in sub:
+        q = p.replace(eps_m=em[j], eps_L=el[i])
+        s = tm.simulate(q, 50, points_per_orbit=2000, rtol=1e-11, atol=1e-13)
+        err = max(err, abs(m["amax2"][i, j] - np.max(np.abs(s.alpha2))))
+    ts = (time.perf_counter() - t0) * em.size * el.size / len(sub)
+    row("map 50 x 50 (eps_m, eps_L), 50 orbits", t, ts, err)
+    print("(map error: max |alpha2| over step ends vs. a 2000-point/orbit DOP853 history)")
+
+
+if __name__ == "__main__":
+    main()

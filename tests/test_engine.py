@@ -1,0 +1,100 @@
+"""Fast engine vs the scipy reference (issue 4)."""
+
+import numba
+import numpy as np
+import pytest
+
+import tethermodel as tm
+from tethermodel.engine import STEP_PHASE, run_batch
+from tethermodel.maps import bifurcation, history, parameter_map
+from tethermodel.mission import Mission
+
+from .conftest import LAM
+
+
+@pytest.mark.parametrize("model", ["note", "tidal", "exact", "note-linear"])
+def test_engine_matches_dop853_200_orbits_small_eps_L(model):
+    """Issue 4: perigee states within 1e-6 rad of DOP853 at rtol 1e-11, eps_L = 0.01."""
+    p = tm.Params(0.5, 0.01, 0.01, lam=LAM)
+    ref = tm.strobe(p, 200, model=model, rtol=1e-11, atol=1e-13)
+    res, _ = run_batch([p], 200, model=model)
+    assert res.regular[0]
+    assert np.max(np.abs(res.states[0, :, :2] - ref[:, :2])) < 1e-6
+
+
+@pytest.mark.parametrize("model", ["note", "tidal", "exact"])
+def test_engine_matches_reference_with_drag(model):
+    m = Mission(eps_L=0.05, e=0.002)
+    p, d = m.params(), m.drag()
+    ref = tm.strobe(p, 3, model=model, drag=d, rtol=1e-11, atol=1e-13)
+    res, _ = run_batch([p], 3, model=model, drags=[d])
+    assert np.max(np.abs(res.states[0, :, :2] - ref[:, :2])) < 1e-6
+    assert np.max(np.abs(ref[1:, 0])) > 1e-2  # drag really acted
+
+
+def test_bifurcation_with_mission_drag_matches_reference():
+    m = Mission(eps_L=0.05)
+    b = bifurcation(m.params(), [0.0, 0.004], 2, model="tidal", drag=m)
+    for i, e in enumerate((0.0, 0.004)):
+        me = Mission(eps_L=0.05, e=e)
+        ref = tm.strobe(me.params(), 2, model="tidal", drag=me.drag(), rtol=1e-11, atol=1e-13)
+        assert np.max(np.abs(b.states[i, :, :2] - ref[:, :2])) < 1e-6
+
+
+def test_batch_equals_alone():
+    ps = [tm.Params(0.5, 0.05, e) for e in (0.0, 0.01, 0.02)]
+    batch, _ = run_batch(ps, 30, model="note", nsteps=64)
+    alone, _ = run_batch(ps[1:2], 30, model="note", nsteps=64)
+    assert np.array_equal(batch.states[1], alone.states[0])
+
+
+def test_thread_count_does_not_change_results():
+    ps = [tm.Params(0.5, 0.05, e) for e in np.linspace(0, 0.05, 8)]
+    n = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one, _ = run_batch(ps, 20, model="tidal")
+    finally:
+        numba.set_num_threads(n)
+    many, _ = run_batch(ps, 20, model="tidal")
+    assert np.array_equal(one.states, many.states)
+
+
+def test_chaotic_and_tumbling_cases_flagged():
+    """The Note's model from rest at e = 0.1 tumbles and is chaotic; small e stays regular,
+    and the consistent model stays regular throughout (NOTES Sec. 3)."""
+    p = tm.Params(0.5, 0.05)
+    b = bifurcation(p, [0.001, 0.01, 0.1], 100, model="note")
+    assert list(b.regular) == [True, True, False]
+    assert b.chaotic[2] and b.tumbled[2]
+    t = bifurcation(p, [0.001, 0.01, 0.1], 100, model="tidal")
+    assert t.regular.all()
+
+
+def test_bifurcation_shape_and_zero_start():
+    b = bifurcation(tm.Params(0.5, 0.05), np.linspace(0, 0.01, 5), 10)
+    assert b.shape == (5, 11, 4) and np.asarray(b).shape == (5, 11, 4)
+    assert np.all(b.states[:, 0] == 0)
+    assert np.all(b.states[0] == 0)  # circular orbit, no drag: stays at rest
+
+
+def test_parameter_map_matches_single_runs():
+    p = tm.Params(0.5, 0.05, 0.01)
+    m = parameter_map(p, ("eps_m", [0.2, 1.0]), ("eps_L", [0.02, 0.1, 0.2]), 20)
+    assert m["amax1"].shape == (3, 2)
+    r = tm.simulate(tm.Params(1.0, 0.1, 0.01), 20, points_per_orbit=400)
+    true = np.max(np.abs(r.alpha2))
+    # amax is the max over step ends, at most STEP_PHASE rad of the fastest mode apart:
+    # it underestimates a sinusoid's peak by at most 1 - cos(STEP_PHASE / 2)
+    assert true * np.cos(STEP_PHASE / 2) - 1e-9 <= m["amax2"][1, 1] <= true + 1e-9
+    with pytest.raises(ValueError, match="map parameter"):
+        parameter_map(p, ("mass", [1]), ("e", [0]), 2)
+
+
+def test_history_matches_simulate():
+    p = tm.Params(0.5, 0.05, 0.01)
+    th, y = history(p, 20, points_per_orbit=200)
+    r = tm.simulate(p, 20, points_per_orbit=200)
+    assert th.shape == r.theta.shape
+    np.testing.assert_allclose(th, r.theta, atol=1e-12)
+    assert np.max(np.abs(y[:, :2].T - [r.alpha1, r.alpha2])) < 1e-7

@@ -1,0 +1,303 @@
+"""Fast batched integration (numba): perigee maps, bifurcation diagrams, parameter maps.
+
+Fixed-step 8th-order Runge-Kutta on the Dormand-Prince 8(5,3) coefficients (scipy's DOP853
+tables), with a whole number of steps per orbit so that steps land exactly on perigees and
+sin/cos of theta are tabulated once per orbit. The step count comes from the highest
+eigenfrequency of the batch (``steps_per_orbit``); accuracy is checked against scipy's
+adaptive DOP853 in the tests. Each case also carries a shadow trajectory started 1e-9 rad
+away, whose growth flags chaotic motion. The right-hand side restates
+:func:`tethermodel.eom.accelerations` and :meth:`tethermodel.drag.Drag.forces` in scalar
+form (docs/model.md Sec. 2, docs/drag.md Sec. 4); tests hold the two to agree.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from scipy.integrate._ivp import dop853_coefficients as _dop
+
+from .eom import check_model
+from .linear import stiffness
+from .params import Params
+
+_MODEL_ID = {"note": 0, "tidal": 1, "exact": 2, "note-linear": 3}
+_A = np.ascontiguousarray(_dop.A[:12, :12])
+_B = np.ascontiguousarray(_dop.B)
+_C = np.ascontiguousarray(_dop.C[:12])
+SHADOW = 1e-9  # [rad], initial offset of the shadow trajectory
+CHAOS_GROWTH = 1e5  # growth of the shadow offset that flags a case as chaotic
+STEP_PHASE = 0.8  # [rad] of the fastest mode per step; tests hold perigee states to 1e-6
+
+
+@numba.njit(cache=True, fastmath=False)
+def _phi1(x):
+    if abs(x) < 1e-4:
+        return 1 - x / 2 + x * x / 6
+    return -math.expm1(-x) / x
+
+
+@numba.njit(cache=True, fastmath=False)
+def _phi2(x):
+    if abs(x) < 1e-3:
+        return 0.5 - x / 6 + x * x / 24
+    return (x + math.expm1(-x)) / (x * x)
+
+
+@numba.njit(cache=True)
+def _density(h, h0, dh, lnf):
+    x = (h - h0) / dh
+    n = lnf.size
+    if x > n - 1:
+        return 0.0, 0.0
+    i = min(max(int(math.floor(x)), 0), n - 2)
+    slope = (lnf[i + 1] - lnf[i]) / dh
+    return math.exp(lnf[i] + (x - i) * dh * slope), slope
+
+
+@numba.njit(cache=True)
+def _rhs(model, eps, eL, e, lam, st, ct, a1, a2, d1, d2, dragp, h0, dh, lnf):
+    """(alpha1'', alpha2'') for one state; see the module docstring."""
+    k = 1 + e * ct
+    es = 2 * e * st
+    s1, c1, s2, c2 = math.sin(a1), math.cos(a1), math.sin(a2), math.cos(a2)
+    q1 = 0.0
+    q2 = 0.0
+    if dragp[0] != 0.0 or dragp[1] != 0.0:  # drag.md Sec. 4
+        bt, bp, a23, dlam, re = dragp[0], dragp[1], dragp[2], dragp[3], dragp[4]
+        hh1 = 1 / (dlam * k) - re - c1
+        hh2 = hh1 - eL * c2
+        f1, sl1 = _density(hh1, h0, dh, lnf)
+        f2, sl2 = _density(hh2, h0, dh, lnf)
+        if f1 != 0.0 or f2 != 0.0:
+            cdd = c1 * c2 + s1 * s2
+            I1 = f1 * _phi2(-sl1 * c1)
+            J2 = f2 * eL * _phi1(-sl2 * eL * c2)
+            I2 = f2 * eL * eL * _phi2(-sl2 * eL * c2)
+            n1, n2 = c1 * abs(c1), c2 * abs(c2)
+            q1 = (bt * (n1 * I1 + n2 * cdd * J2) + bp * c1 * (f1 + a23 * f2)) / k
+            q2 = (bt * n2 * I2 + bp * a23 * f2 * eL * c2) / k
+    if model == 3:  # Eq. (5) as printed
+        ec = e * ct
+        r1 = (es * d1 - (3 + eps * (4 + ec + eL)) * a1 + eps * (1 + eL) * k * a2 + es
+              + q1 - q2 / eL)
+        r2 = (es * eL * d2 + ((1 + eps) * (4 + ec) + eps * eL) * a1
+              - (1 + eps + eps * eL) * k * a2 + eL * es - q1 + (1 + eps) / (eps * eL) * q2)
+        return r1 / k, r2 / (eL * k)
+    sd = s1 * c2 - c1 * s2
+    cd = c1 * c2 + s1 * s2
+    G1 = 3 * (1 + eps) * s1 * c1  # Eq. (3)
+    G2 = 0.0
+    if model == 1:  # model.md Sec. 2, tidal
+        G1 += eps * eL * (2 * s1 * c2 + c1 * s2)
+        G2 = eps * eL * (2 * c1 * s2 + s1 * c2) + 3 * eps * eL * eL * s2 * c2
+    elif model == 2:  # model.md Sec. 2, exact
+        l = lam * k
+        lg1 = -1.5 * math.log1p(-2 * l * c1 + l * l)
+        lg2 = -1.5 * math.log1p(-2 * l * (c1 + eL * c2) + l * l * (1 + eL * eL + 2 * eL * cd))
+        g1, g2, f2 = math.expm1(lg1) / l, math.expm1(lg2) / l, math.exp(lg2)
+        G1 = g1 * s1 + eps * g2 * s1 - eps * eL * f2 * sd
+        G2 = eps * eL * (g2 * s2 + f2 * sd)
+    R1 = -eps * eL * k * (d2 + 1) ** 2 * sd - G1 + q1
+    R2 = k * (d1 + 1) ** 2 * sd - (G2 - q2) / (eps * eL)
+    det = eL * (1 + eps * sd * sd)
+    X1 = (eL * R1 - eps * eL * cd * R2) / det
+    X2 = ((1 + eps) * R2 - cd * R1) / det
+    return (X1 + es * (d1 + 1)) / k, (X2 + es * (d2 + 1)) / k
+
+
+@numba.njit(cache=True)
+def _step(model, eps, eL, e, lam, y, h, sc, cc, j, A, B, dragp, h0, dh, lnf, K):
+    """One RK8 step from y (in place); sc, cc: sin/cos theta at the stage nodes of step j."""
+    for s in range(12):
+        a1, a2, d1, d2 = y[0], y[1], y[2], y[3]
+        for m in range(s):
+            w = h * A[s, m]
+            a1 += w * K[m, 0]
+            a2 += w * K[m, 1]
+            d1 += w * K[m, 2]
+            d2 += w * K[m, 3]
+        dd1, dd2 = _rhs(model, eps, eL, e, lam, sc[j, s], cc[j, s], a1, a2, d1, d2,
+                        dragp, h0, dh, lnf)
+        K[s, 0], K[s, 1], K[s, 2], K[s, 3] = d1, d2, dd1, dd2
+    for s in range(12):
+        for i in range(4):
+            y[i] += h * B[s] * K[s, i]
+
+
+@numba.njit(cache=True, parallel=True)
+def _run(model, P, Y0, orbits, nsteps, every, A, B, C, D, h0, dh, lnf, shadow):
+    """Integrate every case of the batch; returns perigee states, history, maxima, flags."""
+    n = P.shape[0]
+    h = 2 * math.pi / nsteps
+    sc = np.empty((nsteps, 12))
+    cc = np.empty((nsteps, 12))
+    for j in range(nsteps):
+        for s in range(12):
+            sc[j, s] = math.sin((j + C[s]) * h)
+            cc[j, s] = math.cos((j + C[s]) * h)
+    strobe = np.empty((n, orbits + 1, 4))
+    nh = orbits * nsteps // every + 1 if every > 0 else 1
+    hist = np.empty((n, nh, 4))
+    amax = np.zeros((n, 2))
+    tumbled = np.zeros(n, dtype=np.bool_)
+    growth = np.zeros(n)
+    for c in numba.prange(n):
+        eps, eL, e, lam = P[c, 0], P[c, 1], P[c, 2], P[c, 3]
+        y = Y0[c].copy()
+        z = Y0[c].copy()
+        z[0] += SHADOW
+        K = np.empty((12, 4))
+        strobe[c, 0] = y
+        hist[c, 0] = y
+        ih = 1
+        for o in range(orbits):
+            for j in range(nsteps):
+                _step(model, eps, eL, e, lam, y, h, sc, cc, j, A, B, D[c], h0, dh, lnf, K)
+                if shadow:
+                    _step(model, eps, eL, e, lam, z, h, sc, cc, j, A, B, D[c], h0, dh, lnf, K)
+                a1, a2 = abs(y[0]), abs(y[1])
+                if a1 > amax[c, 0]:
+                    amax[c, 0] = a1
+                if a2 > amax[c, 1]:
+                    amax[c, 1] = a2
+                if every > 0 and (o * nsteps + j + 1) % every == 0:
+                    hist[c, ih] = y
+                    ih += 1
+            strobe[c, o + 1] = y
+            if not (math.isfinite(y[0]) and math.isfinite(y[1])):
+                for r in range(o + 1, orbits + 1):
+                    strobe[c, r] = np.nan
+                amax[c, 0] = np.nan
+                amax[c, 1] = np.nan
+                tumbled[c] = True
+                break
+        if amax[c, 0] > math.pi / 2 or amax[c, 1] > math.pi / 2:
+            tumbled[c] = True
+        if shadow:
+            growth[c] = max(abs(z[0] - y[0]), abs(z[1] - y[1])) / SHADOW
+    return strobe, hist, amax, tumbled, growth
+
+
+def steps_per_orbit(p: Params, model: str) -> int:
+    """Fixed RK8 steps per orbit for one case: STEP_PHASE rad of the fastest mode per step.
+
+    The fastest mode comes from the model linearised at e = 0 (the tidal one for ``exact``);
+    on an eccentric orbit its true-anomaly rate grows by up to 1/(1 - e). Rounded up to a
+    bucket (48, 64, 96, 128, 192, ...) so that a batch runs in few groups.
+    """
+    A = stiffness(p.replace(lam=None, e=0.0), "tidal" if model == "exact" else model)
+    w = float(np.sqrt(np.max(np.abs(np.linalg.eigvals(A))))) / max(1 - p.e, 0.05)
+    need = 2 * math.pi * w / STEP_PHASE
+    n = 48
+    while n < need:
+        n = n * 4 // 3 if n % 3 == 0 else n * 3 // 2  # 48, 64, 96, 128, 192, 256, ...
+    return n
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Perigee states of a batch of cases.
+
+    Attributes
+    ----------
+    states : ndarray, shape (n, orbits + 1, 4)
+        [alpha1, alpha2, alpha1', alpha2'] at each perigee [rad, rad, -, -].
+    amax : ndarray, shape (n, 2)
+        max |alpha1|, max |alpha2| over the step ends of the run [rad]; steps are at most
+        STEP_PHASE rad of the fastest mode apart, so a peak is underestimated by at most
+        1 - cos(STEP_PHASE/2) = 8% (far less for the slow mode).
+    tumbled : ndarray of bool, shape (n,)
+        |alpha| > pi/2 somewhere (or the run diverged).
+    chaotic : ndarray of bool, shape (n,)
+        A shadow trajectory 1e-9 rad away separated by more than CHAOS_GROWTH: the perigee
+        states are not reproducible to plotting accuracy.
+    growth : ndarray, shape (n,)
+        That separation growth factor [-].
+    steps_per_orbit : ndarray of int, shape (n,)
+    """
+
+    states: np.ndarray
+    amax: np.ndarray
+    tumbled: np.ndarray
+    chaotic: np.ndarray
+    growth: np.ndarray
+    steps_per_orbit: int
+
+    @property
+    def shape(self) -> tuple:
+        """Shape of ``states``."""
+        return self.states.shape
+
+    def __array__(self, dtype=None, copy=None):
+        return self.states if dtype is None else self.states.astype(dtype)
+
+    @property
+    def regular(self) -> np.ndarray:
+        """Cases neither tumbled nor chaotic."""
+        return ~(self.tumbled | self.chaotic)
+
+
+def _drag_arrays(drags, n):
+    if all(d is None for d in drags):
+        return np.zeros((n, 5)), 0.0, 1.0, np.zeros(2)
+    tables = {(d.h0, d.dh, d.lnf.tobytes()) for d in drags if d is not None}
+    if len(tables) != 1:
+        raise ValueError("all drag cases of one batch must share one density table "
+                         "(same atmosphere, L1 and probe perigee altitude)")
+    ref = next(d for d in drags if d is not None)
+    D = np.array([[0, 0, 0, 0, 0] if d is None else [d.bt, d.bp, d.a23, d.lam, d.re]
+                  for d in drags], dtype=float)
+    return D, ref.h0, ref.dh, np.ascontiguousarray(ref.lnf, dtype=float)
+
+
+def run_batch(params_list, orbits: int, *, model: str = "note", drags=None, y0=(0, 0, 0, 0),
+              history_every: int = 0, shadow: bool = True, nsteps: int | None = None):
+    """Integrate a batch of cases with the fixed-step RK8 kernel.
+
+    Parameters
+    ----------
+    params_list : sequence of Params
+    orbits : int
+        Orbits to integrate [-].
+    model : str
+    drags : sequence of Drag or None, optional
+        One per case (None for no drag on that case).
+    y0 : sequence of 4 floats or array (n, 4)
+        Initial states at perigee.
+    history_every : int
+        Store the state every this many steps (0: perigees only).
+    shadow : bool
+        Integrate a shadow trajectory per case for the chaos flag.
+    nsteps : int, optional
+        Steps per orbit for every case (default: :func:`steps_per_orbit` of each case).
+
+    Returns
+    -------
+    BatchResult, history ndarray (n, m, 4)
+    """
+    check_model(model)
+    n = len(params_list)
+    if model == "exact" and any(p.lam is None for p in params_list):
+        raise ValueError("the 'exact' model needs lam = L1/p in (0, 1/(1+eps_L)); got None")
+    P = np.array([[p.eps_m, p.eps_L, p.e, p.lam or 0.0] for p in params_list], dtype=float)
+    Y0 = np.broadcast_to(np.asarray(y0, dtype=float), (n, 4)).copy()
+    D, h0, dh, lnf = _drag_arrays(list(drags) if drags is not None else [None] * n, n)
+    if nsteps is not None:
+        ns = np.full(n, int(nsteps))
+    else:
+        ns = np.array([steps_per_orbit(p, model) for p in params_list])
+    orbits = int(orbits)
+    st = np.empty((n, orbits + 1, 4))
+    amax, tumbled, growth = np.empty((n, 2)), np.empty(n, dtype=bool), np.empty(n)
+    hist = None
+    for group in np.unique(ns):
+        idx = np.flatnonzero(ns == group)
+        out = _run(_MODEL_ID[model], P[idx], Y0[idx], orbits, int(group), int(history_every),
+                   _A, _B, _C, D[idx], h0, dh, lnf, bool(shadow))
+        st[idx], amax[idx], tumbled[idx], growth[idx] = out[0], out[2], out[3], out[4]
+        hist = out[1] if hist is None else hist  # histories: only for a single step count
+    chaotic = growth > CHAOS_GROWTH
+    return BatchResult(st, amax, tumbled, chaotic, growth, ns), hist

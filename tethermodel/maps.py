@@ -1,0 +1,127 @@
+"""Stroboscopic maps over parameters: the Note's Fig. 1 (bifurcation) and Fig. 2 (amplitude map)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .engine import BatchResult, run_batch
+from .params import Params, check_range
+
+MAP_PARAMETERS = ("eps_m", "eps_L", "e")
+
+
+def _drag_for(drag, p: Params):
+    """Drag for case p: a Mission is rebuilt with p's values (perigee altitude kept)."""
+    if drag is None or not hasattr(drag, "drag"):
+        return drag
+    from dataclasses import replace
+
+    return replace(drag, eps_m=p.eps_m, eps_L=p.eps_L, e=p.e).drag()
+
+
+def _lam_for(drag, p: Params) -> Params:
+    if drag is not None and hasattr(drag, "drag"):
+        from dataclasses import replace
+
+        return replace(drag, eps_m=p.eps_m, eps_L=p.eps_L, e=p.e).params()
+    return p
+
+
+def _orbits(orbits) -> int:
+    n = int(check_range("orbits", orbits, 1, 1e5, lo_open=False))
+    if n != orbits:
+        raise ValueError(f"orbits must be an integer in [1, 100000], got {orbits!r}")
+    return n
+
+
+def bifurcation(params: Params, e_values, orbits: int, *, model: str = "note", drag=None,
+                y0=(0.0, 0.0, 0.0, 0.0), flag_chaos: bool = True) -> BatchResult:
+    """Perigee states for every eccentricity (the Note's Fig. 1).
+
+    Parameters
+    ----------
+    params : Params
+        eps_m, eps_L (and lam) of the system; its e is replaced by each of ``e_values``.
+    e_values : array_like
+        Eccentricities [-], each in [0, 1).
+    orbits : int
+        Perigee passages after the start [-].
+    model : str
+    drag : Mission or Drag, optional
+        A Mission is rebuilt for each e with its perigee altitude kept (as in the Note), which
+        also sets lam; a Drag is used as it is for every e.
+    y0 : sequence of 4 floats
+        Initial state at perigee.
+    flag_chaos : bool
+        Integrate shadow trajectories to flag chaotic cases (about 2x the work).
+
+    Returns
+    -------
+    BatchResult
+        ``states`` of shape (len(e_values), orbits + 1, 4), with per-case flags.
+    """
+    cases = [_lam_for(drag, params.replace(e=float(e))) for e in np.atleast_1d(e_values)]
+    drags = [_drag_for(drag, p) for p in cases]
+    return run_batch(cases, _orbits(orbits), model=model, drags=drags, y0=y0,
+                     shadow=flag_chaos)[0]
+
+
+def parameter_map(params: Params, x: tuple[str, np.ndarray], y: tuple[str, np.ndarray],
+                  orbits: int, *, model: str = "note", drag=None, y0=(0.0, 0.0, 0.0, 0.0),
+                  flag_chaos: bool = False) -> dict:
+    """Maximum pitch amplitudes over a grid of two parameters (the Note's Fig. 2).
+
+    Parameters
+    ----------
+    params : Params
+        Values of the parameters not on the grid.
+    x, y : (name, values)
+        Grid axes; names from ``MAP_PARAMETERS``.
+    orbits : int
+    model, drag, y0, flag_chaos
+        As for :func:`bifurcation`.
+
+    Returns
+    -------
+    dict
+        ``amax1``, ``amax2``: max |alpha1|, |alpha2| over the run [rad], shape (ny, nx);
+        ``tumbled``, ``chaotic``: flags of the same shape; ``x``, ``y``: the axes.
+    """
+    (xn, xv), (yn, yv) = x, y
+    for name in (xn, yn):
+        if name not in MAP_PARAMETERS:
+            raise ValueError(f"map parameter must be one of {', '.join(MAP_PARAMETERS)}, "
+                             f"got {name!r}")
+    if xn == yn:
+        raise ValueError("the two map parameters must differ")
+    xv, yv = np.atleast_1d(np.asarray(xv, float)), np.atleast_1d(np.asarray(yv, float))
+    cases = [_lam_for(drag, params.replace(**{xn: a, yn: b})) for b in yv for a in xv]
+    drags = [_drag_for(drag, p) for p in cases]
+    res, _ = run_batch(cases, _orbits(orbits), model=model, drags=drags, y0=y0,
+                       shadow=flag_chaos)
+    shape = (yv.size, xv.size)
+    return {"amax1": res.amax[:, 0].reshape(shape), "amax2": res.amax[:, 1].reshape(shape),
+            "tumbled": res.tumbled.reshape(shape), "chaotic": res.chaotic.reshape(shape),
+            "x": xv, "y": yv}
+
+
+def history(params: Params, orbits: int, *, points_per_orbit: int = 200, model: str = "note",
+            drag=None, y0=(0.0, 0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+    """Fast time history on the engine's fixed steps (for live views).
+
+    Returns
+    -------
+    theta : ndarray
+        True anomaly [rad].
+    y : ndarray, shape (m, 4)
+        States at theta.
+    """
+    ppo = int(check_range("points_per_orbit", points_per_orbit, 1, 1e4, lo_open=False))
+    p = _lam_for(drag, params)
+    from .engine import steps_per_orbit
+
+    every = max(1, int(np.ceil(steps_per_orbit(p, model) / ppo)))
+    res, hist = run_batch([p], _orbits(orbits), model=model, drags=[_drag_for(drag, p)],
+                          y0=y0, history_every=1, shadow=False, nsteps=every * ppo)
+    theta = 2 * np.pi * np.arange(hist.shape[1]) / (every * ppo)
+    return theta[::every], hist[0, ::every]
