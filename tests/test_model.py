@@ -143,12 +143,16 @@ def test_flags_tumbling_and_slack():
     p = tm.Params(0.5, 0.05, 0.01)
     r = tm.simulate(p, 10, model="note", y0=(0.2, 0.2, 0, 0))
     assert r.tumbled and not r.regular
+    assert 0 < r.tumbled_at < 2 * np.pi * 10
+    assert abs(np.interp(r.tumbled_at, r.theta, r.alpha2)) > np.pi / 2
     ok = tm.simulate(p, 10, model="tidal", y0=(0.2, 0.2, 0, 0))
     assert ok.regular and np.all(ok.tension2 > 0)
     # rigid libration of 1.2 rad: the dumbbell tension 2 a' + 6 cos^2 a - 3 cos^2 A turns
     # negative near cos a = 0.5 on the backward swing (docs/model.md Sec. 4)
     big = tm.simulate(tm.Params(0.5, 0.05, 0.0), 1, model="tidal", y0=(1.2, 1.2, 0, 0))
-    assert big.slack and not big.tumbled
+    assert big.slack and not big.tumbled and big.tumbled_at is None
+    i = np.searchsorted(big.theta, big.slack_at)
+    assert min(big.tension1[i], big.tension2[i]) <= 0 < min(big.tension1[0], big.tension2[0])
 
 
 def test_integration_failure_is_a_clear_error():

@@ -65,6 +65,18 @@ class SimResult:
         """True when the tether stayed taut and no segment tumbled."""
         return not (self.slack or self.tumbled)
 
+    @property
+    def slack_at(self) -> float | None:
+        """First output true anomaly [rad] with a tension <= 0, or None."""
+        bad = np.flatnonzero((self.tension1 <= 0) | (self.tension2 <= 0))
+        return float(self.theta[bad[0]]) if bad.size else None
+
+    @property
+    def tumbled_at(self) -> float | None:
+        """First output true anomaly [rad] with |alpha1| or |alpha2| > pi/2, or None."""
+        bad = np.flatnonzero(np.maximum(np.abs(self.alpha1), np.abs(self.alpha2)) > np.pi / 2)
+        return float(self.theta[bad[0]]) if bad.size else None
+
 
 def _forces(drag, p, theta, y):
     if drag is None:
