@@ -268,7 +268,7 @@ def run_batch(params_list, orbits: int, *, model: str = "note", drags=None, y0=(
     y0 : sequence of 4 floats or array (n, 4)
         Initial states at perigee.
     history_every : int
-        Store the state every this many steps (0: perigees only).
+        Store the state every this many steps (0: perigees only); needs ``nsteps``.
     shadow : bool
         Integrate a shadow trajectory per case for the chaos flag.
     nsteps : int, optional
@@ -280,6 +280,8 @@ def run_batch(params_list, orbits: int, *, model: str = "note", drags=None, y0=(
     """
     check_model(model)
     n = len(params_list)
+    if n == 0:
+        raise ValueError("a batch needs at least one case")
     if model == "exact" and any(p.lam is None for p in params_list):
         raise ValueError("the 'exact' model needs lam = L1/p in (0, 1/(1+eps_L)); got None")
     P = np.array([[p.eps_m, p.eps_L, p.e, p.lam or 0.0] for p in params_list], dtype=float)
@@ -287,17 +289,18 @@ def run_batch(params_list, orbits: int, *, model: str = "note", drags=None, y0=(
     D, h0, dh, lnf = _drag_arrays(list(drags) if drags is not None else [None] * n, n)
     if nsteps is not None:
         ns = np.full(n, int(nsteps))
+    elif history_every:
+        raise ValueError("history_every needs nsteps: one step grid for the whole batch")
     else:
         ns = np.array([steps_per_orbit(p, model) for p in params_list])
     orbits = int(orbits)
     st = np.empty((n, orbits + 1, 4))
     amax, tumbled, growth = np.empty((n, 2)), np.empty(n, dtype=bool), np.empty(n)
-    hist = None
     for group in np.unique(ns):
         idx = np.flatnonzero(ns == group)
         out = _run(_MODEL_ID[model], P[idx], Y0[idx], orbits, int(group), int(history_every),
                    _A, _B, _C, D[idx], h0, dh, lnf, bool(shadow))
         st[idx], amax[idx], tumbled[idx], growth[idx] = out[0], out[2], out[3], out[4]
-        hist = out[1] if hist is None else hist  # histories: only for a single step count
+        hist = out[1]  # a history is asked for with one step count (one group) only
     chaotic = growth > CHAOS_GROWTH
     return BatchResult(st, amax, tumbled, chaotic, growth, ns), hist

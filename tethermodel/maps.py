@@ -2,29 +2,28 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
-from .engine import BatchResult, run_batch
+from .engine import BatchResult, run_batch, steps_per_orbit
 from .params import Params, check_range
 
 MAP_PARAMETERS = ("eps_m", "eps_L", "e")
 
 
-def _drag_for(drag, p: Params):
-    """Drag for case p: a Mission is rebuilt with p's values (perigee altitude kept)."""
-    if drag is None or not hasattr(drag, "drag"):
-        return drag
-    from dataclasses import replace
-
-    return replace(drag, eps_m=p.eps_m, eps_L=p.eps_L, e=p.e).drag()
-
-
-def _lam_for(drag, p: Params) -> Params:
+def _case(drag, p: Params):
+    """(Params, Drag or None) of one case; a Mission is rebuilt with p's values (perigee
+    altitude kept, as in the Note), which also sets lam; a Drag is used as it is."""
     if drag is not None and hasattr(drag, "drag"):
-        from dataclasses import replace
+        m = replace(drag, eps_m=p.eps_m, eps_L=p.eps_L, e=p.e)
+        return m.params(), m.drag()
+    return p, drag
 
-        return replace(drag, eps_m=p.eps_m, eps_L=p.eps_L, e=p.e).params()
-    return p
+
+def _batch(drag, params_list):
+    cases = [_case(drag, p) for p in params_list]
+    return [c[0] for c in cases], [c[1] for c in cases]
 
 
 def _orbits(orbits) -> int:
@@ -49,7 +48,7 @@ def bifurcation(params: Params, e_values, orbits: int, *, model: str = "note", d
     model : str
     drag : Mission or Drag, optional
         A Mission is rebuilt for each e with its perigee altitude kept (as in the Note), which
-        also sets lam; a Drag is used as it is for every e.
+        also sets lam (and so overrides params.lam); a Drag is used as it is for every e.
     y0 : sequence of 4 floats
         Initial state at perigee.
     flag_chaos : bool
@@ -60,8 +59,7 @@ def bifurcation(params: Params, e_values, orbits: int, *, model: str = "note", d
     BatchResult
         ``states`` of shape (len(e_values), orbits + 1, 4), with per-case flags.
     """
-    cases = [_lam_for(drag, params.replace(e=float(e))) for e in np.atleast_1d(e_values)]
-    drags = [_drag_for(drag, p) for p in cases]
+    cases, drags = _batch(drag, [params.replace(e=float(e)) for e in np.atleast_1d(e_values)])
     return run_batch(cases, _orbits(orbits), model=model, drags=drags, y0=y0,
                      shadow=flag_chaos)[0]
 
@@ -95,8 +93,7 @@ def parameter_map(params: Params, x: tuple[str, np.ndarray], y: tuple[str, np.nd
     if xn == yn:
         raise ValueError("the two map parameters must differ")
     xv, yv = np.atleast_1d(np.asarray(xv, float)), np.atleast_1d(np.asarray(yv, float))
-    cases = [_lam_for(drag, params.replace(**{xn: a, yn: b})) for b in yv for a in xv]
-    drags = [_drag_for(drag, p) for p in cases]
+    cases, drags = _batch(drag, [params.replace(**{xn: a, yn: b}) for b in yv for a in xv])
     res, _ = run_batch(cases, _orbits(orbits), model=model, drags=drags, y0=y0,
                        shadow=flag_chaos)
     shape = (yv.size, xv.size)
@@ -117,11 +114,9 @@ def history(params: Params, orbits: int, *, points_per_orbit: int = 200, model: 
         States at theta.
     """
     ppo = int(check_range("points_per_orbit", points_per_orbit, 1, 1e4, lo_open=False))
-    p = _lam_for(drag, params)
-    from .engine import steps_per_orbit
-
+    p, d = _case(drag, params)
     every = max(1, int(np.ceil(steps_per_orbit(p, model) / ppo)))
-    res, hist = run_batch([p], _orbits(orbits), model=model, drags=[_drag_for(drag, p)],
-                          y0=y0, history_every=1, shadow=False, nsteps=every * ppo)
+    _, hist = run_batch([p], _orbits(orbits), model=model, drags=[d], y0=y0, history_every=1,
+                        shadow=False, nsteps=every * ppo)
     theta = 2 * np.pi * np.arange(hist.shape[1]) / (every * ppo)
     return theta[::every], hist[0, ::every]
