@@ -196,6 +196,15 @@ def test_bad_atmosphere_inputs():
         NRLMSIS(f107=10)
 
 
+def test_is_bounded_agrees_with_reference_simulation():
+    from tethermodel.steady import is_bounded
+
+    for h in (110e3, 150e3):
+        m = Mission(eps_L=0.05).with_probe_altitude(h)
+        r = tm.simulate(m.params(), 2, model="note", drag=m.drag(), points_per_orbit=100)
+        assert is_bounded(m, 2, "note") == r.regular
+
+
 def test_feasibility_bisection_brackets_the_tumble():
     """The returned altitude is bounded, 2 km lower is not (resolution tol)."""
     m = Mission(eps_L=0.05)

@@ -9,10 +9,10 @@ from typing import NamedTuple
 import numpy as np
 from scipy.optimize import root
 
-from .eom import NONLINEAR_MODELS, accelerations
+from .eom import NONLINEAR_MODELS, accelerations, tensions
+from .maps import history
 from .mission import LOWEST_PROBE_ALTITUDE, Mission
 from .params import check_range
-from .simulate import IntegrationError, simulate
 
 
 class Pitch(NamedTuple):
@@ -96,18 +96,24 @@ def steady_pitch(mission: Mission, model: str = "tidal") -> Pitch:
     return Pitch(float(sol.x[0]), float(sol.x[1]))
 
 
-def is_bounded(mission: Mission, orbits: float = 20, model: str = "tidal") -> bool:
+def is_bounded(mission: Mission, orbits: int = 20, model: str = "tidal") -> bool:
     """True when, from zero initial conditions with drag, no segment tumbles and the tether
-    stays taut over ``orbits`` orbits."""
-    try:
-        r = simulate(mission.params(), orbits, model=model, drag=mission.drag(),
-                     points_per_orbit=100)
-    except IntegrationError:
+    stays taut over ``orbits`` orbits.
+
+    Integrated by the fast engine (:func:`tethermodel.maps.history`, 100 points per orbit);
+    the tensions at those points come from :func:`tethermodel.eom.tensions`.
+    """
+    p, d = mission.params(), mission.drag()
+    theta, y = history(p, orbits, points_per_orbit=100, model=model, drag=d)
+    y = y.T
+    if not np.all(np.isfinite(y)) or np.max(np.abs(y[:2])) > np.pi / 2:
         return False
-    return r.regular
+    q1, q2, f1, f2 = d.forces(p, theta, y)
+    t1, t2 = tensions(model, p, theta, y, accelerations(model, p, theta, y, q1, q2), (f1, f2))
+    return bool(np.all(t1 > 0) and np.all(t2 > 0))
 
 
-def lowest_probe_altitude(mission: Mission, orbits: float = 20, *, model: str = "tidal",
+def lowest_probe_altitude(mission: Mission, orbits: int = 20, *, model: str = "tidal",
                           top: float = 200e3, tol: float = 250.0) -> float:
     """Lowest perigee altitude of the lower probe with bounded motion [m], by bisection.
 
