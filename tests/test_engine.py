@@ -98,3 +98,13 @@ def test_history_matches_simulate():
     assert th.shape == r.theta.shape
     np.testing.assert_allclose(th, r.theta, atol=1e-12)
     assert np.max(np.abs(y[:, :2].T - [r.alpha1, r.alpha2])) < 1e-7
+
+
+def test_engine_input_errors():
+    p = tm.Params(0.5, 0.05)
+    with pytest.raises(ValueError, match="y0 must be 4 finite"):
+        bifurcation(p, [0.01], 2, y0=(0, 0, np.nan, 0))
+    with pytest.raises(ValueError, match="orbits must be an integer"):
+        bifurcation(p, [0.01], 2.5)
+    with pytest.raises(ValueError, match="e must be in"):
+        bifurcation(p, [1.2], 2)

@@ -21,7 +21,7 @@ from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from .eom import check_model
 from .linear import stiffness
-from .params import Params
+from .params import Params, check_y0
 
 _MODEL_ID = {"note": 0, "tidal": 1, "exact": 2, "note-linear": 3}
 _A = np.ascontiguousarray(_dop.A[:12, :12])
@@ -285,7 +285,8 @@ def run_batch(params_list, orbits: int, *, model: str = "note", drags=None, y0=(
     if model == "exact" and any(p.lam is None for p in params_list):
         raise ValueError("the 'exact' model needs lam = L1/p in (0, 1/(1+eps_L)); got None")
     P = np.array([[p.eps_m, p.eps_L, p.e, p.lam or 0.0] for p in params_list], dtype=float)
-    Y0 = np.broadcast_to(np.asarray(y0, dtype=float), (n, 4)).copy()
+    y0 = np.asarray(y0, dtype=float)
+    Y0 = np.array([check_y0(v) for v in np.broadcast_to(y0, (n, 4))])
     D, h0, dh, lnf = _drag_arrays(list(drags) if drags is not None else [None] * n, n)
     if nsteps is not None:
         ns = np.full(n, int(nsteps))

@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 
 from .engine import BatchResult, run_batch, steps_per_orbit
-from .params import Params, check_range
+from .params import Params, check_orbits, check_range
 
 MAP_PARAMETERS = ("eps_m", "eps_L", "e")
 
@@ -24,13 +24,6 @@ def _case(drag, p: Params):
 def _batch(drag, params_list):
     cases = [_case(drag, p) for p in params_list]
     return [c[0] for c in cases], [c[1] for c in cases]
-
-
-def _orbits(orbits) -> int:
-    n = int(check_range("orbits", orbits, 1, 1e5, lo_open=False))
-    if n != orbits:
-        raise ValueError(f"orbits must be an integer in [1, 100000], got {orbits!r}")
-    return n
 
 
 def bifurcation(params: Params, e_values, orbits: int, *, model: str = "note", drag=None,
@@ -60,7 +53,7 @@ def bifurcation(params: Params, e_values, orbits: int, *, model: str = "note", d
         ``states`` of shape (len(e_values), orbits + 1, 4), with per-case flags.
     """
     cases, drags = _batch(drag, [params.replace(e=float(e)) for e in np.atleast_1d(e_values)])
-    return run_batch(cases, _orbits(orbits), model=model, drags=drags, y0=y0,
+    return run_batch(cases, check_orbits(orbits), model=model, drags=drags, y0=y0,
                      shadow=flag_chaos)[0]
 
 
@@ -94,7 +87,7 @@ def parameter_map(params: Params, x: tuple[str, np.ndarray], y: tuple[str, np.nd
         raise ValueError("the two map parameters must differ")
     xv, yv = np.atleast_1d(np.asarray(xv, float)), np.atleast_1d(np.asarray(yv, float))
     cases, drags = _batch(drag, [params.replace(**{xn: a, yn: b}) for b in yv for a in xv])
-    res, _ = run_batch(cases, _orbits(orbits), model=model, drags=drags, y0=y0,
+    res, _ = run_batch(cases, check_orbits(orbits), model=model, drags=drags, y0=y0,
                        shadow=flag_chaos)
     shape = (yv.size, xv.size)
     return {"amax1": res.amax[:, 0].reshape(shape), "amax2": res.amax[:, 1].reshape(shape),
@@ -116,7 +109,7 @@ def history(params: Params, orbits: int, *, points_per_orbit: int = 200, model: 
     ppo = int(check_range("points_per_orbit", points_per_orbit, 1, 1e4, lo_open=False))
     p, d = _case(drag, params)
     every = max(1, int(np.ceil(steps_per_orbit(p, model) / ppo)))
-    _, hist = run_batch([p], _orbits(orbits), model=model, drags=[d], y0=y0, history_every=1,
+    _, hist = run_batch([p], check_orbits(orbits), model=model, drags=[d], y0=y0, history_every=1,
                         shadow=False, nsteps=every * ppo)
     theta = 2 * np.pi * np.arange(hist.shape[1]) / (every * ppo)
     return theta[::every], hist[0, ::every]

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 
 def check_range(name: str, value: float, lo: float | None, hi: float | None, *,
                 lo_open: bool = True, hi_open: bool = True) -> float:
@@ -36,6 +38,23 @@ def check_range(name: str, value: float, lo: float | None, hi: float | None, *,
     if not ok:
         raise ValueError(f"{name} must be in {rng}, got {value!r}")
     return v
+
+
+def check_orbits(orbits) -> int:
+    """Return ``orbits`` as int if it is a whole number in [1, 100000], else raise ValueError."""
+    n = int(check_range("orbits", orbits, 1, 1e5, lo_open=False, hi_open=False))
+    if n != orbits:
+        raise ValueError(f"orbits must be an integer in [1, 100000], got {orbits!r}")
+    return n
+
+
+def check_y0(y0):
+    """Return the initial state as a float array (4,), or raise ValueError."""
+    y = np.asarray(y0, dtype=float)
+    if y.shape != (4,) or not np.all(np.isfinite(y)):
+        raise ValueError("y0 must be 4 finite numbers [alpha1, alpha2, alpha1', alpha2'], "
+                         f"got {y0!r}")
+    return y
 
 
 @dataclass(frozen=True)

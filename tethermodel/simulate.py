@@ -9,7 +9,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .eom import accelerations, check_model, dumbbell_acceleration, tensions
-from .params import Params, check_range
+from .params import Params, check_orbits, check_range, check_y0
 
 RTOL = 1e-10
 ATOL = 1e-12
@@ -94,14 +94,6 @@ def _solve(fun, y0, theta_end, t_eval, rtol, atol):
     return sol.y
 
 
-def _check_y0(y0) -> np.ndarray:
-    y = np.asarray(y0, dtype=float)
-    if y.shape != (4,) or not np.all(np.isfinite(y)):
-        raise ValueError("y0 must be 4 finite numbers [alpha1, alpha2, alpha1', alpha2'], "
-                         f"got {y0!r}")
-    return y
-
-
 def rhs(model: str, p: Params, drag=None):
     """Return f(theta, y) -> y' for the chosen model (first-order form)."""
     check_model(model)
@@ -147,7 +139,7 @@ def simulate(params: Params, orbits: float, *, model: str = "note",
     check_model(model)
     orbits = check_range("orbits", orbits, 0.0, 1e5)
     ppo = int(check_range("points_per_orbit", points_per_orbit, 1, 1e6, lo_open=False))
-    y0 = _check_y0(y0)
+    y0 = check_y0(y0)
     end = 2 * np.pi * orbits
     n = max(int(np.ceil(orbits * ppo)), 1) + 1
     th = np.linspace(0.0, end, n)
@@ -181,10 +173,8 @@ def strobe(params: Params, orbits: int, *, model: str = "note", y0=(0.0, 0.0, 0.
         [alpha1, alpha2, alpha1', alpha2'] at each perigee [rad, rad, -, -].
     """
     check_model(model)
-    n = int(check_range("orbits", orbits, 1, 1e5, lo_open=False))
-    if n != orbits:
-        raise ValueError(f"orbits must be an integer in [1, 100000], got {orbits!r}")
-    y0 = _check_y0(y0)
+    n = check_orbits(orbits)
+    y0 = check_y0(y0)
     th = 2 * np.pi * np.arange(n + 1)
     return _solve(rhs(model, params, drag), y0, th[-1], th, rtol, atol).T
 
