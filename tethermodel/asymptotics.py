@@ -104,7 +104,8 @@ def approximation(name: str, params: Params, theta) -> tuple[np.ndarray, np.ndar
 
 
 def approximation_error(name: str, params: Params, orbits: float = 10.0, *,
-                        model: str = "note-linear", points_per_orbit: int = 200) -> dict:
+                        model: str = "note-linear", points_per_orbit: int = 200,
+                        reference: tuple | None = None) -> dict:
     """Error of an approximation against numerics from zero initial conditions.
 
     Parameters
@@ -118,6 +119,9 @@ def approximation_error(name: str, params: Params, orbits: float = 10.0, *,
     model : str
         Model whose numerics are the reference (default: Eq. (5), which the
         approximations solve).
+    reference : (theta, alpha1, alpha2), optional
+        Numerics already computed (e.g. by :func:`tethermodel.history`); then ``orbits``,
+        ``model`` and ``points_per_orbit`` are not used.
 
     Returns
     -------
@@ -125,10 +129,13 @@ def approximation_error(name: str, params: Params, orbits: float = 10.0, *,
         ``abs1``, ``abs2``: max |approx - numerics| [rad]; ``rel1``, ``rel2``: the same
         divided by max |numerics| [-].
     """
-    ref = simulate(params, orbits, model=model, points_per_orbit=points_per_orbit)
-    a1, a2 = approximation(name, params, ref.theta)
+    if reference is None:
+        r = simulate(params, orbits, model=model, points_per_orbit=points_per_orbit)
+        reference = (r.theta, r.alpha1, r.alpha2)
+    theta, n1, n2 = reference
+    a1, a2 = approximation(name, params, theta)
     out = {}
-    for j, (a, n) in enumerate(((a1, ref.alpha1), (a2, ref.alpha2)), start=1):
+    for j, (a, n) in enumerate(((a1, n1), (a2, n2)), start=1):
         err = float(np.max(np.abs(a - n)))
         out[f"abs{j}"] = err
         out[f"rel{j}"] = err / float(np.max(np.abs(n)))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,9 +32,9 @@ class Atmosphere:
         return 2 * dh / (np.log(self.density(h - dh)) - np.log(self.density(h + dh)))
 
     def table(self) -> tuple[np.ndarray, np.ndarray]:
-        """(h [m], ln rho [ln(kg/m^3)]) on the uniform grid used by :mod:`tethermodel.drag`."""
-        h = np.arange(TABLE_BOTTOM, TABLE_TOP + TABLE_STEP / 2, TABLE_STEP)
-        return h, np.log(self.density(h))
+        """(h [m], ln rho [ln(kg/m^3)]) on the uniform grid used by :mod:`tethermodel.drag`
+        (computed once per atmosphere; the arrays are read-only)."""
+        return _table(self)
 
     def fitted(self, h: float) -> Exponential:
         """The exponential atmosphere through this one's density and scale height at h [m]."""
@@ -134,6 +135,15 @@ class NRLMSIS(Atmosphere):
                                np.clip(h, 0.0, 1000e3).ravel() / 1e3, f107s=[self.f107],
                                f107as=[self.f107a], aps=[[self.ap] * 7], version=2.1)
         return np.asarray(out, dtype=float)[..., 0].reshape(h.shape)
+
+
+@functools.lru_cache(maxsize=64)
+def _table(atm: Atmosphere) -> tuple[np.ndarray, np.ndarray]:
+    h = np.arange(TABLE_BOTTOM, TABLE_TOP + TABLE_STEP / 2, TABLE_STEP)
+    lnrho = np.log(atm.density(h))
+    h.flags.writeable = False
+    lnrho.flags.writeable = False
+    return h, lnrho
 
 
 ATMOSPHERES = {"exponential": Exponential, "ussa1976": USSA1976, "nrlmsis": NRLMSIS}

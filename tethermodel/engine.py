@@ -58,7 +58,7 @@ def _density(h, h0, dh, lnf):
 
 
 @numba.njit(cache=True)
-def _rhs(model, eps, eL, e, lam, st, ct, a1, a2, d1, d2, dragp, h0, dh, lnf):
+def _rhs(model, eps, eL, e, lam, st, ct, a1, a2, d1, d2, dragp, lnf):
     """(alpha1'', alpha2'') for one state; see the module docstring."""
     k = 1 + e * ct
     es = 2 * e * st
@@ -67,6 +67,7 @@ def _rhs(model, eps, eL, e, lam, st, ct, a1, a2, d1, d2, dragp, h0, dh, lnf):
     q2 = 0.0
     if dragp[0] != 0.0 or dragp[1] != 0.0:  # drag.md Sec. 4
         bt, bp, a23, dlam, re = dragp[0], dragp[1], dragp[2], dragp[3], dragp[4]
+        h0, dh = dragp[5], dragp[6]
         hh1 = 1 / (dlam * k) - re - c1
         hh2 = hh1 - eL * c2
         f1, sl1 = _density(hh1, h0, dh, lnf)
@@ -109,7 +110,7 @@ def _rhs(model, eps, eL, e, lam, st, ct, a1, a2, d1, d2, dragp, h0, dh, lnf):
 
 
 @numba.njit(cache=True)
-def _step(model, eps, eL, e, lam, y, h, sc, cc, j, A, B, dragp, h0, dh, lnf, K):
+def _step(model, eps, eL, e, lam, y, h, sc, cc, j, A, B, dragp, lnf, K):
     """One RK8 step from y (in place); sc, cc: sin/cos theta at the stage nodes of step j."""
     for s in range(12):
         a1, a2, d1, d2 = y[0], y[1], y[2], y[3]
@@ -120,7 +121,7 @@ def _step(model, eps, eL, e, lam, y, h, sc, cc, j, A, B, dragp, h0, dh, lnf, K):
             d1 += w * K[m, 2]
             d2 += w * K[m, 3]
         dd1, dd2 = _rhs(model, eps, eL, e, lam, sc[j, s], cc[j, s], a1, a2, d1, d2,
-                        dragp, h0, dh, lnf)
+                        dragp, lnf)
         K[s, 0], K[s, 1], K[s, 2], K[s, 3] = d1, d2, dd1, dd2
     for s in range(12):
         for i in range(4):
@@ -128,7 +129,7 @@ def _step(model, eps, eL, e, lam, y, h, sc, cc, j, A, B, dragp, h0, dh, lnf, K):
 
 
 @numba.njit(cache=True, parallel=True)
-def _run(model, P, Y0, orbits, nsteps, every, A, B, C, D, h0, dh, lnf, shadow):
+def _run(model, P, Y0, orbits, nsteps, every, A, B, C, D, lnf, shadow):
     """Integrate every case of the batch; returns perigee states, history, maxima, flags."""
     n = P.shape[0]
     h = 2 * math.pi / nsteps
@@ -155,9 +156,9 @@ def _run(model, P, Y0, orbits, nsteps, every, A, B, C, D, h0, dh, lnf, shadow):
         ih = 1
         for o in range(orbits):
             for j in range(nsteps):
-                _step(model, eps, eL, e, lam, y, h, sc, cc, j, A, B, D[c], h0, dh, lnf, K)
+                _step(model, eps, eL, e, lam, y, h, sc, cc, j, A, B, D[c], lnf, K)
                 if shadow:
-                    _step(model, eps, eL, e, lam, z, h, sc, cc, j, A, B, D[c], h0, dh, lnf, K)
+                    _step(model, eps, eL, e, lam, z, h, sc, cc, j, A, B, D[c], lnf, K)
                 a1, a2 = abs(y[0]), abs(y[1])
                 if a1 > amax[c, 0]:
                     amax[c, 0] = a1
@@ -241,16 +242,17 @@ class BatchResult:
 
 
 def _drag_arrays(drags, n):
+    """Per-case drag coefficients (n, 7) and the density table the cases share."""
     if all(d is None for d in drags):
-        return np.zeros((n, 5)), 0.0, 1.0, np.zeros(2)
-    tables = {(d.h0, d.dh, d.lnf.tobytes()) for d in drags if d is not None}
+        return np.zeros((n, 7)), np.zeros(2)
+    tables = {d.lnf.tobytes() for d in drags if d is not None}
     if len(tables) != 1:
         raise ValueError("all drag cases of one batch must share one density table "
-                         "(same atmosphere, L1 and probe perigee altitude)")
+                         "(same atmosphere and lower-probe perigee altitude)")
     ref = next(d for d in drags if d is not None)
-    D = np.array([[0, 0, 0, 0, 0] if d is None else [d.bt, d.bp, d.a23, d.lam, d.re]
+    D = np.array([[0] * 7 if d is None else [d.bt, d.bp, d.a23, d.lam, d.re, d.h0, d.dh]
                   for d in drags], dtype=float)
-    return D, ref.h0, ref.dh, np.ascontiguousarray(ref.lnf, dtype=float)
+    return D, np.ascontiguousarray(ref.lnf, dtype=float)
 
 
 def run_batch(params_list, orbits: int, *, model: str = "note", drags=None, y0=(0, 0, 0, 0),
@@ -287,7 +289,7 @@ def run_batch(params_list, orbits: int, *, model: str = "note", drags=None, y0=(
     P = np.array([[p.eps_m, p.eps_L, p.e, p.lam or 0.0] for p in params_list], dtype=float)
     y0 = np.asarray(y0, dtype=float)
     Y0 = np.array([check_y0(v) for v in np.broadcast_to(y0, (n, 4))])
-    D, h0, dh, lnf = _drag_arrays(list(drags) if drags is not None else [None] * n, n)
+    D, lnf = _drag_arrays(list(drags) if drags is not None else [None] * n, n)
     if nsteps is not None:
         ns = np.full(n, int(nsteps))
     elif history_every:
@@ -300,7 +302,7 @@ def run_batch(params_list, orbits: int, *, model: str = "note", drags=None, y0=(
     for group in np.unique(ns):
         idx = np.flatnonzero(ns == group)
         out = _run(_MODEL_ID[model], P[idx], Y0[idx], orbits, int(group), int(history_every),
-                   _A, _B, _C, D[idx], h0, dh, lnf, bool(shadow))
+                   _A, _B, _C, D[idx], lnf, bool(shadow))
         st[idx], amax[idx], tumbled[idx], growth[idx] = out[0], out[2], out[3], out[4]
         hist = out[1]  # a history is asked for with one step count (one group) only
     chaotic = growth > CHAOS_GROWTH

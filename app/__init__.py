@@ -1,0 +1,1 @@
+"""The tethermodel dashboard (Panel). State lives in :mod:`app.state` (no Panel import)."""

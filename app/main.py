@@ -1,0 +1,54 @@
+"""The dashboard page: controls in the sidebar, views in tabs, state synced to the URL."""
+
+from __future__ import annotations
+
+import holoviews as hv
+import panel as pn
+
+from .state import QUERY, DashboardState
+from .views import BifurcationView, DragView, HistoryView, MapView, ModesView
+
+ALWAYS = ("eps_m", "eps_L", "e", "H")
+REST = ("models", "drag", "atmosphere", "probe_altitude", "orbits", "overlays", "alpha1_0",
+        "alpha2_0", "strobe_orbits")
+
+
+def controls(state: DashboardState) -> tuple[pn.viewable.Viewable, pn.viewable.Viewable]:
+    """The always-visible sliders and the card with the other controls; numeric controls
+    update the state on release only (value_throttled)."""
+    throttled = {n: {"type": pn.widgets.FloatSlider, "throttled": True}
+                 for n in ("eps_m", "eps_L", "e", "H", "probe_altitude", "alpha1_0", "alpha2_0")}
+    throttled.update({n: {"type": pn.widgets.IntSlider, "throttled": True}
+                      for n in ("orbits", "strobe_orbits")})
+    throttled["models"] = pn.widgets.CheckButtonGroup
+    throttled["overlays"] = pn.widgets.CheckBoxGroup
+    main = pn.Param(state.param, parameters=list(ALWAYS), widgets=throttled, show_name=False,
+                    sizing_mode="stretch_width")
+    rest = pn.Param(state.param, parameters=list(REST), widgets=throttled, show_name=False,
+                    sizing_mode="stretch_width")
+    return main, pn.Card(rest, title="More controls", collapsed=False)
+
+
+def create_app() -> pn.template.FastListTemplate:
+    """Build one session's page (one DashboardState per session)."""
+    hv.extension("bokeh")
+    state = DashboardState()
+    errors = []
+    if pn.state.location is not None:
+        errors = state.apply_query(dict(pn.state.location.query_params))
+        pn.state.location.sync(state, QUERY, on_error=lambda refused: None)
+    alert = pn.pane.Alert("\n\n".join(["**Ignored URL values:**", *errors]),
+                          alert_type="danger", visible=bool(errors))
+    history, bif = HistoryView(state=state), BifurcationView(state=state)
+    downloads = pn.Row(
+        pn.widgets.FileDownload(callback=history.csv, filename="time_histories.csv",
+                                label="Time histories (CSV)", button_type="primary"),
+        pn.widgets.FileDownload(callback=bif.csv, filename="perigee_samples.csv",
+                                label="Perigee samples (CSV)", button_type="primary"))
+    tabs = pn.Tabs(("Time histories", history), ("Eigenmodes", ModesView(state=state)),
+                   ("Bifurcation (Fig. 1)", bif), ("Parameter map (Fig. 2)", MapView(state=state)),
+                   ("Drag", DragView(state=state)), dynamic=True, sizing_mode="stretch_width")
+    main, rest = controls(state)
+    return pn.template.FastListTemplate(
+        title="Dual-probe tether dynamics: the Note and consistent physics",
+        sidebar=[alert, main, rest], main=[downloads, tabs], sidebar_width=360)

@@ -1,0 +1,46 @@
+"""``tether-dashboard``: serve the dashboard with Panel."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import panel as pn
+
+import tethermodel as tm
+
+from .main import create_app
+
+
+def warm() -> None:
+    """Compile (or load from the disk cache) the engine's kernels before serving."""
+    p = tm.Params(0.5, 0.05, 0.01)
+    tm.history(p, 1)
+    tm.bifurcation(p, [0.0, 0.01], 2)
+    m = tm.Mission()
+    tm.history(m.params(), 1, drag=m)
+
+
+def parse(argv: list[str] | None = None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog="tether-dashboard",
+                                 description="Serve the tethered-probe dynamics dashboard.")
+    ap.add_argument("--port", type=int, default=5006, help="TCP port (default 5006)")
+    ap.add_argument("--address", default="0.0.0.0",
+                    help="address to listen on (default 0.0.0.0, all interfaces)")
+    args = ap.parse_args(argv)
+    if not 0 <= args.port <= 65535:
+        ap.error(f"--port must be in [0, 65535], got {args.port}")
+    return args
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse options, warm the kernels and serve ``/`` (with ``/liveness``) until stopped."""
+    args = parse(argv)
+    warm()
+    print(f"tether-dashboard: serving on http://{args.address}:{args.port}/", flush=True)
+    pn.serve({"/": create_app}, port=args.port, address=args.address, show=False,
+             liveness=True, websocket_origin="*", title="tethermodel", verbose=False)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
