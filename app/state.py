@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import json
 
 import param
@@ -68,8 +69,9 @@ class DashboardState(param.Parameterized):
     def apply_query(self, query: dict) -> list[str]:
         """Set controls from URL query strings; return one message per refused value.
 
-        Values are JSON or plain strings (as panel's ``Location`` writes them); each is
-        validated on its own and a refused one leaves its default.
+        Values may be parsed already (panel's ``Location.query_params``) or strings in JSON,
+        Python literal (what ``Location`` writes) or plain form; each is validated on its
+        own and a refused one leaves its default.
         """
         errors = []
         for pname, qname in QUERY.items():
@@ -77,18 +79,26 @@ class DashboardState(param.Parameterized):
                 continue
             raw = query[qname]
             p = self.param[pname]
-            value = raw
-            if isinstance(raw, str):  # the URL holds JSON (what panel's Location writes)
-                try:
-                    value = json.loads(raw)
-                except ValueError:
-                    pass
+            value = _parse(raw)
+            if isinstance(p, param.ListSelector) and isinstance(value, str):
+                value = [v for v in value.split(",") if v]  # hand-written "note,tidal"
             try:
                 setattr(self, pname, value)
             except Exception:
                 errors.append(f"{qname} must be {_valid(p)}, got {raw!r}; using the default "
                               f"{getattr(self, pname)!r}")
         return errors
+
+
+def _parse(raw):
+    if not isinstance(raw, str):
+        return raw
+    for parse in (json.loads, ast.literal_eval):
+        try:
+            return parse(raw)
+        except (ValueError, SyntaxError):
+            pass
+    return raw
 
 
 def _valid(p: param.Parameter) -> str:

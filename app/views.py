@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 
 import holoviews as hv
+import holoviews.plotting.bokeh  # noqa: F401 - registers the bokeh renderer
 import numpy as np
 import panel as pn
 import param

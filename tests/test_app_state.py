@@ -1,0 +1,85 @@
+"""Dashboard state and views without a browser (issue 5)."""
+
+import csv
+import io
+
+import panel as pn
+import pytest
+from panel.io.location import Location
+
+from app.state import QUERY, DashboardState
+from app.views import BifurcationView, DragView, HistoryView, MapView, ModesView, _guard
+
+NON_DEFAULT = {"eps_m": 0.3, "eps_L": 0.05, "e": 0.01, "H": 12.5, "models": ["exact", "note"],
+               "drag": False, "atmosphere": "ussa1976", "probe_altitude": 140.0, "orbits": 7,
+               "overlays": ["eq12", "eq5"], "alpha1_0": 2.5, "alpha2_0": -1.0,
+               "strobe_orbits": 40}
+
+
+def test_every_control_has_a_query_name_and_a_non_default_test_value():
+    names = {n for n in DashboardState.param if n != "name"}
+    assert names == set(QUERY) == set(NON_DEFAULT)
+    s = DashboardState()
+    assert all(getattr(s, n) != v for n, v in NON_DEFAULT.items())
+
+
+def test_controls_change_model_parameters():
+    s = DashboardState()
+    s.eps_m, s.eps_L, s.e, s.probe_altitude, s.H = 0.3, 0.05, 0.01, 140.0, 12.0
+    p = s.params()
+    assert (p.eps_m, p.eps_L, p.e) == (0.3, 0.05, 0.01)
+    m = s.mission()
+    assert m.perigee_altitude == pytest.approx(240e3) and m.probe_perigee_altitude == 140e3
+    assert m.atmosphere.H == 12e3
+    s.atmosphere = "ussa1976"
+    assert type(s.mission().atmosphere).__name__ == "USSA1976"
+
+
+def test_every_control_round_trips_through_the_url():
+    a = DashboardState()
+    loc = Location()
+    loc.sync(a, QUERY)
+    a.param.update(**NON_DEFAULT)
+    for name in QUERY.values():
+        assert f"{name}=" in loc.search
+    b = DashboardState()
+    assert b.apply_query(Location(search=loc.search).query_params) == []
+    assert {n: getattr(b, n) for n in NON_DEFAULT} == NON_DEFAULT
+
+
+def test_hand_written_query_values():
+    s = DashboardState()
+    assert s.apply_query({"models": "note,exact", "drag": "false", "overlays": '["eq13"]',
+                          "orbits": "20", "e": "0.02"}) == []
+    assert s.models == ["note", "exact"] and s.drag is False and s.overlays == ["eq13"]
+    assert s.orbits == 20 and s.e == 0.02
+
+
+@pytest.mark.parametrize("query, name", [
+    ({"eps_L": "-1"}, "eps_L"), ({"eps_m": "abc"}, "eps_m"), ({"e": "0.5"}, "e"),
+    ({"H": "nan"}, "H"), ({"models": "warp"}, "models"), ({"atmosphere": "mars"}, "atmosphere"),
+    ({"orbits": "2.5"}, "orbits"), ({"drag": "maybe"}, "drag"),
+])
+def test_bad_query_values_give_a_message_and_keep_the_default(query, name):
+    s = DashboardState()
+    default = getattr(s, name)
+    errors = s.apply_query({**query, "eps_m": query.get("eps_m", "0.4")})
+    assert len(errors) == 1 and errors[0].startswith(f"{name} must be")
+    assert getattr(s, name) == default
+    assert name == "eps_m" or s.eps_m == 0.4  # the good values still apply
+
+
+def test_views_render_and_downloads_parse():
+    s = DashboardState(orbits=2, strobe_orbits=10, overlays=["eq5", "corrected"])
+    for view in (HistoryView, ModesView, BifurcationView, MapView, DragView):
+        out = view(state=s).render()
+        assert not type(out).__name__ == "Alert", out.object
+    rows = list(csv.DictReader(io.StringIO(HistoryView(state=s).csv().read())))
+    assert {r["curve"] for r in rows} == {"note", "tidal", "eq5"}
+    rows = list(csv.DictReader(BifurcationView(state=s).csv()))
+    assert len(rows) == 2 * 60 * 11 and set(rows[0]) >= {"e", "alpha1", "alpha2", "drag"}
+
+
+def test_a_failing_view_shows_a_message_instead_of_raising():
+    out = _guard(lambda: 1 / 0)()
+    assert isinstance(out, pn.pane.Alert) and "Could not compute" in out.object

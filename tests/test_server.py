@@ -1,0 +1,125 @@
+"""The served dashboard: HTTP endpoints and a real browser (issue 5)."""
+
+import urllib.request
+
+import pytest
+
+from app.server import parse
+
+# Sum and count of every number in every Bokeh ColumnDataSource of the page: changes when
+# any plot's data changes.
+FINGERPRINT = """() => {
+  if (!window.Bokeh || !Bokeh.documents.length) return null;
+  let sum = 0, n = 0;
+  for (const doc of Bokeh.documents) for (const m of doc.all_models) {
+    if (m.type !== 'ColumnDataSource' || !m.data) continue;
+    for (const k of Object.keys(m.data)) {
+      const col = m.data[k];
+      if (!col || typeof col.length !== 'number') continue;
+      for (let i = 0; i < col.length; i++) {
+        const v = col[i];
+        if (typeof v === 'number' && isFinite(v)) { sum += v * (1 + (i % 7)); n += 1; }
+      }
+    }
+  }
+  return n ? `${n}:${sum.toPrecision(12)}` : null;
+}"""
+
+
+def test_root_and_liveness(server_url):
+    with urllib.request.urlopen(server_url + "/liveness", timeout=10) as r:
+        assert r.status == 200
+    with urllib.request.urlopen(server_url + "/", timeout=60) as r:
+        assert r.status == 200 and b"bokeh" in r.read().lower()
+
+
+def test_cli_options():
+    assert parse([]).port == 5006
+    assert parse(["--port", "8080", "--address", "127.0.0.1"]).address == "127.0.0.1"
+    with pytest.raises(SystemExit) as exc:
+        parse(["--port", "70000"])
+    assert exc.value.code == 2
+
+
+def _open(browser, url):
+    page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    page.goto(url)
+    page.wait_for_function(FINGERPRINT, timeout=60_000)
+    page.wait_for_timeout(500)
+    return page
+
+
+def _nudge_first_slider(page):
+    handle = page.locator("#sidebar .noUi-handle").first
+    handle.focus()
+    handle.press("ArrowRight")
+
+
+def _wait_change(page, before, timeout=30_000):
+    page.wait_for_function(f"(b) => {{ const f = ({FINGERPRINT})(); return f && f !== b; }}",
+                           arg=before, timeout=timeout)
+
+
+def test_slider_redraws_plots_and_updates_url(server_url, browser):
+    page = _open(browser, server_url + "/")
+    before = page.evaluate(FINGERPRINT)
+    _nudge_first_slider(page)
+    _wait_change(page, before)
+    page.wait_for_function("() => window.location.search.includes('eps_m=0.51')",
+                           timeout=10_000)
+    page.close()
+
+
+def test_bad_url_value_shows_message_and_serving_continues(server_url, browser):
+    page = _open(browser, server_url + "/?eps_L=-1&e=abc&eps_m=0.4")
+    # Panel renders into shadow DOM: locators pierce it, inner_text does not
+    page.get_by_text("eps_L must be a number in [0.005, 0.5]").wait_for(timeout=10_000)
+    page.get_by_text("e must be a number in [0.0, 0.1]").wait_for(timeout=10_000)
+    page.get_by_text("mass ratio eps_m: 0.40").wait_for(timeout=10_000)
+    page.close()
+    good = _open(browser, server_url + "/")
+    assert good.get_by_text("must be a number").count() == 0
+    good.close()
+
+
+def test_sessions_are_independent(server_url, browser):
+    a = _open(browser, server_url + "/")
+    b = _open(browser, server_url + "/")
+    fb = b.evaluate(FINGERPRINT)
+    fa = a.evaluate(FINGERPRINT)
+    _nudge_first_slider(a)
+    _wait_change(a, fa)
+    b.wait_for_timeout(1500)
+    assert b.evaluate(FINGERPRINT) == fb
+    assert "eps_m=0.51" not in b.evaluate("() => window.location.search")
+    a.close()
+    b.close()
+
+
+def test_dockerfile_runs_the_readme_serve_command():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    readme = (root / "README.md").read_text()
+    assert "\n    bash scripts/serve\n" in readme
+    cmd = [ln for ln in (root / "Dockerfile").read_text().splitlines() if ln.startswith("CMD")]
+    assert cmd == ['CMD ["bash", "scripts/serve"]']
+    assert "tether-dashboard" in (root / "scripts" / "serve").read_text()
+
+
+def test_ten_simultaneous_sessions(server_url, browser):
+    ctxs = [browser.new_context() for _ in range(10)]
+    pages = []
+    for c in ctxs:
+        p = c.new_page()
+        p.goto(server_url + f"/?eps_m={0.3 + 0.05 * len(pages):.2f}", wait_until="commit")
+        pages.append(p)
+    prints = set()
+    for p in pages:
+        p.wait_for_function(FINGERPRINT, timeout=90_000)
+        prints.add(p.evaluate(FINGERPRINT))
+    assert len(prints) == 10  # ten different mass ratios, ten different views
+    for c in ctxs:
+        c.close()
+    with urllib.request.urlopen(server_url + "/liveness", timeout=10) as r:
+        assert r.status == 200
