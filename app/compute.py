@@ -8,6 +8,7 @@ import numpy as np
 
 import tethermodel as tm
 from tethermodel.asymptotics import approximation, approximation_error
+from tethermodel.maps import bifurcation_drag_pair
 
 from .state import make_mission
 
@@ -69,12 +70,13 @@ def e_max(e: float) -> float:
 
 @functools.lru_cache(maxsize=64)
 def bifurcation(model: str, eps_m: float, eps_L: float, H: float, atmosphere: str,
-                probe_altitude: float, drag: bool, strobe_orbits: int, emax: float):
-    """(60 e values in [0, emax], perigee states, tumbled | chaotic flags), Note's Fig. 1."""
-    es = np.linspace(0.0, emax, 60)
+                probe_altitude: float, strobe_orbits: int, emax: float):
+    """{drag: (50 e values in [0, emax], perigee states, tumbled | chaotic flags)} for
+    drag False and True (the Note's Fig. 1), in one engine batch."""
+    es = np.linspace(0.0, emax, 50)
     m = make_mission(eps_m, eps_L, 0.0, H, atmosphere, probe_altitude)
-    b = tm.bifurcation(m.params(), es, strobe_orbits, model=model, drag=m if drag else None)
-    return es, b.states, ~b.regular
+    off, on = bifurcation_drag_pair(m.params(), es, strobe_orbits, m, model=model)
+    return {False: (es, off.states, ~off.regular), True: (es, on.states, ~on.regular)}
 
 
 @functools.lru_cache(maxsize=32)

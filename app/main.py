@@ -40,14 +40,23 @@ def create_app() -> pn.template.FastListTemplate:
     alert = pn.pane.Alert("\n\n".join(["**Ignored URL values:**", *errors]),
                           alert_type="danger", visible=bool(errors))
     history, bif = HistoryView(state=state), BifurcationView(state=state)
+    views = [history, ModesView(state=state, visible=False), bif,
+             MapView(state=state, visible=False), DragView(state=state, visible=False)]
+    bif.visible = False
     downloads = pn.Row(
         pn.widgets.FileDownload(callback=history.csv, filename="time_histories.csv",
                                 label="Time histories (CSV)", button_type="primary"),
         pn.widgets.FileDownload(callback=bif.csv, filename="perigee_samples.csv",
                                 label="Perigee samples (CSV)", button_type="primary"))
-    tabs = pn.Tabs(("Time histories", history), ("Eigenmodes", ModesView(state=state)),
-                   ("Bifurcation (Fig. 1)", bif), ("Parameter map (Fig. 2)", MapView(state=state)),
-                   ("Drag", DragView(state=state)), dynamic=True, sizing_mode="stretch_width")
+    names = ("Time histories", "Eigenmodes", "Bifurcation (Fig. 1)", "Parameter map (Fig. 2)",
+             "Drag")
+    tabs = pn.Tabs(*zip(names, views, strict=True), dynamic=True, sizing_mode="stretch_width")
+
+    def show(event) -> None:
+        for i, view in enumerate(views):
+            view.visible = i == event.new
+
+    tabs.param.watch(show, "active")
     main, rest = controls(state)
     return pn.template.FastListTemplate(
         title="Dual-probe tether dynamics: the Note and consistent physics",

@@ -3,6 +3,7 @@
 import csv
 import io
 
+import holoviews as hv
 import panel as pn
 import pytest
 from panel.io.location import Location
@@ -72,12 +73,16 @@ def test_bad_query_values_give_a_message_and_keep_the_default(query, name):
 def test_views_render_and_downloads_parse():
     s = DashboardState(orbits=2, strobe_orbits=10, overlays=["eq5", "corrected"])
     for view in (HistoryView, ModesView, BifurcationView, MapView, DragView):
-        out = view(state=s).render()
-        assert not type(out).__name__ == "Alert", out.object
+        out = view(state=s).build()
+        assert not isinstance(out, pn.pane.Alert)
+        for pane in out.select(pn.pane.HoloViews):
+            hv.render(pane.object[()])  # every plot draws for the current state
+        for pane in out.select(pn.pane.Markdown):
+            assert "Could not compute" not in str(pane.object)
     rows = list(csv.DictReader(io.StringIO(HistoryView(state=s).csv().read())))
     assert {r["curve"] for r in rows} == {"note", "tidal", "eq5"}
     rows = list(csv.DictReader(BifurcationView(state=s).csv()))
-    assert len(rows) == 2 * 60 * 11 and set(rows[0]) >= {"e", "alpha1", "alpha2", "drag"}
+    assert len(rows) == 2 * 50 * 11 and set(rows[0]) >= {"e", "alpha1", "alpha2", "drag"}
 
 
 def test_a_failing_view_shows_a_message_instead_of_raising():

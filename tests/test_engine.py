@@ -84,9 +84,11 @@ def test_parameter_map_matches_single_runs():
     assert m["amax1"].shape == (3, 2)
     r = tm.simulate(tm.Params(1.0, 0.1, 0.01), 20, points_per_orbit=400)
     true = np.max(np.abs(r.alpha2))
-    # amax is the max over step ends, at most STEP_PHASE rad of the fastest mode apart:
-    # it underestimates a sinusoid's peak by at most 1 - cos(STEP_PHASE / 2)
-    assert true * np.cos(STEP_PHASE / 2) - 1e-9 <= m["amax2"][1, 1] <= true + 1e-9
+    # amax samples a cubic Hermite interpolant at fifths of steps of <= STEP_PHASE rad of
+    # the fastest mode: sampling loses <= 1 - cos(STEP_PHASE / 10), interpolation of a
+    # sinusoid <= STEP_PHASE^4 / 384 of the peak; the reference itself samples 400/orbit
+    tol = 1 - np.cos(STEP_PHASE / 10) + STEP_PHASE**4 / 384
+    assert true * (1 - tol) <= m["amax2"][1, 1] <= true * (1 + tol)
     with pytest.raises(ValueError, match="map parameter"):
         parameter_map(p, ("mass", [1]), ("e", [0]), 2)
 

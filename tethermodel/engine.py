@@ -29,7 +29,7 @@ _B = np.ascontiguousarray(_dop.B)
 _C = np.ascontiguousarray(_dop.C[:12])
 SHADOW = 1e-9  # [rad], initial offset of the shadow trajectory
 CHAOS_GROWTH = 1e5  # growth of the shadow offset that flags a case as chaotic
-STEP_PHASE = 0.8  # [rad] of the fastest mode per step; tests hold perigee states to 1e-6
+STEP_PHASE = 1.0  # [rad] of the fastest mode per step; tests hold perigee states to 1e-6
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -156,14 +156,22 @@ def _run(model, P, Y0, orbits, nsteps, every, A, B, C, D, lnf, shadow):
         ih = 1
         for o in range(orbits):
             for j in range(nsteps):
+                p0, p1, q0, q1 = y[0], y[1], y[2], y[3]
                 _step(model, eps, eL, e, lam, y, h, sc, cc, j, A, B, D[c], lnf, K)
                 if shadow:
                     _step(model, eps, eL, e, lam, z, h, sc, cc, j, A, B, D[c], lnf, K)
-                a1, a2 = abs(y[0]), abs(y[1])
-                if a1 > amax[c, 0]:
-                    amax[c, 0] = a1
-                if a2 > amax[c, 1]:
-                    amax[c, 1] = a2
+                # peaks inside the step: cubic Hermite through the step's ends (docs/engine.md)
+                for u in (0.2, 0.4, 0.6, 0.8, 1.0):
+                    h00 = (2 * u - 3) * u * u + 1
+                    h10 = ((u - 2) * u + 1) * u * h
+                    h01 = (3 - 2 * u) * u * u
+                    h11 = (u - 1) * u * u * h
+                    a1 = abs(h00 * p0 + h10 * q0 + h01 * y[0] + h11 * y[2])
+                    a2 = abs(h00 * p1 + h10 * q1 + h01 * y[1] + h11 * y[3])
+                    if a1 > amax[c, 0]:
+                        amax[c, 0] = a1
+                    if a2 > amax[c, 1]:
+                        amax[c, 1] = a2
                 if every > 0 and (o * nsteps + j + 1) % every == 0:
                     hist[c, ih] = y
                     ih += 1
@@ -207,9 +215,9 @@ class BatchResult:
     states : ndarray, shape (n, orbits + 1, 4)
         [alpha1, alpha2, alpha1', alpha2'] at each perigee [rad, rad, -, -].
     amax : ndarray, shape (n, 2)
-        max |alpha1|, max |alpha2| over the step ends of the run [rad]; steps are at most
-        STEP_PHASE rad of the fastest mode apart, so a peak is underestimated by at most
-        1 - cos(STEP_PHASE/2) = 8% (far less for the slow mode).
+        max |alpha1|, max |alpha2| over the run [rad], from a cubic Hermite interpolant
+        sampled at fifths of each step (steps are at most STEP_PHASE = 1 rad of the fastest
+        mode): a peak is underestimated by at most 1 - cos(0.1) + 1/384 < 0.8%.
     tumbled : ndarray of bool, shape (n,)
         |alpha| > pi/2 somewhere (or the run diverged).
     chaotic : ndarray of bool, shape (n,)

@@ -57,6 +57,26 @@ def bifurcation(params: Params, e_values, orbits: int, *, model: str = "note", d
                      shadow=flag_chaos)[0]
 
 
+def bifurcation_drag_pair(params: Params, e_values, orbits: int, drag, *, model: str = "note",
+                          y0=(0.0, 0.0, 0.0, 0.0), flag_chaos: bool = True
+                          ) -> tuple[BatchResult, BatchResult]:
+    """The Note's Fig. 1 without and with drag, integrated as one batch.
+
+    Parameters and returns as :func:`bifurcation` (``drag`` required), for
+    (no drag, with drag). Without drag, lam is taken from the drag's Mission too.
+    """
+    es = np.atleast_1d(np.asarray(e_values, dtype=float))
+    cases, drags = _batch(drag, [params.replace(e=float(e)) for e in es])
+    # interleaved, so that the threads' static shares hold as many drag cases each
+    both = [c for pair in zip(cases, cases, strict=True) for c in pair]
+    res, _ = run_batch(both, check_orbits(orbits), model=model,
+                       drags=[d for dr in drags for d in (None, dr)], y0=y0, shadow=flag_chaos)
+    parts = [BatchResult(res.states[s], res.amax[s], res.tumbled[s], res.chaotic[s],
+                         res.growth[s], res.steps_per_orbit[s])
+             for s in (slice(0, None, 2), slice(1, None, 2))]
+    return parts[0], parts[1]
+
+
 def parameter_map(params: Params, x: tuple[str, np.ndarray], y: tuple[str, np.ndarray],
                   orbits: int, *, model: str = "note", drag=None, y0=(0.0, 0.0, 0.0, 0.0),
                   flag_chaos: bool = False) -> dict:

@@ -1,0 +1,65 @@
+"""Slider-release-to-redraw latency of the dashboard in a real browser (Debian chromium).
+
+Starts ``tether-dashboard`` on a free port, opens the page, and for each tab presses
+ArrowRight on a slider (a release: one value_throttled event) and times until the page's
+plot data (every Bokeh ColumnDataSource) has changed. Five presses per tab, one user.
+Run: .venv/bin/python bench/dashboard.py
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from tests.conftest import CHROMIUM, CHROMIUM_FLAGS, server_url  # noqa: E402
+from tests.test_server import FINGERPRINT  # noqa: E402
+
+CHANGED = f"(b) => {{ const f = ({FINGERPRINT})(); return f && f !== b; }}"
+
+
+def measure(page, tab: str, slider: int, presses: int = 5) -> list[float]:
+    page.locator(".bk-tab", has_text=tab).first.click()
+    page.wait_for_timeout(3000)
+    handle = page.locator("#sidebar .noUi-handle").nth(slider)
+    out = []
+    for _ in range(presses):
+        before = page.evaluate(FINGERPRINT)
+        handle.focus()
+        t0 = time.perf_counter()
+        handle.press("ArrowRight")
+        page.wait_for_function(CHANGED, arg=before, polling=10, timeout=30_000)
+        out.append(time.perf_counter() - t0)
+        page.wait_for_timeout(300)
+    return out
+
+
+def main() -> None:
+    from playwright.sync_api import sync_playwright
+
+    gen = server_url.__wrapped__()  # the test fixture, as a plain generator
+    url = next(gen)
+    try:
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_FLAGS)
+            page = browser.new_page(viewport={"width": 1400, "height": 1000})
+            page.goto(url + "/")
+            page.wait_for_function(FINGERPRINT, timeout=60_000)
+            # slider 0: mass ratio; slider 3: scale height (the drag plot's data need it)
+            for tab, slider, target in (("Time histories", 0, 0.5), ("Eigenmodes", 0, 0.5),
+                                        ("Bifurcation (Fig. 1)", 0, 1.0),
+                                        ("Parameter map (Fig. 2)", 0, 0.5), ("Drag", 3, 0.5)):
+                ts = measure(page, tab, slider)
+                print(f"{tab:24s} release -> redrawn: median {statistics.median(ts):.3f} s, "
+                      f"max {max(ts):.3f} s (target {target} s)")
+            browser.close()
+    finally:
+        gen.close()
+
+
+if __name__ == "__main__":
+    main()
