@@ -10,21 +10,13 @@ from __future__ import annotations
 import io
 
 import holoviews as hv
-import holoviews.plotting.bokeh  # noqa: F401 - registers the bokeh renderer
-import numpy as np
 import panel as pn
 import param
 
-from tethermodel.linear import resonance_eps_L
-
-from . import compute
+from . import compute, plots
+from .plots import LABELS
 from .state import DashboardState
 
-COLORS = {"note": "#d62728", "tidal": "#1f77b4", "exact": "#2ca02c", "eq5": "#9467bd",
-          "eq12": "#8c564b", "eq13": "#e377c2", "eq13-D12": "#7f7f7f", "corrected": "#ff7f0e",
-          "Note (8)": "#000000"}
-LABELS = {"eq5": "Eq. (5) numerics", "eq12": "Eq. (12)", "eq13": "Eq. (13) printed",
-          "eq13-D12": "Eq. (13) D12 fix", "corrected": "corrected O(e, eps_L)"}
 PHYS = ("eps_m", "eps_L", "e", "H", "atmosphere", "probe_altitude")
 
 
@@ -127,16 +119,10 @@ class HistoryView(View):
         return {name: compute.approx(name, s.eps_m, s.eps_L, s.e, s.orbits)
                 for name in s.overlays if name != "eq5"}
 
-    def angle(self, j: int, label: str):
+    def angle(self, j: int):
         curves = dict(self.curves())
         curves.update({n: v[:3] for n, v in self.approximations().items()})
-        items = []
-        for name, (t, a1, a2) in curves.items():
-            y = {1: a1, 2: a2, 3: a1 - a2}[j]
-            items.append(hv.Curve((t, y), "orbits", label, label=LABELS.get(name, name)).opts(
-                color=COLORS[name], line_dash="dashed" if name in LABELS else "solid"))
-        return hv.Overlay(items).opts(height=220, responsive=True, legend_position="right",
-                                      show_grid=True, framewise=True)
+        return plots.history(curves, j)
 
     def errors(self) -> str:
         rows = [f"| {LABELS[n]} | {100 * err['rel1']:.1f}% | {100 * err['rel2']:.1f}% |"
@@ -148,10 +134,8 @@ class HistoryView(View):
                 + "\n".join(rows))
 
     def build(self):
-        plots = [self.live(lambda j=j, lab=lab: self.angle(j, lab))
-                 for j, lab in ((1, "alpha1 [deg]"), (2, "alpha2 [deg]"),
-                                (3, "alpha1 - alpha2 [deg]"))]
-        return pn.Column(*plots, self.live_text(self.errors), sizing_mode="stretch_width")
+        panes = [self.live(lambda j=j: self.angle(j)) for j in (1, 2, 3)]
+        return pn.Column(*panes, self.live_text(self.errors), sizing_mode="stretch_width")
 
     def csv(self) -> io.StringIO:
         """The drawn numerical time histories as CSV."""
@@ -179,39 +163,15 @@ class ModesView(View):
                 + "\n".join(f"| {r[0]} | {r[1]:.4f} | {r[2]:.4f} | {r[3]:.3f} | {r[4]:.2f} |"
                             for r in self.rows()))
 
-    def chain(self, j: int):
-        items = []
-        for r in self.rows()[:3]:
-            a1, a2 = 1.0, r[3 + j]
-            scale = 0.3 / max(abs(a1), abs(a2))
-            a1, a2 = a1 * scale, a2 * scale
-            L2 = 0.25  # lower link drawn at 0.25 L1: not to scale
-            x = [0, -np.sin(a1), -np.sin(a1) - L2 * np.sin(a2)]
-            y = [0, -np.cos(a1), -np.cos(a1) - L2 * np.cos(a2)]
-            items.append(hv.Curve((x, y), "along-track [L1]", "radial [L1]", label=r[0])
-                         .opts(color=COLORS[r[0]]))
-            items.append(hv.Scatter((x, y)).opts(color=COLORS[r[0]], size=8))
-        return hv.Overlay(items).opts(title=f"mode {j + 1} (L2 not to scale)", height=300,
-                                      width=260, show_legend=j == 1, xlim=(-0.45, 0.45),
-                                      ylim=(-1.3, 0.05))
-
     def omegas(self):
         s = self.state
         grid, curves = compute.omega_curves(s.eps_m, s.params().lam)
-        items = []
-        for name, (w1, w2) in curves.items():
-            dash = "dashed" if name.startswith("Note") else "solid"
-            items += [hv.Curve((grid, w), "eps_L", "omega [n]", label=name)
-                      .opts(color=COLORS[name], line_dash=dash) for w in (w1, w2)]
-        now = [(s.eps_L, r[k]) for r in self.rows()[:3] for k in (1, 2)]
-        items.append(hv.Scatter(now, label="current").opts(color="black", size=8))
-        return hv.Overlay(items).opts(logx=True, logy=True, height=300, responsive=True,
-                                      show_grid=True, legend_position="right", framewise=True)
+        return plots.omegas(grid, curves, s.eps_L, self.rows())
 
     def build(self):
         return pn.Column(self.live_text(self.table),
-                         pn.Row(self.live(lambda: self.chain(0)),
-                                self.live(lambda: self.chain(1))),
+                         pn.Row(self.live(lambda: plots.mode_chain(self.rows(), 0)),
+                                self.live(lambda: plots.mode_chain(self.rows(), 1))),
                          self.live(self.omegas), sizing_mode="stretch_width")
 
 
@@ -228,30 +188,13 @@ class BifurcationView(View):
         return model, compute.bifurcation(model, s.eps_m, s.eps_L, s.H, s.atmosphere,
                                           s.probe_altitude, s.strobe_orbits, emax)
 
-    def angle(self, j: int, label: str):
-        s = self.state
+    def angle(self, j: int):
         model, data = self.computed()
-        items = []
-        for drag, (es, st, bad) in data.items():
-            ee = np.repeat(es, st.shape[1])
-            yy = st[:, :, j].ravel() * compute.DEG
-            b = np.repeat(bad, st.shape[1])
-            ok = ~b & np.isfinite(yy)
-            irr = b & np.isfinite(yy) & (np.abs(yy) < 90)
-            name = "with drag" if drag else "no drag"
-            items.append(hv.Scatter((ee[ok], yy[ok]), "e", label, label=name).opts(
-                color="#d62728" if drag else "#1f77b4", size=2))
-            items.append(hv.Scatter((ee[irr], yy[irr]), "e", label,
-                                    label=f"{name}: chaotic / tumbled").opts(
-                color="#aaaaaa" if drag else "#555555", marker="x", size=3))
-        items.append(hv.VLine(s.e).opts(color="black", line_dash="dotted"))
         title = f"{model} model, zero initial conditions" if j == 0 else ""
-        return hv.Overlay(items).opts(height=260, responsive=True, show_grid=True, title=title,
-                                      legend_position="right", framewise=True)
+        return plots.bifurcation(data, j, self.state.e, title)
 
     def build(self):
-        return pn.Column(self.live(lambda: self.angle(0, "alpha1 at perigee [deg]")),
-                         self.live(lambda: self.angle(1, "alpha2 at perigee [deg]")),
+        return pn.Column(self.live(lambda: self.angle(0)), self.live(lambda: self.angle(1)),
                          sizing_mode="stretch_width")
 
     def csv(self) -> io.StringIO:
@@ -279,23 +222,9 @@ class MapView(View):
         model = s.models[0] if s.models else "note"
         xs, ys, amax, tumbled = compute.parameter_map(model, s.e, s.H, s.atmosphere,
                                                       s.probe_altitude, s.drag)
-        items = [hv.QuadMesh((xs, ys, amax), ["eps_m", "eps_L"], "max |alpha2| [deg]").opts(
-            cmap="viridis", colorbar=True, tools=["hover"], framewise=True)]
-        if model == "note":
-            em = np.linspace(0.2, 1.0, 50)
-            items.append(hv.Curve((em, [resonance_eps_L(x) for x in em]), "eps_m", "eps_L",
-                                  label="resonance omega1 = 1 (exact, D14)")
-                         .opts(color="white", line_width=2))
-            items.append(hv.Curve((em, [resonance_eps_L(x, order="first") for x in em]),
-                                  "eps_m", "eps_L", label="resonance, Note's first order")
-                         .opts(color="white", line_dash="dashed"))
-        items.append(hv.Scatter([(s.eps_m, s.eps_L)], "eps_m", "eps_L", label="current").opts(
-            color="red", size=10, marker="x"))
         title = (f"{model} model, e = {s.e:g}, {'with' if s.drag else 'no'} drag, "
                  f"{int(tumbled.sum())} tumbled cells blank")
-        return hv.Overlay(items).opts(height=380, responsive=True, title=title,
-                                      ylim=(0.01, 0.3), xlim=(0.2, 1.0),
-                                      legend_position="bottom_right")
+        return plots.parameter_map(xs, ys, amax, model, title, (s.eps_m, s.eps_L))
 
     def build(self):
         return self.live(self.plot)
@@ -312,12 +241,7 @@ class DragView(View):
 
     def plot(self):
         h, rho, alts, _, _, _ = self.summary()
-        prof = hv.Curve((rho, h), "density [kg/m^3]", "altitude [km]", label="density")
-        marks = [hv.HLine(a / 1e3).opts(color=c, line_dash="dashed")
-                 for a, c in zip(alts, ("#1f77b4", "#d62728"), strict=True)]
-        return hv.Overlay([prof, *marks]).opts(
-            logx=True, height=320, responsive=True, show_grid=True, framewise=True,
-            title="probe 1 (blue) and probe 2 (red) at perigee")
+        return plots.density(h, rho, alts)
 
     def table(self) -> str:
         _, _, _, rows, ratios, H_local = self.summary()

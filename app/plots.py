@@ -1,0 +1,114 @@
+"""The plots, as HoloViews elements built from computed data: one module serves the
+dashboard (:mod:`app.views`) and the headless figures and report (:mod:`app.cli`)."""
+
+from __future__ import annotations
+
+import holoviews as hv
+import holoviews.plotting.bokeh  # noqa: F401 - registers the bokeh renderer
+import numpy as np
+
+from tethermodel.linear import resonance_eps_L
+
+from .compute import DEG
+
+COLORS = {"note": "#d62728", "tidal": "#1f77b4", "exact": "#2ca02c", "eq5": "#9467bd",
+          "eq12": "#8c564b", "eq13": "#e377c2", "eq13-D12": "#7f7f7f", "corrected": "#ff7f0e",
+          "Note (8)": "#000000"}
+LABELS = {"eq5": "Eq. (5) numerics", "eq12": "Eq. (12)", "eq13": "Eq. (13) printed",
+          "eq13-D12": "Eq. (13) D12 fix", "corrected": "corrected O(e, eps_L)"}
+ANGLES = {1: "alpha1 [deg]", 2: "alpha2 [deg]", 3: "alpha1 - alpha2 [deg]"}
+
+
+def history(curves: dict, j: int) -> hv.Overlay:
+    """alpha1 (j=1), alpha2 (2) or their difference (3) vs orbits for each named curve
+    (name -> (orbits, alpha1 [deg], alpha2 [deg]))."""
+    items = []
+    for name, (t, a1, a2) in curves.items():
+        y = {1: a1, 2: a2, 3: a1 - a2}[j]
+        items.append(hv.Curve((t, y), "orbits", ANGLES[j], label=LABELS.get(name, name)).opts(
+            color=COLORS[name], line_dash="dashed" if name in LABELS else "solid"))
+    return hv.Overlay(items).opts(height=220, responsive=True, legend_position="right",
+                                  show_grid=True, framewise=True)
+
+
+def mode_chain(rows, j: int) -> hv.Overlay:
+    """Mode j (0 slow, 1 fast) drawn as the chain orbiter - probe 1 - probe 2 per model;
+    rows as :func:`app.compute.modes_rows` (model, w1, w2, ratio1, ratio2)."""
+    items = []
+    for r in rows[:3]:
+        a1, a2 = 1.0, r[3 + j]
+        scale = 0.3 / max(abs(a1), abs(a2))
+        a1, a2 = a1 * scale, a2 * scale
+        L2 = 0.25  # lower link drawn at 0.25 L1: not to scale
+        x = [0, -np.sin(a1), -np.sin(a1) - L2 * np.sin(a2)]
+        y = [0, -np.cos(a1), -np.cos(a1) - L2 * np.cos(a2)]
+        items.append(hv.Curve((x, y), "along-track [L1]", "radial [L1]", label=r[0])
+                     .opts(color=COLORS[r[0]]))
+        items.append(hv.Scatter((x, y)).opts(color=COLORS[r[0]], size=8))
+    return hv.Overlay(items).opts(title=f"mode {j + 1} (L2 not to scale)", height=300, width=260,
+                                  show_legend=j == 1, xlim=(-0.45, 0.45), ylim=(-1.3, 0.05))
+
+
+def omegas(grid, curves: dict, eps_L: float, rows) -> hv.Overlay:
+    """omega1, omega2 vs eps_L per model with the current point."""
+    items = []
+    for name, (w1, w2) in curves.items():
+        dash = "dashed" if name.startswith("Note") else "solid"
+        items += [hv.Curve((grid, w), "eps_L", "omega [n]", label=name)
+                  .opts(color=COLORS[name], line_dash=dash) for w in (w1, w2)]
+    now = [(eps_L, r[k]) for r in rows[:3] for k in (1, 2)]
+    items.append(hv.Scatter(now, label="current").opts(color="black", size=8))
+    return hv.Overlay(items).opts(logx=True, logy=True, height=300, responsive=True,
+                                  show_grid=True, legend_position="right", framewise=True)
+
+
+def bifurcation(data: dict, j: int, e: float | None, title: str = "") -> hv.Overlay:
+    """Perigee samples of alpha_{j+1} vs e; data: {drag: (e values, states, irregular)}."""
+    label = f"alpha{j + 1} at perigee [deg]"
+    items = []
+    for drag, (es, st, bad) in data.items():
+        ee = np.repeat(es, st.shape[1])
+        yy = st[:, :, j].ravel() * DEG
+        b = np.repeat(bad, st.shape[1])
+        ok = ~b & np.isfinite(yy)
+        irr = b & np.isfinite(yy) & (np.abs(yy) < 90)
+        name = "with drag" if drag else "no drag"
+        items.append(hv.Scatter((ee[ok], yy[ok]), "e", label, label=name).opts(
+            color="#d62728" if drag else "#1f77b4", size=2))
+        items.append(hv.Scatter((ee[irr], yy[irr]), "e", label,
+                                label=f"{name}: chaotic / tumbled").opts(
+            color="#aaaaaa" if drag else "#555555", marker="x", size=3))
+    if e is not None:
+        items.append(hv.VLine(e).opts(color="black", line_dash="dotted"))
+    return hv.Overlay(items).opts(height=260, responsive=True, show_grid=True, title=title,
+                                  legend_position="right", framewise=True)
+
+
+def parameter_map(xs, ys, amax, model: str, title: str,
+                  current: tuple[float, float] | None = None) -> hv.Overlay:
+    """Max |alpha2| [deg] over (eps_m, eps_L), with the resonance curves of the Note's model."""
+    items = [hv.QuadMesh((xs, ys, amax), ["eps_m", "eps_L"], "max |alpha2| [deg]").opts(
+        cmap="viridis", colorbar=True, tools=["hover"], framewise=True)]
+    if model == "note":
+        em = np.linspace(0.2, 1.0, 50)
+        items.append(hv.Curve((em, [resonance_eps_L(x) for x in em]), "eps_m", "eps_L",
+                              label="resonance omega1 = 1 (exact, D14)")
+                     .opts(color="white", line_width=2))
+        items.append(hv.Curve((em, [resonance_eps_L(x, order="first") for x in em]),
+                              "eps_m", "eps_L", label="resonance, Note's first order")
+                     .opts(color="white", line_dash="dashed"))
+    if current is not None:
+        items.append(hv.Scatter([current], "eps_m", "eps_L", label="current").opts(
+            color="red", size=10, marker="x"))
+    return hv.Overlay(items).opts(height=380, responsive=True, title=title, ylim=(0.01, 0.3),
+                                  xlim=(0.2, 1.0), legend_position="bottom_right")
+
+
+def density(h, rho, alts) -> hv.Overlay:
+    """Density profile [kg/m^3] vs altitude [km] with the probes' perigee altitudes [m]."""
+    prof = hv.Curve((rho, h), "density [kg/m^3]", "altitude [km]", label="density")
+    marks = [hv.HLine(a / 1e3).opts(color=c, line_dash="dashed")
+             for a, c in zip(alts, ("#1f77b4", "#d62728"), strict=True)]
+    return hv.Overlay([prof, *marks]).opts(
+        logx=True, height=320, responsive=True, show_grid=True, framewise=True,
+        title="probe 1 (blue) and probe 2 (red) at perigee")
