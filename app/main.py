@@ -5,6 +5,7 @@ from __future__ import annotations
 import holoviews as hv
 import panel as pn
 
+from .report import report_bytes
 from .state import QUERY, DashboardState
 from .views import BifurcationView, DragView, HistoryView, MapView, ModesView
 
@@ -47,7 +48,10 @@ def create_app() -> pn.template.FastListTemplate:
         pn.widgets.FileDownload(callback=history.csv, filename="time_histories.csv",
                                 label="Time histories (CSV)", button_type="primary"),
         pn.widgets.FileDownload(callback=bif.csv, filename="perigee_samples.csv",
-                                label="Perigee samples (CSV)", button_type="primary"))
+                                label="Perigee samples (CSV)", button_type="primary"),
+        pn.widgets.FileDownload(callback=lambda: report_bytes(**state.report_values()),
+                                filename="tether_review_report.html",
+                                label="Review report (HTML)", button_type="success"))
     names = ("Time histories", "Eigenmodes", "Bifurcation (Fig. 1)", "Parameter map (Fig. 2)",
              "Drag")
     tabs = pn.Tabs(*zip(names, views, strict=True), dynamic=True, sizing_mode="stretch_width")

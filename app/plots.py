@@ -1,5 +1,6 @@
-"""The plots, as HoloViews elements built from computed data: one module serves the
-dashboard (:mod:`app.views`) and the headless figures and report (:mod:`app.cli`)."""
+"""The plots (HoloViews elements) and tables (Markdown) built from computed data: one module
+serves the dashboard (:mod:`app.views`) and the headless figures and report (:mod:`app.cli`,
+:mod:`app.report`)."""
 
 from __future__ import annotations
 
@@ -112,3 +113,25 @@ def density(h, rho, alts) -> hv.Overlay:
     return hv.Overlay([prof, *marks]).opts(
         logx=True, height=320, responsive=True, show_grid=True, framewise=True,
         title="probe 1 (blue) and probe 2 (red) at perigee")
+
+
+def modes_table(rows) -> str:
+    """Markdown table of :func:`app.compute.modes_rows`."""
+    return ("| model | omega1 [n] | omega2 [n] | alpha2/alpha1 mode 1 | mode 2 |\n"
+            "|---|---|---|---|---|\n"
+            + "\n".join(f"| {r[0]} | {r[1]:.4f} | {r[2]:.4f} | {r[3]:.3f} | {r[4]:.2f} |"
+                        for r in rows))
+
+
+def drag_table(summary) -> str:
+    """Markdown table of the steady pitch from :func:`app.compute.drag_summary`."""
+    _, _, _, rows, ratios, H_local = summary
+    return ("Steady pitch on a circular orbit at this perigee "
+            f"(local scale height {H_local / 1e3:.1f} km):\n\n"
+            "| model | small-angle alpha1 | alpha2 | nonlinear alpha1 | alpha2 |\n"
+            "|---|---|---|---|---|\n"
+            + "\n".join(f"| {r[0]} | {r[1]:.2f} deg | {r[2]:.2f} deg | {r[3]:.2f} deg | "
+                        f"{r[4]:.2f} deg |" for r in rows)
+            + "\n\nRatio alpha2/alpha1: Note's printed formula "
+            f"**{ratios['printed']:.3f}**, Note's model **{ratios['note']:.3f}**, "
+            f"consistent physics **{ratios['consistent']:.3f}**.")

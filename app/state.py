@@ -61,10 +61,11 @@ class DashboardState(param.Parameterized):
         """Dimensionless parameters (with lam) of the current controls."""
         return self.mission().params()
 
-    def key(self) -> tuple:
-        """All control values as plain, hashable values (cache keys)."""
-        return tuple((n, tuple(v) if isinstance(v, list) else v)
-                     for n, v in self.param.values().items() if n != "name")
+    def report_values(self) -> dict:
+        """The controls the review report takes (:func:`app.report.report`)."""
+        return {"eps_m": self.eps_m, "eps_L": self.eps_L, "e": self.e, "H": self.H,
+                "atmosphere": self.atmosphere, "probe_altitude": self.probe_altitude,
+                "strobe_orbits": self.strobe_orbits}
 
     def apply_query(self, query: dict) -> list[str]:
         """Set controls from URL query strings; return one message per refused value.

@@ -158,10 +158,7 @@ class ModesView(View):
         return compute.modes_rows(s.eps_m, s.eps_L, s.params().lam)
 
     def table(self) -> str:
-        return ("| model | omega1 [n] | omega2 [n] | alpha2/alpha1 mode 1 | mode 2 |\n"
-                "|---|---|---|---|---|\n"
-                + "\n".join(f"| {r[0]} | {r[1]:.4f} | {r[2]:.4f} | {r[3]:.3f} | {r[4]:.2f} |"
-                            for r in self.rows()))
+        return plots.modes_table(self.rows())
 
     def omegas(self):
         s = self.state
@@ -244,16 +241,7 @@ class DragView(View):
         return plots.density(h, rho, alts)
 
     def table(self) -> str:
-        _, _, _, rows, ratios, H_local = self.summary()
-        return ("Steady pitch on a circular orbit at this perigee "
-                f"(local scale height {H_local / 1e3:.1f} km):\n\n"
-                "| model | small-angle alpha1 | alpha2 | nonlinear alpha1 | alpha2 |\n"
-                "|---|---|---|---|---|\n"
-                + "\n".join(f"| {r[0]} | {r[1]:.2f} deg | {r[2]:.2f} deg | {r[3]:.2f} deg | "
-                            f"{r[4]:.2f} deg |" for r in rows)
-                + "\n\nRatio alpha2/alpha1: Note's printed formula "
-                f"**{ratios['printed']:.3f}**, Note's model **{ratios['note']:.3f}**, "
-                f"consistent physics **{ratios['consistent']:.3f}**.")
+        return plots.drag_table(self.summary())
 
     def build(self):
         return pn.Column(self.live(self.plot), self.live_text(self.table),

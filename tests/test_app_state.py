@@ -88,3 +88,13 @@ def test_views_render_and_downloads_parse():
 def test_a_failing_view_shows_a_message_instead_of_raising():
     out = _guard(lambda: 1 / 0)()
     assert isinstance(out, pn.pane.Alert) and "Could not compute" in out.object
+
+
+def test_report_button_values_fit_the_report():
+    import inspect
+
+    from app.report import report
+
+    params = inspect.signature(report).parameters
+    values = DashboardState().report_values()
+    assert set(values) == set(params)

@@ -1,0 +1,254 @@
+"""``tethermodel``: the model's results headless, for design reviews (CSV, JSON, figures)."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import csv
+import json
+import math
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+import tethermodel as tm
+
+DEG = 180 / math.pi
+
+
+class CliError(Exception):
+    """A user error: printed as one line, exit code 2."""
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message):  # one clear line, exit 2, no usage dump
+        raise CliError(message)
+
+
+@contextlib.contextmanager
+def progress(label: str):
+    """A progress indicator on stderr for work that takes longer than a second."""
+    done = threading.Event()
+
+    def run():
+        t0 = time.time()
+        if done.wait(1.0):
+            return
+        frames = "|/-\\"
+        i = 0
+        while not done.wait(0.2):
+            sys.stderr.write(f"\r{label} {frames[i % 4]} {time.time() - t0:5.1f} s")
+            sys.stderr.flush()
+            i += 1
+        sys.stderr.write(f"\r{label} done in {time.time() - t0:.1f} s\n")
+
+    th = threading.Thread(target=run, daemon=True)
+    th.start()
+    try:
+        yield
+    finally:
+        done.set()
+        th.join()
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("system (names and defaults as tethermodel.Params / Mission)")
+    g.add_argument("--eps-m", type=float, default=0.5, help="mass ratio m2/m1 (default 0.5)")
+    g.add_argument("--eps-L", type=float, default=0.02, help="length ratio L2/L1 (0.02)")
+    g.add_argument("-e", type=float, default=0.0, help="eccentricity (default 0)")
+    g.add_argument("-H", type=float, default=10.0,
+                   help="scale height of the exponential atmosphere [km] (10)")
+    g.add_argument("--model", default="note", choices=tm.MODELS, help="model (note)")
+    g.add_argument("--drag", action=argparse.BooleanOptionalAction, default=False,
+                   help="atmospheric drag (default off, as in the API)")
+    g.add_argument("--atmosphere", default="exponential",
+                   choices=("exponential", "ussa1976", "nrlmsis"))
+    g.add_argument("--probe-altitude", type=float, default=130.0,
+                   help="lower probe perigee altitude [km] (130); tether 100 km")
+    g.add_argument("--json", action="store_true", help="machine-readable output")
+
+
+def _mission(a) -> tm.Mission:
+    from .state import make_mission
+
+    return make_mission(a.eps_m, a.eps_L, a.e, a.H, a.atmosphere, a.probe_altitude)
+
+
+def _params(a) -> tm.Params:
+    return _mission(a).params()
+
+
+def _drag(a):
+    return _mission(a).drag() if a.drag else None
+
+
+def _emit(a, rows: list[dict], out=None) -> None:
+    """rows as JSON (--json) or CSV, to --out or stdout."""
+    stream = open(out, "w", newline="") if out else sys.stdout  # noqa: SIM115
+    try:
+        if a.json:
+            json.dump(rows, stream, indent=1, default=float)
+            stream.write("\n")
+        elif rows:
+            w = csv.DictWriter(stream, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+    finally:
+        if out:
+            stream.close()
+
+
+def cmd_modes(a) -> None:
+    p = _params(a)
+    rows = []
+    for model in ("note", "tidal", "exact", "note-linear"):
+        m = tm.modes(p, model)
+        rows.append({"model": model, "omega1": m.omega[0], "omega2": m.omega[1],
+                     "ratio1": m.ratio[0], "ratio2": m.ratio[1]})
+    m = tm.modes_approx(p)
+    rows.append({"model": "Note Eqs. (8)-(9)", "omega1": m.omega[0], "omega2": m.omega[1],
+                 "ratio1": m.ratio[0], "ratio2": m.ratio[1]})
+    _emit(a, rows)
+
+
+def cmd_simulate(a) -> None:
+    with progress("simulate"):
+        r = tm.simulate(_params(a), a.orbits, model=a.model, drag=_drag(a),
+                        points_per_orbit=a.points_per_orbit,
+                        y0=(a.alpha1_0 / DEG, a.alpha2_0 / DEG, 0.0, 0.0))
+    rows = [{"theta": t, "alpha1": x1, "alpha2": x2, "dalpha1": d1, "dalpha2": d2,
+             "tension1": t1, "tension2": t2}
+            for t, x1, x2, d1, d2, t1, t2 in zip(r.theta, r.alpha1, r.alpha2, r.dalpha1,
+                                                 r.dalpha2, r.tension1, r.tension2, strict=True)]
+    _emit(a, rows, a.out)
+    if r.slack or r.tumbled:
+        print(f"tethermodel: warning: slack tether at theta = {r.slack_at}, tumbled at theta = "
+              f"{r.tumbled_at}", file=sys.stderr)
+
+
+def cmd_strobe(a) -> None:
+    with progress("strobe"):
+        s = tm.strobe(_params(a), a.orbits, model=a.model, drag=_drag(a))
+    _emit(a, [{"k": k, "alpha1": y[0], "alpha2": y[1], "dalpha1": y[2], "dalpha2": y[3]}
+              for k, y in enumerate(s)], a.out)
+
+
+def cmd_bifurcation(a) -> None:
+    es = np.linspace(a.e_min, a.e_max, a.n_e)
+    m = _mission(a)
+    with progress("bifurcation"):
+        b = tm.bifurcation(m.params(), es, a.orbits, model=a.model, drag=m if a.drag else None)
+    rows = [{"e": e, "k": k, "alpha1": y[0], "alpha2": y[1], "dalpha1": y[2], "dalpha2": y[3],
+             "chaotic": bool(b.chaotic[i]), "tumbled": bool(b.tumbled[i])}
+            for i, e in enumerate(es) for k, y in enumerate(b.states[i])]
+    _emit(a, rows, a.out)
+
+
+def cmd_map(a) -> None:
+    xs, ys = np.linspace(0.2, 1.0, a.n), np.linspace(0.01, 0.3, a.n)
+    m = _mission(a)
+    with progress("map"):
+        r = tm.parameter_map(m.params(), ("eps_m", xs), ("eps_L", ys), a.orbits, model=a.model,
+                             drag=m if a.drag else None)
+    rows = [{"eps_m": x, "eps_L": y, "amax1": r["amax1"][j, i], "amax2": r["amax2"][j, i],
+             "tumbled": bool(r["tumbled"][j, i])}
+            for j, y in enumerate(ys) for i, x in enumerate(xs)]
+    _emit(a, rows, a.out)
+
+
+def cmd_steady(a) -> None:
+    m = _mission(a)
+    rows = []
+    for model in ("note", "tidal", "exact"):
+        eq, small = tm.steady_pitch(m, model), tm.steady_pitch_small(m, model)
+        rows.append({"model": model, "alpha1_deg": eq.alpha1 * DEG, "alpha2_deg": eq.alpha2 * DEG,
+                     "alpha1_small_deg": small.alpha1 * DEG,
+                     "alpha2_small_deg": small.alpha2 * DEG})
+    for f in ("printed", "note", "consistent"):
+        rows.append({"model": f"ratio formula: {f}", "alpha1_deg": math.nan,
+                     "alpha2_deg": math.nan, "alpha1_small_deg": math.nan,
+                     "alpha2_small_deg": tm.steady_ratio(m, f)})
+    _emit(a, rows)
+
+
+def _fig_kw(a) -> dict:
+    return {"eps_m": a.eps_m, "eps_L": a.eps_L, "e": a.e, "H": a.H, "atmosphere": a.atmosphere,
+            "probe_altitude": a.probe_altitude}
+
+
+def cmd_figure(a) -> None:
+    from .report import figure, save_figure
+
+    _mission(a)  # validates the inputs before any work
+    with progress(f"figure {a.name}"):
+        html, png = save_figure(figure(a.name, model=a.model, drag=a.drag, orbits=a.orbits,
+                                       **_fig_kw(a)), Path(a.out))
+    _emit(a, [{"html": str(html), "png": str(png)}])
+
+
+def cmd_report(a) -> None:
+    from .report import save_report
+
+    _mission(a)
+    with progress("report"):
+        path = save_report(Path(a.out), **_fig_kw(a))
+    _emit(a, [{"report": str(path)}])
+
+
+def parser() -> Parser:
+    ap = Parser(prog="tethermodel", description="Dual-probe tether dynamics, headless.")
+    sub = ap.add_subparsers(dest="cmd", required=True, parser_class=Parser)
+
+    def add(name, func, help_):
+        p = sub.add_parser(name, help=help_, description=help_)
+        _common(p)
+        p.set_defaults(func=func)
+        return p
+
+    add("modes", cmd_modes, "eigenfrequencies and mode shapes of every model at e = 0")
+    p = add("simulate", cmd_simulate, "time history (CSV): angles, rates, tensions")
+    p.add_argument("--orbits", type=float, default=10)
+    p.add_argument("--points-per-orbit", type=int, default=100)
+    p.add_argument("--alpha1-0", type=float, default=0.0, help="alpha1(0) [deg]")
+    p.add_argument("--alpha2-0", type=float, default=0.0, help="alpha2(0) [deg]")
+    p.add_argument("--out", help="CSV/JSON file (default stdout)")
+    p = add("strobe", cmd_strobe, "states at every perigee passage")
+    p.add_argument("--orbits", type=int, default=50)
+    p.add_argument("--out")
+    p = add("bifurcation", cmd_bifurcation, "perigee states vs e (the Note's Fig. 1)")
+    p.add_argument("--e-min", type=float, default=0.0)
+    p.add_argument("--e-max", type=float, default=0.02)
+    p.add_argument("--n-e", type=int, default=50)
+    p.add_argument("--orbits", type=int, default=60)
+    p.add_argument("--out")
+    p = add("map", cmd_map, "max |alpha| over (eps_m, eps_L) (the Note's Fig. 2)")
+    p.add_argument("--n", type=int, default=16, help="grid points per axis")
+    p.add_argument("--orbits", type=int, default=40)
+    p.add_argument("--out")
+    add("steady", cmd_steady, "steady drag pitch on a circular orbit, every formula")
+    p = add("figure", cmd_figure, "write a dashboard figure as HTML and PNG")
+    p.add_argument("name", choices=("fig1", "fig2", "modes", "history"))
+    p.add_argument("--out", required=True, help="file name; .html and .png are written")
+    p.add_argument("--orbits", type=int, default=10, help="orbits of the history figure")
+    p = add("report", cmd_report, "write the design-review report into a directory")
+    p.add_argument("--out", required=True, help="directory")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit code (2 for bad input)."""
+    try:
+        args = parser().parse_args(argv)
+        args.func(args)
+    except (CliError, ValueError, tm.IntegrationError) as exc:
+        print(f"tethermodel: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def entry() -> None:
+    """Console script entry point."""
+    sys.exit(main())

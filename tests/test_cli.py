@@ -1,0 +1,109 @@
+"""The tethermodel command line (issue 6)."""
+
+import csv
+import io
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tethermodel as tm
+from app.cli import main
+
+EXE = str(Path(sys.executable).parent / "tethermodel")
+
+
+def run(*args):
+    r = subprocess.run([EXE, *args], capture_output=True, text=True, timeout=600)
+    return r.returncode, r.stdout, r.stderr
+
+
+def test_modes_json_equals_api():
+    code, out, _ = run("modes", "--eps-m", "0.7", "--eps-L", "0.1", "--json")
+    assert code == 0
+    rows = {r["model"]: r for r in json.loads(out)}
+    p = tm.Mission(eps_m=0.7, eps_L=0.1).params()
+    for model in ("note", "tidal", "exact"):
+        m = tm.modes(p, model)
+        assert [rows[model]["omega1"], rows[model]["omega2"]] == list(m.omega)
+        assert [rows[model]["ratio1"], rows[model]["ratio2"]] == list(m.ratio)
+
+
+def test_simulate_csv_equals_api(tmp_path, capsys):
+    assert main(["simulate", "--orbits", "2", "-e", "0.01", "--model", "tidal"]) == 0
+    rows = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
+    p = tm.Mission(e=0.01).params()
+    r = tm.simulate(p, 2, model="tidal", points_per_orbit=100)
+    assert len(rows) == r.theta.size
+    np.testing.assert_array_equal([float(x["alpha2"]) for x in rows], r.alpha2)
+    assert {"tension1", "tension2", "dalpha1"} <= set(rows[0])
+
+
+def test_strobe_bifurcation_map_steady_parse(capsys):
+    assert main(["strobe", "--orbits", "3", "--json"]) == 0
+    assert len(json.loads(capsys.readouterr().out)) == 4
+    assert main(["bifurcation", "--n-e", "3", "--orbits", "4", "--drag"]) == 0
+    rows = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
+    assert len(rows) == 3 * 5
+    m = tm.Mission()
+    b = tm.bifurcation(m.params(), np.linspace(0, 0.02, 3), 4, drag=m)
+    assert float(rows[-1]["alpha2"]) == b.states[-1, -1, 1]
+    assert main(["map", "--n", "3", "--orbits", "5", "--json"]) == 0
+    assert len(json.loads(capsys.readouterr().out)) == 9
+    assert main(["steady", "--json"]) == 0
+    st = json.loads(capsys.readouterr().out)
+    assert st[1]["model"] == "tidal"
+    assert st[1]["alpha2_deg"] == pytest.approx(np.degrees(tm.steady_pitch(m, "tidal").alpha2))
+
+
+@pytest.mark.parametrize("args, words", [
+    (["modes", "--eps-L", "-1"], "eps_L must be"),
+    (["simulate", "-e", "1.5"], "e must be"),
+    (["strobe", "--orbits", "0"], "orbits must be"),
+    (["modes", "--model", "warp"], "invalid choice"),
+    (["nope"], "invalid choice"),
+    (["simulate", "--orbits", "x"], "invalid float"),
+    (["steady", "--probe-altitude", "50"], "perigee_altitude must be"),
+    (["figure", "fig9", "--out", "x"], "invalid choice"),
+])
+def test_bad_options_one_line_exit_2(args, words):
+    code, out, err = run(*args)
+    assert code == 2 and out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("tethermodel: error:") and words in lines[0]
+    assert "Traceback" not in err
+
+
+def test_progress_bar_on_long_work():
+    code, _, err = run("bifurcation", "--n-e", "60", "--orbits", "300", "--model", "tidal",
+                       "--drag", "--json")
+    assert code == 0 and "bifurcation" in err and "done in" in err
+
+
+def test_figure_files(tmp_path):
+    code, out, err = run("figure", "fig1", "--out", str(tmp_path / "f1"), "--json")
+    assert code == 0, err
+    files = json.loads(out)[0]
+    html = Path(files["html"]).read_text()
+    assert "Bokeh" in html and "alpha1 at perigee" in html
+    png = Path(files["png"]).read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    from PIL import Image
+
+    with Image.open(files["png"]) as im:
+        im.load()
+        assert im.size[0] > 500 and im.getextrema() != ((255, 255),) * len(im.getbands())
+
+
+def test_report_has_every_section(tmp_path):
+    code, out, err = run("report", "--out", str(tmp_path / "rep"))
+    assert code == 0, err
+    html = (tmp_path / "rep" / "report.html").read_text()
+    for section in ("Parameters", "Mission", "Eigen-analysis", "Fig. 1 (note model)",
+                    "Fig. 1 (tidal model)", "Fig. 2 (note model)", "Fig. 2 (tidal model)",
+                    "Steady drag pitch", "Feasibility", "Where the Note"):
+        assert section in html, section
+    assert "<script src=\"http" not in html  # self-contained: inline resources
