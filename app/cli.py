@@ -161,16 +161,14 @@ def cmd_map(a) -> None:
 
 def cmd_steady(a) -> None:
     m = _mission(a)
+    printed = tm.steady_ratio(m, "printed")
     rows = []
-    for model in ("note", "tidal", "exact"):
+    for model, formula in (("note", "note"), ("tidal", "consistent"), ("exact", "consistent")):
         eq, small = tm.steady_pitch(m, model), tm.steady_pitch_small(m, model)
         rows.append({"model": model, "alpha1_deg": eq.alpha1 * DEG, "alpha2_deg": eq.alpha2 * DEG,
                      "alpha1_small_deg": small.alpha1 * DEG,
-                     "alpha2_small_deg": small.alpha2 * DEG})
-    for f in ("printed", "note", "consistent"):
-        rows.append({"model": f"ratio formula: {f}", "alpha1_deg": math.nan,
-                     "alpha2_deg": math.nan, "alpha1_small_deg": math.nan,
-                     "alpha2_small_deg": tm.steady_ratio(m, f)})
+                     "alpha2_small_deg": small.alpha2 * DEG, "ratio": eq.alpha2 / eq.alpha1,
+                     "ratio_formula": tm.steady_ratio(m, formula), "ratio_printed": printed})
     _emit(a, rows)
 
 
@@ -187,6 +185,15 @@ def cmd_figure(a) -> None:
         html, png = save_figure(figure(a.name, model=a.model, drag=a.drag, orbits=a.orbits,
                                        **_fig_kw(a)), Path(a.out))
     _emit(a, [{"html": str(html), "png": str(png)}])
+
+
+def cmd_claims(a) -> None:
+    from .report import claims
+
+    with progress("claims"):
+        rows = claims(**_fig_kw(a))
+    keys = ("claim", "note_model", "consistent", "verdict")
+    _emit(a, rows if a.json else [{k: r.get(k) for k in keys} for r in rows])
 
 
 def cmd_report(a) -> None:
@@ -233,6 +240,7 @@ def parser() -> Parser:
     p.add_argument("name", choices=("fig1", "fig2", "modes", "history"))
     p.add_argument("--out", required=True, help="file name; .html and .png are written")
     p.add_argument("--orbits", type=int, default=10, help="orbits of the history figure")
+    add("claims", cmd_claims, "the Note's claims, each with the number that decides it")
     p = add("report", cmd_report, "write the design-review report into a directory")
     p.add_argument("--out", required=True, help="directory")
     return ap

@@ -98,6 +98,13 @@ def test_figure_files(tmp_path):
         assert im.size[0] > 500 and im.getextrema() != ((255, 255),) * len(im.getbands())
 
 
+def test_claims_match_api(capsys):
+    assert main(["claims", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert rows[0]["note_model"] == tm.modes(tm.Mission().params(), "note").ratio[0]
+    assert rows[2]["note_model"] == tm.resonance_eps_L(1.0)
+
+
 def test_report_has_every_section(tmp_path):
     code, out, err = run("report", "--out", str(tmp_path / "rep"))
     assert code == 0, err
