@@ -40,10 +40,9 @@ def create_app() -> pn.template.FastListTemplate:
         pn.state.location.sync(state, QUERY, on_error=lambda refused: None)
     alert = pn.pane.Alert("\n\n".join(["**Ignored URL values:**", *errors]),
                           alert_type="danger", visible=bool(errors))
-    history, bif = HistoryView(state=state), BifurcationView(state=state)
+    history, bif = HistoryView(state=state), BifurcationView(state=state, visible=False)
     views = [history, ModesView(state=state, visible=False), bif,
              MapView(state=state, visible=False), DragView(state=state, visible=False)]
-    bif.visible = False
     downloads = pn.Row(
         pn.widgets.FileDownload(callback=history.csv, filename="time_histories.csv",
                                 label="Time histories (CSV)", button_type="primary"),
