@@ -123,3 +123,21 @@ def test_ten_simultaneous_sessions(server_url, browser):
         c.close()
     with urllib.request.urlopen(server_url + "/liveness", timeout=10) as r:
         assert r.status == 200
+
+
+BUSY = """() => [...Bokeh.documents[0].all_models]
+  .filter(m => m.type === 'panel.models.markup.HTML' && (m.css_classes || []).includes('loader'))
+  .some(m => m.css_classes.includes('spin'))"""
+
+
+def test_busy_indicator_spins_while_the_bifurcation_recomputes(server_url, browser):
+    page = _open(browser, server_url + "/")
+    page.locator(".bk-tab", has_text="Bifurcation").first.click()
+    page.wait_for_timeout(3000)
+    before = page.evaluate(FINGERPRINT)
+    assert page.evaluate(BUSY) is False
+    _nudge_first_slider(page)
+    page.wait_for_function(BUSY, polling=20, timeout=10_000)  # the header's loading spinner
+    _wait_change(page, before)
+    page.wait_for_function(f"() => !({BUSY})()", timeout=30_000)
+    page.close()
