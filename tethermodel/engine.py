@@ -3,11 +3,14 @@
 Fixed-step 8th-order Runge-Kutta on the Dormand-Prince 8(5,3) coefficients (scipy's DOP853
 tables), with a whole number of steps per orbit so that steps land exactly on perigees and
 sin/cos of theta are tabulated once per orbit. The step count comes from the highest
-eigenfrequency of the batch (``steps_per_orbit``); accuracy is checked against scipy's
+eigenfrequency of each case (``steps_per_orbit``); accuracy is checked against scipy's
 adaptive DOP853 in the tests. Each case also carries a shadow trajectory started 1e-9 rad
-away, whose growth flags chaotic motion. The right-hand side restates
-:func:`tethermodel.eom.accelerations` and :meth:`tethermodel.drag.Drag.forces` in scalar
-form (docs/model.md Sec. 2, docs/drag.md Sec. 4); tests hold the two to agree.
+away, whose growth flags chaotic motion. Two kernels share one set of equations
+(``_accel``, ``_drag_q``, ``_exact_gravity``, restating :func:`tethermodel.eom.accelerations`
+and :meth:`tethermodel.drag.Drag.forces` in scalar form, docs/model.md Sec. 2, docs/drag.md
+Sec. 4; tests hold them to agree): a per-case kernel for drag, exact gravity and histories,
+and a batch kernel with the cases in the inner loops for the rest. sin/cos of the angles come
+from ``_sincos`` (no library calls), so that kernel vectorises.
 """
 
 from __future__ import annotations
@@ -57,29 +60,69 @@ def _density(h, h0, dh, lnf):
     return math.exp(lnf[i] + (x - i) * dh * slope), slope
 
 
+_PIO2_HI = 1.57079632673412561417  # pi/2 in two parts (Cody-Waite reduction)
+_PIO2_LO = 6.07710050650619224932e-11
+_TWO_OVER_PI = 0.63661977236758134308
+
+
+@numba.njit(cache=True, inline="always")
+def _sincos(x):
+    """sin and cos without library calls (vectorisable): reduction to |r| <= pi/4, then
+    Taylor polynomials to r^15 / r^16 (truncation < 5e-17; tests hold it to 1e-15)."""
+    k = math.floor(x * _TWO_OVER_PI + 0.5)
+    r = (x - k * _PIO2_HI) - k * _PIO2_LO
+    r2 = r * r
+    sr = r * (1 + r2 * (-1 / 6 + r2 * (1 / 120 + r2 * (-1 / 5040 + r2 * (
+        1 / 362880 + r2 * (-1 / 39916800 + r2 * (1 / 6227020800 + r2 * (
+            -1 / 1307674368000))))))))
+    cr = 1 + r2 * (-0.5 + r2 * (1 / 24 + r2 * (-1 / 720 + r2 * (1 / 40320 + r2 * (
+        -1 / 3628800 + r2 * (1 / 479001600 + r2 * (-1 / 87178291200 + r2 * (
+            1 / 20922789888000))))))))
+    q = int(k) & 3
+    s = sr if q == 0 else (cr if q == 1 else (-sr if q == 2 else -cr))
+    c = cr if q == 0 else (-sr if q == 1 else (-cr if q == 2 else sr))
+    return s, c
+
+
 @numba.njit(cache=True)
-def _rhs(model, eps, eL, e, lam, st, ct, a1, a2, d1, d2, dragp, lnf):
-    """(alpha1'', alpha2'') for one state; see the module docstring."""
+def _drag_q(eL, k, s1, c1, s2, c2, dragp, lnf):
+    """Generalised drag forces (q1, q2), drag.md Sec. 4."""
+    bt, bp, a23, dlam, re = dragp[0], dragp[1], dragp[2], dragp[3], dragp[4]
+    h0, dh = dragp[5], dragp[6]
+    hh1 = 1 / (dlam * k) - re - c1
+    hh2 = hh1 - eL * c2
+    f1, sl1 = _density(hh1, h0, dh, lnf)
+    f2, sl2 = _density(hh2, h0, dh, lnf)
+    if f1 == 0.0 and f2 == 0.0:
+        return 0.0, 0.0
+    cdd = c1 * c2 + s1 * s2
+    I1 = f1 * _phi2(-sl1 * c1)
+    J2 = f2 * eL * _phi1(-sl2 * eL * c2)
+    I2 = f2 * eL * eL * _phi2(-sl2 * eL * c2)
+    n1, n2 = c1 * abs(c1), c2 * abs(c2)
+    q1 = (bt * (n1 * I1 + n2 * cdd * J2) + bp * c1 * (f1 + a23 * f2)) / k
+    q2 = (bt * n2 * I2 + bp * a23 * f2 * eL * c2) / k
+    return q1, q2
+
+
+@numba.njit(cache=True)
+def _exact_gravity(eps, eL, lam, k, s1, c1, s2, c2):
+    """(G1, G2) of inverse-square gravity, model.md Sec. 2."""
+    sd = s1 * c2 - c1 * s2
+    cd = c1 * c2 + s1 * s2
+    l = lam * k
+    lg1 = -1.5 * math.log1p(-2 * l * c1 + l * l)
+    lg2 = -1.5 * math.log1p(-2 * l * (c1 + eL * c2) + l * l * (1 + eL * eL + 2 * eL * cd))
+    g1, g2, f2 = math.expm1(lg1) / l, math.expm1(lg2) / l, math.exp(lg2)
+    return g1 * s1 + eps * g2 * s1 - eps * eL * f2 * sd, eps * eL * (g2 * s2 + f2 * sd)
+
+
+@numba.njit(cache=True, inline="always")
+def _accel(model, eps, eL, e, st, ct, a1, a2, d1, d2, s1, c1, s2, c2, G1, G2, q1, q2):
+    """(alpha1'', alpha2'') from the sin/cos of the angles and the exact-gravity terms
+    (G1, G2 used for model 2 only); see the module docstring."""
     k = 1 + e * ct
     es = 2 * e * st
-    s1, c1, s2, c2 = math.sin(a1), math.cos(a1), math.sin(a2), math.cos(a2)
-    q1 = 0.0
-    q2 = 0.0
-    if dragp[0] != 0.0 or dragp[1] != 0.0:  # drag.md Sec. 4
-        bt, bp, a23, dlam, re = dragp[0], dragp[1], dragp[2], dragp[3], dragp[4]
-        h0, dh = dragp[5], dragp[6]
-        hh1 = 1 / (dlam * k) - re - c1
-        hh2 = hh1 - eL * c2
-        f1, sl1 = _density(hh1, h0, dh, lnf)
-        f2, sl2 = _density(hh2, h0, dh, lnf)
-        if f1 != 0.0 or f2 != 0.0:
-            cdd = c1 * c2 + s1 * s2
-            I1 = f1 * _phi2(-sl1 * c1)
-            J2 = f2 * eL * _phi1(-sl2 * eL * c2)
-            I2 = f2 * eL * eL * _phi2(-sl2 * eL * c2)
-            n1, n2 = c1 * abs(c1), c2 * abs(c2)
-            q1 = (bt * (n1 * I1 + n2 * cdd * J2) + bp * c1 * (f1 + a23 * f2)) / k
-            q2 = (bt * n2 * I2 + bp * a23 * f2 * eL * c2) / k
     if model == 3:  # Eq. (5) as printed
         ec = e * ct
         r1 = (es * d1 - (3 + eps * (4 + ec + eL)) * a1 + eps * (1 + eL) * k * a2 + es
@@ -89,24 +132,35 @@ def _rhs(model, eps, eL, e, lam, st, ct, a1, a2, d1, d2, dragp, lnf):
         return r1 / k, r2 / (eL * k)
     sd = s1 * c2 - c1 * s2
     cd = c1 * c2 + s1 * s2
-    G1 = 3 * (1 + eps) * s1 * c1  # Eq. (3)
-    G2 = 0.0
-    if model == 1:  # model.md Sec. 2, tidal
-        G1 += eps * eL * (2 * s1 * c2 + c1 * s2)
-        G2 = eps * eL * (2 * c1 * s2 + s1 * c2) + 3 * eps * eL * eL * s2 * c2
-    elif model == 2:  # model.md Sec. 2, exact
-        l = lam * k
-        lg1 = -1.5 * math.log1p(-2 * l * c1 + l * l)
-        lg2 = -1.5 * math.log1p(-2 * l * (c1 + eL * c2) + l * l * (1 + eL * eL + 2 * eL * cd))
-        g1, g2, f2 = math.expm1(lg1) / l, math.expm1(lg2) / l, math.exp(lg2)
-        G1 = g1 * s1 + eps * g2 * s1 - eps * eL * f2 * sd
-        G2 = eps * eL * (g2 * s2 + f2 * sd)
+    if model != 2:
+        G1 = 3 * (1 + eps) * s1 * c1  # Eq. (3)
+        G2 = 0.0
+        if model == 1:  # model.md Sec. 2, tidal
+            G1 += eps * eL * (2 * s1 * c2 + c1 * s2)
+            G2 = eps * eL * (2 * c1 * s2 + s1 * c2) + 3 * eps * eL * eL * s2 * c2
     R1 = -eps * eL * k * (d2 + 1) ** 2 * sd - G1 + q1
     R2 = k * (d1 + 1) ** 2 * sd - (G2 - q2) / (eps * eL)
     det = eL * (1 + eps * sd * sd)
     X1 = (eL * R1 - eps * eL * cd * R2) / det
     X2 = ((1 + eps) * R2 - cd * R1) / det
     return (X1 + es * (d1 + 1)) / k, (X2 + es * (d2 + 1)) / k
+
+
+@numba.njit(cache=True)
+def _rhs(model, eps, eL, e, lam, st, ct, a1, a2, d1, d2, dragp, lnf):
+    """(alpha1'', alpha2'') for one state, any model, with drag."""
+    s1, c1 = _sincos(a1)
+    s2, c2 = _sincos(a2)
+    k = 1 + e * ct
+    q1 = 0.0
+    q2 = 0.0
+    if dragp[0] != 0.0 or dragp[1] != 0.0:
+        q1, q2 = _drag_q(eL, k, s1, c1, s2, c2, dragp, lnf)
+    G1 = 0.0
+    G2 = 0.0
+    if model == 2:
+        G1, G2 = _exact_gravity(eps, eL, lam, k, s1, c1, s2, c2)
+    return _accel(model, eps, eL, e, st, ct, a1, a2, d1, d2, s1, c1, s2, c2, G1, G2, q1, q2)
 
 
 @numba.njit(cache=True)
@@ -190,6 +244,107 @@ def _run(model, P, Y0, orbits, nsteps, every, A, B, C, D, lnf, shadow):
     return strobe, hist, amax, tumbled, growth
 
 
+@numba.njit(cache=True)
+def _simd_chunk(model, P, Y, orbits, nsteps, sc, cc, A, B, strobe, amax):
+    """Cases in the inner loops (SIMD-friendly): no drag, no exact gravity. Y (4, n) is
+    advanced in place; strobe (n, orbits + 1, 4) and amax (n, 2) are filled."""
+    n = Y.shape[1]
+    h = 2 * math.pi / nsteps
+    K = np.empty((12, 4, n))
+    S = np.empty((4, n))
+    Yp = np.empty((4, n))
+    for o in range(orbits):
+        for j in range(nsteps):
+            for c in range(4):
+                for i in range(n):
+                    Yp[c, i] = Y[c, i]
+            for s in range(12):
+                for c in range(4):
+                    for i in range(n):
+                        S[c, i] = Y[c, i]
+                for m in range(s):
+                    w = h * A[s, m]
+                    for c in range(4):
+                        for i in range(n):
+                            S[c, i] += w * K[m, c, i]
+                st, ct = sc[j, s], cc[j, s]
+                for i in range(n):
+                    s1, c1 = _sincos(S[0, i])
+                    s2, c2 = _sincos(S[1, i])
+                    dd1, dd2 = _accel(model, P[i, 0], P[i, 1], P[i, 2], st, ct, S[0, i],
+                                      S[1, i], S[2, i], S[3, i], s1, c1, s2, c2, 0.0, 0.0,
+                                      0.0, 0.0)
+                    K[s, 0, i] = S[2, i]
+                    K[s, 1, i] = S[3, i]
+                    K[s, 2, i] = dd1
+                    K[s, 3, i] = dd2
+            for s in range(12):
+                w = h * B[s]
+                for c in range(4):
+                    for i in range(n):
+                        Y[c, i] += w * K[s, c, i]
+            for u in (0.2, 0.4, 0.6, 0.8, 1.0):  # peaks: cubic Hermite, docs/engine.md
+                h00 = (2 * u - 3) * u * u + 1
+                h10 = ((u - 2) * u + 1) * u * h
+                h01 = (3 - 2 * u) * u * u
+                h11 = (u - 1) * u * u * h
+                for c in range(2):
+                    for i in range(n):
+                        a = abs(h00 * Yp[c, i] + h10 * Yp[c + 2, i] + h01 * Y[c, i]
+                                + h11 * Y[c + 2, i])
+                        if a > amax[i, c]:
+                            amax[i, c] = a
+        for c in range(4):
+            for i in range(n):
+                strobe[i, o + 1, c] = Y[c, i]
+
+
+@numba.njit(cache=True, parallel=True)
+def _run_simd(model, P, Y0, orbits, nsteps, A, B, C, nchunks):
+    """Batch without drag on the SIMD kernel, split into nchunks parallel chunks."""
+    n = P.shape[0]
+    h = 2 * math.pi / nsteps
+    sc = np.empty((nsteps, 12))
+    cc = np.empty((nsteps, 12))
+    for j in range(nsteps):
+        for s in range(12):
+            sc[j, s] = math.sin((j + C[s]) * h)
+            cc[j, s] = math.cos((j + C[s]) * h)
+    strobe = np.empty((n, orbits + 1, 4))
+    amax = np.zeros((n, 2))
+    for i in range(n):
+        strobe[i, 0] = Y0[i]
+    size = (n + nchunks - 1) // nchunks
+    for q in numba.prange(nchunks):
+        lo = q * size
+        hi = min(n, lo + size)
+        if lo < hi:
+            Y = np.ascontiguousarray(Y0[lo:hi].T)
+            _simd_chunk(model, P[lo:hi], Y, orbits, nsteps, sc, cc, A, B, strobe[lo:hi],
+                        amax[lo:hi])
+    return strobe, amax
+
+
+def _batch_simd(model_id, P, Y0, orbits, nsteps, shadow):
+    """(strobe, amax, tumbled, growth) of a drag-free group on the SIMD kernel; the shadow
+    trajectories run as extra cases."""
+    n = P.shape[0]
+    if shadow:
+        Z0 = Y0.copy()
+        Z0[:, 0] += SHADOW
+        P, Y0 = np.vstack([P, P]), np.vstack([Y0, Z0])
+    st, amax = _run_simd(model_id, np.ascontiguousarray(P), np.ascontiguousarray(Y0), orbits,
+                         nsteps, _A, _B, _C, max(1, numba.get_num_threads()))
+    bad = ~np.all(np.isfinite(st[:n]), axis=(1, 2))
+    amax = amax[:n]
+    amax[bad] = np.nan
+    tumbled = bad | np.any(amax > np.pi / 2, axis=1)
+    growth = np.zeros(n)
+    if shadow:
+        growth = np.max(np.abs(st[n:, -1, :2] - st[:n, -1, :2]), axis=1) / SHADOW
+    return st[:n], amax, tumbled, growth
+
+
 def steps_per_orbit(p: Params, model: str) -> int:
     """Fixed RK8 steps per orbit for one case: STEP_PHASE rad of the fastest mode per step.
 
@@ -233,7 +388,7 @@ class BatchResult:
     tumbled: np.ndarray
     chaotic: np.ndarray
     growth: np.ndarray
-    steps_per_orbit: int
+    steps_per_orbit: np.ndarray
 
     @property
     def shape(self) -> tuple:
@@ -307,8 +462,13 @@ def run_batch(params_list, orbits: int, *, model: str = "note", drags=None, y0=(
     orbits = int(orbits)
     st = np.empty((n, orbits + 1, 4))
     amax, tumbled, growth = np.empty((n, 2)), np.empty(n, dtype=bool), np.empty(n)
+    hist = None
     for group in np.unique(ns):
         idx = np.flatnonzero(ns == group)
+        if model != "exact" and not history_every and not np.any(D[idx]):
+            out = _batch_simd(_MODEL_ID[model], P[idx], Y0[idx], orbits, int(group), shadow)
+            st[idx], amax[idx], tumbled[idx], growth[idx] = out
+            continue
         out = _run(_MODEL_ID[model], P[idx], Y0[idx], orbits, int(group), int(history_every),
                    _A, _B, _C, D[idx], lnf, bool(shadow))
         st[idx], amax[idx], tumbled[idx], growth[idx] = out[0], out[2], out[3], out[4]
