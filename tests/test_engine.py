@@ -110,3 +110,26 @@ def test_engine_input_errors():
         bifurcation(p, [0.01], 2.5)
     with pytest.raises(ValueError, match="e must be in"):
         bifurcation(p, [1.2], 2)
+
+
+def test_polynomial_sincos_matches_libm():
+    from tethermodel.engine import _sincos
+
+    for x in np.r_[np.linspace(-20, 20, 4001), [np.pi / 4, -np.pi / 4, np.pi / 2, 1e-300, 0.0]]:
+        s, c = _sincos(x)
+        assert abs(s - np.sin(x)) < 1e-15 * max(1, abs(x)) and abs(c - np.cos(x)) < 1e-15 * max(
+            1, abs(x))
+
+
+def test_both_kernels_agree():
+    """The batch (SIMD) kernel and the per-case kernel integrate the same equations: a drag
+    object whose coefficients are zero forces the per-case kernel."""
+    from dataclasses import replace
+
+    p = tm.Params(0.5, 0.05, 0.01)
+    simd, _ = run_batch([p], 30, model="tidal", nsteps=64)
+    zero = replace(Mission().drag(), bt=0.0, bp=1e-300)  # per-case kernel, no force
+    scalar, _ = run_batch([p], 30, model="tidal", drags=[zero], nsteps=64)
+    np.testing.assert_allclose(simd.states, scalar.states, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(simd.amax, scalar.amax, rtol=1e-12)
+    assert simd.growth[0] == pytest.approx(scalar.growth[0], rel=1e-3)
