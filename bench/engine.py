@@ -69,7 +69,8 @@ def main() -> None:
         err = max(err, abs(m["amax2"][i, j] - np.max(np.abs(s.alpha2))))
     ts = (time.perf_counter() - t0) * em.size * el.size / len(sub)
     row("map 50 x 50 (eps_m, eps_L), 50 orbits", t, ts, err)
-    print("(map error: max |alpha2| over step ends vs. a 2000-point/orbit DOP853 history)")
+    print("(map error: max |alpha2| of the engine (Hermite peaks) vs. a 2000-point/orbit DOP853 "
+          "history)")
 
 
 if __name__ == "__main__":
