@@ -83,12 +83,15 @@ def test_progress_bar_on_long_work():
     assert code == 0 and "bifurcation" in err and "done in" in err
 
 
-def test_figure_files(tmp_path):
-    code, out, err = run("figure", "fig1", "--out", str(tmp_path / "f1"), "--json")
+@pytest.mark.parametrize("name, text", [("fig1", "alpha1 at perigee"), ("fig2", "max |alpha2|"),
+                                        ("modes", "omega [n]"), ("history", "alpha2 [deg]")])
+def test_figure_files(tmp_path, name, text):
+    code, out, err = run("figure", name, "--out", str(tmp_path / name), "--json",
+                         "--orbits", "2")
     assert code == 0, err
     files = json.loads(out)[0]
     html = Path(files["html"]).read_text()
-    assert "Bokeh" in html and "alpha1 at perigee" in html
+    assert "Bokeh" in html and text in html
     png = Path(files["png"]).read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
     from PIL import Image
