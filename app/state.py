@@ -61,6 +61,11 @@ class DashboardState(param.Parameterized):
         """Dimensionless parameters (with lam) of the current controls."""
         return self.mission().params()
 
+    @property
+    def primary_model(self) -> str:
+        """The model of the single-model views (Fig. 1, Fig. 2): the first one selected."""
+        return self.models[0] if self.models else "note"
+
     def report_values(self) -> dict:
         """The controls the review report takes (:func:`app.report.report`)."""
         return {"eps_m": self.eps_m, "eps_L": self.eps_L, "e": self.e, "H": self.H,

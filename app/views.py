@@ -180,7 +180,7 @@ class BifurcationView(View):
 
     def computed(self):
         s = self.state
-        model = s.models[0] if s.models else "note"
+        model = s.primary_model
         emax = compute.e_max(s.e)
         return model, compute.bifurcation(model, s.eps_m, s.eps_L, s.H, s.atmosphere,
                                           s.probe_altitude, s.strobe_orbits, emax)
@@ -216,7 +216,7 @@ class MapView(View):
 
     def plot(self):
         s = self.state
-        model = s.models[0] if s.models else "note"
+        model = s.primary_model
         xs, ys, amax, tumbled = compute.parameter_map(model, s.e, s.H, s.atmosphere,
                                                       s.probe_altitude, s.drag)
         title = (f"{model} model, e = {s.e:g}, {'with' if s.drag else 'no'} drag, "

@@ -182,10 +182,9 @@ def _step(model, eps, eL, e, lam, y, h, sc, cc, j, A, B, dragp, lnf, K):
             y[i] += h * B[s] * K[s, i]
 
 
-@numba.njit(cache=True, parallel=True)
-def _run(model, P, Y0, orbits, nsteps, every, A, B, C, D, lnf, shadow):
-    """Integrate every case of the batch; returns perigee states, history, maxima, flags."""
-    n = P.shape[0]
+@numba.njit(cache=True)
+def _theta_table(nsteps, C):
+    """sin and cos of theta at the stage nodes of each step of one orbit, (nsteps, 12)."""
     h = 2 * math.pi / nsteps
     sc = np.empty((nsteps, 12))
     cc = np.empty((nsteps, 12))
@@ -193,6 +192,15 @@ def _run(model, P, Y0, orbits, nsteps, every, A, B, C, D, lnf, shadow):
         for s in range(12):
             sc[j, s] = math.sin((j + C[s]) * h)
             cc[j, s] = math.cos((j + C[s]) * h)
+    return sc, cc
+
+
+@numba.njit(cache=True, parallel=True)
+def _run(model, P, Y0, orbits, nsteps, every, A, B, C, D, lnf, shadow):
+    """Integrate every case of the batch; returns perigee states, history, maxima, flags."""
+    n = P.shape[0]
+    h = 2 * math.pi / nsteps
+    sc, cc = _theta_table(nsteps, C)
     strobe = np.empty((n, orbits + 1, 4))
     nh = orbits * nsteps // every + 1 if every > 0 else 1
     hist = np.empty((n, nh, 4))
@@ -303,13 +311,7 @@ def _simd_chunk(model, P, Y, orbits, nsteps, sc, cc, A, B, strobe, amax):
 def _run_simd(model, P, Y0, orbits, nsteps, A, B, C, nchunks):
     """Batch without drag on the SIMD kernel, split into nchunks parallel chunks."""
     n = P.shape[0]
-    h = 2 * math.pi / nsteps
-    sc = np.empty((nsteps, 12))
-    cc = np.empty((nsteps, 12))
-    for j in range(nsteps):
-        for s in range(12):
-            sc[j, s] = math.sin((j + C[s]) * h)
-            cc[j, s] = math.cos((j + C[s]) * h)
+    sc, cc = _theta_table(nsteps, C)
     strobe = np.empty((n, orbits + 1, 4))
     amax = np.zeros((n, 2))
     for i in range(n):
