@@ -19,6 +19,8 @@ def controls(state: DashboardState) -> tuple[pn.viewable.Viewable, pn.viewable.V
     update the state on release only (value_throttled)."""
     throttled = {n: {"type": pn.widgets.FloatSlider, "throttled": True}
                  for n in ("eps_m", "eps_L", "e", "H", "probe_altitude", "alpha1_0", "alpha2_0")}
+    for n in ("eps_L", "e"):  # steps of 0.005 and 0.001 need three decimals
+        throttled[n]["format"] = "0.000"
     throttled.update({n: {"type": pn.widgets.IntSlider, "throttled": True}
                       for n in ("orbits", "strobe_orbits")})
     throttled["models"] = pn.widgets.CheckButtonGroup

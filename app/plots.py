@@ -99,10 +99,15 @@ def parameter_map(xs, ys, amax, model: str, title: str,
                               "eps_m", "eps_L", label="resonance, Note's first order")
                      .opts(color="white", line_dash="dashed"))
     if current is not None:
-        items.append(hv.Scatter([current], "eps_m", "eps_L", label="current").opts(
-            color="red", size=10, marker="x"))
+        items.append(marker(*current))
     return hv.Overlay(items).opts(height=380, responsive=True, title=title, ylim=(0.01, 0.3),
                                   xlim=(0.2, 1.0), legend_position="bottom_right")
+
+
+def marker(eps_m: float, eps_L: float) -> hv.Scatter:
+    """The current (eps_m, eps_L) on the parameter map."""
+    return hv.Scatter([(eps_m, eps_L)], "eps_m", "eps_L", label="current").opts(
+        color="red", size=10, marker="x")
 
 
 def density(h, rho, alts) -> hv.Overlay:

@@ -67,8 +67,9 @@ class View(pn.viewable.Viewer):
         return pn.panel(pn.bind(_guard(lambda **_: self.build()), **deps), lazy=True,
                         loading_indicator=True, sizing_mode="stretch_width")
 
-    def live(self, element) -> pn.pane.HoloViews:
-        """A plot of ``element()`` redrawn in place when a data parameter changes."""
+    def dynamic(self, element, params=None) -> hv.DynamicMap:
+        """``element()`` as a DynamicMap redrawn in place when one of ``params`` (default:
+        all data parameters) changes while the view is visible."""
         last = []
 
         def callback(**_):
@@ -78,10 +79,13 @@ class View(pn.viewable.Viewer):
             last[:] = [element()]
             return last[0]
 
-        stream = hv.streams.Params(self.state, list(self.data))
+        stream = hv.streams.Params(self.state, list(params or self.data))
         self._streams.append(stream)
-        return pn.pane.HoloViews(hv.DynamicMap(callback, streams=[stream]),
-                                 sizing_mode="stretch_width")
+        return hv.DynamicMap(callback, streams=[stream])
+
+    def live(self, element) -> pn.pane.HoloViews:
+        """A plot of ``element()`` redrawn in place when a data parameter changes."""
+        return pn.pane.HoloViews(self.dynamic(element), sizing_mode="stretch_width")
 
     def live_text(self, text) -> pn.pane.Markdown:
         """Markdown from ``text()``, recomputed when a data parameter changes."""
@@ -214,17 +218,34 @@ class MapView(View):
     structure = ("models",)
     data = ("eps_m", "eps_L", "e", "H", "atmosphere", "probe_altitude", "drag")
 
-    def plot(self):
+    MARKER = ("eps_m", "eps_L")
+
+    def computed(self):
         s = self.state
-        model = s.primary_model
-        xs, ys, amax, tumbled = compute.parameter_map(model, s.e, s.H, s.atmosphere,
-                                                      s.probe_altitude, s.drag)
-        title = (f"{model} model, e = {s.e:g}, {'with' if s.drag else 'no'} drag, "
-                 f"{int(tumbled.sum())} tumbled cells blank")
-        return plots.parameter_map(xs, ys, amax, model, title, (s.eps_m, s.eps_L))
+        return compute.parameter_map(s.primary_model, s.e, s.H, s.atmosphere,
+                                     s.probe_altitude, s.drag)
+
+    def plot(self):
+        xs, ys, amax, _ = self.computed()
+        return plots.parameter_map(xs, ys, amax, self.state.primary_model, "")
+
+    def caption(self) -> str:
+        s = self.state
+        tumbled = int(self.computed()[3].sum())
+        return (f"**{s.primary_model} model, e = {s.e:g}, {'with' if s.drag else 'no'} drag**"
+                f" (max over 40 orbits from rest; {tumbled} tumbled cells left blank)")
 
     def build(self):
-        return self.live(self.plot)
+        # the map follows the physics, the marker only (eps_m, eps_L): moving the marker
+        # sends one point, not the map
+        mesh = self.dynamic(self.plot, [p for p in self.data if p not in self.MARKER])
+        marker = self.dynamic(lambda: plots.marker(self.state.eps_m, self.state.eps_L),
+                              self.MARKER)
+        overlay = (mesh * marker).opts(height=380, responsive=True, ylim=(0.01, 0.3),
+                                       xlim=(0.2, 1.0), legend_position="bottom_right")
+        return pn.Column(self.live_text(self.caption),
+                         pn.pane.HoloViews(overlay, sizing_mode="stretch_width"),
+                         sizing_mode="stretch_width")
 
 
 class DragView(View):
