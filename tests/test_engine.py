@@ -42,10 +42,14 @@ def test_bifurcation_with_mission_drag_matches_reference():
 
 
 def test_batch_equals_alone():
-    ps = [tm.Params(0.5, 0.05, e) for e in (0.0, 0.01, 0.02)]
+    """Bit for bit: in a batch of 9 a case runs in the vectorised loop body, alone in the
+    scalar remainder loop; shadows and amax too."""
+    ps = [tm.Params(0.5, 0.05, e) for e in np.linspace(0, 0.02, 9)]
     batch, _ = run_batch(ps, 30, model="note", nsteps=64)
     alone, _ = run_batch(ps[1:2], 30, model="note", nsteps=64)
     assert np.array_equal(batch.states[1], alone.states[0])
+    assert np.array_equal(batch.amax[1], alone.amax[0])
+    assert batch.growth[1] == alone.growth[0]
 
 
 def test_thread_count_does_not_change_results():

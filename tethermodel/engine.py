@@ -15,6 +15,7 @@ from ``_sincos`` (no library calls), so that kernel vectorises.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -33,23 +34,27 @@ _C = np.ascontiguousarray(_dop.C[:12])
 SHADOW = 1e-9  # [rad], initial offset of the shadow trajectory
 CHAOS_GROWTH = 1e5  # growth of the shadow offset that flags a case as chaotic
 STEP_PHASE = 1.0  # [rad] of the fastest mode per step; tests hold perigee states to 1e-6
+BLOCK = 256  # cases per block of the batch kernel: its stage arrays stay in the core's cache
+# numpy's error model (no zero-division checks) and fused multiply-adds let the loops over
+# cases vectorise; every kernel uses the same flags, so a case gives the same bits anywhere
+_JIT = {"cache": True, "error_model": "numpy", "fastmath": {"contract"}}
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(**_JIT)
 def _phi1(x):
     if abs(x) < 1e-4:
         return 1 - x / 2 + x * x / 6
     return -math.expm1(-x) / x
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(**_JIT)
 def _phi2(x):
     if abs(x) < 1e-3:
         return 0.5 - x / 6 + x * x / 24
     return (x + math.expm1(-x)) / (x * x)
 
 
-@numba.njit(cache=True)
+@numba.njit(**_JIT)
 def _density(h, h0, dh, lnf):
     x = (h - h0) / dh
     n = lnf.size
@@ -65,11 +70,11 @@ _PIO2_LO = 6.07710050650619224932e-11
 _TWO_OVER_PI = 0.63661977236758134308
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(inline="always", **_JIT)
 def _sincos(x):
     """sin and cos without library calls (vectorisable): reduction to |r| <= pi/4, then
     Taylor polynomials to r^15 / r^16 (truncation < 5e-17; tests hold it to 1e-15)."""
-    k = math.floor(x * _TWO_OVER_PI + 0.5)
+    k = np.floor(x * _TWO_OVER_PI + 0.5)
     r = (x - k * _PIO2_HI) - k * _PIO2_LO
     r2 = r * r
     sr = r * (1 + r2 * (-1 / 6 + r2 * (1 / 120 + r2 * (-1 / 5040 + r2 * (
@@ -78,13 +83,16 @@ def _sincos(x):
     cr = 1 + r2 * (-0.5 + r2 * (1 / 24 + r2 * (-1 / 720 + r2 * (1 / 40320 + r2 * (
         -1 / 3628800 + r2 * (1 / 479001600 + r2 * (-1 / 87178291200 + r2 * (
             1 / 20922789888000))))))))
-    q = int(k) & 3
-    s = sr if q == 0 else (cr if q == 1 else (-sr if q == 2 else -cr))
-    c = cr if q == 0 else (-sr if q == 1 else (-cr if q == 2 else sr))
+    q = k - 4.0 * np.floor(0.25 * k)  # quadrant 0..3, kept in floating point (vectorises)
+    odd = (q == 1.0) | (q == 3.0)
+    s = cr if odd else sr
+    c = sr if odd else cr
+    s = -s if q >= 2.0 else s
+    c = -c if (q == 1.0) | (q == 2.0) else c
     return s, c
 
 
-@numba.njit(cache=True)
+@numba.njit(**_JIT)
 def _drag_q(eL, k, s1, c1, s2, c2, dragp, lnf):
     """Generalised drag forces (q1, q2), drag.md Sec. 4."""
     bt, bp, a23, dlam, re = dragp[0], dragp[1], dragp[2], dragp[3], dragp[4]
@@ -105,7 +113,7 @@ def _drag_q(eL, k, s1, c1, s2, c2, dragp, lnf):
     return q1, q2
 
 
-@numba.njit(cache=True)
+@numba.njit(**_JIT)
 def _exact_gravity(eps, eL, lam, k, s1, c1, s2, c2):
     """(G1, G2) of inverse-square gravity, model.md Sec. 2."""
     sd = s1 * c2 - c1 * s2
@@ -117,7 +125,7 @@ def _exact_gravity(eps, eL, lam, k, s1, c1, s2, c2):
     return g1 * s1 + eps * g2 * s1 - eps * eL * f2 * sd, eps * eL * (g2 * s2 + f2 * sd)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(inline="always", **_JIT)
 def _accel(model, eps, eL, e, st, ct, a1, a2, d1, d2, s1, c1, s2, c2, G1, G2, q1, q2):
     """(alpha1'', alpha2'') from the sin/cos of the angles and the exact-gravity terms
     (G1, G2 used for model 2 only); see the module docstring."""
@@ -138,15 +146,15 @@ def _accel(model, eps, eL, e, st, ct, a1, a2, d1, d2, s1, c1, s2, c2, G1, G2, q1
         if model == 1:  # model.md Sec. 2, tidal
             G1 += eps * eL * (2 * s1 * c2 + c1 * s2)
             G2 = eps * eL * (2 * c1 * s2 + s1 * c2) + 3 * eps * eL * eL * s2 * c2
-    R1 = -eps * eL * k * (d2 + 1) ** 2 * sd - G1 + q1
-    R2 = k * (d1 + 1) ** 2 * sd - (G2 - q2) / (eps * eL)
+    R1 = -eps * eL * k * (d2 + 1) * (d2 + 1) * sd - G1 + q1
+    R2 = k * (d1 + 1) * (d1 + 1) * sd - (G2 - q2) / (eps * eL)
     det = eL * (1 + eps * sd * sd)
     X1 = (eL * R1 - eps * eL * cd * R2) / det
     X2 = ((1 + eps) * R2 - cd * R1) / det
     return (X1 + es * (d1 + 1)) / k, (X2 + es * (d2 + 1)) / k
 
 
-@numba.njit(cache=True)
+@numba.njit(**_JIT)
 def _rhs(model, eps, eL, e, lam, st, ct, a1, a2, d1, d2, dragp, lnf):
     """(alpha1'', alpha2'') for one state, any model, with drag."""
     s1, c1 = _sincos(a1)
@@ -163,7 +171,7 @@ def _rhs(model, eps, eL, e, lam, st, ct, a1, a2, d1, d2, dragp, lnf):
     return _accel(model, eps, eL, e, st, ct, a1, a2, d1, d2, s1, c1, s2, c2, G1, G2, q1, q2)
 
 
-@numba.njit(cache=True)
+@numba.njit(**_JIT)
 def _step(model, eps, eL, e, lam, y, h, sc, cc, j, A, B, dragp, lnf, K):
     """One RK8 step from y (in place); sc, cc: sin/cos theta at the stage nodes of step j."""
     for s in range(12):
@@ -182,7 +190,7 @@ def _step(model, eps, eL, e, lam, y, h, sc, cc, j, A, B, dragp, lnf, K):
             y[i] += h * B[s] * K[s, i]
 
 
-@numba.njit(cache=True)
+@numba.njit(**_JIT)
 def _theta_table(nsteps, C):
     """sin and cos of theta at the stage nodes of each step of one orbit, (nsteps, 12)."""
     h = 2 * math.pi / nsteps
@@ -195,7 +203,7 @@ def _theta_table(nsteps, C):
     return sc, cc
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(parallel=True, **_JIT)
 def _run(model, P, Y0, orbits, nsteps, every, A, B, C, D, lnf, shadow):
     """Integrate every case of the batch; returns perigee states, history, maxima, flags."""
     n = P.shape[0]
@@ -252,62 +260,89 @@ def _run(model, P, Y0, orbits, nsteps, every, A, B, C, D, lnf, shadow):
     return strobe, hist, amax, tumbled, growth
 
 
-@numba.njit(cache=True)
+@numba.njit(**_JIT)
+def _stage_state(S, Y, K, w, s):
+    """S = Y + sum over m < s of w[m] K[m]: the state at RK stage s."""
+    for c in range(4):
+        for i in range(S.shape[1]):
+            S[c, i] = Y[c, i]
+    for m in range(s):
+        for c in range(4):
+            for i in range(S.shape[1]):
+                S[c, i] += w[m] * K[m, c, i]
+
+
+@numba.njit(**_JIT)
+def _stage_rates(model, Q, S, K, s, st, ct):
+    """K[s] = rates at the stage states S of every case (Q: eps, eps_L, e per case)."""
+    for i in range(S.shape[1]):
+        s1, c1 = _sincos(S[0, i])
+        s2, c2 = _sincos(S[1, i])
+        dd1, dd2 = _accel(model, Q[0, i], Q[1, i], Q[2, i], st, ct, S[0, i], S[1, i], S[2, i],
+                          S[3, i], s1, c1, s2, c2, 0.0, 0.0, 0.0, 0.0)
+        K[s, 0, i] = S[2, i]
+        K[s, 1, i] = S[3, i]
+        K[s, 2, i] = dd1
+        K[s, 3, i] = dd2
+
+
+@numba.njit(**_JIT)
+def _advance(Y, Yp, K, w):
+    """Yp = Y, then Y += sum over stages of w[s] K[s]."""
+    for c in range(4):
+        for i in range(Y.shape[1]):
+            Yp[c, i] = Y[c, i]
+    for s in range(12):
+        for c in range(4):
+            for i in range(Y.shape[1]):
+                Y[c, i] += w[s] * K[s, c, i]
+
+
+@numba.njit(**_JIT)
+def _peaks(Yp, Y, h, M):
+    """M = max(M, |alpha|) on a cubic Hermite interpolant through the step's ends, sampled at
+    fifths of the step (docs/engine.md)."""
+    for u in (0.2, 0.4, 0.6, 0.8, 1.0):
+        h00 = (2 * u - 3) * u * u + 1
+        h10 = ((u - 2) * u + 1) * u * h
+        h01 = (3 - 2 * u) * u * u
+        h11 = (u - 1) * u * u * h
+        for c in range(2):
+            for i in range(Y.shape[1]):
+                a = abs(h00 * Yp[c, i] + h10 * Yp[c + 2, i] + h01 * Y[c, i] + h11 * Y[c + 2, i])
+                M[c, i] = max(M[c, i], a)
+
+
+@numba.njit(**_JIT)
 def _simd_chunk(model, P, Y, orbits, nsteps, sc, cc, A, B, strobe, amax):
-    """Cases in the inner loops (SIMD-friendly): no drag, no exact gravity. Y (4, n) is
-    advanced in place; strobe (n, orbits + 1, 4) and amax (n, 2) are filled."""
+    """Cases in the inner loops (each loop is its own function, so that LLVM vectorises it):
+    no drag, no exact gravity. Y (4, n) is advanced in place; strobe (n, orbits + 1, 4) and
+    amax (n, 2) are filled."""
     n = Y.shape[1]
     h = 2 * math.pi / nsteps
+    hA = h * A
+    hB = h * B
+    Q = np.ascontiguousarray(P.T)
     K = np.empty((12, 4, n))
     S = np.empty((4, n))
     Yp = np.empty((4, n))
+    M = np.zeros((2, n))
     for o in range(orbits):
         for j in range(nsteps):
-            for c in range(4):
-                for i in range(n):
-                    Yp[c, i] = Y[c, i]
             for s in range(12):
-                for c in range(4):
-                    for i in range(n):
-                        S[c, i] = Y[c, i]
-                for m in range(s):
-                    w = h * A[s, m]
-                    for c in range(4):
-                        for i in range(n):
-                            S[c, i] += w * K[m, c, i]
-                st, ct = sc[j, s], cc[j, s]
-                for i in range(n):
-                    s1, c1 = _sincos(S[0, i])
-                    s2, c2 = _sincos(S[1, i])
-                    dd1, dd2 = _accel(model, P[i, 0], P[i, 1], P[i, 2], st, ct, S[0, i],
-                                      S[1, i], S[2, i], S[3, i], s1, c1, s2, c2, 0.0, 0.0,
-                                      0.0, 0.0)
-                    K[s, 0, i] = S[2, i]
-                    K[s, 1, i] = S[3, i]
-                    K[s, 2, i] = dd1
-                    K[s, 3, i] = dd2
-            for s in range(12):
-                w = h * B[s]
-                for c in range(4):
-                    for i in range(n):
-                        Y[c, i] += w * K[s, c, i]
-            for u in (0.2, 0.4, 0.6, 0.8, 1.0):  # peaks: cubic Hermite, docs/engine.md
-                h00 = (2 * u - 3) * u * u + 1
-                h10 = ((u - 2) * u + 1) * u * h
-                h01 = (3 - 2 * u) * u * u
-                h11 = (u - 1) * u * u * h
-                for c in range(2):
-                    for i in range(n):
-                        a = abs(h00 * Yp[c, i] + h10 * Yp[c + 2, i] + h01 * Y[c, i]
-                                + h11 * Y[c + 2, i])
-                        if a > amax[i, c]:
-                            amax[i, c] = a
+                _stage_state(S, Y, K, hA[s], s)
+                _stage_rates(model, Q, S, K, s, sc[j, s], cc[j, s])
+            _advance(Y, Yp, K, hB)
+            _peaks(Yp, Y, h, M)
         for c in range(4):
             for i in range(n):
                 strobe[i, o + 1, c] = Y[c, i]
+    for c in range(2):
+        for i in range(n):
+            amax[i, c] = M[c, i]
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(parallel=True, **_JIT)
 def _run_simd(model, P, Y0, orbits, nsteps, A, B, C, nchunks):
     """Batch without drag on the SIMD kernel, split into nchunks parallel chunks."""
     n = P.shape[0]
@@ -327,6 +362,13 @@ def _run_simd(model, P, Y0, orbits, nsteps, A, B, C, nchunks):
     return strobe, amax
 
 
+def _chunks(n):
+    """Number of parallel chunks for n cases: at most BLOCK cases each, a multiple of the
+    thread count (the chunks are split evenly over the threads)."""
+    t = max(1, numba.get_num_threads())
+    return t * max(1, -(-n // (t * BLOCK)))
+
+
 def _batch_simd(model_id, P, Y0, orbits, nsteps, shadow):
     """(strobe, amax, tumbled, growth) of a drag-free group on the SIMD kernel; the shadow
     trajectories run as extra cases."""
@@ -336,7 +378,7 @@ def _batch_simd(model_id, P, Y0, orbits, nsteps, shadow):
         Z0[:, 0] += SHADOW
         P, Y0 = np.vstack([P, P]), np.vstack([Y0, Z0])
     st, amax = _run_simd(model_id, np.ascontiguousarray(P), np.ascontiguousarray(Y0), orbits,
-                         nsteps, _A, _B, _C, max(1, numba.get_num_threads()))
+                         nsteps, _A, _B, _C, _chunks(P.shape[0]))
     bad = ~np.all(np.isfinite(st[:n]), axis=(1, 2))
     amax = amax[:n]
     amax[bad] = np.nan
@@ -347,6 +389,13 @@ def _batch_simd(model_id, P, Y0, orbits, nsteps, shadow):
     return st[:n], amax, tumbled, growth
 
 
+@functools.lru_cache(maxsize=1 << 16)
+def _fastest_mode(eps_m: float, eps_L: float, model: str) -> float:
+    """Highest linear eigenfrequency at e = 0 [orbital rate n] (cached: maps repeat cases)."""
+    A = stiffness(Params(eps_m, eps_L), "tidal" if model == "exact" else model)
+    return float(np.sqrt(np.max(np.abs(np.linalg.eigvals(A)))))
+
+
 def steps_per_orbit(p: Params, model: str) -> int:
     """Fixed RK8 steps per orbit for one case: STEP_PHASE rad of the fastest mode per step.
 
@@ -354,8 +403,7 @@ def steps_per_orbit(p: Params, model: str) -> int:
     on an eccentric orbit its true-anomaly rate grows by up to 1/(1 - e). Rounded up to a
     bucket (48, 64, 96, 128, 192, ...) so that a batch runs in few groups.
     """
-    A = stiffness(p.replace(lam=None, e=0.0), "tidal" if model == "exact" else model)
-    w = float(np.sqrt(np.max(np.abs(np.linalg.eigvals(A))))) / max(1 - p.e, 0.05)
+    w = _fastest_mode(p.eps_m, p.eps_L, model) / max(1 - p.e, 0.05)
     need = 2 * math.pi * w / STEP_PHASE
     n = 48
     while n < need:
