@@ -32,7 +32,7 @@ def _guard(render):
 
 def _text(render):
     """Like :func:`_guard` for Markdown text."""
-    def wrapped(*args, **kwargs):
+    def wrapped():
         try:
             return render()
         except Exception as exc:  # noqa: BLE001
@@ -88,9 +88,20 @@ class View(pn.viewable.Viewer):
         return pn.pane.HoloViews(self.dynamic(element), sizing_mode="stretch_width")
 
     def live_text(self, text) -> pn.pane.Markdown:
-        """Markdown from ``text()``, recomputed when a data parameter changes."""
+        """Markdown from ``text()``, recomputed when a data parameter changes while the view
+        is visible (and when it is shown again)."""
+        render = _text(text)
+        last = []
+
+        def markdown(visible, **_):
+            if last and not visible:
+                return last[0]
+            last[:] = [render()]
+            return last[0]
+
         deps = {n: self.state.param[n] for n in self.data}
-        return pn.pane.Markdown(pn.bind(_text(text), **deps), sizing_mode="stretch_width")
+        return pn.pane.Markdown(pn.bind(markdown, visible=self.param.visible, **deps),
+                                sizing_mode="stretch_width")
 
     def build(self):  # pragma: no cover - abstract
         raise NotImplementedError

@@ -17,28 +17,26 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from tests.conftest import CHROMIUM, CHROMIUM_FLAGS, server_url  # noqa: E402
-from tests.test_server import FINGERPRINT  # noqa: E402
+from tests.test_server import FINGERPRINT, nudge_slider  # noqa: E402
 
+SLIDERS = ("eps_m", "eps_L", "e", "H")
 CHANGED = f"(b) => {{ const f = ({FINGERPRINT})(); return f && f !== b; }}"
 
 
 def measure(page, tab: str, slider: int, presses: int = 5) -> list[float]:
     page.locator(".bk-tab", has_text=tab).first.click()
     page.wait_for_timeout(3000)
-    handle = page.locator("#sidebar .noUi-handle").nth(slider)
     out = []
     for _ in range(presses):
         before = page.evaluate(FINGERPRINT)
-        handle.focus()
-        t0 = time.perf_counter()
-        handle.press("ArrowRight")
+        t0 = nudge_slider(page, slider)
         page.wait_for_function(CHANGED, arg=before, polling=10, timeout=30_000)
         out.append(time.perf_counter() - t0)
         page.wait_for_timeout(300)
     return out
 
 
-def main() -> None:
+def main(only: str = "") -> None:
     from playwright.sync_api import sync_playwright
 
     gen = server_url.__wrapped__()  # the test fixture, as a plain generator
@@ -49,12 +47,19 @@ def main() -> None:
             page = browser.new_page(viewport={"width": 1400, "height": 1000})
             page.goto(url + "/")
             page.wait_for_function(FINGERPRINT, timeout=60_000)
-            # slider 0: mass ratio; slider 3: scale height (the drag plot's data need it)
-            for tab, slider, target in (("Time histories", 0, 0.5), ("Eigenmodes", 0, 0.5),
+            # sliders: 0 mass ratio, 1 length ratio, 2 eccentricity, 3 scale height; the map
+            # moves its marker on eps_m and is recomputed on e
+            for tab, slider, target in (("Time histories", 0, 0.5), ("Time histories", 2, 0.5),
+                                        ("Eigenmodes", 0, 0.5),
                                         ("Bifurcation (Fig. 1)", 0, 1.0),
-                                        ("Parameter map (Fig. 2)", 0, 0.5), ("Drag", 3, 0.5)):
+                                        ("Bifurcation (Fig. 1)", 3, 1.0),
+                                        ("Parameter map (Fig. 2)", 0, 0.5),
+                                        ("Parameter map (Fig. 2)", 2, 0.5), ("Drag", 3, 0.5)):
+                if only not in tab:
+                    continue
                 ts = measure(page, tab, slider)
-                print(f"{tab:24s} release -> redrawn: median {statistics.median(ts):.3f} s, "
+                name = f"{tab} [{SLIDERS[slider]}]"
+                print(f"{name:34s} release -> redrawn: median {statistics.median(ts):.3f} s, "
                       f"max {max(ts):.3f} s (target {target} s)")
             browser.close()
     finally:
@@ -62,4 +67,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1] if len(sys.argv) > 1 else "")

@@ -30,6 +30,7 @@ def server_url():
     import shutil
     import subprocess
     import sys
+    import tempfile
     import time
     import urllib.request
     from pathlib import Path
@@ -37,8 +38,10 @@ def server_url():
     exe = Path(sys.executable).parent / "tether-dashboard"
     exe = str(exe) if exe.exists() else shutil.which("tether-dashboard")
     port = _free_port()
+    # the server's log goes to a file: an unread pipe would fill and block the server
+    log = tempfile.TemporaryFile(mode="w+")
     proc = subprocess.Popen([exe, "--port", str(port), "--address", "127.0.0.1"],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                            stdout=log, stderr=subprocess.STDOUT, text=True)
     url = f"http://127.0.0.1:{port}"
     deadline = time.time() + 120
     while True:
@@ -49,8 +52,9 @@ def server_url():
         except OSError:
             if proc.poll() is not None or time.time() > deadline:
                 proc.kill()
-                log = proc.stdout.read()
-                raise RuntimeError("tether-dashboard did not start:\n" + log) from None
+                proc.wait()
+                log.seek(0)
+                raise RuntimeError("tether-dashboard did not start:\n" + log.read()) from None
             time.sleep(0.5)
     yield url
     proc.terminate()
@@ -58,6 +62,11 @@ def server_url():
         proc.wait(timeout=10)
     except subprocess.TimeoutExpired:
         proc.kill()
+    log.seek(0)
+    tail = log.read()[-4000:]
+    log.close()
+    if "Traceback" in tail:
+        print("tether-dashboard log (tail):\n" + tail)
 
 
 @pytest.fixture(scope="session")

@@ -125,15 +125,25 @@ def test_polynomial_sincos_matches_libm():
             1, abs(x))
 
 
-def test_both_kernels_agree():
-    """The batch (SIMD) kernel and the per-case kernel integrate the same equations: a drag
-    object whose coefficients are zero forces the per-case kernel."""
+def test_polynomial_exp_and_expm1_match_numpy():
+    """The vectorisable exp/expm1 of the drag stage: a few ulp (the Taylor truncations are
+    below 5e-18, so only rounding of the Horner sums remains)."""
+    from tethermodel.engine import _exp, _expm1
+
+    for x in np.r_[np.linspace(-700, 700, 20001), np.linspace(-1, 1, 2001), [1e-300, 0.0]]:
+        assert abs(_exp(x) - np.exp(x)) <= 4e-16 * np.exp(x)
+        assert abs(_expm1(x) - np.expm1(x)) <= 4e-16 * abs(np.expm1(x))
+
+
+def test_both_stages_agree():
+    """The vectorised stage and the general stage (drag, exact gravity) integrate the same
+    equations: a drag object whose coefficients are zero forces the general stage."""
     from dataclasses import replace
 
     p = tm.Params(0.5, 0.05, 0.01)
-    simd, _ = run_batch([p], 30, model="tidal", nsteps=64)
-    zero = replace(Mission().drag(), bt=0.0, bp=1e-300)  # per-case kernel, no force
-    scalar, _ = run_batch([p], 30, model="tidal", drags=[zero], nsteps=64)
-    np.testing.assert_allclose(simd.states, scalar.states, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(simd.amax, scalar.amax, rtol=1e-12)
-    assert simd.growth[0] == pytest.approx(scalar.growth[0], rel=1e-3)
+    fast, _ = run_batch([p], 30, model="tidal", nsteps=64)
+    zero = replace(Mission().drag(), bt=0.0, bp=1e-300)  # general stage, no force
+    general, _ = run_batch([p], 30, model="tidal", drags=[zero], nsteps=64)
+    np.testing.assert_allclose(fast.states, general.states, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(fast.amax, general.amax, rtol=1e-12)
+    assert fast.growth[0] == pytest.approx(general.growth[0], rel=1e-3)

@@ -1,28 +1,33 @@
 """The served dashboard: HTTP endpoints and a real browser (issue 5)."""
 
+import time
 import urllib.request
 
 import pytest
 
 from app.server import parse
 
-# Sum and count of every number in every Bokeh ColumnDataSource of the page: changes when
-# any plot's data changes.
+# Count of the numbers and a weighted sum per column of every Bokeh ColumnDataSource of the
+# page (one sum per column, so that small-valued columns such as densities count too):
+# changes when any plot's data changes.
 FINGERPRINT = """() => {
   if (!window.Bokeh || !Bokeh.documents.length) return null;
-  let sum = 0, n = 0;
+  let n = 0;
+  const sums = [];
   for (const doc of Bokeh.documents) for (const m of doc.all_models) {
     if (m.type !== 'ColumnDataSource' || !m.data) continue;
     for (const k of Object.keys(m.data)) {
       const col = m.data[k];
       if (!col || typeof col.length !== 'number') continue;
+      let sum = 0;
       for (let i = 0; i < col.length; i++) {
         const v = col[i];
         if (typeof v === 'number' && isFinite(v)) { sum += v * (1 + (i % 7)); n += 1; }
       }
+      sums.push(sum.toPrecision(12));
     }
   }
-  return n ? `${n}:${sum.toPrecision(12)}` : null;
+  return n ? `${n}:${sums.join(',')}` : null;
 }"""
 
 
@@ -49,10 +54,21 @@ def _open(browser, url):
     return page
 
 
-def _nudge_first_slider(page):
-    handle = page.locator("#sidebar .noUi-handle").first
-    handle.focus()
-    handle.press("ArrowRight")
+def nudge_slider(page, index: int = 0) -> float:
+    """Press ArrowRight on sidebar slider ``index`` (one release: one value_throttled event)
+    until the slider moves: a key press can get lost while the page re-renders. Returns the
+    time.perf_counter() of the press that moved it."""
+    handle = page.locator("#sidebar .noUi-handle").nth(index)
+    for _ in range(5):
+        before = handle.locator(".noUi-tooltip").text_content()
+        handle.focus()
+        t = time.perf_counter()
+        handle.press("ArrowRight")
+        for _ in range(10):
+            if handle.locator(".noUi-tooltip").text_content() != before:
+                return t
+            page.wait_for_timeout(50)
+    raise AssertionError(f"slider {index} does not move")
 
 
 def _wait_change(page, before, timeout=30_000):
@@ -63,7 +79,7 @@ def _wait_change(page, before, timeout=30_000):
 def test_slider_redraws_plots_and_updates_url(server_url, browser):
     page = _open(browser, server_url + "/")
     before = page.evaluate(FINGERPRINT)
-    _nudge_first_slider(page)
+    nudge_slider(page)
     _wait_change(page, before)
     page.wait_for_function("() => window.location.search.includes('eps_m=0.51')",
                            timeout=10_000)
@@ -87,7 +103,7 @@ def test_sessions_are_independent(server_url, browser):
     b = _open(browser, server_url + "/")
     fb = b.evaluate(FINGERPRINT)
     fa = a.evaluate(FINGERPRINT)
-    _nudge_first_slider(a)
+    nudge_slider(a)
     _wait_change(a, fa)
     b.wait_for_timeout(1500)
     assert b.evaluate(FINGERPRINT) == fb
@@ -136,7 +152,7 @@ def test_busy_indicator_spins_while_the_bifurcation_recomputes(server_url, brows
     page.wait_for_timeout(3000)
     before = page.evaluate(FINGERPRINT)
     assert page.evaluate(BUSY) is False
-    _nudge_first_slider(page)
+    nudge_slider(page)
     page.wait_for_function(BUSY, polling=20, timeout=10_000)  # the header's loading spinner
     _wait_change(page, before)
     page.wait_for_function(f"() => !({BUSY})()", timeout=30_000)

@@ -5,12 +5,13 @@ tables), with a whole number of steps per orbit so that steps land exactly on pe
 sin/cos of theta are tabulated once per orbit. The step count comes from the highest
 eigenfrequency of each case (``steps_per_orbit``); accuracy is checked against scipy's
 adaptive DOP853 in the tests. Each case also carries a shadow trajectory started 1e-9 rad
-away, whose growth flags chaotic motion. Two kernels share one set of equations
-(``_accel``, ``_drag_q``, ``_exact_gravity``, restating :func:`tethermodel.eom.accelerations`
-and :meth:`tethermodel.drag.Drag.forces` in scalar form, docs/model.md Sec. 2, docs/drag.md
-Sec. 4; tests hold them to agree): a per-case kernel for drag, exact gravity and histories,
-and a batch kernel with the cases in the inner loops for the rest. sin/cos of the angles come
-from ``_sincos`` (no library calls), so that kernel vectorises.
+away, whose growth flags chaotic motion. One kernel integrates a batch with the cases in
+the inner loops; the right-hand side (``_accel``, ``_drag_q``, ``_exact_gravity``) restates
+:func:`tethermodel.eom.accelerations` and :meth:`tethermodel.drag.Drag.forces` in scalar form
+(docs/model.md Sec. 2, docs/drag.md Sec. 4; tests hold them to the scipy reference). Cases
+without drag of the note, tidal and note-linear models take a stage with no library calls
+(sin/cos from ``_sincos``, exp from ``_exp``), so the loops over cases vectorise; the exact
+model's gravity calls libm.
 """
 
 from __future__ import annotations
@@ -40,29 +41,70 @@ BLOCK = 256  # cases per block of the batch kernel: its stage arrays stay in the
 _JIT = {"cache": True, "error_model": "numpy", "fastmath": {"contract"}}
 
 
-@numba.njit(**_JIT)
-def _phi1(x):
-    if abs(x) < 1e-4:
-        return 1 - x / 2 + x * x / 6
-    return -math.expm1(-x) / x
+_LOG2E = 1.4426950408889634
+_LN2_HI = 6.93147180369123816490e-01  # ln 2 in two parts (Cody-Waite reduction)
+_LN2_LO = 1.90821492927058770002e-10
+_POW2 = 2.0 ** np.arange(-1022.0, 1024.0)  # 2^k for the k that |x| <= 708 needs
+_EXP_LIMIT = 708.0
 
 
-@numba.njit(**_JIT)
-def _phi2(x):
-    if abs(x) < 1e-3:
-        return 0.5 - x / 6 + x * x / 24
-    return (x + math.expm1(-x)) / (x * x)
+@numba.njit(inline="always", **_JIT)
+def _exp(x):
+    """exp without library calls (vectorises): x = k ln2 + r with |r| <= ln2/2, a Taylor
+    polynomial to r^13 (truncation < 5e-18), 2^k from a table. x is clamped to
+    [-708, 708] (exp there: 3e-308 and 3e307); tests hold it to numpy."""
+    x = min(max(x, -_EXP_LIMIT), _EXP_LIMIT)
+    k = np.floor(x * _LOG2E + 0.5)
+    r = (x - k * _LN2_HI) - k * _LN2_LO
+    p = 1 + r * (1 + r * (1 / 2 + r * (1 / 6 + r * (1 / 24 + r * (1 / 120 + r * (
+        1 / 720 + r * (1 / 5040 + r * (1 / 40320 + r * (1 / 362880 + r * (
+            1 / 3628800 + r * (1 / 39916800 + r * (1 / 479001600 + r / 6227020800))))))))))))
+    return p * _POW2[int(k) + 1022]
 
 
-@numba.njit(**_JIT)
-def _density(h, h0, dh, lnf):
-    x = (h - h0) / dh
-    n = lnf.size
-    if x > n - 1:
-        return 0.0, 0.0
-    i = min(max(int(math.floor(x)), 0), n - 2)
-    slope = (lnf[i + 1] - lnf[i]) / dh
-    return math.exp(lnf[i] + (x - i) * dh * slope), slope
+@numba.njit(inline="always", **_JIT)
+def _expm1(x):
+    """exp(x) - 1 without cancellation: Taylor to x^18 for |x| < 1/2 (truncation
+    < 1e-22 |x|), else _exp(x) - 1."""
+    t = x * (1 + x * (1 / 2 + x * (1 / 6 + x * (1 / 24 + x * (1 / 120 + x * (1 / 720 + x * (
+        1 / 5040 + x * (1 / 40320 + x * (1 / 362880 + x * (1 / 3628800 + x * (
+            1 / 39916800 + x * (1 / 479001600 + x * (1 / 6227020800 + x * (
+                1 / 87178291200 + x * (1 / 1307674368000 + x * (1 / 20922789888000 + x * (
+                    1 / 355687428096000 + x / 6402373705728000)))))))))))))))))
+    return t if abs(x) < 0.5 else _exp(x) - 1
+
+
+@numba.njit(inline="always", **_JIT)
+def _phis(x):
+    """(drag.phi1(x), drag.phi2(x)) from one expm1 (docs/drag.md Sec. 3), branch-free."""
+    m = _expm1(-x)
+    p1 = 1 - x / 2 + x * x / 6 if abs(x) < 1e-4 else -m / x
+    p2 = 0.5 - x / 6 + x * x / 24 if abs(x) < 1e-3 else (x + m) / (x * x)
+    return p1, p2
+
+
+@numba.njit(inline="always", **_JIT)
+def _table_x(h, D, i):
+    """Position of height h in case i's density table, in table steps (D: drag
+    coefficients bt, bp, a23, lam, re, h0, dh per case, shape (7, n))."""
+    return (h - D[5, i]) / D[6, i]
+
+
+@numba.njit(inline="always", **_JIT)
+def _table_row(x, n):
+    """Index of the table interval that holds x (clamped to the table's n points)."""
+    return int(min(max(np.floor(x), 0.0), n - 2.0))
+
+
+@numba.njit(inline="always", **_JIT)
+def _density(x, l0, l1, dh, n):
+    """(density / reference density, d ln(density)/dh) at table position x: piecewise
+    exponential through the table values l0, l1 = lnf[j], lnf[j + 1], j = _table_row(x, n)
+    (zero above the table's top)."""
+    slope = (l1 - l0) / dh
+    f = _exp(l0 + (x - _table_row(x, n)) * (l1 - l0))
+    above = x > n - 1
+    return (0.0 if above else f), (0.0 if above else slope)
 
 
 _PIO2_HI = 1.57079632673412561417  # pi/2 in two parts (Cody-Waite reduction)
@@ -92,21 +134,24 @@ def _sincos(x):
     return s, c
 
 
-@numba.njit(**_JIT)
-def _drag_q(eL, k, s1, c1, s2, c2, dragp, lnf):
-    """Generalised drag forces (q1, q2), drag.md Sec. 4."""
-    bt, bp, a23, dlam, re = dragp[0], dragp[1], dragp[2], dragp[3], dragp[4]
-    h0, dh = dragp[5], dragp[6]
-    hh1 = 1 / (dlam * k) - re - c1
-    hh2 = hh1 - eL * c2
-    f1, sl1 = _density(hh1, h0, dh, lnf)
-    f2, sl2 = _density(hh2, h0, dh, lnf)
-    if f1 == 0.0 and f2 == 0.0:
-        return 0.0, 0.0
+@numba.njit(inline="always", **_JIT)
+def _heights(eL, k, c1, c2, D, i):
+    """Heights of the two probes above the table's reference radius (drag.md Sec. 4)."""
+    hh1 = 1 / (D[3, i] * k) - D[4, i] - c1
+    return hh1, hh1 - eL * c2
+
+
+@numba.njit(inline="always", **_JIT)
+def _drag_q(eL, k, s1, c1, s2, c2, D, i, f1, sl1, f2, sl2):
+    """Generalised drag forces (q1, q2) of case i from the densities (f1, f2) and their
+    log slopes at the two probes, drag.md Sec. 4."""
+    bt, bp, a23 = D[0, i], D[1, i], D[2, i]
     cdd = c1 * c2 + s1 * s2
-    I1 = f1 * _phi2(-sl1 * c1)
-    J2 = f2 * eL * _phi1(-sl2 * eL * c2)
-    I2 = f2 * eL * eL * _phi2(-sl2 * eL * c2)
+    p21 = _phis(-sl1 * c1)[1]
+    p12, p22 = _phis(-sl2 * eL * c2)
+    I1 = f1 * p21
+    J2 = f2 * eL * p12
+    I2 = f2 * eL * eL * p22
     n1, n2 = c1 * abs(c1), c2 * abs(c2)
     q1 = (bt * (n1 * I1 + n2 * cdd * J2) + bp * c1 * (f1 + a23 * f2)) / k
     q2 = (bt * n2 * I2 + bp * a23 * f2 * eL * c2) / k
@@ -155,42 +200,6 @@ def _accel(model, eps, eL, e, st, ct, a1, a2, d1, d2, s1, c1, s2, c2, G1, G2, q1
 
 
 @numba.njit(**_JIT)
-def _rhs(model, eps, eL, e, lam, st, ct, a1, a2, d1, d2, dragp, lnf):
-    """(alpha1'', alpha2'') for one state, any model, with drag."""
-    s1, c1 = _sincos(a1)
-    s2, c2 = _sincos(a2)
-    k = 1 + e * ct
-    q1 = 0.0
-    q2 = 0.0
-    if dragp[0] != 0.0 or dragp[1] != 0.0:
-        q1, q2 = _drag_q(eL, k, s1, c1, s2, c2, dragp, lnf)
-    G1 = 0.0
-    G2 = 0.0
-    if model == 2:
-        G1, G2 = _exact_gravity(eps, eL, lam, k, s1, c1, s2, c2)
-    return _accel(model, eps, eL, e, st, ct, a1, a2, d1, d2, s1, c1, s2, c2, G1, G2, q1, q2)
-
-
-@numba.njit(**_JIT)
-def _step(model, eps, eL, e, lam, y, h, sc, cc, j, A, B, dragp, lnf, K):
-    """One RK8 step from y (in place); sc, cc: sin/cos theta at the stage nodes of step j."""
-    for s in range(12):
-        a1, a2, d1, d2 = y[0], y[1], y[2], y[3]
-        for m in range(s):
-            w = h * A[s, m]
-            a1 += w * K[m, 0]
-            a2 += w * K[m, 1]
-            d1 += w * K[m, 2]
-            d2 += w * K[m, 3]
-        dd1, dd2 = _rhs(model, eps, eL, e, lam, sc[j, s], cc[j, s], a1, a2, d1, d2,
-                        dragp, lnf)
-        K[s, 0], K[s, 1], K[s, 2], K[s, 3] = d1, d2, dd1, dd2
-    for s in range(12):
-        for i in range(4):
-            y[i] += h * B[s] * K[s, i]
-
-
-@numba.njit(**_JIT)
 def _theta_table(nsteps, C):
     """sin and cos of theta at the stage nodes of each step of one orbit, (nsteps, 12)."""
     h = 2 * math.pi / nsteps
@@ -201,63 +210,6 @@ def _theta_table(nsteps, C):
             sc[j, s] = math.sin((j + C[s]) * h)
             cc[j, s] = math.cos((j + C[s]) * h)
     return sc, cc
-
-
-@numba.njit(parallel=True, **_JIT)
-def _run(model, P, Y0, orbits, nsteps, every, A, B, C, D, lnf, shadow):
-    """Integrate every case of the batch; returns perigee states, history, maxima, flags."""
-    n = P.shape[0]
-    h = 2 * math.pi / nsteps
-    sc, cc = _theta_table(nsteps, C)
-    strobe = np.empty((n, orbits + 1, 4))
-    nh = orbits * nsteps // every + 1 if every > 0 else 1
-    hist = np.empty((n, nh, 4))
-    amax = np.zeros((n, 2))
-    tumbled = np.zeros(n, dtype=np.bool_)
-    growth = np.zeros(n)
-    for c in numba.prange(n):
-        eps, eL, e, lam = P[c, 0], P[c, 1], P[c, 2], P[c, 3]
-        y = Y0[c].copy()
-        z = Y0[c].copy()
-        z[0] += SHADOW
-        K = np.empty((12, 4))
-        strobe[c, 0] = y
-        hist[c, 0] = y
-        ih = 1
-        for o in range(orbits):
-            for j in range(nsteps):
-                p0, p1, q0, q1 = y[0], y[1], y[2], y[3]
-                _step(model, eps, eL, e, lam, y, h, sc, cc, j, A, B, D[c], lnf, K)
-                if shadow:
-                    _step(model, eps, eL, e, lam, z, h, sc, cc, j, A, B, D[c], lnf, K)
-                # peaks inside the step: cubic Hermite through the step's ends (docs/engine.md)
-                for u in (0.2, 0.4, 0.6, 0.8, 1.0):
-                    h00 = (2 * u - 3) * u * u + 1
-                    h10 = ((u - 2) * u + 1) * u * h
-                    h01 = (3 - 2 * u) * u * u
-                    h11 = (u - 1) * u * u * h
-                    a1 = abs(h00 * p0 + h10 * q0 + h01 * y[0] + h11 * y[2])
-                    a2 = abs(h00 * p1 + h10 * q1 + h01 * y[1] + h11 * y[3])
-                    if a1 > amax[c, 0]:
-                        amax[c, 0] = a1
-                    if a2 > amax[c, 1]:
-                        amax[c, 1] = a2
-                if every > 0 and (o * nsteps + j + 1) % every == 0:
-                    hist[c, ih] = y
-                    ih += 1
-            strobe[c, o + 1] = y
-            if not (math.isfinite(y[0]) and math.isfinite(y[1])):
-                for r in range(o + 1, orbits + 1):
-                    strobe[c, r] = np.nan
-                amax[c, 0] = np.nan
-                amax[c, 1] = np.nan
-                tumbled[c] = True
-                break
-        if amax[c, 0] > math.pi / 2 or amax[c, 1] > math.pi / 2:
-            tumbled[c] = True
-        if shadow:
-            growth[c] = max(abs(z[0] - y[0]), abs(z[1] - y[1])) / SHADOW
-    return strobe, hist, amax, tumbled, growth
 
 
 @numba.njit(**_JIT)
@@ -272,18 +224,76 @@ def _stage_state(S, Y, K, w, s):
                 S[c, i] += w[m] * K[m, c, i]
 
 
+@numba.njit(inline="always", **_JIT)
+def _store_rates(K, s, i, S, dd1, dd2):
+    K[s, 0, i] = S[2, i]
+    K[s, 1, i] = S[3, i]
+    K[s, 2, i] = dd1
+    K[s, 3, i] = dd2
+
+
 @numba.njit(**_JIT)
 def _stage_rates(model, Q, S, K, s, st, ct):
-    """K[s] = rates at the stage states S of every case (Q: eps, eps_L, e per case)."""
+    """K[s] = rates at the stage states S of every case (Q (4, n): eps, eps_L, e, lam), no
+    drag, every model but the exact one. No library calls: the loop vectorises."""
     for i in range(S.shape[1]):
         s1, c1 = _sincos(S[0, i])
         s2, c2 = _sincos(S[1, i])
         dd1, dd2 = _accel(model, Q[0, i], Q[1, i], Q[2, i], st, ct, S[0, i], S[1, i], S[2, i],
                           S[3, i], s1, c1, s2, c2, 0.0, 0.0, 0.0, 0.0)
-        K[s, 0, i] = S[2, i]
-        K[s, 1, i] = S[3, i]
-        K[s, 2, i] = dd1
-        K[s, 3, i] = dd2
+        _store_rates(K, s, i, S, dd1, dd2)
+
+
+@numba.njit(**_JIT)
+def _stage_rates_drag(model, Q, D, lnf, S, K, s, st, ct, W):
+    """As _stage_rates with drag (D (7, n): drag coefficients per case; lnf: the density
+    table). Three loops, so that the two that do the arithmetic vectorise: sin/cos and the
+    table positions; the table lookups (a gather, which LLVM does not vectorise from an
+    argument array); densities, forces and rates. W (10, n) is work space."""
+    n, m = S.shape[1], lnf.size
+    for i in range(n):
+        s1, c1 = _sincos(S[0, i])
+        s2, c2 = _sincos(S[1, i])
+        h1, h2 = _heights(Q[1, i], 1 + Q[2, i] * ct, c1, c2, D, i)
+        W[0, i], W[1, i], W[2, i], W[3, i] = s1, c1, s2, c2
+        W[4, i], W[5, i] = _table_x(h1, D, i), _table_x(h2, D, i)
+    for i in range(n):
+        j1, j2 = _table_row(W[4, i], m), _table_row(W[5, i], m)
+        W[6, i], W[7, i], W[8, i], W[9, i] = lnf[j1], lnf[j1 + 1], lnf[j2], lnf[j2 + 1]
+    for i in range(n):
+        eL, e = Q[1, i], Q[2, i]
+        s1, c1, s2, c2 = W[0, i], W[1, i], W[2, i], W[3, i]
+        f1, sl1 = _density(W[4, i], W[6, i], W[7, i], D[6, i], m)
+        f2, sl2 = _density(W[5, i], W[8, i], W[9, i], D[6, i], m)
+        q1, q2 = _drag_q(eL, 1 + e * ct, s1, c1, s2, c2, D, i, f1, sl1, f2, sl2)
+        dd1, dd2 = _accel(model, Q[0, i], eL, e, st, ct, S[0, i], S[1, i], S[2, i], S[3, i],
+                          s1, c1, s2, c2, 0.0, 0.0, q1, q2)
+        _store_rates(K, s, i, S, dd1, dd2)
+
+
+@numba.njit(**_JIT)
+def _stage_rates_exact(drag, Q, D, lnf, S, K, s, st, ct):
+    """As _stage_rates_drag for the exact model (inverse-square gravity, library log/exp;
+    one scalar loop), with or without drag."""
+    m = lnf.size
+    for i in range(S.shape[1]):
+        eps, eL, e = Q[0, i], Q[1, i], Q[2, i]
+        s1, c1 = _sincos(S[0, i])
+        s2, c2 = _sincos(S[1, i])
+        k = 1 + e * ct
+        q1 = 0.0
+        q2 = 0.0
+        if drag:
+            h1, h2 = _heights(eL, k, c1, c2, D, i)
+            x1, x2 = _table_x(h1, D, i), _table_x(h2, D, i)
+            j1, j2 = _table_row(x1, m), _table_row(x2, m)
+            f1, sl1 = _density(x1, lnf[j1], lnf[j1 + 1], D[6, i], m)
+            f2, sl2 = _density(x2, lnf[j2], lnf[j2 + 1], D[6, i], m)
+            q1, q2 = _drag_q(eL, k, s1, c1, s2, c2, D, i, f1, sl1, f2, sl2)
+        G1, G2 = _exact_gravity(eps, eL, Q[3, i], k, s1, c1, s2, c2)
+        dd1, dd2 = _accel(2, eps, eL, e, st, ct, S[0, i], S[1, i], S[2, i], S[3, i],
+                          s1, c1, s2, c2, G1, G2, q1, q2)
+        _store_rates(K, s, i, S, dd1, dd2)
 
 
 @numba.njit(**_JIT)
@@ -314,26 +324,41 @@ def _peaks(Yp, Y, h, M):
 
 
 @numba.njit(**_JIT)
-def _simd_chunk(model, P, Y, orbits, nsteps, sc, cc, A, B, strobe, amax):
-    """Cases in the inner loops (each loop is its own function, so that LLVM vectorises it):
-    no drag, no exact gravity. Y (4, n) is advanced in place; strobe (n, orbits + 1, 4) and
-    amax (n, 2) are filled."""
+def _chunk(model, drag, P, D, lnf, Y, orbits, nsteps, every, sc, cc, A, B, strobe, hist,
+           amax):
+    """Integrate a chunk of cases, the cases in the inner loops (each loop is its own
+    function, so that LLVM vectorises it). Y (4, n) is advanced in place; strobe
+    (n, orbits + 1, 4), hist (n, m, 4) (every > 0) and amax (n, 2) are filled."""
     n = Y.shape[1]
     h = 2 * math.pi / nsteps
     hA = h * A
     hB = h * B
     Q = np.ascontiguousarray(P.T)
+    DT = np.ascontiguousarray(D.T)
     K = np.empty((12, 4, n))
     S = np.empty((4, n))
     Yp = np.empty((4, n))
     M = np.zeros((2, n))
+    W = np.empty((10, n))
+    ih = 1
     for o in range(orbits):
         for j in range(nsteps):
             for s in range(12):
                 _stage_state(S, Y, K, hA[s], s)
-                _stage_rates(model, Q, S, K, s, sc[j, s], cc[j, s])
+                st, ct = sc[j, s], cc[j, s]
+                if model == 2:
+                    _stage_rates_exact(drag, Q, DT, lnf, S, K, s, st, ct)
+                elif drag:
+                    _stage_rates_drag(model, Q, DT, lnf, S, K, s, st, ct, W)
+                else:
+                    _stage_rates(model, Q, S, K, s, st, ct)
             _advance(Y, Yp, K, hB)
             _peaks(Yp, Y, h, M)
+            if every > 0 and (o * nsteps + j + 1) % every == 0:
+                for c in range(4):
+                    for i in range(n):
+                        hist[i, ih, c] = Y[c, i]
+                ih += 1
         for c in range(4):
             for i in range(n):
                 strobe[i, o + 1, c] = Y[c, i]
@@ -343,23 +368,25 @@ def _simd_chunk(model, P, Y, orbits, nsteps, sc, cc, A, B, strobe, amax):
 
 
 @numba.njit(parallel=True, **_JIT)
-def _run_simd(model, P, Y0, orbits, nsteps, A, B, C, nchunks):
-    """Batch without drag on the SIMD kernel, split into nchunks parallel chunks."""
+def _run(model, drag, P, Y0, D, lnf, orbits, nsteps, every, A, B, C, nchunks):
+    """Integrate a batch in nchunks parallel chunks: (strobe, hist, amax)."""
     n = P.shape[0]
     sc, cc = _theta_table(nsteps, C)
     strobe = np.empty((n, orbits + 1, 4))
+    hist = np.empty((n, orbits * nsteps // every + 1 if every > 0 else 1, 4))
     amax = np.zeros((n, 2))
     for i in range(n):
         strobe[i, 0] = Y0[i]
+        hist[i, 0] = Y0[i]
     size = (n + nchunks - 1) // nchunks
     for q in numba.prange(nchunks):
         lo = q * size
         hi = min(n, lo + size)
         if lo < hi:
             Y = np.ascontiguousarray(Y0[lo:hi].T)
-            _simd_chunk(model, P[lo:hi], Y, orbits, nsteps, sc, cc, A, B, strobe[lo:hi],
-                        amax[lo:hi])
-    return strobe, amax
+            _chunk(model, drag, P[lo:hi], D[lo:hi], lnf, Y, orbits, nsteps, every, sc, cc,
+                   A, B, strobe[lo:hi], hist[lo:hi], amax[lo:hi])
+    return strobe, hist, amax
 
 
 def _chunks(n):
@@ -369,16 +396,17 @@ def _chunks(n):
     return t * max(1, -(-n // (t * BLOCK)))
 
 
-def _batch_simd(model_id, P, Y0, orbits, nsteps, shadow):
-    """(strobe, amax, tumbled, growth) of a drag-free group on the SIMD kernel; the shadow
+def _group(model_id, P, Y0, D, lnf, orbits, nsteps, every, shadow):
+    """(strobe, hist, amax, tumbled, growth) of cases with one step count; the shadow
     trajectories run as extra cases."""
     n = P.shape[0]
     if shadow:
         Z0 = Y0.copy()
         Z0[:, 0] += SHADOW
-        P, Y0 = np.vstack([P, P]), np.vstack([Y0, Z0])
-    st, amax = _run_simd(model_id, np.ascontiguousarray(P), np.ascontiguousarray(Y0), orbits,
-                         nsteps, _A, _B, _C, _chunks(P.shape[0]))
+        P, Y0, D = np.vstack([P, P]), np.vstack([Y0, Z0]), np.vstack([D, D])
+    st, hist, amax = _run(model_id, bool(np.any(D)), np.ascontiguousarray(P),
+                          np.ascontiguousarray(Y0), np.ascontiguousarray(D), lnf, orbits,
+                          nsteps, every, _A, _B, _C, _chunks(P.shape[0]))
     bad = ~np.all(np.isfinite(st[:n]), axis=(1, 2))
     amax = amax[:n]
     amax[bad] = np.nan
@@ -386,7 +414,7 @@ def _batch_simd(model_id, P, Y0, orbits, nsteps, shadow):
     growth = np.zeros(n)
     if shadow:
         growth = np.max(np.abs(st[n:, -1, :2] - st[:n, -1, :2]), axis=1) / SHADOW
-    return st[:n], amax, tumbled, growth
+    return st[:n], hist[:n], amax, tumbled, growth
 
 
 @functools.lru_cache(maxsize=1 << 16)
@@ -492,6 +520,7 @@ def run_batch(params_list, orbits: int, *, model: str = "note", drags=None, y0=(
     Returns
     -------
     BatchResult, history ndarray (n, m, 4)
+        (None when ``history_every`` is 0.)
     """
     check_model(model)
     n = len(params_list)
@@ -512,16 +541,17 @@ def run_batch(params_list, orbits: int, *, model: str = "note", drags=None, y0=(
     orbits = int(orbits)
     st = np.empty((n, orbits + 1, 4))
     amax, tumbled, growth = np.empty((n, 2)), np.empty(n, dtype=bool), np.empty(n)
-    hist = None
-    for group in np.unique(ns):
-        idx = np.flatnonzero(ns == group)
-        if model != "exact" and not history_every and not np.any(D[idx]):
-            out = _batch_simd(_MODEL_ID[model], P[idx], Y0[idx], orbits, int(group), shadow)
-            st[idx], amax[idx], tumbled[idx], growth[idx] = out
-            continue
-        out = _run(_MODEL_ID[model], P[idx], Y0[idx], orbits, int(group), int(history_every),
-                   _A, _B, _C, D[idx], lnf, bool(shadow))
-        st[idx], amax[idx], tumbled[idx], growth[idx] = out[0], out[2], out[3], out[4]
-        hist = out[1]  # a history is asked for with one step count (one group) only
+    hist = (np.empty((n, orbits * int(ns[0]) // history_every + 1, 4)) if history_every
+            else None)
+    # groups: one step count, and with or without drag (cases without drag keep the
+    # vectorised stage; each group is split evenly over the threads)
+    key = 2 * ns + np.any(D != 0, axis=1)
+    for group in np.unique(key):
+        idx = np.flatnonzero(key == group)
+        st[idx], h, amax[idx], tumbled[idx], growth[idx] = _group(
+            _MODEL_ID[model], P[idx], Y0[idx], D[idx], lnf, orbits, int(group // 2),
+            int(history_every), bool(shadow))
+        if hist is not None:
+            hist[idx] = h
     chaotic = growth > CHAOS_GROWTH
     return BatchResult(st, amax, tumbled, chaotic, growth, ns), hist
