@@ -3,13 +3,29 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import sys
 
 import panel as pn
+import tornado.web
 
 import tethermodel as tm
 
 from .main import create_app
+from .state import LIVE_STATES
+
+# a session whose browser connection closed is destroyed (and its memory freed) this many
+# milliseconds later, checked as often
+SESSION_CLEANUP_MS = 2000
+
+
+class SessionsHandler(tornado.web.RequestHandler):
+    """``/sessions``: JSON with the number of dashboard states alive after a garbage
+    collection (one per open session): shows that closed sessions free their memory."""
+
+    def get(self) -> None:
+        gc.collect()
+        self.write({"states": len(LIVE_STATES)})
 
 
 def warm() -> None:
@@ -34,12 +50,16 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Parse options, warm the kernels and serve ``/`` (with ``/liveness``) until stopped."""
+    """Parse options, warm the kernels and serve ``/`` (with ``/liveness`` and
+    ``/sessions``) until stopped."""
     args = parse(argv)
     warm()
     print(f"tether-dashboard: serving on http://{args.address}:{args.port}/", flush=True)
     pn.serve({"/": create_app}, port=args.port, address=args.address, show=False,
-             liveness=True, websocket_origin="*", title="tethermodel", verbose=False)
+             liveness=True, websocket_origin="*", title="tethermodel", verbose=False,
+             extra_patterns=[(r"/sessions", SessionsHandler)],
+             check_unused_sessions_milliseconds=SESSION_CLEANUP_MS,
+             unused_session_lifetime_milliseconds=SESSION_CLEANUP_MS)
 
 
 if __name__ == "__main__":

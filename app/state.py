@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ast
 import json
+import weakref
 
 import param
 
@@ -25,6 +26,11 @@ def make_mission(eps_m: float, eps_L: float, e: float, H: float, atmosphere: str
         or Exponential(H=H * 1e3)
     return tm.Mission(eps_m=eps_m, eps_L=eps_L, e=e, perigee_altitude=(probe_altitude + 100) * 1e3,
                       atmosphere=atm)
+
+
+# every DashboardState not yet garbage-collected: one per open session (the server's
+# /sessions endpoint reports it, and tests check that closed sessions free theirs)
+LIVE_STATES: weakref.WeakSet = weakref.WeakSet()
 
 
 class DashboardState(param.Parameterized):
@@ -51,6 +57,10 @@ class DashboardState(param.Parameterized):
     alpha1_0 = param.Number(0.0, bounds=(-30.0, 30.0), step=0.5, label="alpha1(0) [deg]")
     alpha2_0 = param.Number(0.0, bounds=(-30.0, 30.0), step=0.5, label="alpha2(0) [deg]")
     strobe_orbits = param.Integer(60, bounds=(10, 300), label="perigee passes (Fig. 1)")
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        LIVE_STATES.add(self)
 
     def mission(self) -> tm.Mission:
         """The Mission of the current controls (total tether 100 km, Note Sec. II)."""

@@ -7,6 +7,7 @@ release only sends new data to the browser; a change of which curves exist (the
 
 from __future__ import annotations
 
+import contextlib
 import io
 
 import holoviews as hv
@@ -40,10 +41,13 @@ def _text(render):
     return wrapped
 
 
+Redraw = hv.streams.Stream.define("Redraw")
+
+
 class View(pn.viewable.Viewer):
     """Base: ``build`` makes the view for the current ``structure`` values; its plots are
-    :meth:`live` DynamicMaps that follow the ``data`` parameters while ``visible`` (a view
-    in a hidden tab keeps its last plots and catches up when shown)."""
+    :meth:`dynamic` DynamicMaps redrawn when their ``data`` parameters change while the view
+    is ``visible`` (a view in a hidden tab is not redrawn, and catches up when shown)."""
 
     state = param.ClassSelector(class_=DashboardState)
     visible = param.Boolean(True, doc="Whether the view is on screen (set by the tabs)")
@@ -52,36 +56,48 @@ class View(pn.viewable.Viewer):
 
     def __init__(self, **params):
         super().__init__(**params)
-        self._streams: list = []
-        self._stale = False
+        self._streams: list[tuple[hv.streams.Stream, frozenset]] = []
+        self._stale: set = set()
+        self.state.param.watch(self._changed, list(self.data))
         self.param.watch(self._shown, "visible")
 
+    def _changed(self, *events) -> None:
+        names = {e.name for e in events}
+        due = [stream for stream, params in self._streams if names & params]
+        if not self.visible:
+            self._stale.update(due)
+            return
+        self._redraw(due)
+
     def _shown(self, event) -> None:
-        if event.new and self._stale:
-            self._stale = False
-            for stream in self._streams:
+        if event.new:
+            stale, self._stale = self._stale, set()
+            self._redraw(stale)
+
+    @staticmethod
+    def _redraw(streams) -> None:
+        """Redraw the plots of ``streams`` with one update of the document's model graph
+        (measured: faster than one per plot, and than holding the browser messages too)."""
+        doc = pn.state.curdoc
+        with doc.models.freeze() if doc is not None else contextlib.nullcontext():
+            for stream in streams:
                 stream.event()
+
+    def _build(self, **_):
+        self._streams, self._stale = [], set()  # the plots of an earlier build are gone
+        return self.build()
 
     def __panel__(self):
         deps = {n: self.state.param[n] for n in self.structure}
-        return pn.panel(pn.bind(_guard(lambda **_: self.build()), **deps), lazy=True,
+        return pn.panel(pn.bind(_guard(self._build), **deps), lazy=True,
                         loading_indicator=True, sizing_mode="stretch_width")
 
     def dynamic(self, element, params=None) -> hv.DynamicMap:
         """``element()`` as a DynamicMap redrawn in place when one of ``params`` (default:
         all data parameters) changes while the view is visible."""
-        last = []
-
-        def callback(**_):
-            if last and not self.visible:
-                self._stale = True
-                return last[0]
-            last[:] = [element()]
-            return last[0]
-
-        stream = hv.streams.Params(self.state, list(params or self.data))
-        self._streams.append(stream)
-        return hv.DynamicMap(callback, streams=[stream])
+        stream = Redraw()
+        self._streams.append((stream, frozenset(params or self.data)))
+        return hv.DynamicMap(lambda: element(), streams=[stream])
 
     def live(self, element) -> pn.pane.HoloViews:
         """A plot of ``element()`` redrawn in place when a data parameter changes."""

@@ -2,7 +2,8 @@
 
 Starts ``tether-dashboard`` on a free port, opens the page, and for each tab presses
 ArrowRight on a slider (a release: one value_throttled event) and times until the page's
-plot data (every Bokeh ColumnDataSource) has changed. Five presses per tab, one user.
+plot data (every Bokeh ColumnDataSource) has changed for the last time (no further change
+for QUIET seconds): all the tab's plots redrawn. Five presses per tab, one user.
 Run: .venv/bin/python bench/dashboard.py
 """
 
@@ -23,6 +24,22 @@ SLIDERS = ("eps_m", "eps_L", "e", "H")
 CHANGED = f"(b) => {{ const f = ({FINGERPRINT})(); return f && f !== b; }}"
 
 
+QUIET = 1.0  # [s] without a further change after which a redraw counts as complete
+
+
+def redraw_time(page, before: str, t0: float) -> float:
+    """Seconds from t0 to the last change of the page's plot data, once it has changed and
+    then stayed the same for QUIET seconds (so every plot of the tab has been redrawn)."""
+    page.wait_for_function(CHANGED, arg=before, polling=10, timeout=30_000)
+    last, f = time.perf_counter(), page.evaluate(FINGERPRINT)
+    while time.perf_counter() - last < QUIET:
+        g = page.evaluate(FINGERPRINT)
+        if g != f:
+            last, f = time.perf_counter(), g
+        page.wait_for_timeout(10)
+    return last - t0
+
+
 def measure(page, tab: str, slider: int, presses: int = 5) -> list[float]:
     page.locator(".bk-tab", has_text=tab).first.click()
     page.wait_for_timeout(3000)
@@ -30,9 +47,7 @@ def measure(page, tab: str, slider: int, presses: int = 5) -> list[float]:
     for _ in range(presses):
         before = page.evaluate(FINGERPRINT)
         t0 = nudge_slider(page, slider)
-        page.wait_for_function(CHANGED, arg=before, polling=10, timeout=30_000)
-        out.append(time.perf_counter() - t0)
-        page.wait_for_timeout(300)
+        out.append(redraw_time(page, before, t0))
     return out
 
 

@@ -141,6 +141,49 @@ def test_ten_simultaneous_sessions(server_url, browser):
         assert r.status == 200
 
 
+def _live_states(server_url) -> int:
+    import json
+
+    with urllib.request.urlopen(server_url + "/sessions", timeout=30) as r:
+        return json.load(r)["states"]
+
+
+def test_closed_sessions_free_their_memory(server_url, browser):
+    """Issue 5: per-session memory is released when a session closes. Every session has one
+    DashboardState, which holds its views and plots; /sessions counts those still alive."""
+    base = _live_states(server_url)
+    ctx = browser.new_context(viewport={"width": 1400, "height": 1000})
+    pages = [ctx.new_page() for _ in range(3)]
+    for p in pages:
+        p.goto(server_url + "/")
+        p.wait_for_function(FINGERPRINT, timeout=60_000)
+    assert _live_states(server_url) >= base + 3
+    for p in pages:
+        p.locator(".bk-tab", has_text="Bifurcation").first.click()  # build more plots
+    pages[0].wait_for_timeout(3000)
+    ctx.close()
+    deadline = time.time() + 60
+    while _live_states(server_url) > base and time.time() < deadline:
+        time.sleep(1)
+    assert _live_states(server_url) <= base
+
+
+def test_hidden_tab_catches_up_when_shown(server_url, browser):
+    page = _open(browser, server_url + "/")
+    drag = page.locator(".bk-tab", has_text="Drag").first
+    drag.click()
+    page.get_by_text("local scale height 10.0 km").wait_for(timeout=30_000)
+    before = page.evaluate(FINGERPRINT)
+    page.locator(".bk-tab", has_text="Time histories").first.click()
+    page.wait_for_timeout(1500)
+    nudge_slider(page, 3)  # H: 10 -> 10.5 km while the drag view is hidden
+    page.wait_for_timeout(2000)
+    drag.click()
+    page.get_by_text("local scale height 10.5 km").wait_for(timeout=30_000)
+    _wait_change(page, before)
+    page.close()
+
+
 BUSY = """() => [...Bokeh.documents[0].all_models]
   .filter(m => m.type === 'panel.models.markup.HTML' && (m.css_classes || []).includes('loader'))
   .some(m => m.css_classes.includes('spin'))"""
