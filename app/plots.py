@@ -55,8 +55,10 @@ def omegas(grid, curves: dict, eps_L: float, rows) -> hv.Overlay:
     items = []
     for name, (w1, w2) in curves.items():
         dash = "dashed" if name.startswith("Note") else "solid"
-        items += [hv.Curve((grid, w), "eps_L", "omega [n]", label=name)
-                  .opts(color=COLORS[name], line_dash=dash) for w in (w1, w2)]
+        # both branches as one line, broken by a NaN: one glyph per model
+        x, w = np.r_[grid, np.nan, grid], np.r_[w1, np.nan, w2]
+        items.append(hv.Curve((x, w), "eps_L", "omega [n]", label=name)
+                     .opts(color=COLORS[name], line_dash=dash))
     now = [(eps_L, r[k]) for r in rows[:3] for k in (1, 2)]
     items.append(hv.Scatter(now, label="current").opts(color="black", size=8))
     return hv.Overlay(items).opts(logx=True, logy=True, height=300, responsive=True,

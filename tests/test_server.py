@@ -148,24 +148,28 @@ def _live_states(server_url) -> int:
         return json.load(r)["states"]
 
 
+def _wait_live_states(server_url, n: int, timeout: float = 60) -> int:
+    deadline = time.time() + timeout
+    while (live := _live_states(server_url)) != n and time.time() < deadline:
+        time.sleep(1)
+    return live
+
+
 def test_closed_sessions_free_their_memory(server_url, browser):
     """Issue 5: per-session memory is released when a session closes. Every session has one
-    DashboardState, which holds its views and plots; /sessions counts those still alive."""
-    base = _live_states(server_url)
+    DashboardState, which holds its views and plots; /sessions counts those still alive.
+    The earlier tests closed all their pages, so their sessions must be freed too."""
+    assert _wait_live_states(server_url, 0) == 0
     ctx = browser.new_context(viewport={"width": 1400, "height": 1000})
     pages = [ctx.new_page() for _ in range(3)]
     for p in pages:
         p.goto(server_url + "/")
         p.wait_for_function(FINGERPRINT, timeout=60_000)
-    assert _live_states(server_url) >= base + 3
-    for p in pages:
         p.locator(".bk-tab", has_text="Bifurcation").first.click()  # build more plots
+    assert _live_states(server_url) == 3
     pages[0].wait_for_timeout(3000)
     ctx.close()
-    deadline = time.time() + 60
-    while _live_states(server_url) > base and time.time() < deadline:
-        time.sleep(1)
-    assert _live_states(server_url) <= base
+    assert _wait_live_states(server_url, 0) == 0
 
 
 def test_hidden_tab_catches_up_when_shown(server_url, browser):
