@@ -52,6 +52,18 @@ def test_batch_equals_alone():
     assert batch.growth[1] == alone.growth[0]
 
 
+def test_history_of_a_batch_mixing_drag_and_no_drag():
+    """Drag and drag-free cases run as separate groups; each case's history is its own."""
+    m = Mission(eps_L=0.05, e=0.002)
+    p, d = m.params(), m.drag()
+    _, both = run_batch([p, p], 2, drags=[None, d], history_every=4, nsteps=64)
+    _, free = run_batch([p], 2, history_every=4, nsteps=64)
+    _, dragged = run_batch([p], 2, drags=[d], history_every=4, nsteps=64)
+    assert both.shape == (2, 2 * 64 // 4 + 1, 4)
+    assert np.array_equal(both[0], free[0]) and np.array_equal(both[1], dragged[0])
+    assert not np.allclose(both[0], both[1])
+
+
 def test_thread_count_does_not_change_results():
     ps = [tm.Params(0.5, 0.05, e) for e in np.linspace(0, 0.05, 8)]
     n = numba.get_num_threads()
