@@ -6,7 +6,7 @@ import pytest
 
 import tethermodel as tm
 from tethermodel.engine import STEP_PHASE, run_batch
-from tethermodel.maps import bifurcation, history, parameter_map
+from tethermodel.maps import bifurcation, bifurcation_drag_pair, history, parameter_map
 from tethermodel.mission import Mission
 
 from .conftest import LAM
@@ -39,6 +39,15 @@ def test_bifurcation_with_mission_drag_matches_reference():
         me = Mission(eps_L=0.05, e=e)
         ref = tm.strobe(me.params(), 2, model="tidal", drag=me.drag(), rtol=1e-11, atol=1e-13)
         assert np.max(np.abs(b.states[i, :, :2] - ref[:, :2])) < 1e-6
+
+
+def test_drag_pair_equals_separate_runs():
+    m = Mission(eps_L=0.05)
+    es = [0.0, 0.003, 0.006]
+    off, on = bifurcation_drag_pair(m.params(), es, 5, m)
+    assert np.array_equal(off.states, bifurcation(m.params(), es, 5).states)
+    assert np.array_equal(on.states, bifurcation(m.params(), es, 5, drag=m).states)
+    assert np.array_equal(on.growth, bifurcation(m.params(), es, 5, drag=m).growth)
 
 
 def test_batch_equals_alone():

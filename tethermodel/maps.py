@@ -67,13 +67,12 @@ def bifurcation_drag_pair(params: Params, e_values, orbits: int, drag, *, model:
     """
     es = np.atleast_1d(np.asarray(e_values, dtype=float))
     cases, drags = _batch(drag, [params.replace(e=float(e)) for e in es])
-    # interleaved, so that the threads' static shares hold as many drag cases each
-    both = [c for pair in zip(cases, cases, strict=True) for c in pair]
-    res, _ = run_batch(both, check_orbits(orbits), model=model,
-                       drags=[d for dr in drags for d in (None, dr)], y0=y0, shadow=flag_chaos)
+    res, _ = run_batch(cases + cases, check_orbits(orbits), model=model,
+                       drags=[None] * len(cases) + drags, y0=y0, shadow=flag_chaos)
+    n = len(cases)
     parts = [BatchResult(res.states[s], res.amax[s], res.tumbled[s], res.chaotic[s],
                          res.growth[s], res.steps_per_orbit[s])
-             for s in (slice(0, None, 2), slice(1, None, 2))]
+             for s in (slice(0, n), slice(n, None))]
     return parts[0], parts[1]
 
 
