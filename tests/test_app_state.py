@@ -98,3 +98,30 @@ def test_report_button_values_fit_the_report():
     params = inspect.signature(report).parameters
     values = DashboardState().report_values()
     assert set(values) == set(params)
+
+
+def test_a_view_redraws_only_while_shown_and_rebuilds_without_leaking_plots():
+    """Plots follow their data parameters while the view is shown; a hidden view redraws
+    nothing until shown; a rebuild (new models) replaces the plots' streams."""
+    from bokeh.document import Document
+
+    s = DashboardState()
+    view = DragView(state=s, visible=False)
+    calls = []
+    view.plot = lambda: calls.append(s.H) or hv.Curve([(0, s.H), (1, s.H)])
+    doc = Document()
+    pn.panel(view).get_root(doc)
+    built = len(calls)
+    assert built >= 1
+    s.H = 11.0  # hidden: nothing is redrawn
+    assert len(calls) == built
+    view.visible = True  # shown: it catches up once
+    assert calls[-1] == 11.0 and len(calls) == built + 1
+    s.H = 12.0
+    assert calls[-1] == 12.0 and len(calls) == built + 2
+    hist = HistoryView(state=s)
+    pn.panel(hist).get_root(doc)
+    n = len(hist._streams)
+    for models in (["note"], ["tidal", "exact"], ["note", "tidal"]):
+        s.models = models
+    assert len(hist._streams) == n
