@@ -14,14 +14,28 @@ REST = ("models", "drag", "atmosphere", "probe_altitude", "orbits", "overlays", 
         "alpha2_0", "strobe_orbits")
 
 
+class FloatSlider(pn.widgets.FloatSlider):
+    """Panel's FloatSlider, with a browser change handled at once: Panel holds each change
+    from the browser for ``_debounce`` = 50 ms to batch bursts, a tenth of the 0.5 s a
+    release may take to redraw (docs/dashboard.md)."""
+
+    _debounce = 0
+
+
+class IntSlider(pn.widgets.IntSlider):
+    """Panel's IntSlider, with a browser change handled at once (as :class:`FloatSlider`)."""
+
+    _debounce = 0
+
+
 def controls(state: DashboardState) -> tuple[pn.viewable.Viewable, pn.viewable.Viewable]:
     """The always-visible sliders and the card with the other controls; numeric controls
     update the state on release only (value_throttled)."""
-    throttled = {n: {"type": pn.widgets.FloatSlider, "throttled": True}
+    throttled = {n: {"type": FloatSlider, "throttled": True}
                  for n in ("eps_m", "eps_L", "e", "H", "probe_altitude", "alpha1_0", "alpha2_0")}
     for n in ("eps_L", "e"):  # steps of 0.005 and 0.001 need three decimals
         throttled[n]["format"] = "0.000"
-    throttled.update({n: {"type": pn.widgets.IntSlider, "throttled": True}
+    throttled.update({n: {"type": IntSlider, "throttled": True}
                       for n in ("orbits", "strobe_orbits")})
     throttled["models"] = pn.widgets.CheckButtonGroup
     throttled["overlays"] = pn.widgets.CheckBoxGroup

@@ -12,6 +12,10 @@ from tethermodel.linear import resonance_eps_L
 
 from .compute import DEG
 
+# Canvas, not WebGL (HoloViews' default): in headless chromium without a GPU, copying the
+# WebGL canvas took ~380 ms of a ~500 ms redraw of the histories (docs/dashboard.md)
+hv.renderer("bokeh").webgl = False
+
 COLORS = {"note": "#d62728", "tidal": "#1f77b4", "exact": "#2ca02c", "eq5": "#9467bd",
           "eq12": "#8c564b", "eq13": "#e377c2", "eq13-D12": "#7f7f7f", "corrected": "#ff7f0e",
           "Note (8)": "#000000"}

@@ -99,9 +99,11 @@ class View(pn.viewable.Viewer):
         self._streams.append((stream, frozenset(params or self.data)))
         return hv.DynamicMap(lambda: element(), streams=[stream])
 
-    def live(self, element) -> pn.pane.HoloViews:
-        """A plot of ``element()`` redrawn in place when a data parameter changes."""
-        return pn.pane.HoloViews(self.dynamic(element), sizing_mode="stretch_width")
+    def live(self, element, sizing_mode: str = "stretch_width") -> pn.pane.HoloViews:
+        """A plot of ``element()`` redrawn in place when a data parameter changes. A plot of
+        fixed size needs ``sizing_mode="fixed"``: in a stretching pane, each redraw first
+        stretched it and then set it back (two layouts in the browser)."""
+        return pn.pane.HoloViews(self.dynamic(element), sizing_mode=sizing_mode)
 
     def live_text(self, text) -> pn.pane.Markdown:
         """Markdown from ``text()``, recomputed when a data parameter changes while the view
@@ -198,8 +200,8 @@ class ModesView(View):
 
     def build(self):
         return pn.Column(self.live_text(self.table),
-                         pn.Row(self.live(lambda: plots.mode_chain(self.rows(), 0)),
-                                self.live(lambda: plots.mode_chain(self.rows(), 1))),
+                         pn.Row(self.live(lambda: plots.mode_chain(self.rows(), 0), "fixed"),
+                                self.live(lambda: plots.mode_chain(self.rows(), 1), "fixed")),
                          self.live(self.omegas), sizing_mode="stretch_width")
 
 

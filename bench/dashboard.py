@@ -1,10 +1,15 @@
 """Slider-release-to-redraw latency of the dashboard in a real browser (Debian chromium).
 
 Starts ``tether-dashboard`` on a free port, opens the page, and for each tab presses
-ArrowRight on a slider (a release: one value_throttled event) and times until the page's
-plot data (every Bokeh ColumnDataSource) has changed for the last time (no further change
-for QUIET seconds): all the tab's plots redrawn. Five presses per tab, one user.
-Run: .venv/bin/python bench/dashboard.py
+ArrowRight on a slider (a release: one value_throttled event). The page itself records the
+key press (the keydown event's time stamp) and every change the server makes to a plot's
+data, an axis range or a text pane (a BokehJS document listener), each followed by two
+animation frames and a task, so that the time taken includes BokehJS painting the change.
+The redraw is complete once no such change has come for QUIET seconds; the latency is from
+the key press to the end of the last change's paint. Nothing polls the page while it
+redraws (the script reads two numbers every 0.1 s), so the measurement leaves the two cores
+to the browser and the server. Five presses per tab, one user.
+Run: .venv/bin/python bench/dashboard.py [tab name filter]
 """
 
 from __future__ import annotations
@@ -21,23 +26,48 @@ from tests.conftest import CHROMIUM, CHROMIUM_FLAGS, server_url  # noqa: E402
 from tests.test_server import FINGERPRINT, nudge_slider  # noqa: E402
 
 SLIDERS = ("eps_m", "eps_L", "e", "H")
-CHANGED = f"(b) => {{ const f = ({FINGERPRINT})(); return f && f !== b; }}"
-
-
 QUIET = 1.0  # [s] without a further change after which a redraw counts as complete
 
+# window.__key: time stamp of the last keydown [ms]; window.__n: changes to plot data, axis
+# ranges or text since; window.__done: when the last of them has been painted [ms]
+RECORDER = """() => {
+  window.__key = null; window.__n = 0; window.__done = null;
+  if (!window.__recording) {
+    window.__recording = true;
+    document.addEventListener('keydown', (ev) => {
+      window.__key = ev.timeStamp; window.__n = 0; window.__done = null;
+    }, true);
+    const drawn = (ev) => {
+      const m = ev.model;
+      if (!m) return false;
+      if (m.type === 'ColumnDataSource') return true;
+      if ((ev.attr === 'start' || ev.attr === 'end') && m.type.includes('Range')) return true;
+      return ev.attr === 'text' && m.type.includes('markup');
+    };
+    for (const doc of Bokeh.documents) doc.on_change((ev) => {
+      if (window.__key === null || !drawn(ev)) return;
+      window.__n += 1;
+      requestAnimationFrame(() => requestAnimationFrame(() => setTimeout(() => {
+        window.__done = performance.now();
+      })));
+    });
+  }
+}"""
+STATE = "() => [window.__n, window.__done, performance.now(), window.__key]"
 
-def redraw_time(page, before: str, t0: float) -> float:
-    """Seconds from t0 to the last change of the page's plot data, once it has changed and
-    then stayed the same for QUIET seconds (so every plot of the tab has been redrawn)."""
-    page.wait_for_function(CHANGED, arg=before, polling=10, timeout=30_000)
-    last, f = time.perf_counter(), page.evaluate(FINGERPRINT)
-    while time.perf_counter() - last < QUIET:
-        g = page.evaluate(FINGERPRINT)
-        if g != f:
-            last, f = time.perf_counter(), g
-        page.wait_for_timeout(10)
-    return last - t0
+
+def redraw_time(page, timeout: float = 30.0) -> float:
+    """Seconds from the last key press to the end of the paint of the last change it caused
+    (once QUIET seconds have passed without a further change)."""
+    deadline = time.perf_counter() + timeout
+    seen = -1
+    while time.perf_counter() < deadline:
+        n, done, now, key = page.evaluate(STATE)
+        if n and done is not None and n == seen and now - done > 1000 * QUIET:
+            return (done - key) / 1000
+        seen = n if done is not None else -1
+        page.wait_for_timeout(100)
+    raise TimeoutError("the page did not redraw")
 
 
 def measure(page, tab: str, slider: int, presses: int = 5) -> list[float]:
@@ -45,9 +75,9 @@ def measure(page, tab: str, slider: int, presses: int = 5) -> list[float]:
     page.wait_for_timeout(3000)
     out = []
     for _ in range(presses):
-        before = page.evaluate(FINGERPRINT)
-        t0 = nudge_slider(page, slider)
-        out.append(redraw_time(page, before, t0))
+        page.evaluate(RECORDER)
+        nudge_slider(page, slider)
+        out.append(redraw_time(page))
     return out
 
 
@@ -74,8 +104,9 @@ def main(only: str = "") -> None:
                     continue
                 ts = measure(page, tab, slider)
                 name = f"{tab} [{SLIDERS[slider]}]"
-                print(f"{name:34s} release -> redrawn: median {statistics.median(ts):.3f} s, "
-                      f"max {max(ts):.3f} s (target {target} s)")
+                print(f"{name:34s} release -> painted: median {statistics.median(ts):.3f} s, "
+                      f"max {max(ts):.3f} s (target {target} s); "
+                      + " ".join(f"{t:.3f}" for t in ts))
             browser.close()
     finally:
         gen.close()

@@ -125,3 +125,25 @@ def test_a_view_redraws_only_while_shown_and_rebuilds_without_leaking_plots():
     for models in (["note"], ["tidal", "exact"], ["note", "tidal"]):
         s.models = models
     assert len(hist._streams) == n
+
+
+def test_plots_draw_on_canvas_and_a_redraw_changes_data_not_layout():
+    """Plots use Bokeh's canvas backend (WebGL without a GPU made every repaint copy the
+    WebGL canvas, docs/dashboard.md), and a slider redraw only sends data: no figure's
+    size or sizing mode changes (which made the browser lay the page out twice)."""
+    from bokeh.document import Document
+    from bokeh.models import Plot
+
+    s = DashboardState()
+    doc = Document()
+    views = [HistoryView(state=s), ModesView(state=s), BifurcationView(state=s),
+             MapView(state=s), DragView(state=s)]
+    for view in views:
+        doc.add_root(pn.panel(view).get_root(doc))
+    figures = [m for m in doc.models if isinstance(m, Plot)]
+    assert len(figures) >= 9 and {f.output_backend for f in figures} == {"canvas"}
+    changed = []
+    doc.on_change(lambda event: changed.append(getattr(event, "attr", None)))
+    s.param.update(eps_m=0.6, eps_L=0.08)
+    assert "data" in changed
+    assert not {"sizing_mode", "width", "height"} & set(changed), changed
