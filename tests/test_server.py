@@ -86,6 +86,29 @@ def test_slider_redraws_plots_and_updates_url(server_url, browser):
     page.close()
 
 
+def test_dragging_a_slider_recomputes_only_on_release(server_url, browser):
+    """While the mouse holds a slider the handle moves but nothing is recomputed (the
+    plots and the URL stay); the release redraws."""
+    page = _open(browser, server_url + "/")
+    handle = page.locator("#sidebar .noUi-handle").first
+    tip = handle.locator(".noUi-tooltip")
+    before, shown = page.evaluate(FINGERPRINT), tip.text_content()
+    box = handle.bounding_box()
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.mouse.move(x, y)
+    page.mouse.down()
+    for dx in (10, 20, 30, 40):
+        page.mouse.move(x + dx, y, steps=3)
+        page.wait_for_timeout(400)
+    assert tip.text_content() != shown  # the handle follows the mouse
+    assert page.evaluate(FINGERPRINT) == before
+    assert "eps_m" not in page.evaluate("() => window.location.search")
+    page.mouse.up()
+    _wait_change(page, before)
+    page.wait_for_function("() => window.location.search.includes('eps_m=')", timeout=10_000)
+    page.close()
+
+
 def test_bad_url_value_shows_message_and_serving_continues(server_url, browser):
     page = _open(browser, server_url + "/?eps_L=-1&e=abc&eps_m=0.4")
     # Panel renders into shadow DOM: locators pierce it, inner_text does not
