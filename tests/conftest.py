@@ -56,17 +56,19 @@ def server_url():
                 log.seek(0)
                 raise RuntimeError("tether-dashboard did not start:\n" + log.read()) from None
             time.sleep(0.5)
-    yield url
-    proc.terminate()
     try:
-        proc.wait(timeout=10)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-    log.seek(0)
-    tail = log.read()[-4000:]
-    log.close()
-    if "Traceback" in tail:
-        print("tether-dashboard log (tail):\n" + tail)
+        yield url
+    finally:  # also when the generator is closed (bench/dashboard.py uses it directly)
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        log.seek(0)
+        tail = log.read()[-4000:]
+        log.close()
+        if "Traceback" in tail:
+            print("tether-dashboard log (tail):\n" + tail)
 
 
 @pytest.fixture(scope="session")
