@@ -39,7 +39,7 @@ def history(curves: dict, j: int) -> hv.Overlay:
 def mode_chain(rows, j: int) -> hv.Overlay:
     """Mode j (0 slow, 1 fast) drawn as the chain orbiter - probe 1 - probe 2 per model;
     rows as :func:`app.compute.modes_rows` (model, w1, w2, ratio1, ratio2)."""
-    items = []
+    items, nodes = [], []
     for r in rows[:3]:
         a1, a2 = 1.0, r[3 + j]
         scale = 0.3 / max(abs(a1), abs(a2))
@@ -49,7 +49,10 @@ def mode_chain(rows, j: int) -> hv.Overlay:
         y = [0, -np.cos(a1), -np.cos(a1) - L2 * np.cos(a2)]
         items.append(hv.Curve((x, y), "along-track [L1]", "radial [L1]", label=r[0])
                      .opts(color=COLORS[r[0]]))
-        items.append(hv.Scatter((x, y)).opts(color=COLORS[r[0]], size=8))
+        nodes += zip(x, y, strict=True)
+    # the bodies of every model as one glyph (one per model cost 30 ms more per redraw)
+    items.append(hv.Scatter(nodes, "along-track [L1]", "radial [L1]").opts(color="black",
+                                                                          size=6))
     return hv.Overlay(items).opts(title=f"mode {j + 1} (L2 not to scale)", height=300, width=260,
                                   show_legend=j == 1, xlim=(-0.45, 0.45), ylim=(-1.3, 0.05))
 
