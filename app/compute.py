@@ -79,9 +79,12 @@ def bifurcation(model: str, eps_m: float, eps_L: float, H: float, atmosphere: st
     return {False: (es, off.states, ~off.regular), True: (es, on.states, ~on.regular)}
 
 
+MAP_ORBITS = 40  # orbits from rest over which the parameter map takes its maxima
+
+
 @functools.lru_cache(maxsize=32)
 def parameter_map(model: str, e: float, H: float, atmosphere: str, probe_altitude: float,
-                  drag: bool, n: int = 16, orbits: int = 40):
+                  drag: bool, n: int = 16, orbits: int = MAP_ORBITS):
     """Max |alpha2| [deg] over (eps_m, eps_L) for the Note's Fig. 2, and the irregular cells."""
     xs, ys = np.linspace(0.2, 1.0, n), np.linspace(0.01, 0.3, n)
     m = make_mission(0.5, 0.05, e, H, atmosphere, probe_altitude)

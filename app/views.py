@@ -262,7 +262,8 @@ class MapView(View):
         s = self.state
         tumbled = int(self.computed()[3].sum())
         return (f"**{s.primary_model} model, e = {s.e:g}, {'with' if s.drag else 'no'} drag**"
-                f" (max over 40 orbits from rest; {tumbled} tumbled cells left blank)")
+                f" (max over {compute.MAP_ORBITS} orbits from rest; {tumbled} tumbled cells left"
+                " blank)")
 
     def build(self):
         # the map follows the physics, the marker only (eps_m, eps_L): moving the marker

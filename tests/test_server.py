@@ -54,19 +54,17 @@ def _open(browser, url):
     return page
 
 
-def nudge_slider(page, index: int = 0) -> float:
+def nudge_slider(page, index: int = 0) -> None:
     """Press ArrowRight on sidebar slider ``index`` (one release: one value_throttled event)
-    until the slider moves: a key press can get lost while the page re-renders. Returns the
-    time.perf_counter() of the press that moved it."""
+    until the slider moves: a key press can get lost while the page re-renders."""
     handle = page.locator("#sidebar .noUi-handle").nth(index)
     for _ in range(5):
         before = handle.locator(".noUi-tooltip").text_content()
         handle.focus()
-        t = time.perf_counter()
         handle.press("ArrowRight")
         for _ in range(10):
             if handle.locator(".noUi-tooltip").text_content() != before:
-                return t
+                return
             page.wait_for_timeout(50)
     raise AssertionError(f"slider {index} does not move")
 
