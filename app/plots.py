@@ -94,6 +94,11 @@ def bifurcation(data: dict, j: int, e: float | None, title: str = "") -> hv.Over
                                   legend_position="right", framewise=True)
 
 
+# the parameter map's frame (also of the dashboard's map-and-marker overlay)
+MAP_OPTS = {"height": 380, "responsive": True, "xlim": (0.2, 1.0), "ylim": (0.01, 0.3),
+            "legend_position": "bottom_right"}
+
+
 def parameter_map(xs, ys, amax, model: str, title: str,
                   current: tuple[float, float] | None = None) -> hv.Overlay:
     """Max |alpha2| [deg] over (eps_m, eps_L), with the resonance curves of the Note's model."""
@@ -109,8 +114,7 @@ def parameter_map(xs, ys, amax, model: str, title: str,
                      .opts(color="white", line_dash="dashed"))
     if current is not None:
         items.append(marker(*current))
-    return hv.Overlay(items).opts(height=380, responsive=True, title=title, ylim=(0.01, 0.3),
-                                  xlim=(0.2, 1.0), legend_position="bottom_right")
+    return hv.Overlay(items).opts(title=title, **MAP_OPTS)
 
 
 def marker(eps_m: float, eps_L: float) -> hv.Scatter:

@@ -271,8 +271,7 @@ class MapView(View):
         mesh = self.dynamic(self.plot, [p for p in self.data if p not in self.MARKER])
         marker = self.dynamic(lambda: plots.marker(self.state.eps_m, self.state.eps_L),
                               self.MARKER)
-        overlay = (mesh * marker).opts(height=380, responsive=True, ylim=(0.01, 0.3),
-                                       xlim=(0.2, 1.0), legend_position="bottom_right")
+        overlay = (mesh * marker).opts(**plots.MAP_OPTS)
         return pn.Column(self.live_text(self.caption),
                          pn.pane.HoloViews(overlay, sizing_mode="stretch_width"),
                          sizing_mode="stretch_width")
