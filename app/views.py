@@ -1,20 +1,21 @@
 """Thin renderers: each view turns model results from :mod:`app.compute` into plots.
 
-Plots are HoloViews DynamicMaps fed by a ``Params`` stream on the state, so a slider
-release only sends new data to the browser; a change of which curves exist (the
-``structure`` parameters: models, overlays) rebuilds the view.
+A slider release redraws a view's plots in place (:class:`app.live.LivePlot`, the map's
+mesh a HoloViews DynamicMap), so it only sends new data to the browser; a change of which
+curves exist (the ``structure`` parameters: models, overlays) rebuilds the view.
 """
 
 from __future__ import annotations
 
-import contextlib
 import io
+from collections.abc import Callable
 
 import holoviews as hv
 import panel as pn
 import param
 
 from . import compute, plots
+from .live import LivePlot
 from .plots import LABELS
 from .state import DashboardState
 
@@ -45,9 +46,10 @@ Redraw = hv.streams.Stream.define("Redraw")
 
 
 class View(pn.viewable.Viewer):
-    """Base: ``build`` makes the view for the current ``structure`` values; its plots are
-    :meth:`dynamic` DynamicMaps redrawn when their ``data`` parameters change while the view
-    is ``visible`` (a view in a hidden tab is not redrawn, and catches up when shown)."""
+    """Base: ``build`` makes the view for the current ``structure`` values; its plots
+    (:meth:`live`, :meth:`dynamic`) are redrawn when their ``data`` parameters change while
+    the view is ``visible`` (a view in a hidden tab is not redrawn, and catches up when
+    shown)."""
 
     state = param.ClassSelector(class_=DashboardState)
     visible = param.Boolean(True, doc="Whether the view is on screen (set by the tabs)")
@@ -56,7 +58,8 @@ class View(pn.viewable.Viewer):
 
     def __init__(self, **params):
         super().__init__(**params)
-        self._streams: list[tuple[hv.streams.Stream, frozenset]] = []
+        # (redraw, the data parameters it follows) per plot
+        self._streams: list[tuple[Callable[[], None], frozenset]] = []
         self._stale: set = set()
         self.state.param.watch(self._changed, list(self.data))
         self.param.watch(self._shown, "visible")
@@ -75,13 +78,12 @@ class View(pn.viewable.Viewer):
             self._redraw(stale)
 
     @staticmethod
-    def _redraw(streams) -> None:
-        """Redraw the plots of ``streams`` with one update of the document's model graph
-        (measured: faster than one per plot, and than holding the browser messages too)."""
-        doc = pn.state.curdoc
-        with doc.models.freeze() if doc is not None else contextlib.nullcontext():
-            for stream in streams:
-                stream.event()
+    def _redraw(redraws) -> None:
+        """Call ``redraws``. (A push of new data changes no model references, so Bokeh does
+        not recompute the document's model graph; ``doc.models.freeze()`` would recompute
+        it once on exit, 20 ms for nothing.)"""
+        for redraw in redraws:
+            redraw()
 
     def _build(self, **_):
         self._streams, self._stale = [], set()  # the plots of an earlier build are gone
@@ -92,18 +94,21 @@ class View(pn.viewable.Viewer):
         return pn.panel(pn.bind(_guard(self._build), **deps), lazy=True,
                         loading_indicator=True, sizing_mode="stretch_width")
 
-    def dynamic(self, element, params=None) -> hv.DynamicMap:
-        """``element()`` as a DynamicMap redrawn in place when one of ``params`` (default:
-        all data parameters) changes while the view is visible."""
+    def dynamic(self, element, params) -> hv.DynamicMap:
+        """``element()`` as a DynamicMap, redrawn by HoloViews when one of ``params``
+        changes while the view is visible (for what :class:`app.live.LivePlot` cannot push:
+        the map's mesh)."""
         stream = Redraw()
-        self._streams.append((stream, frozenset(params or self.data)))
+        self._streams.append((stream.event, frozenset(params)))
         return hv.DynamicMap(lambda: element(), streams=[stream])
 
-    def live(self, element, sizing_mode: str = "stretch_width") -> pn.pane.HoloViews:
+    def live(self, element, sizing_mode: str = "stretch_width") -> pn.pane.Bokeh:
         """A plot of ``element()`` redrawn in place when a data parameter changes. A plot of
         fixed size needs ``sizing_mode="fixed"``: in a stretching pane, each redraw first
         stretched it and then set it back (two layouts in the browser)."""
-        return pn.pane.HoloViews(self.dynamic(element), sizing_mode=sizing_mode)
+        plot = LivePlot(element, sizing_mode)
+        self._streams.append((plot.redraw, frozenset(self.data)))
+        return plot.pane
 
     def live_text(self, text) -> pn.pane.Markdown:
         """Markdown from ``text()``, recomputed when a data parameter changes while the view

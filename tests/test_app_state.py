@@ -4,10 +4,12 @@ import csv
 import io
 
 import holoviews as hv
+import numpy as np
 import panel as pn
 import pytest
 from panel.io.location import Location
 
+from app.live import LivePlot, layers
 from app.state import QUERY, DashboardState
 from app.views import BifurcationView, DragView, HistoryView, MapView, ModesView, _guard
 
@@ -77,6 +79,7 @@ def test_views_render_and_downloads_parse():
         assert not isinstance(out, pn.pane.Alert)
         for pane in out.select(pn.pane.HoloViews):
             hv.render(pane.object[()])  # every plot draws for the current state
+        assert all(pane.object is not None for pane in out.select(pn.pane.Bokeh))
         for pane in out.select(pn.pane.Markdown):
             assert "Could not compute" not in str(pane.object)
     rows = list(csv.DictReader(io.StringIO(HistoryView(state=s).csv().read())))
@@ -147,3 +150,82 @@ def test_plots_draw_on_canvas_and_a_redraw_changes_data_not_layout():
     s.param.update(eps_m=0.6, eps_L=0.08)
     assert "data" in changed
     assert not {"sizing_mode", "width", "height"} & set(changed), changed
+
+
+def _live_plots(views):
+    return [redraw.__self__ for view in views for redraw, _ in view._streams
+            if isinstance(redraw.__self__, LivePlot)]
+
+
+def test_a_pushed_redraw_draws_what_holoviews_draws():
+    """A slider redraw pushes new data into the drawn figures (no new Bokeh models): each
+    glyph then holds the columns a fresh HoloViews render of the new plot holds, fixed axes
+    keep their limits, and the other axes hold all the data with at most HoloViews' padding
+    (0.1 of the span per side)."""
+    from bokeh.document import Document
+    from bokeh.models import GlyphRenderer, Span
+
+    s = DashboardState()
+    doc = Document()
+    views = [HistoryView(state=s), ModesView(state=s), BifurcationView(state=s),
+             DragView(state=s)]
+    for view in views:
+        doc.add_root(pn.panel(view).get_root(doc))
+    plots = _live_plots(views)
+    assert len(plots) == 9
+    figures = [p.pane.object for p in plots]
+    models = {m.id for m in doc.models}
+    s.param.update(eps_m=0.62, eps_L=0.09, e=0.013, H=11.0)
+    assert {m.id for m in doc.models} == models  # nothing re-rendered, nothing new
+    for plot, figure in zip(plots, figures, strict=True):
+        assert plot.pane.object is figure
+        element = plot._element()
+        fresh = hv.render(element)
+        for drawn, new in zip(figure.renderers, fresh.renderers, strict=True):
+            if isinstance(drawn, GlyphRenderer):
+                old, ref = drawn.data_source.data, new.data_source.data
+                assert set(old) == set(ref)
+                for k in ref:
+                    np.testing.assert_array_equal(old[k], ref[k])
+        spans = [m.location for m in figure.renderers if isinstance(m, Span)]
+        assert spans == [m.location for m in fresh.renderers if isinstance(m, Span)]
+        assert len(spans) == sum(isinstance(el, (hv.VLine, hv.HLine)) for el in layers(element))
+        for name in ("x_range", "y_range"):
+            rng, ref = getattr(figure, name), getattr(fresh, name)
+            opts = hv.Store.lookup_options("bokeh", element, "plot").kwargs
+            limits = opts.get({"x_range": "xlim", "y_range": "ylim"}[name])
+            if limits is not None:
+                assert (rng.start, rng.end) == limits
+                continue
+            axis = {"x_range": 0, "y_range": 1}[name]
+            values = np.concatenate([np.atleast_1d(np.asarray(
+                el.data if isinstance(el, (hv.VLine, hv.HLine)) else el.dimension_values(axis),
+                dtype=float)) for el in layers(element)
+                if not isinstance(el, (hv.VLine, hv.HLine))
+                or isinstance(el, hv.VLine) == (axis == 0)])
+            values = values[np.isfinite(values)]
+            log = opts.get({"x_range": "logx", "y_range": "logy"}[name], False)
+            f = np.log10 if log else (lambda v: v)
+            lo, hi = f(values[values > 0] if log else values).min(), f(values).max()
+            span = hi - lo
+            assert f(rng.start) <= lo and f(rng.end) >= hi
+            assert f(rng.start) >= lo - 0.1 * span - 1e-12 and f(rng.end) <= hi + 0.1 * span + 1e-12
+            # HoloViews' own fit of the same data agrees to within that padding
+            assert abs(f(rng.start) - f(ref.start)) <= 0.1 * span + 1e-12
+
+
+def test_a_plot_with_other_layers_is_rendered_afresh():
+    """When the layers change (here a curve's label), the redraw renders a new figure
+    instead of pushing data into the old one."""
+    from bokeh.models import GlyphRenderer
+
+    label = ["a"]
+    plot = LivePlot(lambda: hv.Curve([(0, 1), (1, 2)], label=label[0]) * hv.VLine(0.5))
+    first = plot.pane.object
+    plot.redraw()
+    assert plot.pane.object is first
+    label[0] = "b"
+    plot.redraw()
+    assert plot.pane.object is not first
+    assert [r.data_source.data["y"].tolist() for r in plot.pane.object.renderers
+            if isinstance(r, GlyphRenderer)] == [[1, 2]]
