@@ -15,35 +15,52 @@ took about two thirds of the server's time per slider release.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import holoviews as hv
 import numpy as np
 import panel as pn
 from bokeh.models import Range1d
-from holoviews.core.util import range_pad
+from holoviews.core.util import dimension_sanitizer, range_pad
 
 LINES = (hv.VLine, hv.HLine)
 
 
-def layers(element) -> list:
+def layers(element: hv.Element) -> list:
     """The elements drawn: an overlay's layers in order, or the element itself."""
     return list(element.values()) if isinstance(element, hv.Overlay) else [element]
 
 
-def signature(element) -> tuple:
-    """What a push keeps: the type, group and label of each layer, and the frame options
-    (title, size, limits, legend)."""
+def signature(element: hv.Element) -> tuple:
+    """What a push keeps: the type, group and label of each layer (and a mesh's grid), and
+    the frame options (title, size, limits, legend)."""
     frame = hv.Store.lookup_options("bokeh", element, "plot").kwargs
-    return (tuple((type(el).__name__, el.group, el.label) for el in layers(element)),
+    return (tuple((type(el).__name__, el.group, el.label, _grid(el)) for el in layers(element)),
             tuple(sorted((k, repr(v)) for k, v in frame.items())))
 
 
+def _grid(element) -> bytes:
+    """A QuadMesh's cell coordinates (a push replaces only its values), else b''."""
+    if not isinstance(element, hv.QuadMesh):
+        return b""
+    return b"".join(np.asarray(element.dimension_values(d, expanded=False), float).tobytes()
+                    for d in (0, 1))
+
+
+def _same(old, new) -> bool:
+    return np.array_equal(np.asarray(old), np.asarray(new), equal_nan=True)
+
+
 def _setter(subplot, element):
-    """A function writing a layer of ``element``'s type into ``subplot``'s glyph, or None
-    when the push does not handle that layer (it is then rendered afresh)."""
+    """A function writing a layer of ``element``'s type into ``subplot``'s glyph (columns
+    that did not change are not sent), or None when the push does not handle that layer
+    (it is then rendered afresh)."""
     glyph = subplot.handles.get("glyph")
+    source = subplot.handles.get("source")
     if isinstance(element, LINES):
         return lambda el: setattr(glyph, "location", el.data)
-    source = subplot.handles.get("source")
+    if isinstance(element, hv.QuadMesh):
+        return _mesh_setter(subplot, element)
     if not isinstance(element, (hv.Curve, hv.Scatter)) or source is None:
         return None
     x, y = getattr(glyph, "x", None), getattr(glyph, "y", None)
@@ -51,7 +68,29 @@ def _setter(subplot, element):
         return None  # columns mapped to colour, size, ... : HoloViews' own update needed
 
     def push(el):
-        source.data = {x: el.dimension_values(0), y: el.dimension_values(1)}
+        new = {x: el.dimension_values(0), y: el.dimension_values(1)}
+        if not all(_same(source.data[k], v) for k, v in new.items()):
+            source.data = new
+    return push
+
+
+def _mesh_setter(subplot, element):
+    """A QuadMesh on a rectangular grid (HoloViews draws one ``Quad`` per cell, the values
+    in column ``z``, colours from a framewise colour mapper): a push replaces the values
+    and the mapper's range; the grid is part of the :func:`signature`."""
+    source, mapper = subplot.handles.get("source"), subplot.handles.get("color_mapper")
+    z = dimension_sanitizer(element.vdims[0].name)
+    if (source is None or mapper is None or z not in source.data
+            or type(subplot.handles.get("glyph")).__name__ != "Quad" or subplot.invert_axes):
+        return None
+
+    def push(el):
+        values = el.dimension_values(2, flat=False).T.flatten()  # HoloViews' cell order
+        if not _same(source.data[z], values):
+            source.data[z] = values
+        finite = values[np.isfinite(values)]
+        if finite.size:
+            mapper.update(low=finite.min(), high=finite.max())
     return push
 
 
@@ -62,49 +101,52 @@ def _extent(values, log: bool) -> tuple[float, float]:
     return (v.min(), v.max()) if v.size else (np.nan, np.nan)
 
 
-def _axes(plot, subplots):
-    """For each axis without fixed limits: (range, axis index, padding per side, log)."""
+def _axes(plot, subplots) -> tuple[list, list]:
+    """The axes without fixed limits, as (range, axis index, log), and each layer's
+    padding per side on (x, y)."""
     fig = plot.state
+    axes = [(rng, axis, bool(log)) for axis, (rng, limits, log) in
+            enumerate(((fig.x_range, plot.xlim, plot.logx), (fig.y_range, plot.ylim, plot.logy)))
+            if isinstance(rng, Range1d) and not np.isfinite(limits).all()]
     pads = [sp.padding if isinstance(sp.padding, tuple) else (sp.padding,) * 2
             for sp in subplots]
-    out = []
-    for axis, (rng, limits, log) in enumerate(((fig.x_range, plot.xlim, plot.logx),
-                                              (fig.y_range, plot.ylim, plot.logy))):
-        if isinstance(rng, Range1d) and not np.isfinite(limits).all():
-            pad = max((p[axis] for p in pads if isinstance(p[axis], (int, float))), default=0)
-            out.append((rng, axis, pad, bool(log)))
-    return out
+    return axes, pads
 
 
-def _fit(axes, drawn) -> None:
-    """Set each free axis to the extent of the drawn layers, padded as HoloViews pads it
-    (``framewise``); a line (VLine, HLine) counts on its own axis."""
-    for rng, axis, pad, log in axes:
+def _fit(axes, pads, drawn) -> None:
+    """Set each free axis to the union of the drawn layers' extents, each padded by its
+    own padding, as HoloViews' ``framewise`` does; a line (VLine, HLine) counts on its own
+    axis."""
+    for rng, axis, log in axes:
         ends = []
-        for el in drawn:
+        for el, pad in zip(drawn, pads, strict=True):
             if isinstance(el, LINES):
                 if (axis == 0) == isinstance(el, hv.VLine):
                     ends.append(_extent([el.data], log))
             else:
-                ends.append(_extent(el.dimension_values(axis), log))
-        lo, hi = np.nanmin([e[0] for e in ends]), np.nanmax([e[1] for e in ends])
-        if not np.isfinite([lo, hi]).all():
+                lo, hi = _extent(el.dimension_values(axis), log)
+                ends.append(range_pad(lo, hi, pad[axis], log) if lo < hi and pad[axis] else
+                            (lo, hi))
+        ends = [e for e in ends if np.isfinite(e).all()]
+        if not ends:
             continue  # nothing to fit: keep the range
+        lo, hi = min(e[0] for e in ends), max(e[1] for e in ends)
         if lo == hi:  # one value: a span of one decade (log) or of 2 around it
             lo, hi = (lo / 10, hi * 10) if log else (lo - 1, hi + 1)
-        rng.start, rng.end = range_pad(lo, hi, pad, log)
+        rng.start, rng.end = lo, hi
 
 
 class LivePlot:
     """``element()`` drawn in a Bokeh pane; :meth:`redraw` draws the current
     ``element()`` in place (see the module docstring)."""
 
-    def __init__(self, element, sizing_mode: str = "stretch_width"):
+    def __init__(self, element: Callable[[], hv.Element], sizing_mode: str = "stretch_width"):
         self._element = element
         self.pane = pn.pane.Bokeh(sizing_mode=sizing_mode)
         self._setters: list | None = None
         self._signature: tuple = ()
         self._axes: list = []
+        self._pads: list = []
         self._render(element())
 
     def _render(self, element) -> None:
@@ -117,7 +159,7 @@ class LivePlot:
             setters = [_setter(sp, el) for sp, el in zip(subplots, drawn, strict=True)]
         self._setters = None if setters is None or None in setters else setters
         self._signature = signature(element)
-        self._axes = _axes(plot, subplots)
+        self._axes, self._pads = _axes(plot, subplots)
         self.pane.object = plot.state
 
     def redraw(self) -> None:
@@ -130,4 +172,4 @@ class LivePlot:
         drawn = layers(element)
         for push, el in zip(self._setters, drawn, strict=True):
             push(el)
-        _fit(self._axes, drawn)
+        _fit(self._axes, self._pads, drawn)

@@ -1,16 +1,14 @@
 """Thin renderers: each view turns model results from :mod:`app.compute` into plots.
 
-A slider release redraws a view's plots in place (:class:`app.live.LivePlot`, the map's
-mesh a HoloViews DynamicMap), so it only sends new data to the browser; a change of which
-curves exist (the ``structure`` parameters: models, overlays) rebuilds the view.
+A slider release redraws a view's plots in place (:class:`app.live.LivePlot`), so it only
+sends new data to the browser; a change of which curves exist (the ``structure``
+parameters: models, overlays) rebuilds the view.
 """
 
 from __future__ import annotations
 
 import io
-from collections.abc import Callable
 
-import holoviews as hv
 import panel as pn
 import param
 
@@ -42,14 +40,10 @@ def _text(render):
     return wrapped
 
 
-Redraw = hv.streams.Stream.define("Redraw")
-
-
 class View(pn.viewable.Viewer):
     """Base: ``build`` makes the view for the current ``structure`` values; its plots
-    (:meth:`live`, :meth:`dynamic`) are redrawn when their ``data`` parameters change while
-    the view is ``visible`` (a view in a hidden tab is not redrawn, and catches up when
-    shown)."""
+    (:meth:`live`) are redrawn when one of its ``data`` parameters changes while the view is
+    ``visible`` (a view in a hidden tab is not redrawn, and catches up when shown)."""
 
     state = param.ClassSelector(class_=DashboardState)
     visible = param.Boolean(True, doc="Whether the view is on screen (set by the tabs)")
@@ -58,35 +52,31 @@ class View(pn.viewable.Viewer):
 
     def __init__(self, **params):
         super().__init__(**params)
-        # (redraw, the data parameters it follows) per plot
-        self._streams: list[tuple[Callable[[], None], frozenset]] = []
-        self._stale: set = set()
+        self._plots: list[LivePlot] = []
+        self._stale = False
         self.state.param.watch(self._changed, list(self.data))
         self.param.watch(self._shown, "visible")
 
-    def _changed(self, *events) -> None:
-        names = {e.name for e in events}
-        due = [stream for stream, params in self._streams if names & params]
-        if not self.visible:
-            self._stale.update(due)
-            return
-        self._redraw(due)
+    def _changed(self, *_) -> None:
+        if self.visible:
+            self._redraw()
+        else:
+            self._stale = True
 
     def _shown(self, event) -> None:
-        if event.new:
-            stale, self._stale = self._stale, set()
-            self._redraw(stale)
+        if event.new and self._stale:
+            self._redraw()
 
-    @staticmethod
-    def _redraw(redraws) -> None:
-        """Call ``redraws``. (A push of new data changes no model references, so Bokeh does
+    def _redraw(self) -> None:
+        """Redraw every plot. (A push of new data changes no model references, so Bokeh does
         not recompute the document's model graph; ``doc.models.freeze()`` would recompute
         it once on exit, 20 ms for nothing.)"""
-        for redraw in redraws:
-            redraw()
+        self._stale = False
+        for plot in self._plots:
+            plot.redraw()
 
     def _build(self, **_):
-        self._streams, self._stale = [], set()  # the plots of an earlier build are gone
+        self._plots, self._stale = [], False  # the plots of an earlier build are gone
         return self.build()
 
     def __panel__(self):
@@ -94,20 +84,12 @@ class View(pn.viewable.Viewer):
         return pn.panel(pn.bind(_guard(self._build), **deps), lazy=True,
                         loading_indicator=True, sizing_mode="stretch_width")
 
-    def dynamic(self, element, params) -> hv.DynamicMap:
-        """``element()`` as a DynamicMap, redrawn by HoloViews when one of ``params``
-        changes while the view is visible (for what :class:`app.live.LivePlot` cannot push:
-        the map's mesh)."""
-        stream = Redraw()
-        self._streams.append((stream.event, frozenset(params)))
-        return hv.DynamicMap(lambda: element(), streams=[stream])
-
     def live(self, element, sizing_mode: str = "stretch_width") -> pn.pane.Bokeh:
         """A plot of ``element()`` redrawn in place when a data parameter changes. A plot of
         fixed size needs ``sizing_mode="fixed"``: in a stretching pane, each redraw first
         stretched it and then set it back (two layouts in the browser)."""
         plot = LivePlot(element, sizing_mode)
-        self._streams.append((plot.redraw, frozenset(self.data)))
+        self._plots.append(plot)
         return plot.pane
 
     def live_text(self, text) -> pn.pane.Markdown:
@@ -252,8 +234,6 @@ class MapView(View):
     structure = ("models",)
     data = ("eps_m", "eps_L", "e", "H", "atmosphere", "probe_altitude", "drag")
 
-    MARKER = ("eps_m", "eps_L")
-
     def computed(self):
         s = self.state
         return compute.parameter_map(s.primary_model, s.e, s.H, s.atmosphere,
@@ -261,7 +241,8 @@ class MapView(View):
 
     def plot(self):
         xs, ys, amax, _ = self.computed()
-        return plots.parameter_map(xs, ys, amax, self.state.primary_model, "")
+        s = self.state
+        return plots.parameter_map(xs, ys, amax, s.primary_model, "", (s.eps_m, s.eps_L))
 
     def caption(self) -> str:
         s = self.state
@@ -271,14 +252,7 @@ class MapView(View):
                 " blank)")
 
     def build(self):
-        # the map follows the physics, the marker only (eps_m, eps_L): moving the marker
-        # sends one point, not the map
-        mesh = self.dynamic(self.plot, [p for p in self.data if p not in self.MARKER])
-        marker = self.dynamic(lambda: plots.marker(self.state.eps_m, self.state.eps_L),
-                              self.MARKER)
-        overlay = (mesh * marker).opts(**plots.MAP_OPTS)
-        return pn.Column(self.live_text(self.caption),
-                         pn.pane.HoloViews(overlay, sizing_mode="stretch_width"),
+        return pn.Column(self.live_text(self.caption), self.live(self.plot),
                          sizing_mode="stretch_width")
 
 

@@ -124,10 +124,10 @@ def test_a_view_redraws_only_while_shown_and_rebuilds_without_leaking_plots():
     assert calls[-1] == 12.0 and len(calls) == built + 2
     hist = HistoryView(state=s)
     pn.panel(hist).get_root(doc)
-    n = len(hist._streams)
+    n = len(hist._plots)
     for models in (["note"], ["tidal", "exact"], ["note", "tidal"]):
         s.models = models
-    assert len(hist._streams) == n
+    assert len(hist._plots) == n
 
 
 def test_plots_draw_on_canvas_and_a_redraw_changes_data_not_layout():
@@ -152,31 +152,27 @@ def test_plots_draw_on_canvas_and_a_redraw_changes_data_not_layout():
     assert not {"sizing_mode", "width", "height"} & set(changed), changed
 
 
-def _live_plots(views):
-    return [redraw.__self__ for view in views for redraw, _ in view._streams
-            if isinstance(redraw.__self__, LivePlot)]
-
-
 def test_a_pushed_redraw_draws_what_holoviews_draws():
     """A slider redraw pushes new data into the drawn figures (no new Bokeh models): each
     glyph then holds the columns a fresh HoloViews render of the new plot holds, fixed axes
     keep their limits, and the other axes hold all the data with at most HoloViews' padding
     (0.1 of the span per side)."""
     from bokeh.document import Document
-    from bokeh.models import GlyphRenderer, Span
+    from bokeh.models import GlyphRenderer, LinearColorMapper, Span
 
     s = DashboardState()
     doc = Document()
     views = [HistoryView(state=s), ModesView(state=s), BifurcationView(state=s),
-             DragView(state=s)]
+             MapView(state=s), DragView(state=s)]
     for view in views:
         doc.add_root(pn.panel(view).get_root(doc))
-    plots = _live_plots(views)
-    assert len(plots) == 9
+    plots = [plot for view in views for plot in view._plots]
+    assert len(plots) == 10
     figures = [p.pane.object for p in plots]
     models = {m.id for m in doc.models}
     s.param.update(eps_m=0.62, eps_L=0.09, e=0.013, H=11.0)
     assert {m.id for m in doc.models} == models  # nothing re-rendered, nothing new
+    mappers = 0
     for plot, figure in zip(plots, figures, strict=True):
         assert plot.pane.object is figure
         element = plot._element()
@@ -187,6 +183,10 @@ def test_a_pushed_redraw_draws_what_holoviews_draws():
                 assert set(old) == set(ref)
                 for k in ref:
                     np.testing.assert_array_equal(old[k], ref[k])
+        for drawn, new in zip(figure.select(LinearColorMapper), fresh.select(LinearColorMapper),
+                              strict=True):
+            assert (drawn.low, drawn.high) == (new.low, new.high)  # the map's colour scale
+            mappers += 1
         spans = [m.location for m in figure.renderers if isinstance(m, Span)]
         assert spans == [m.location for m in fresh.renderers if isinstance(m, Span)]
         assert len(spans) == sum(isinstance(el, (hv.VLine, hv.HLine)) for el in layers(element))
@@ -212,6 +212,7 @@ def test_a_pushed_redraw_draws_what_holoviews_draws():
             assert f(rng.start) >= lo - 0.1 * span - 1e-12 and f(rng.end) <= hi + 0.1 * span + 1e-12
             # HoloViews' own fit of the same data agrees to within that padding
             assert abs(f(rng.start) - f(ref.start)) <= 0.1 * span + 1e-12
+    assert mappers == 1
 
 
 def test_a_plot_with_other_layers_is_rendered_afresh():
