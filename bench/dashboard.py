@@ -9,6 +9,12 @@ The redraw is complete once no such change has come for QUIET seconds; the laten
 the key press to the end of the last change's paint. Nothing polls the page while it
 redraws (the script reads two numbers every 0.1 s), so the measurement leaves the two cores
 to the browser and the server. Five presses per tab, one user.
+
+This machine's speed drifts between runs (the same code has timed up to 45% apart), so the
+script also times, before and after the presses, a plain scipy ``solve_ivp`` baseline: what
+the time-histories tab would cost computed the plain way (the default state's two models,
+10 orbits with drag, DOP853 at ``tethermodel.simulate``'s tolerances). Each median is
+printed also in units of that baseline.
 Run: .venv/bin/python bench/dashboard.py [tab name filter]
 """
 
@@ -70,6 +76,23 @@ def redraw_time(page, timeout: float = 30.0) -> float:
     raise TimeoutError("the page did not redraw")
 
 
+def baseline() -> float:
+    """Seconds of solve_ivp for the default time-histories tab (best of 3)."""
+    import tethermodel as tm
+    from app.state import DashboardState
+
+    s = DashboardState()
+    m = s.mission()
+    ts = []
+    for _ in range(3):
+        t = time.perf_counter()
+        for model in s.models:
+            tm.simulate(m.params(), s.orbits, model=model, drag=m.drag(),
+                        points_per_orbit=100)
+        ts.append(time.perf_counter() - t)
+    return min(ts)
+
+
 def measure(page, tab: str, slider: int, presses: int = 5) -> list[float]:
     page.locator(".bk-tab", has_text=tab).first.click()
     page.wait_for_timeout(3000)
@@ -84,6 +107,8 @@ def measure(page, tab: str, slider: int, presses: int = 5) -> list[float]:
 def main(only: str = "") -> None:
     from playwright.sync_api import sync_playwright
 
+    base = baseline()
+    print(f"solve_ivp baseline (the histories tab computed the plain way): {base:.3f} s")
     gen = server_url.__wrapped__()  # the test fixture, as a plain generator
     url = next(gen)
     try:
@@ -104,12 +129,14 @@ def main(only: str = "") -> None:
                     continue
                 ts = measure(page, tab, slider)
                 name = f"{tab} [{SLIDERS[slider]}]"
-                print(f"{name:34s} release -> painted: median {statistics.median(ts):.3f} s, "
-                      f"max {max(ts):.3f} s (target {target} s); "
+                med = statistics.median(ts)
+                print(f"{name:34s} release -> painted: median {med:.3f} s "
+                      f"({med / base:.2f} x baseline), max {max(ts):.3f} s (target {target} s); "
                       + " ".join(f"{t:.3f}" for t in ts))
             browser.close()
     finally:
         gen.close()
+    print(f"solve_ivp baseline after the presses: {baseline():.3f} s")
 
 
 if __name__ == "__main__":
