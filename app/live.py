@@ -16,11 +16,12 @@ took about two thirds of the server's time per slider release.
 from __future__ import annotations
 
 from collections.abc import Callable
+from html import escape
 
 import holoviews as hv
 import numpy as np
 import panel as pn
-from bokeh.models import Range1d
+from bokeh.models import Div, Range1d
 from holoviews.core.util import dimension_sanitizer, range_pad
 
 LINES = (hv.VLine, hv.HLine)
@@ -164,8 +165,14 @@ class LivePlot:
 
     def redraw(self) -> None:
         """Draw the current ``element()``: push its data, or render it when its layers
-        differ from the drawn ones."""
-        element = self._element()
+        differ from the drawn ones. If ``element()`` fails, the pane shows the error instead
+        of the plot (the next redraw renders afresh)."""
+        try:
+            element = self._element()
+        except Exception as exc:  # noqa: BLE001 - a plot must never break the session
+            self._setters = None
+            self.pane.object = Div(text=f"<b>Could not compute this plot:</b> {escape(str(exc))}")
+            return
         if self._setters is None or signature(element) != self._signature:
             self._render(element)
             return

@@ -230,3 +230,24 @@ def test_a_plot_with_other_layers_is_rendered_afresh():
     assert plot.pane.object is not first
     assert [r.data_source.data["y"].tolist() for r in plot.pane.object.renderers
             if isinstance(r, GlyphRenderer)] == [[1, 2]]
+
+
+def test_a_plot_whose_data_fails_shows_the_error_and_recovers():
+    """A redraw that raises shows the message in place of the plot (the session goes on);
+    the next good redraw draws the plot again."""
+    from bokeh.models import Div, Plot
+
+    fail = [False]
+
+    def element():
+        if fail[0]:
+            raise ValueError("eps_L out of range")
+        return hv.Curve([(0, 1), (1, 2)])
+
+    plot = LivePlot(element)
+    fail[0] = True
+    plot.redraw()
+    assert isinstance(plot.pane.object, Div) and "eps_L out of range" in plot.pane.object.text
+    fail[0] = False
+    plot.redraw()
+    assert isinstance(plot.pane.object, Plot)
