@@ -69,10 +69,10 @@ class View(pn.viewable.Viewer):
 
     def _redraw(self) -> None:
         """Redraw every plot, the changes sent to the browser as one message (measured: the
-        browser applies and paints them in 0.11-0.13 s instead of 0.17-0.21 s, the total
-        5-20% shorter). (A push of new data changes no model references, so Bokeh does not
-        recompute the document's model graph; ``doc.models.freeze()`` would recompute it
-        once on exit, 20 ms for nothing.)"""
+        browser applies and paints them in 0.11-0.13 s instead of 0.17-0.21 s, the whole
+        press up to 20% shorter). A push of new data changes no model references, so Bokeh
+        does not recompute the document's model graph (``doc.models.freeze()`` would
+        recompute it once on exit, 20 ms for nothing)."""
         self._stale = False
         with pn.io.hold():
             for plot in self._plots:
