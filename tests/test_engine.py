@@ -168,3 +168,21 @@ def test_both_stages_agree():
     np.testing.assert_allclose(fast.states, general.states, rtol=0, atol=1e-12)
     np.testing.assert_allclose(fast.amax, general.amax, rtol=1e-12)
     assert fast.growth[0] == pytest.approx(general.growth[0], rel=1e-3)
+
+
+def test_drag_cases_share_one_density_table():
+    """The cases of one mission share its density table (one read-only array); a batch
+    takes equal tables held apart, and refuses different ones (another perigee altitude)."""
+    from dataclasses import replace
+
+    m = Mission(eps_L=0.05, e=0.002)
+    d1, d2 = m.drag(), replace(m, eps_m=0.8).drag()
+    assert d1.lnf is d2.lnf and not d1.lnf.flags.writeable
+    p = m.params()
+    copy = replace(d1, lnf=d1.lnf.copy())
+    shared, _ = run_batch([p, p], 3, drags=[d1, d2], nsteps=64, shadow=False)
+    apart, _ = run_batch([p, p], 3, drags=[d1, copy], nsteps=64, shadow=False)
+    assert np.array_equal(shared.states[0], apart.states[0])
+    low = m.with_probe_altitude(m.probe_perigee_altitude - 10e3).drag()
+    with pytest.raises(ValueError, match="share one density table"):
+        run_batch([p, p], 3, drags=[d1, low], nsteps=64, shadow=False)

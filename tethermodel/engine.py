@@ -486,14 +486,15 @@ def _drag_arrays(drags, n):
     """Per-case drag coefficients (n, 7) and the density table the cases share."""
     if all(d is None for d in drags):
         return np.zeros((n, 7)), np.zeros(2)
-    tables = {d.lnf.tobytes() for d in drags if d is not None}
-    if len(tables) != 1:
+    ref = next(d for d in drags if d is not None)
+    # the Drags of one Mission's cases hold the same table object (Mission.drag)
+    if any(d is not None and d.lnf is not ref.lnf and not np.array_equal(d.lnf, ref.lnf)
+           for d in drags):
         raise ValueError("all drag cases of one batch must share one density table "
                          "(same atmosphere and lower-probe perigee altitude)")
-    ref = next(d for d in drags if d is not None)
     D = np.array([[0] * 7 if d is None else [d.bt, d.bp, d.a23, d.lam, d.re, d.h0, d.dh]
                   for d in drags], dtype=float)
-    return D, np.ascontiguousarray(ref.lnf, dtype=float)
+    return D, np.array(ref.lnf, dtype=float)  # a writable copy: one kernel signature
 
 
 def run_batch(params_list, orbits: int, *, model: str = "note", drags=None, y0=(0, 0, 0, 0),
