@@ -131,7 +131,6 @@ class Mission:
                     dh=TABLE_STEP / L1, lnf=_relative_table(self.atmosphere, rho_ref))
 
 
-
 @functools.lru_cache(maxsize=64)
 def _relative_table(atmosphere: Atmosphere, rho_ref: float) -> np.ndarray:
     """ln(rho / rho_ref) on the atmosphere's table grid (docs/drag.md Sec. 4), read-only:
