@@ -4,6 +4,8 @@ serves the dashboard (:mod:`app.views`) and the headless figures and report (:mo
 
 from __future__ import annotations
 
+import functools
+
 import holoviews as hv
 import holoviews.plotting.bokeh  # noqa: F401 - registers the bokeh renderer
 import numpy as np
@@ -105,16 +107,22 @@ def parameter_map(xs, ys, amax, model: str, title: str,
     items = [hv.QuadMesh((xs, ys, amax), ["eps_m", "eps_L"], "max |alpha2| [deg]").opts(
         cmap="viridis", colorbar=True, tools=["hover"], framewise=True)]
     if model == "note":
-        em = np.linspace(0.2, 1.0, 50)
-        items.append(hv.Curve((em, [resonance_eps_L(x) for x in em]), "eps_m", "eps_L",
-                              label="resonance omega1 = 1 (exact, D14)")
-                     .opts(color="white", line_width=2))
-        items.append(hv.Curve((em, [resonance_eps_L(x, order="first") for x in em]),
-                              "eps_m", "eps_L", label="resonance, Note's first order")
-                     .opts(color="white", line_dash="dashed"))
+        items.extend(_resonance_curves())
     if current is not None:
         items.append(marker(*current))
     return hv.Overlay(items).opts(title=title, **MAP_OPTS)
+
+
+@functools.lru_cache(maxsize=1)
+def _resonance_curves() -> tuple[hv.Curve, hv.Curve]:
+    """The resonance omega1 = 1 of the Note's model over the map's eps_m range, exact and
+    to the Note's first order (built once: they depend on nothing, and building them took
+    5 ms of every map redraw)."""
+    em = np.linspace(0.2, 1.0, 50)
+    return (hv.Curve((em, [resonance_eps_L(x) for x in em]), "eps_m", "eps_L",
+                     label="resonance omega1 = 1 (exact, D14)").opts(color="white", line_width=2),
+            hv.Curve((em, [resonance_eps_L(x, order="first") for x in em]), "eps_m", "eps_L",
+                     label="resonance, Note's first order").opts(color="white", line_dash="dashed"))
 
 
 def marker(eps_m: float, eps_L: float) -> hv.Scatter:
