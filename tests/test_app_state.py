@@ -212,6 +212,7 @@ def test_a_pushed_redraw_draws_what_holoviews_draws():
             assert f(rng.start) >= lo - 0.1 * span - 1e-12 and f(rng.end) <= hi + 0.1 * span + 1e-12
             # HoloViews' own fit of the same data agrees to within that padding
             assert abs(f(rng.start) - f(ref.start)) <= 0.1 * span + 1e-12
+            assert abs(f(rng.end) - f(ref.end)) <= 0.1 * span + 1e-12
     assert mappers == 1
 
 
