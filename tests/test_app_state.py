@@ -130,19 +130,26 @@ def test_a_view_redraws_only_while_shown_and_rebuilds_without_leaking_plots():
     assert len(hist._plots) == n
 
 
-def test_plots_draw_on_canvas_and_a_redraw_changes_data_not_layout():
-    """Plots use Bokeh's canvas backend (WebGL without a GPU made every repaint copy the
-    WebGL canvas, docs/dashboard.md), and a slider redraw only sends data: no figure's
-    size or sizing mode changes (which made the browser lay the page out twice)."""
+def _all_views(s: DashboardState):
+    """(document, views): every view of state s rendered into one Bokeh document."""
     from bokeh.document import Document
-    from bokeh.models import Plot
 
-    s = DashboardState()
     doc = Document()
     views = [HistoryView(state=s), ModesView(state=s), BifurcationView(state=s),
              MapView(state=s), DragView(state=s)]
     for view in views:
         doc.add_root(pn.panel(view).get_root(doc))
+    return doc, views
+
+
+def test_plots_draw_on_canvas_and_a_redraw_changes_data_not_layout():
+    """Plots use Bokeh's canvas backend (WebGL without a GPU made every repaint copy the
+    WebGL canvas, docs/dashboard.md), and a slider redraw only sends data: no figure's
+    size or sizing mode changes (which made the browser lay the page out twice)."""
+    from bokeh.models import Plot
+
+    s = DashboardState()
+    doc, _ = _all_views(s)
     figures = [m for m in doc.models if isinstance(m, Plot)]
     assert len(figures) >= 9 and {f.output_backend for f in figures} == {"canvas"}
     changed = []
@@ -157,15 +164,10 @@ def test_a_pushed_redraw_draws_what_holoviews_draws():
     glyph then holds the columns a fresh HoloViews render of the new plot holds, fixed axes
     keep their limits, and the other axes hold all the data with at most HoloViews' padding
     (0.1 of the span per side)."""
-    from bokeh.document import Document
     from bokeh.models import GlyphRenderer, LinearColorMapper, Span
 
     s = DashboardState()
-    doc = Document()
-    views = [HistoryView(state=s), ModesView(state=s), BifurcationView(state=s),
-             MapView(state=s), DragView(state=s)]
-    for view in views:
-        doc.add_root(pn.panel(view).get_root(doc))
+    doc, views = _all_views(s)
     plots = [plot for view in views for plot in view._plots]
     assert len(plots) == 10
     figures = [p.pane.object for p in plots]
