@@ -58,7 +58,7 @@ def _exp(x):
     r = (x - k * _LN2_HI) - k * _LN2_LO
     p = 1 + r * (1 + r * (1 / 2 + r * (1 / 6 + r * (1 / 24 + r * (1 / 120 + r * (
         1 / 720 + r * (1 / 5040 + r * (1 / 40320 + r * (1 / 362880 + r * (
-            1 / 3628800 + r * (1 / 39916800 + r * (1 / 479001600 + r / 6227020800))))))))))))
+            1 / 3628800 + r * (1 / 39916800 + r * (1 / 479001600 + r * (1 / 6227020800)))))))))))))
     return p * _POW2[int(k) + 1022]
 
 
@@ -70,24 +70,26 @@ def _expm1(x):
         1 / 5040 + x * (1 / 40320 + x * (1 / 362880 + x * (1 / 3628800 + x * (
             1 / 39916800 + x * (1 / 479001600 + x * (1 / 6227020800 + x * (
                 1 / 87178291200 + x * (1 / 1307674368000 + x * (1 / 20922789888000 + x * (
-                    1 / 355687428096000 + x / 6402373705728000)))))))))))))))))
+                    1 / 355687428096000 + x * (1 / 6402373705728000))))))))))))))))))
     return t if abs(x) < 0.5 else _exp(x) - 1
 
 
 @numba.njit(inline="always", **_JIT)
 def _phis(x):
-    """(drag.phi1(x), drag.phi2(x)) from one expm1 (docs/drag.md Sec. 3), branch-free."""
+    """(drag.phi1(x), drag.phi2(x)) from one expm1 and one division (docs/drag.md Sec. 3),
+    branch-free."""
     m = _expm1(-x)
-    p1 = 1 - x / 2 + x * x / 6 if abs(x) < 1e-4 else -m / x
-    p2 = 0.5 - x / 6 + x * x / 24 if abs(x) < 1e-3 else (x + m) / (x * x)
+    r = 1 / x
+    p1 = 1 - x / 2 + x * x / 6 if abs(x) < 1e-4 else -m * r
+    p2 = 0.5 - x / 6 + x * x / 24 if abs(x) < 1e-3 else (x + m) * r * r
     return p1, p2
 
 
 @numba.njit(inline="always", **_JIT)
 def _table_x(h, D, i):
     """Position of height h in case i's density table, in table steps (D: drag
-    coefficients bt, bp, a23, lam, re, h0, dh per case, shape (7, n))."""
-    return (h - D[5, i]) / D[6, i]
+    coefficients bt, bp, a23, 1/lam, re, h0, 1/dh per case, shape (7, n))."""
+    return (h - D[5, i]) * D[6, i]
 
 
 @numba.njit(inline="always", **_JIT)
@@ -97,11 +99,11 @@ def _table_row(x, n):
 
 
 @numba.njit(inline="always", **_JIT)
-def _density(x, l0, l1, dh, n):
+def _density(x, l0, l1, idh, n):
     """(density / reference density, d ln(density)/dh) at table position x: piecewise
-    exponential through the table values l0, l1 = lnf[j], lnf[j + 1], j = _table_row(x, n)
-    (zero above the table's top)."""
-    slope = (l1 - l0) / dh
+    exponential through the table values l0, l1 = lnf[j], lnf[j + 1], j = _table_row(x, n),
+    idh = 1 / table step (zero above the table's top)."""
+    slope = (l1 - l0) * idh
     f = _exp(l0 + (x - _table_row(x, n)) * (l1 - l0))
     above = x > n - 1
     return (0.0 if above else f), (0.0 if above else slope)
@@ -135,16 +137,17 @@ def _sincos(x):
 
 
 @numba.njit(inline="always", **_JIT)
-def _heights(eL, k, c1, c2, D, i):
-    """Heights of the two probes above the table's reference radius (drag.md Sec. 4)."""
-    hh1 = 1 / (D[3, i] * k) - D[4, i] - c1
+def _heights(eL, ik, c1, c2, D, i):
+    """Heights of the two probes above the table's reference radius (drag.md Sec. 4);
+    ik = 1 / (1 + e cos theta)."""
+    hh1 = D[3, i] * ik - D[4, i] - c1
     return hh1, hh1 - eL * c2
 
 
 @numba.njit(inline="always", **_JIT)
-def _drag_q(eL, k, s1, c1, s2, c2, D, i, f1, sl1, f2, sl2):
+def _drag_q(eL, ik, s1, c1, s2, c2, D, i, f1, sl1, f2, sl2):
     """Generalised drag forces (q1, q2) of case i from the densities (f1, f2) and their
-    log slopes at the two probes, drag.md Sec. 4."""
+    log slopes at the two probes, drag.md Sec. 4 (ik = 1 / (1 + e cos theta))."""
     bt, bp, a23 = D[0, i], D[1, i], D[2, i]
     cdd = c1 * c2 + s1 * s2
     p21 = _phis(-sl1 * c1)[1]
@@ -153,8 +156,8 @@ def _drag_q(eL, k, s1, c1, s2, c2, D, i, f1, sl1, f2, sl2):
     J2 = f2 * eL * p12
     I2 = f2 * eL * eL * p22
     n1, n2 = c1 * abs(c1), c2 * abs(c2)
-    q1 = (bt * (n1 * I1 + n2 * cdd * J2) + bp * c1 * (f1 + a23 * f2)) / k
-    q2 = (bt * n2 * I2 + bp * a23 * f2 * eL * c2) / k
+    q1 = (bt * (n1 * I1 + n2 * cdd * J2) + bp * c1 * (f1 + a23 * f2)) * ik
+    q2 = (bt * n2 * I2 + bp * a23 * f2 * eL * c2) * ik
     return q1, q2
 
 
@@ -171,18 +174,21 @@ def _exact_gravity(eps, eL, lam, k, s1, c1, s2, c2):
 
 
 @numba.njit(inline="always", **_JIT)
-def _accel(model, eps, eL, e, st, ct, a1, a2, d1, d2, s1, c1, s2, c2, G1, G2, q1, q2):
-    """(alpha1'', alpha2'') from the sin/cos of the angles and the exact-gravity terms
-    (G1, G2 used for model 2 only); see the module docstring."""
+def _accel(model, Q, i, st, ct, ik, a1, a2, d1, d2, s1, c1, s2, c2, G1, G2, q1, q2):
+    """(alpha1'', alpha2'') of case i (Q (6, n): eps, eps_L, e, lam, 1/eps_L,
+    1/(eps eps_L)) from the sin/cos of the angles, ik = 1 / (1 + e cos theta) and the
+    exact-gravity terms (G1, G2 used for model 2 only); see the module docstring. Two
+    divisions at most: the divider is the bottleneck of the vectorised loops."""
+    eps, eL, e, iL, ieL = Q[0, i], Q[1, i], Q[2, i], Q[4, i], Q[5, i]
     k = 1 + e * ct
     es = 2 * e * st
     if model == 3:  # Eq. (5) as printed
         ec = e * ct
         r1 = (es * d1 - (3 + eps * (4 + ec + eL)) * a1 + eps * (1 + eL) * k * a2 + es
-              + q1 - q2 / eL)
+              + q1 - q2 * iL)
         r2 = (es * eL * d2 + ((1 + eps) * (4 + ec) + eps * eL) * a1
-              - (1 + eps + eps * eL) * k * a2 + eL * es - q1 + (1 + eps) / (eps * eL) * q2)
-        return r1 / k, r2 / (eL * k)
+              - (1 + eps + eps * eL) * k * a2 + eL * es - q1 + (1 + eps) * ieL * q2)
+        return r1 * ik, r2 * iL * ik
     sd = s1 * c2 - c1 * s2
     cd = c1 * c2 + s1 * s2
     if model != 2:
@@ -192,11 +198,11 @@ def _accel(model, eps, eL, e, st, ct, a1, a2, d1, d2, s1, c1, s2, c2, G1, G2, q1
             G1 += eps * eL * (2 * s1 * c2 + c1 * s2)
             G2 = eps * eL * (2 * c1 * s2 + s1 * c2) + 3 * eps * eL * eL * s2 * c2
     R1 = -eps * eL * k * (d2 + 1) * (d2 + 1) * sd - G1 + q1
-    R2 = k * (d1 + 1) * (d1 + 1) * sd - (G2 - q2) / (eps * eL)
-    det = eL * (1 + eps * sd * sd)
-    X1 = (eL * R1 - eps * eL * cd * R2) / det
-    X2 = ((1 + eps) * R2 - cd * R1) / det
-    return (X1 + es * (d1 + 1)) / k, (X2 + es * (d2 + 1)) / k
+    R2 = k * (d1 + 1) * (d1 + 1) * sd - (G2 - q2) * ieL
+    idet = 1 / (1 + eps * sd * sd)  # the mass matrix's determinant over eps_L
+    X1 = (R1 - eps * cd * R2) * idet
+    X2 = ((1 + eps) * R2 - cd * R1) * idet * iL
+    return (X1 + es * (d1 + 1)) * ik, (X2 + es * (d2 + 1)) * ik
 
 
 @numba.njit(**_JIT)
@@ -234,13 +240,13 @@ def _store_rates(K, s, i, S, dd1, dd2):
 
 @numba.njit(**_JIT)
 def _stage_rates(model, Q, S, K, s, st, ct):
-    """K[s] = rates at the stage states S of every case (Q (4, n): eps, eps_L, e, lam), no
-    drag, every model but the exact one. No library calls: the loop vectorises."""
+    """K[s] = rates at the stage states S of every case (Q: see _accel), no drag, every
+    model but the exact one. No library calls: the loop vectorises."""
     for i in range(S.shape[1]):
         s1, c1 = _sincos(S[0, i])
         s2, c2 = _sincos(S[1, i])
-        dd1, dd2 = _accel(model, Q[0, i], Q[1, i], Q[2, i], st, ct, S[0, i], S[1, i], S[2, i],
-                          S[3, i], s1, c1, s2, c2, 0.0, 0.0, 0.0, 0.0)
+        dd1, dd2 = _accel(model, Q, i, st, ct, 1 / (1 + Q[2, i] * ct), S[0, i], S[1, i],
+                          S[2, i], S[3, i], s1, c1, s2, c2, 0.0, 0.0, 0.0, 0.0)
         _store_rates(K, s, i, S, dd1, dd2)
 
 
@@ -249,24 +255,24 @@ def _stage_rates_drag(model, Q, D, lnf, S, K, s, st, ct, W):
     """As _stage_rates with drag (D (7, n): drag coefficients per case; lnf: the density
     table). Three loops, so that the two that do the arithmetic vectorise: sin/cos and the
     table positions; the table lookups (a gather, which LLVM does not vectorise from an
-    argument array); densities, forces and rates. W (10, n) is work space."""
+    argument array); densities, forces and rates. W (11, n) is work space."""
     n, m = S.shape[1], lnf.size
     for i in range(n):
         s1, c1 = _sincos(S[0, i])
         s2, c2 = _sincos(S[1, i])
-        h1, h2 = _heights(Q[1, i], 1 + Q[2, i] * ct, c1, c2, D, i)
+        ik = 1 / (1 + Q[2, i] * ct)
+        h1, h2 = _heights(Q[1, i], ik, c1, c2, D, i)
         W[0, i], W[1, i], W[2, i], W[3, i] = s1, c1, s2, c2
-        W[4, i], W[5, i] = _table_x(h1, D, i), _table_x(h2, D, i)
+        W[4, i], W[5, i], W[10, i] = _table_x(h1, D, i), _table_x(h2, D, i), ik
     for i in range(n):
         j1, j2 = _table_row(W[4, i], m), _table_row(W[5, i], m)
         W[6, i], W[7, i], W[8, i], W[9, i] = lnf[j1], lnf[j1 + 1], lnf[j2], lnf[j2 + 1]
     for i in range(n):
-        eL, e = Q[1, i], Q[2, i]
-        s1, c1, s2, c2 = W[0, i], W[1, i], W[2, i], W[3, i]
+        s1, c1, s2, c2, ik = W[0, i], W[1, i], W[2, i], W[3, i], W[10, i]
         f1, sl1 = _density(W[4, i], W[6, i], W[7, i], D[6, i], m)
         f2, sl2 = _density(W[5, i], W[8, i], W[9, i], D[6, i], m)
-        q1, q2 = _drag_q(eL, 1 + e * ct, s1, c1, s2, c2, D, i, f1, sl1, f2, sl2)
-        dd1, dd2 = _accel(model, Q[0, i], eL, e, st, ct, S[0, i], S[1, i], S[2, i], S[3, i],
+        q1, q2 = _drag_q(Q[1, i], ik, s1, c1, s2, c2, D, i, f1, sl1, f2, sl2)
+        dd1, dd2 = _accel(model, Q, i, st, ct, ik, S[0, i], S[1, i], S[2, i], S[3, i],
                           s1, c1, s2, c2, 0.0, 0.0, q1, q2)
         _store_rates(K, s, i, S, dd1, dd2)
 
@@ -281,17 +287,18 @@ def _stage_rates_exact(drag, Q, D, lnf, S, K, s, st, ct):
         s1, c1 = _sincos(S[0, i])
         s2, c2 = _sincos(S[1, i])
         k = 1 + e * ct
+        ik = 1 / k
         q1 = 0.0
         q2 = 0.0
         if drag:
-            h1, h2 = _heights(eL, k, c1, c2, D, i)
+            h1, h2 = _heights(eL, ik, c1, c2, D, i)
             x1, x2 = _table_x(h1, D, i), _table_x(h2, D, i)
             j1, j2 = _table_row(x1, m), _table_row(x2, m)
             f1, sl1 = _density(x1, lnf[j1], lnf[j1 + 1], D[6, i], m)
             f2, sl2 = _density(x2, lnf[j2], lnf[j2 + 1], D[6, i], m)
-            q1, q2 = _drag_q(eL, k, s1, c1, s2, c2, D, i, f1, sl1, f2, sl2)
+            q1, q2 = _drag_q(eL, ik, s1, c1, s2, c2, D, i, f1, sl1, f2, sl2)
         G1, G2 = _exact_gravity(eps, eL, Q[3, i], k, s1, c1, s2, c2)
-        dd1, dd2 = _accel(2, eps, eL, e, st, ct, S[0, i], S[1, i], S[2, i], S[3, i],
+        dd1, dd2 = _accel(2, Q, i, st, ct, ik, S[0, i], S[1, i], S[2, i], S[3, i],
                           s1, c1, s2, c2, G1, G2, q1, q2)
         _store_rates(K, s, i, S, dd1, dd2)
 
@@ -339,7 +346,7 @@ def _chunk(model, drag, P, D, lnf, Y, orbits, nsteps, every, sc, cc, A, B, strob
     S = np.empty((4, n))
     Yp = np.empty((4, n))
     M = np.zeros((2, n))
-    W = np.empty((10, n))
+    W = np.empty((11, n))
     ih = 1
     for o in range(orbits):
         for j in range(nsteps):
@@ -492,7 +499,8 @@ def _drag_arrays(drags, n):
            for d in drags):
         raise ValueError("all drag cases of one batch must share one density table "
                          "(same atmosphere and lower-probe perigee altitude)")
-    D = np.array([[0] * 7 if d is None else [d.bt, d.bp, d.a23, d.lam, d.re, d.h0, d.dh]
+    # as the kernel reads them: reciprocals of lam and of the table step
+    D = np.array([[0] * 7 if d is None else [d.bt, d.bp, d.a23, 1 / d.lam, d.re, d.h0, 1 / d.dh]
                   for d in drags], dtype=float)
     return D, np.array(ref.lnf, dtype=float)  # a writable copy: one kernel signature
 
@@ -529,7 +537,8 @@ def run_batch(params_list, orbits: int, *, model: str = "note", drags=None, y0=(
         raise ValueError("a batch needs at least one case")
     if model == "exact" and any(p.lam is None for p in params_list):
         raise ValueError("the 'exact' model needs lam = L1/p in (0, 1/(1+eps_L)); got None")
-    P = np.array([[p.eps_m, p.eps_L, p.e, p.lam or 0.0] for p in params_list], dtype=float)
+    P = np.array([[p.eps_m, p.eps_L, p.e, p.lam or 0.0, 1 / p.eps_L, 1 / (p.eps_m * p.eps_L)]
+                  for p in params_list], dtype=float)  # the rows of Q (_accel)
     y0 = np.asarray(y0, dtype=float)
     Y0 = np.array([check_y0(v) for v in np.broadcast_to(y0, (n, 4))])
     D, lnf = _drag_arrays(list(drags) if drags is not None else [None] * n, n)
