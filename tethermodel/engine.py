@@ -375,53 +375,75 @@ def _chunk(model, drag, P, D, lnf, Y, orbits, nsteps, every, sc, cc, A, B, strob
 
 
 @numba.njit(parallel=True, **_JIT)
-def _run(model, drag, P, Y0, D, lnf, orbits, nsteps, every, A, B, C, nchunks):
-    """Integrate a batch in nchunks parallel chunks: (strobe, hist, amax)."""
+def _run(model, P, Y0, D, lnf, orbits, every, hlen, A, B, C, plan):
+    """Integrate a batch, one thread per row of plan (threads, chunks, 4): the chunks
+    (lo, hi, steps per orbit, drag) each thread runs in turn. (strobe, hist, amax)."""
     n = P.shape[0]
-    sc, cc = _theta_table(nsteps, C)
     strobe = np.empty((n, orbits + 1, 4))
-    hist = np.empty((n, orbits * nsteps // every + 1 if every > 0 else 1, 4))
+    hist = np.empty((n, hlen, 4))
     amax = np.zeros((n, 2))
     for i in range(n):
         strobe[i, 0] = Y0[i]
         hist[i, 0] = Y0[i]
-    size = (n + nchunks - 1) // nchunks
-    for q in numba.prange(nchunks):
-        lo = q * size
-        hi = min(n, lo + size)
-        if lo < hi:
-            Y = np.ascontiguousarray(Y0[lo:hi].T)
-            _chunk(model, drag, P[lo:hi], D[lo:hi], lnf, Y, orbits, nsteps, every, sc, cc,
-                   A, B, strobe[lo:hi], hist[lo:hi], amax[lo:hi])
+    for t in numba.prange(plan.shape[0]):
+        for q in range(plan.shape[1]):
+            lo, hi, nsteps, drag = plan[t, q, 0], plan[t, q, 1], plan[t, q, 2], plan[t, q, 3]
+            if lo < hi:
+                sc, cc = _theta_table(nsteps, C)
+                Y = np.ascontiguousarray(Y0[lo:hi].T)
+                _chunk(model, drag != 0, P[lo:hi], D[lo:hi], lnf, Y, orbits, nsteps, every,
+                       sc, cc, A, B, strobe[lo:hi], hist[lo:hi], amax[lo:hi])
     return strobe, hist, amax
 
 
-def _chunks(n):
-    """Number of parallel chunks for n cases: at most BLOCK cases each, a multiple of the
-    thread count (the chunks are split evenly over the threads)."""
-    t = max(1, numba.get_num_threads())
-    return t * max(1, -(-n // (t * BLOCK)))
+# Cost of a chunk in the kernel, to share a batch's work evenly among the threads (measured
+# on one thread, chunks of 64 cases): per step of a chunk whatever its size, and per case and
+# step without / with drag [ns]
+_STEP_COST = 2500.0
+_CASE_COST = (110.0, 300.0)
+# Chunks of fewer cases run in the loops' scalar remainder (LLVM's vector body takes 16 at a
+# time; measured 72 ns per case and stage with drag at 8 cases, 47 at 16, 25 at 64)
+MIN_CHUNK = 16
 
 
-def _group(model_id, P, Y0, D, lnf, orbits, nsteps, every, shadow):
-    """(strobe, hist, amax, tumbled, growth) of cases with one step count; the shadow
-    trajectories run as extra cases."""
-    n = P.shape[0]
-    if shadow:
-        Z0 = Y0.copy()
-        Z0[:, 0] += SHADOW
-        P, Y0, D = np.vstack([P, P]), np.vstack([Y0, Z0]), np.vstack([D, D])
-    st, hist, amax = _run(model_id, bool(np.any(D)), np.ascontiguousarray(P),
-                          np.ascontiguousarray(Y0), np.ascontiguousarray(D), lnf, orbits,
-                          nsteps, every, _A, _B, _C, _chunks(P.shape[0]))
-    bad = ~np.all(np.isfinite(st[:n]), axis=(1, 2))
-    amax = amax[:n]
-    amax[bad] = np.nan
-    tumbled = bad | np.any(amax > np.pi / 2, axis=1)
-    growth = np.zeros(n)
-    if shadow:
-        growth = np.max(np.abs(st[n:, -1, :2] - st[:n, -1, :2]), axis=1) / SHADOW
-    return st[:n], hist[:n], amax, tumbled, growth
+def _plan(ns, drag, orbits, threads):
+    """Chunks (lo, hi, steps per orbit, drag) of each thread, shape (threads, m, 4), for
+    cases sorted so that each group (one step count, with or without drag) is contiguous.
+    The groups, the most steps per orbit first, fill the threads in turn up to an even share
+    of the estimated cost; a group is cut where a thread's share ends, into pieces of at least
+    MIN_CHUNK cases (unless the group is smaller) and at most BLOCK."""
+    cut = np.flatnonzero((np.diff(ns) != 0) | (np.diff(drag) != 0)) + 1
+    groups = sorted(zip(np.r_[0, cut], np.r_[cut, ns.size], strict=True),
+                    key=lambda g: -ns[g[0]])
+
+    def costs(lo):  # per case, per chunk
+        steps = orbits * ns[lo]
+        return steps * _CASE_COST[int(drag[lo])], steps * _STEP_COST
+
+    share = sum((hi - lo) * costs(lo)[0] + costs(lo)[1] for lo, hi in groups) / threads
+    plan, load = [[]], 0.0
+    for lo, hi in groups:
+        case, chunk = costs(lo)
+        while lo < hi:
+            take = hi - lo
+            if len(plan) < threads:
+                take = min(take, max(MIN_CHUNK, int(np.ceil((share - load - chunk) / case))))
+                if hi - lo - take < MIN_CHUNK:
+                    take = hi - lo
+            pieces = -(-take // BLOCK)
+            edges = lo + (np.arange(pieces + 1) * take) // pieces
+            plan[-1] += [(a, b, ns[lo], drag[lo])
+                         for a, b in zip(edges[:-1], edges[1:], strict=True)]
+            load += take * case + pieces * chunk
+            lo += take
+            if load >= share and len(plan) < threads:
+                plan.append([])
+                load = 0.0
+    out = np.zeros((threads, max(len(c) for c in plan), 4), dtype=np.int64)
+    for t, chunks in enumerate(plan):
+        if chunks:
+            out[t, :len(chunks)] = chunks
+    return out
 
 
 @functools.lru_cache(maxsize=1 << 16)
@@ -549,19 +571,29 @@ def run_batch(params_list, orbits: int, *, model: str = "note", drags=None, y0=(
     else:
         ns = np.array([steps_per_orbit(p, model) for p in params_list])
     orbits = int(orbits)
-    st = np.empty((n, orbits + 1, 4))
-    amax, tumbled, growth = np.empty((n, 2)), np.empty(n, dtype=bool), np.empty(n)
-    hist = (np.empty((n, orbits * int(ns[0]) // history_every + 1, 4)) if history_every
-            else None)
-    # groups: one step count, and with or without drag (cases without drag keep the
-    # vectorised stage; each group is split evenly over the threads)
-    key = 2 * ns + np.any(D != 0, axis=1)
-    for group in np.unique(key):
-        idx = np.flatnonzero(key == group)
-        st[idx], h, amax[idx], tumbled[idx], growth[idx] = _group(
-            _MODEL_ID[model], P[idx], Y0[idx], D[idx], lnf, orbits, int(group // 2),
-            int(history_every), bool(shadow))
-        if hist is not None:
-            hist[idx] = h
+    if shadow:  # the shadow trajectories run as extra cases
+        Z0 = Y0.copy()
+        Z0[:, 0] += SHADOW
+        P, Y0, D = np.vstack([P, P]), np.vstack([Y0, Z0]), np.vstack([D, D])
+    steps, drag = np.tile(ns, 1 + bool(shadow)), np.any(D != 0, axis=1)
+    # the cases sorted into groups of one step count, with or without drag (cases without
+    # drag keep the vectorised stage); all groups run in one parallel launch
+    order = np.lexsort((drag, steps))
+    plan = _plan(steps[order], drag[order], orbits, max(1, numba.get_num_threads()))
+    every = int(history_every)
+    hlen = orbits * int(ns[0]) // every + 1 if every else 1
+    runs = _run(_MODEL_ID[model], P[order], Y0[order], D[order], lnf, orbits, every, hlen,
+                _A, _B, _C, plan)
+    st, hist, amax = (np.empty_like(r) for r in runs)
+    for out, r in zip((st, hist, amax), runs, strict=True):
+        out[order] = r
+    bad = ~np.all(np.isfinite(st[:n]), axis=(1, 2))
+    amax = amax[:n]
+    amax[bad] = np.nan
+    tumbled = bad | np.any(amax > np.pi / 2, axis=1)
+    growth = np.zeros(n)
+    if shadow:
+        growth = np.max(np.abs(st[n:, -1, :2] - st[:n, -1, :2]), axis=1) / SHADOW
+    st, hist = st[:n], hist[:n] if every else None
     chaotic = growth > CHAOS_GROWTH
     return BatchResult(st, amax, tumbled, chaotic, growth, ns), hist
