@@ -1,11 +1,21 @@
 """Fast engine vs the scipy reference (issue 4)."""
 
+from dataclasses import replace
+
 import numba
 import numpy as np
 import pytest
 
 import tethermodel as tm
-from tethermodel.engine import STEP_PHASE, run_batch
+from tethermodel.engine import (
+    _CASE_COST,
+    _STEP_COST,
+    BLOCK,
+    MIN_CHUNK,
+    STEP_PHASE,
+    _plan,
+    run_batch,
+)
 from tethermodel.maps import bifurcation, bifurcation_drag_pair, history, parameter_map
 from tethermodel.mission import Mission
 
@@ -85,6 +95,42 @@ def test_thread_count_does_not_change_results():
     assert np.array_equal(one.states, many.states)
 
 
+def test_one_launch_runs_every_group_as_alone():
+    """All groups of a batch (step counts, drag and no drag, shadows) share one launch,
+    cut into chunks over the threads: each case still gives the bits it gives alone."""
+    m = Mission(eps_L=0.05, e=0.004)
+    ps = [replace(m, eps_m=a, eps_L=b) for a in (0.3, 1.0) for b in (0.01, 0.02, 0.1)]
+    cases = [(q.params(), q.drag()) for q in ps] * 50 + [(q.params(), None) for q in ps]
+    P, D = [c[0] for c in cases], [c[1] for c in cases]
+    batch, _ = run_batch(P, 3, drags=D)
+    assert len(set(batch.steps_per_orbit)) >= 3 and len(P) > BLOCK
+    for i in (0, 1, 2, 5, len(P) - 6, len(P) - 4, len(P) - 1):
+        alone, _ = run_batch(P[i:i + 1], 3, drags=D[i:i + 1])
+        assert np.array_equal(batch.states[i], alone.states[0])
+        assert batch.growth[i] == alone.growth[0]
+
+
+def test_plan_covers_each_case_once_in_even_shares():
+    ns = np.repeat([48, 48, 64, 96], [300, 40, 8, 16])
+    drag = np.repeat([0, 1, 1, 1], [300, 40, 8, 16]).astype(bool)
+    plan = _plan(ns, drag, 40, 2)
+    chunks = [c for t in plan for c in t if c[1] > c[0]]
+    assert sorted(i for lo, hi, _, _ in chunks for i in range(lo, hi)) == list(range(ns.size))
+    for lo, hi, steps, d in chunks:
+        assert np.all(ns[lo:hi] == steps) and np.all(drag[lo:hi] == d)
+        assert hi - lo <= BLOCK
+        group = np.sum((ns == steps) & (drag == d))
+        assert hi - lo >= min(MIN_CHUNK, group)
+    cost = [sum(orbits_cost(c) for c in t if c[1] > c[0]) for t in plan]
+    assert max(cost) - min(cost) <= max(orbits_cost(c) for c in chunks)
+
+
+def orbits_cost(chunk):
+    """The estimated cost _plan balances, of one chunk over 40 orbits."""
+    lo, hi, steps, d = chunk
+    return 40 * steps * ((hi - lo) * _CASE_COST[d] + _STEP_COST)
+
+
 def test_chaotic_and_tumbling_cases_flagged():
     """The Note's model from rest at e = 0.1 tumbles and is chaotic; small e stays regular,
     and the consistent model stays regular throughout (NOTES Sec. 3)."""
@@ -159,8 +205,6 @@ def test_polynomial_exp_and_expm1_match_numpy():
 def test_both_stages_agree():
     """The vectorised stage and the general stage (drag, exact gravity) integrate the same
     equations: a drag object whose coefficients are zero forces the general stage."""
-    from dataclasses import replace
-
     p = tm.Params(0.5, 0.05, 0.01)
     fast, _ = run_batch([p], 30, model="tidal", nsteps=64)
     zero = replace(Mission().drag(), bt=0.0, bp=1e-300)  # general stage, no force
@@ -173,8 +217,6 @@ def test_both_stages_agree():
 def test_drag_cases_share_one_density_table():
     """The cases of one mission share its density table (one read-only array); a batch
     takes equal tables held apart, and refuses different ones (another perigee altitude)."""
-    from dataclasses import replace
-
     m = Mission(eps_L=0.05, e=0.002)
     d1, d2 = m.drag(), replace(m, eps_m=0.8).drag()
     assert d1.lnf is d2.lnf and not d1.lnf.flags.writeable
