@@ -46,6 +46,12 @@ def controls(state: DashboardState) -> tuple[pn.viewable.Viewable, pn.viewable.V
     return main, pn.Card(rest, title="More controls", collapsed=False)
 
 
+# The header's busy spinner shows at once but turns only once the server has been busy for
+# 0.5 s, the redraw target: a turning spinner costs headless chromium about 0.26 s of CPU per
+# slider press, which on two cores the server's redraw is short of (docs/dashboard.md)
+BUSY_CSS = ":host(.loader.spin) div::after { animation-delay: 0.5s; }"
+
+
 def create_app() -> pn.template.FastListTemplate:
     """Build one session's page (one DashboardState per session)."""
     hv.extension("bokeh")
@@ -79,4 +85,5 @@ def create_app() -> pn.template.FastListTemplate:
     main, rest = controls(state)
     return pn.template.FastListTemplate(
         title="Dual-probe tether dynamics: the Note and consistent physics",
-        sidebar=[alert, main, rest], main=[downloads, tabs], sidebar_width=360)
+        sidebar=[alert, main, rest], main=[downloads, tabs], sidebar_width=360,
+        busy_indicator=pn.indicators.LoadingSpinner(width=20, height=20, stylesheets=[BUSY_CSS]))

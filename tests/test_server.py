@@ -214,14 +214,28 @@ BUSY = """() => [...Bokeh.documents[0].all_models]
   .some(m => m.css_classes.includes('spin'))"""
 
 
+# the busy spinner's turning segment, as the browser styles it: [animation, its delay]
+SPIN_STYLE = """() => {
+  const host = document.querySelector('.loader.spin');
+  const div = host && host.shadowRoot && host.shadowRoot.querySelector('div');
+  if (!div) return null;
+  const st = getComputedStyle(div, '::after');
+  return [st.animationName, st.animationDelay];
+}"""
+
+
 def test_busy_indicator_spins_while_the_bifurcation_recomputes(server_url, browser):
+    """The header's spinner shows while the server is busy, and turns once it has been busy
+    for 0.5 s (the redraw target; app.main.BUSY_CSS)."""
     page = _open(browser, server_url + "/")
     page.locator(".bk-tab", has_text="Bifurcation").first.click()
     page.wait_for_timeout(3000)
     before = page.evaluate(FINGERPRINT)
     assert page.evaluate(BUSY) is False
     nudge_slider(page)
-    page.wait_for_function(BUSY, polling=20, timeout=10_000)  # the header's loading spinner
+    page.wait_for_function(BUSY, polling=20, timeout=10_000)
+    assert page.wait_for_function(SPIN_STYLE, polling=20, timeout=10_000).json_value() == [
+        "spin", "0.5s"]
     _wait_change(page, before)
     page.wait_for_function(f"() => !({BUSY})()", timeout=30_000)
     page.close()
