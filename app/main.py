@@ -15,17 +15,22 @@ REST = ("models", "drag", "atmosphere", "probe_altitude", "orbits", "overlays", 
 
 
 class FloatSlider(pn.widgets.FloatSlider):
-    """Panel's FloatSlider, with a browser change handled at once: Panel holds each change
-    from the browser for ``_debounce`` = 50 ms to batch bursts, a tenth of the 0.5 s a
-    release may take to redraw (docs/dashboard.md)."""
+    """Panel's FloatSlider for a throttled control, with a browser change handled at once:
+    Panel holds each change from the browser for ``_debounce`` = 50 ms to batch bursts, a
+    tenth of the 0.5 s a release may take to redraw (docs/dashboard.md). The state follows
+    ``value_throttled`` only, so a ``value`` change (each step of a drag, and the step before
+    each release) computes nothing and does not flag the app busy: no spinner blinks while
+    the user drags, and no busy bookkeeping delays the release (``_busy__ignore``)."""
 
     _debounce = 0
+    _busy__ignore = ["value"]
 
 
 class IntSlider(pn.widgets.IntSlider):
-    """Panel's IntSlider, with a browser change handled at once (as :class:`FloatSlider`)."""
+    """Panel's IntSlider for a throttled control (as :class:`FloatSlider`)."""
 
     _debounce = 0
+    _busy__ignore = ["value"]
 
 
 def controls(state: DashboardState) -> tuple[pn.viewable.Viewable, pn.viewable.Viewable]:

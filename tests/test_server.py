@@ -86,11 +86,12 @@ def test_slider_redraws_plots_and_updates_url(server_url, browser):
 
 def test_dragging_a_slider_recomputes_only_on_release(server_url, browser):
     """While the mouse holds a slider the handle moves but nothing is recomputed (the
-    plots and the URL stay); the release redraws."""
+    plots and the URL stay, and the app is never flagged busy); the release redraws."""
     page = _open(browser, server_url + "/")
     handle = page.locator("#sidebar .noUi-handle").first
     tip = handle.locator(".noUi-tooltip")
     before, shown = page.evaluate(FINGERPRINT), tip.text_content()
+    page.evaluate(BUSY_SEEN)
     box = handle.bounding_box()
     x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
     page.mouse.move(x, y)
@@ -101,6 +102,7 @@ def test_dragging_a_slider_recomputes_only_on_release(server_url, browser):
     assert tip.text_content() != shown  # the handle follows the mouse
     assert page.evaluate(FINGERPRINT) == before
     assert "eps_m" not in page.evaluate("() => window.location.search")
+    assert page.evaluate("() => window.__busy") is False
     page.mouse.up()
     _wait_change(page, before)
     page.wait_for_function("() => window.location.search.includes('eps_m=')", timeout=10_000)
@@ -213,6 +215,15 @@ BUSY = """() => [...Bokeh.documents[0].all_models]
   .filter(m => m.type === 'panel.models.markup.HTML' && (m.css_classes || []).includes('loader'))
   .some(m => m.css_classes.includes('spin'))"""
 
+
+# records in window.__busy whether the header's busy indicator is ever switched on
+BUSY_SEEN = """() => {
+  window.__busy = false;
+  for (const doc of Bokeh.documents) doc.on_change((ev) => {
+    const c = (ev.model && ev.attr === 'css_classes' && ev.model.css_classes) || [];
+    if (c.includes('loader') && c.includes('spin')) window.__busy = true;
+  });
+}"""
 
 # the busy spinner's turning segment, as the browser styles it: [animation, its delay]
 SPIN_STYLE = """() => {
