@@ -123,6 +123,8 @@ def test_plan_covers_each_case_once_in_even_shares():
         assert hi - lo >= min(MIN_CHUNK, group)
     cost = [sum(orbits_cost(c) for c in t if c[1] > c[0]) for t in plan]
     assert max(cost) - min(cost) <= max(orbits_cost(c) for c in chunks)
+    one = _plan(np.full(200, 48), np.zeros(200, bool), 40, 2)  # one group: cut in half
+    assert [t[0, 1] - t[0, 0] for t in one] == [100, 100]
 
 
 def orbits_cost(chunk):

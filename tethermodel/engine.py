@@ -420,7 +420,9 @@ def _plan(ns, drag, orbits, threads):
         steps = orbits * ns[lo]
         return steps * _CASE_COST[int(drag[lo])], steps * _STEP_COST
 
-    share = sum((hi - lo) * costs(lo)[0] + costs(lo)[1] for lo, hi in groups) / threads
+    # an even share of the work, counting the chunk each cut adds (in the last group filled)
+    share = (sum((hi - lo) * costs(lo)[0] + costs(lo)[1] for lo, hi in groups)
+             + (threads - 1) * costs(groups[-1][0])[1]) / threads
     plan, load = [[]], 0.0
     for lo, hi in groups:
         case, chunk = costs(lo)
