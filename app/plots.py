@@ -97,8 +97,12 @@ def bifurcation(data: dict, j: int, e: float | None, title: str = "") -> hv.Over
 
 
 # the parameter map's frame (also of the dashboard's map-and-marker overlay)
-MAP_OPTS = {"height": 380, "responsive": True, "xlim": (0.2, 1.0), "ylim": (0.01, 0.3),
-            "legend_position": "bottom_right"}
+# the legend below the map, so that it covers no cell; dark, so that the white resonance
+# lines show in it as on the map
+MAP_OPTS = {"height": 420, "responsive": True, "xlim": (0.2, 1.0), "ylim": (0.01, 0.3),
+            "legend_position": "bottom",
+            "legend_opts": {"background_fill_color": "#404040", "background_fill_alpha": 1.0,
+                            "label_text_color": "white"}}
 
 
 def parameter_map(xs, ys, amax, model: str, title: str,

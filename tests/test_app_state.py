@@ -254,3 +254,19 @@ def test_a_plot_whose_data_fails_shows_the_error_and_recovers():
     fail[0] = False
     plot.redraw()
     assert isinstance(plot.pane.object, Plot)
+
+
+def test_the_map_legend_covers_no_cell():
+    """The parameter map's legend sits below the plot, not over the cells, and its line
+    samples show (the resonance lines are white: the legend is dark)."""
+    from bokeh.models import Legend
+
+    from app import plots
+
+    xs, ys = np.linspace(0.2, 1.0, 4), np.linspace(0.01, 0.3, 3)
+    fig = hv.render(plots.parameter_map(xs, ys, np.ones((3, 4)), "note", "t", (0.5, 0.05)))
+    legends = list(fig.select(type=Legend))
+    assert legends and all(lg in fig.below for lg in legends)
+    assert not any(lg in fig.center for lg in legends)
+    assert all(lg.background_fill_color == "#404040" and lg.background_fill_alpha == 1.0
+               for lg in legends)
