@@ -74,6 +74,12 @@ def omegas(grid, curves: dict, eps_L: float, rows) -> hv.Overlay:
                                   show_grid=True, legend_position="right", framewise=True)
 
 
+def _points(x, y) -> tuple:
+    """(x, y), or one NaN point when there are none: Bokeh draws no legend symbol for an
+    empty glyph, and a NaN point is drawn nowhere else."""
+    return (x, y) if len(x) else (np.array([np.nan]), np.array([np.nan]))
+
+
 def bifurcation(data: dict, j: int, e: float | None, title: str = "") -> hv.Overlay:
     """Perigee samples of alpha_{j+1} vs e; data: {drag: (e values, states, irregular)}."""
     label = f"alpha{j + 1} at perigee [deg]"
@@ -85,9 +91,9 @@ def bifurcation(data: dict, j: int, e: float | None, title: str = "") -> hv.Over
         ok = ~b & np.isfinite(yy)
         irr = b & np.isfinite(yy) & (np.abs(yy) < 90)
         name = "with drag" if drag else "no drag"
-        items.append(hv.Scatter((ee[ok], yy[ok]), "e", label, label=name).opts(
+        items.append(hv.Scatter(_points(ee[ok], yy[ok]), "e", label, label=name).opts(
             color="#d62728" if drag else "#1f77b4", size=2))
-        items.append(hv.Scatter((ee[irr], yy[irr]), "e", label,
+        items.append(hv.Scatter(_points(ee[irr], yy[irr]), "e", label,
                                 label=f"{name}: chaotic / tumbled").opts(
             color="#aaaaaa" if drag else "#555555", marker="x", size=3))
     if e is not None:

@@ -270,3 +270,21 @@ def test_the_map_legend_covers_no_cell():
     assert not any(lg in fig.center for lg in legends)
     assert all(lg.background_fill_color == "#404040" and lg.background_fill_alpha == 1.0
                for lg in legends)
+
+
+def test_an_empty_bifurcation_layer_keeps_its_legend_symbol():
+    """With no chaotic case, the "chaotic / tumbled" scatters hold one NaN point, drawn
+    nowhere, so that Bokeh draws their legend symbol (it draws none for an empty glyph)."""
+    from bokeh.models import ColumnDataSource, Legend
+
+    from app import plots
+
+    es = np.linspace(0, 0.01, 3)
+    st = np.zeros((3, 4, 4))
+    fig = hv.render(plots.bifurcation({False: (es, st, np.zeros(3, bool))}, 0, 0.005))
+    items = {item.label["value"]: item for lg in fig.select(type=Legend) for item in lg.items}
+    source = items["no drag: chaotic / tumbled"].renderers[0].data_source
+    assert isinstance(source, ColumnDataSource)
+    assert all(len(v) == 1 and np.isnan(v[0]) for v in source.data.values())
+    regular = items["no drag"].renderers[0].data_source.data
+    assert all(len(v) == 12 for v in regular.values())  # 3 e x 4 perigees, no NaN added
