@@ -51,9 +51,9 @@ def controls(state: DashboardState) -> tuple[pn.viewable.Viewable, pn.viewable.V
     return main, pn.Card(rest, title="More controls", collapsed=False)
 
 
-# The header's busy spinner shows at once but turns only once the server has been busy for
-# 0.5 s, the redraw target: a turning spinner costs headless chromium about 0.26 s of CPU per
-# slider press, which on two cores the server's redraw is short of (docs/dashboard.md)
+# The header's busy spinner shows at once but turns only once the app has been busy for
+# 0.5 s, the redraw target: a turning spinner cost headless chromium about 0.25 s of CPU per
+# slider press, CPU that the server's redraw competes for on two cores (docs/dashboard.md)
 BUSY_CSS = ":host(.loader.spin) div::after { animation-delay: 0.5s; }"
 
 

@@ -177,8 +177,8 @@ def _exact_gravity(eps, eL, lam, k, s1, c1, s2, c2):
 def _accel(model, Q, i, st, ct, ik, a1, a2, d1, d2, s1, c1, s2, c2, G1, G2, q1, q2):
     """(alpha1'', alpha2'') of case i (Q (6, n): eps, eps_L, e, lam, 1/eps_L,
     1/(eps eps_L)) from the sin/cos of the angles, ik = 1 / (1 + e cos theta) and the
-    exact-gravity terms (G1, G2 used for model 2 only); see the module docstring. Two
-    divisions at most: the divider is the bottleneck of the vectorised loops."""
+    exact-gravity terms (G1, G2 used for model 2 only); see the module docstring. One
+    division, the determinant's: the divider bounds the vectorised loops (docs/engine.md)."""
     eps, eL, e, iL, ieL = Q[0, i], Q[1, i], Q[2, i], Q[4, i], Q[5, i]
     k = 1 + e * ct
     es = 2 * e * st
