@@ -8,11 +8,10 @@ import pytest
 
 import tethermodel as tm
 from tethermodel.engine import (
-    _CASE_COST,
-    _STEP_COST,
     BLOCK,
     MIN_CHUNK,
     STEP_PHASE,
+    _costs,
     _plan,
     run_batch,
 )
@@ -130,7 +129,8 @@ def test_plan_covers_each_case_once_in_even_shares():
 def orbits_cost(chunk):
     """The estimated cost _plan balances, of one chunk over 40 orbits."""
     lo, hi, steps, d = chunk
-    return 40 * steps * ((hi - lo) * _CASE_COST[d] + _STEP_COST)
+    case, fixed = _costs(40 * steps, d)
+    return (hi - lo) * case + fixed
 
 
 def test_chaotic_and_tumbling_cases_flagged():

@@ -406,6 +406,11 @@ _CASE_COST = (110.0, 300.0)
 MIN_CHUNK = 16
 
 
+def _costs(steps, drag) -> tuple[float, float]:
+    """Estimated cost [ns] of ``steps`` steps of a chunk: per case, and per chunk."""
+    return steps * _CASE_COST[int(drag)], steps * _STEP_COST
+
+
 def _plan(ns, drag, orbits, threads):
     """Chunks (lo, hi, steps per orbit, drag) of each thread, shape (threads, m, 4), for
     cases sorted so that each group (one step count, with or without drag) is contiguous.
@@ -416,9 +421,8 @@ def _plan(ns, drag, orbits, threads):
     groups = sorted(zip(np.r_[0, cut], np.r_[cut, ns.size], strict=True),
                     key=lambda g: -ns[g[0]])
 
-    def costs(lo):  # per case, per chunk
-        steps = orbits * ns[lo]
-        return steps * _CASE_COST[int(drag[lo])], steps * _STEP_COST
+    def costs(lo):  # of the group starting at lo
+        return _costs(orbits * ns[lo], drag[lo])
 
     # an even share of the work, counting the chunk each cut adds (in the last group filled)
     share = (sum((hi - lo) * costs(lo)[0] + costs(lo)[1] for lo, hi in groups)
