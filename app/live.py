@@ -1,16 +1,18 @@
 """Plots redrawn in place.
 
-A :class:`LivePlot` renders a HoloViews element (an overlay of curves, scatters and lines)
-to a Bokeh figure once. A redraw builds the new element and, when it has the same layers
-as the drawn one, only writes their data into the figure's existing glyph sources (and
-moves the lines): no HoloViews plot update and no new or moved Bokeh models, so the
-browser gets the new columns and repaints. An element with other layers, or with a layer
-the push does not handle, is rendered afresh. Axes without fixed limits are fitted to the
-new data with HoloViews' padding (as its ``framewise`` option does).
+A :class:`LivePlot` renders a :class:`app.plots.Plot` (curves, scatters, a mesh and lines as
+plain arrays) with HoloViews to a Bokeh figure once. A redraw takes the new plot and, when
+it has the same layers as the drawn one, only writes their arrays into the figure's
+existing glyph sources (and moves the lines): no HoloViews element or plot update and no new
+or moved Bokeh models, so the browser gets the new columns and repaints. A plot with other
+layers, or with a layer the push does not handle, is rendered afresh. Axes without fixed
+limits are fitted to the new data with HoloViews' padding (as its ``framewise`` option
+does).
 
 Measured (docs/dashboard.md): HoloViews' update of an overlay and Bokeh's recompute of the
 model graph it caused (HoloViews removes and re-adds an outside legend on every update)
-took about two thirds of the server's time per slider release.
+took about two thirds of the server's time per slider release; building the HoloViews
+elements that the push then only read took most of the rest.
 """
 
 from __future__ import annotations
@@ -24,69 +26,70 @@ import panel as pn
 from bokeh.models import Div, Range1d
 from holoviews.core.util import dimension_sanitizer, range_pad
 
+from .plots import Layer, Plot
+
 LINES = (hv.VLine, hv.HLine)
 
 
-def layers(element: hv.Element) -> list:
-    """The elements drawn: an overlay's layers in order, or the element itself."""
-    return list(element.values()) if isinstance(element, hv.Overlay) else [element]
+def signature(plot: Plot) -> tuple:
+    """What a push keeps: each layer's type, dimensions, label, style (and a mesh's grid),
+    and the frame options."""
+    return (tuple((layer.kind.__name__, layer.dims, layer.label, repr(sorted(layer.style.items())),
+                   _grid(layer)) for layer in plot.layers),
+            repr(sorted(plot.opts.items())))
 
 
-def signature(element: hv.Element) -> tuple:
-    """What a push keeps: the type, group and label of each layer (and a mesh's grid), and
-    the frame options (title, size, limits, legend)."""
-    frame = hv.Store.lookup_options("bokeh", element, "plot").kwargs
-    return (tuple((type(el).__name__, el.group, el.label, _grid(el)) for el in layers(element)),
-            tuple(sorted((k, repr(v)) for k, v in frame.items())))
-
-
-def _grid(element) -> bytes:
+def _grid(layer: Layer) -> bytes:
     """A QuadMesh's cell coordinates (a push replaces only its values), else b''."""
-    if not isinstance(element, hv.QuadMesh):
+    if layer.kind is not hv.QuadMesh:
         return b""
-    return b"".join(np.asarray(element.dimension_values(d, expanded=False), float).tobytes()
-                    for d in (0, 1))
+    return b"".join(np.asarray(v, float).tobytes() for v in layer.data[:2])
 
 
 def _same(old, new) -> bool:
     return np.array_equal(np.asarray(old), np.asarray(new), equal_nan=True)
 
 
-def _setter(subplot, element):
-    """A function writing a layer of ``element``'s type into ``subplot``'s glyph (columns
+def _setter(subplot, layer: Layer, element: hv.Element):
+    """A function writing a layer of ``layer``'s kind into ``subplot``'s glyph (columns
     that did not change are not sent), or None when the push does not handle that layer
-    (it is then rendered afresh)."""
+    (it is then rendered afresh); ``element`` is the layer as HoloViews drew it."""
     glyph = subplot.handles.get("glyph")
     source = subplot.handles.get("source")
-    if isinstance(element, LINES):
-        return lambda el: setattr(glyph, "location", el.data)
-    if isinstance(element, hv.QuadMesh):
-        return _mesh_setter(subplot, element)
-    if not isinstance(element, (hv.Curve, hv.Scatter)) or source is None:
+    if layer.kind in LINES:
+        return lambda new: setattr(glyph, "location", new.data)
+    if layer.kind is hv.QuadMesh:
+        return _mesh_setter(subplot, layer, element)
+    if layer.kind not in (hv.Curve, hv.Scatter) or source is None:
         return None
     x, y = getattr(glyph, "x", None), getattr(glyph, "y", None)
     if not (isinstance(x, str) and isinstance(y, str)) or set(source.data) != {x, y}:
         return None  # columns mapped to colour, size, ... : HoloViews' own update needed
 
-    def push(el):
-        new = {x: el.dimension_values(0), y: el.dimension_values(1)}
-        if not all(_same(source.data[k], v) for k, v in new.items()):
-            source.data = new
+    def push(new: Layer):
+        cols = dict(zip((x, y), new.data, strict=True))
+        changed = {k: v for k, v in cols.items() if not _same(source.data[k], v)}
+        if len(changed) == 2 or any(len(v) != len(source.data[x]) for v in changed.values()):
+            source.data = cols
+        elif changed:  # one column: only it is sent
+            source.data.update(changed)
     return push
 
 
-def _mesh_setter(subplot, element):
+def _mesh_setter(subplot, layer: Layer, element: hv.QuadMesh):
     """A QuadMesh on a rectangular grid (HoloViews draws one ``Quad`` per cell, the values
     in column ``z``, colours from a framewise colour mapper): a push replaces the values
     and the mapper's range; the grid is part of the :func:`signature`."""
     source, mapper = subplot.handles.get("source"), subplot.handles.get("color_mapper")
     z = dimension_sanitizer(element.vdims[0].name)
     if (source is None or mapper is None or z not in source.data
-            or type(subplot.handles.get("glyph")).__name__ != "Quad" or subplot.invert_axes):
+            or type(subplot.handles.get("glyph")).__name__ != "Quad" or subplot.invert_axes
+            # HoloViews' cell order is the transpose of z (y, x) when it keeps z as given
+            or not _same(element.dimension_values(2, flat=False), layer.data[2])):
         return None
 
-    def push(el):
-        values = el.dimension_values(2, flat=False).T.flatten()  # HoloViews' cell order
+    def push(new: Layer):
+        values = np.asarray(new.data[2], float).T.flatten()
         if not _same(source.data[z], values):
             source.data[z] = values
         finite = values[np.isfinite(values)]
@@ -114,18 +117,18 @@ def _axes(plot, subplots) -> tuple[list, list]:
     return axes, pads
 
 
-def _fit(axes, pads, drawn) -> None:
-    """Set each free axis to the union of the drawn layers' extents, each padded by its
-    own padding, as HoloViews' ``framewise`` does; a line (VLine, HLine) counts on its own
+def _fit(axes, pads, layers) -> None:
+    """Set each free axis to the union of the layers' extents, each padded by its own
+    padding, as HoloViews' ``framewise`` does; a line (VLine, HLine) counts on its own
     axis."""
     for rng, axis, log in axes:
         ends = []
-        for el, pad in zip(drawn, pads, strict=True):
-            if isinstance(el, LINES):
-                if (axis == 0) == isinstance(el, hv.VLine):
-                    ends.append(_extent([el.data], log))
+        for layer, pad in zip(layers, pads, strict=True):
+            if layer.kind in LINES:
+                if (axis == 0) == (layer.kind is hv.VLine):
+                    ends.append(_extent([layer.data], log))
             else:
-                lo, hi = _extent(el.dimension_values(axis), log)
+                lo, hi = _extent(layer.data[axis], log)
                 ends.append(range_pad(lo, hi, pad[axis], log) if lo < hi and pad[axis] else
                             (lo, hi))
         ends = [e for e in ends if np.isfinite(e).all()]
@@ -138,45 +141,44 @@ def _fit(axes, pads, drawn) -> None:
 
 
 class LivePlot:
-    """``element()`` drawn in a Bokeh pane; :meth:`redraw` draws the current
-    ``element()`` in place (see the module docstring)."""
+    """``plot()`` drawn in a Bokeh pane; :meth:`redraw` draws the current ``plot()`` in
+    place (see the module docstring)."""
 
-    def __init__(self, element: Callable[[], hv.Element], sizing_mode: str = "stretch_width"):
-        self._element = element
+    def __init__(self, plot: Callable[[], Plot], sizing_mode: str = "stretch_width"):
+        self._plot = plot
         self.pane = pn.pane.Bokeh(sizing_mode=sizing_mode)
         self._setters: list | None = None
         self._signature: tuple = ()
         self._axes: list = []
         self._pads: list = []
-        self._render(element())
+        self._render(plot())
 
-    def _render(self, element) -> None:
-        plot = hv.renderer("bokeh").get_plot(element)
-        subplots = (list(plot.subplots.values()) if isinstance(element, hv.Overlay)
-                    else [plot])
-        drawn = layers(element)
+    def _render(self, plot: Plot) -> None:
+        overlay = plot.element()
+        drawn = hv.renderer("bokeh").get_plot(overlay)
+        subplots, elements = list(drawn.subplots.values()), list(overlay.values())
         setters = None
-        if len(subplots) == len(drawn):
-            setters = [_setter(sp, el) for sp, el in zip(subplots, drawn, strict=True)]
+        if len(subplots) == len(plot.layers):
+            setters = [_setter(*args) for args in zip(subplots, plot.layers, elements,
+                                                      strict=True)]
         self._setters = None if setters is None or None in setters else setters
-        self._signature = signature(element)
-        self._axes, self._pads = _axes(plot, subplots)
-        self.pane.object = plot.state
+        self._signature = signature(plot)
+        self._axes, self._pads = _axes(drawn, subplots)
+        self.pane.object = drawn.state
 
     def redraw(self) -> None:
-        """Draw the current ``element()``: push its data, or render it when its layers
-        differ from the drawn ones. If ``element()`` fails, the pane shows the error instead
-        of the plot (the next redraw renders afresh)."""
+        """Draw the current ``plot()``: push its arrays, or render it when its layers differ
+        from the drawn ones. If ``plot()`` fails, the pane shows the error instead of the
+        plot (the next redraw renders afresh)."""
         try:
-            element = self._element()
+            plot = self._plot()
         except Exception as exc:  # noqa: BLE001 - a plot must never break the session
             self._setters = None
             self.pane.object = Div(text=f"<b>Could not compute this plot:</b> {escape(str(exc))}")
             return
-        if self._setters is None or signature(element) != self._signature:
-            self._render(element)
+        if self._setters is None or signature(plot) != self._signature:
+            self._render(plot)
             return
-        drawn = layers(element)
-        for push, el in zip(self._setters, drawn, strict=True):
-            push(el)
-        _fit(self._axes, self._pads, drawn)
+        for push, layer in zip(self._setters, plot.layers, strict=True):
+            push(layer)
+        _fit(self._axes, self._pads, plot.layers)

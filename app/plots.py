@@ -1,10 +1,18 @@
-"""The plots (HoloViews elements) and tables (Markdown) built from computed data: one module
-serves the dashboard (:mod:`app.views`) and the headless figures and report (:mod:`app.cli`,
-:mod:`app.report`)."""
+"""The plots and tables (Markdown) built from computed data: one module serves the
+dashboard (:mod:`app.views`) and the headless figures and report (:mod:`app.cli`,
+:mod:`app.report`).
+
+A plot is a :class:`Plot`: its layers as plain arrays (:class:`Layer`) and its frame
+options; :meth:`Plot.element` makes the HoloViews overlay. A dashboard redraw of a plot with
+the same layers writes the arrays into the drawn figure (:mod:`app.live`) without making
+HoloViews elements: building the three overlays of the time histories took 27-37 ms of
+each slider release's 45-50 ms in the server (docs/dashboard.md).
+"""
 
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass, field
 
 import holoviews as hv
 import holoviews.plotting.bokeh  # noqa: F401 - registers the bokeh renderer
@@ -26,22 +34,69 @@ LABELS = {"eq5": "Eq. (5) numerics", "eq12": "Eq. (12)", "eq13": "Eq. (13) print
 ANGLES = {1: "alpha1 [deg]", 2: "alpha2 [deg]", 3: "alpha1 - alpha2 [deg]"}
 
 
-def history(curves: dict, j: int) -> hv.Overlay:
+@dataclass(frozen=True, eq=False)
+class Layer:
+    """One layer of a plot: a HoloViews element type and what it is built from.
+
+    ``data`` is (x, y) arrays for a Curve or Scatter, (x, y, z) for a QuadMesh (z of shape
+    (y, x)), or the position of a VLine or HLine; ``dims`` are the key and value dimension
+    names; ``style`` the element's options."""
+
+    kind: type
+    data: object
+    dims: tuple[str, ...] = ()
+    label: str = ""
+    style: dict = field(default_factory=dict)
+
+    def element(self) -> hv.Element:
+        """The HoloViews element."""
+        if self.kind in (hv.VLine, hv.HLine):
+            el = self.kind(self.data)
+        else:
+            k = 2 if self.kind is hv.QuadMesh else 1
+            el = self.kind(self.data, list(self.dims[:k]), list(self.dims[k:]),
+                           label=self.label)
+        return el.opts(**self.style) if self.style else el
+
+
+@dataclass(frozen=True, eq=False)
+class Plot:
+    """A plot: its layers, drawn in order, and the frame options (size, axes, legend)."""
+
+    layers: tuple[Layer, ...]
+    opts: dict
+
+    def element(self) -> hv.Overlay:
+        """The HoloViews overlay of the layers."""
+        return hv.Overlay([layer.element() for layer in self.layers]).opts(**self.opts)
+
+
+def _xy(kind: type, x, y, dims: tuple[str, str], label: str = "", **style) -> Layer:
+    """A Curve or Scatter layer of float arrays x, y."""
+    return Layer(kind, (np.asarray(x, dtype=float), np.asarray(y, dtype=float)), dims, label,
+                 style)
+
+
+def history(curves: dict, j: int) -> Plot:
     """alpha1 (j=1), alpha2 (2) or their difference (3) vs orbits for each named curve
     (name -> (orbits, alpha1 [deg], alpha2 [deg]))."""
-    items = []
+    layers = []
     for name, (t, a1, a2) in curves.items():
         y = {1: a1, 2: a2, 3: a1 - a2}[j]
-        items.append(hv.Curve((t, y), "orbits", ANGLES[j], label=LABELS.get(name, name)).opts(
-            color=COLORS[name], line_dash="dashed" if name in LABELS else "solid"))
-    return hv.Overlay(items).opts(height=220, responsive=True, legend_position="right",
-                                  show_grid=True, framewise=True)
+        layers.append(_xy(hv.Curve, t, y, ("orbits", ANGLES[j]), LABELS.get(name, name),
+                          color=COLORS[name],
+                          line_dash="dashed" if name in LABELS else "solid"))
+    return Plot(tuple(layers), {"height": 220, "responsive": True, "legend_position": "right",
+                                "show_grid": True, "framewise": True})
 
 
-def mode_chain(rows, j: int) -> hv.Overlay:
+CHAIN = ("along-track [L1]", "radial [L1]")
+
+
+def mode_chain(rows, j: int) -> Plot:
     """Mode j (0 slow, 1 fast) drawn as the chain orbiter - probe 1 - probe 2 per model;
     rows as :func:`app.compute.modes_rows` (model, w1, w2, ratio1, ratio2)."""
-    items, nodes = [], []
+    layers, nodes = [], []
     for r in rows[:3]:
         a1, a2 = 1.0, r[3 + j]
         scale = 0.3 / max(abs(a1), abs(a2))
@@ -49,29 +104,30 @@ def mode_chain(rows, j: int) -> hv.Overlay:
         L2 = 0.25  # lower link drawn at 0.25 L1: not to scale
         x = [0, -np.sin(a1), -np.sin(a1) - L2 * np.sin(a2)]
         y = [0, -np.cos(a1), -np.cos(a1) - L2 * np.cos(a2)]
-        items.append(hv.Curve((x, y), "along-track [L1]", "radial [L1]", label=r[0])
-                     .opts(color=COLORS[r[0]]))
-        nodes += zip(x, y, strict=True)
+        layers.append(_xy(hv.Curve, x, y, CHAIN, r[0], color=COLORS[r[0]]))
+        nodes.append((x, y))
     # the bodies of every model as one glyph (one per model cost 30 ms more per redraw)
-    items.append(hv.Scatter(nodes, "along-track [L1]", "radial [L1]").opts(color="black",
-                                                                          size=6))
-    return hv.Overlay(items).opts(title=f"mode {j + 1} (L2 not to scale)", height=300, width=260,
-                                  show_legend=j == 1, xlim=(-0.45, 0.45), ylim=(-1.3, 0.05))
+    layers.append(_xy(hv.Scatter, np.concatenate([n[0] for n in nodes]),
+                      np.concatenate([n[1] for n in nodes]), CHAIN, color="black", size=6))
+    return Plot(tuple(layers), {"title": f"mode {j + 1} (L2 not to scale)", "height": 300,
+                                "width": 260, "show_legend": j == 1, "xlim": (-0.45, 0.45),
+                                "ylim": (-1.3, 0.05)})
 
 
-def omegas(grid, curves: dict, eps_L: float, rows) -> hv.Overlay:
+def omegas(grid, curves: dict, eps_L: float, rows) -> Plot:
     """omega1, omega2 vs eps_L per model with the current point."""
-    items = []
+    layers = []
     for name, (w1, w2) in curves.items():
         dash = "dashed" if name.startswith("Note") else "solid"
         # both branches as one line, broken by a NaN: one glyph per model
-        x, w = np.r_[grid, np.nan, grid], np.r_[w1, np.nan, w2]
-        items.append(hv.Curve((x, w), "eps_L", "omega [n]", label=name)
-                     .opts(color=COLORS[name], line_dash=dash))
-    now = [(eps_L, r[k]) for r in rows[:3] for k in (1, 2)]
-    items.append(hv.Scatter(now, label="current").opts(color="black", size=8))
-    return hv.Overlay(items).opts(logx=True, logy=True, height=300, responsive=True,
-                                  show_grid=True, legend_position="right", framewise=True)
+        layers.append(_xy(hv.Curve, np.r_[grid, np.nan, grid], np.r_[w1, np.nan, w2],
+                          ("eps_L", "omega [n]"), name, color=COLORS[name], line_dash=dash))
+    now = np.array([r[k] for r in rows[:3] for k in (1, 2)])
+    layers.append(_xy(hv.Scatter, np.full(now.size, eps_L), now, ("eps_L", "omega [n]"),
+                      "current", color="black", size=8))
+    return Plot(tuple(layers), {"logx": True, "logy": True, "height": 300, "responsive": True,
+                                "show_grid": True, "legend_position": "right",
+                                "framewise": True})
 
 
 def _points(x, y) -> tuple:
@@ -80,10 +136,10 @@ def _points(x, y) -> tuple:
     return (x, y) if len(x) else (np.array([np.nan]), np.array([np.nan]))
 
 
-def bifurcation(data: dict, j: int, e: float | None, title: str = "") -> hv.Overlay:
+def bifurcation(data: dict, j: int, e: float | None, title: str = "") -> Plot:
     """Perigee samples of alpha_{j+1} vs e; data: {drag: (e values, states, irregular)}."""
-    label = f"alpha{j + 1} at perigee [deg]"
-    items = []
+    dims = ("e", f"alpha{j + 1} at perigee [deg]")
+    layers = []
     for drag, (es, st, bad) in data.items():
         ee = np.repeat(es, st.shape[1])
         yy = st[:, :, j].ravel() * DEG
@@ -91,64 +147,63 @@ def bifurcation(data: dict, j: int, e: float | None, title: str = "") -> hv.Over
         ok = ~b & np.isfinite(yy)
         irr = b & np.isfinite(yy) & (np.abs(yy) < 90)
         name = "with drag" if drag else "no drag"
-        items.append(hv.Scatter(_points(ee[ok], yy[ok]), "e", label, label=name).opts(
-            color="#d62728" if drag else "#1f77b4", size=2))
-        items.append(hv.Scatter(_points(ee[irr], yy[irr]), "e", label,
-                                label=f"{name}: chaotic / tumbled").opts(
-            color="#aaaaaa" if drag else "#555555", marker="x", size=3))
+        layers.append(_xy(hv.Scatter, *_points(ee[ok], yy[ok]), dims, name,
+                          color="#d62728" if drag else "#1f77b4", size=2))
+        layers.append(_xy(hv.Scatter, *_points(ee[irr], yy[irr]), dims,
+                          f"{name}: chaotic / tumbled", color="#aaaaaa" if drag else "#555555",
+                          marker="x", size=3))
     if e is not None:
-        items.append(hv.VLine(e).opts(color="black", line_dash="dotted"))
-    return hv.Overlay(items).opts(height=260, responsive=True, show_grid=True, title=title,
-                                  legend_position="right", framewise=True)
+        layers.append(Layer(hv.VLine, float(e), style={"color": "black",
+                                                        "line_dash": "dotted"}))
+    return Plot(tuple(layers), {"height": 260, "responsive": True, "show_grid": True,
+                                "title": title, "legend_position": "right", "framewise": True})
 
 
-# the parameter map's frame (also of the dashboard's map-and-marker overlay)
+# the parameter map's frame
 # the legend below the map, so that it covers no cell; dark, so that the white resonance
 # lines show in it as on the map
 MAP_OPTS = {"height": 420, "responsive": True, "xlim": (0.2, 1.0), "ylim": (0.01, 0.3),
             "legend_position": "bottom",
             "legend_opts": {"background_fill_color": "#404040", "background_fill_alpha": 1.0,
                             "label_text_color": "white"}}
+MAP = ("eps_m", "eps_L")
 
 
 def parameter_map(xs, ys, amax, model: str, title: str,
-                  current: tuple[float, float] | None = None) -> hv.Overlay:
-    """Max |alpha2| [deg] over (eps_m, eps_L), with the resonance curves of the Note's model."""
-    items = [hv.QuadMesh((xs, ys, amax), ["eps_m", "eps_L"], "max |alpha2| [deg]").opts(
-        cmap="viridis", colorbar=True, tools=["hover"], framewise=True)]
+                  current: tuple[float, float] | None = None) -> Plot:
+    """Max |alpha2| [deg] over (eps_m, eps_L), with the resonance curves of the Note's model
+    and the current point."""
+    layers = [Layer(hv.QuadMesh, (np.asarray(xs, float), np.asarray(ys, float),
+                                  np.asarray(amax, float)), (*MAP, "max |alpha2| [deg]"),
+                    style={"cmap": "viridis", "colorbar": True, "tools": ["hover"],
+                           "framewise": True})]
     if model == "note":
-        items.extend(_resonance_curves())
+        layers.extend(_resonance_curves())
     if current is not None:
-        items.append(marker(*current))
-    return hv.Overlay(items).opts(title=title, **MAP_OPTS)
+        layers.append(_xy(hv.Scatter, [current[0]], [current[1]], MAP, "current",
+                          color="red", size=10, marker="x"))
+    return Plot(tuple(layers), {"title": title, **MAP_OPTS})
 
 
 @functools.lru_cache(maxsize=1)
-def _resonance_curves() -> tuple[hv.Curve, hv.Curve]:
+def _resonance_curves() -> tuple[Layer, Layer]:
     """The resonance omega1 = 1 of the Note's model over the map's eps_m range, exact and
-    to the Note's first order (built once: they depend on nothing, and building them took
-    5 ms of every map redraw)."""
+    to the Note's first order (built once: they depend on nothing)."""
     em = np.linspace(0.2, 1.0, 50)
-    return (hv.Curve((em, [resonance_eps_L(x) for x in em]), "eps_m", "eps_L",
-                     label="resonance omega1 = 1 (exact, D14)").opts(color="white", line_width=2),
-            hv.Curve((em, [resonance_eps_L(x, order="first") for x in em]), "eps_m", "eps_L",
-                     label="resonance, Note's first order").opts(color="white", line_dash="dashed"))
+    return (_xy(hv.Curve, em, [resonance_eps_L(x) for x in em], MAP,
+                "resonance omega1 = 1 (exact, D14)", color="white", line_width=2),
+            _xy(hv.Curve, em, [resonance_eps_L(x, order="first") for x in em], MAP,
+                "resonance, Note's first order", color="white", line_dash="dashed"))
 
 
-def marker(eps_m: float, eps_L: float) -> hv.Scatter:
-    """The current (eps_m, eps_L) on the parameter map."""
-    return hv.Scatter([(eps_m, eps_L)], "eps_m", "eps_L", label="current").opts(
-        color="red", size=10, marker="x")
-
-
-def density(h, rho, alts) -> hv.Overlay:
+def density(h, rho, alts) -> Plot:
     """Density profile [kg/m^3] vs altitude [km] with the probes' perigee altitudes [m]."""
-    prof = hv.Curve((rho, h), "density [kg/m^3]", "altitude [km]", label="density")
-    marks = [hv.HLine(a / 1e3).opts(color=c, line_dash="dashed")
+    prof = _xy(hv.Curve, rho, h, ("density [kg/m^3]", "altitude [km]"), "density")
+    marks = [Layer(hv.HLine, a / 1e3, style={"color": c, "line_dash": "dashed"})
              for a, c in zip(alts, ("#1f77b4", "#d62728"), strict=True)]
-    return hv.Overlay([prof, *marks]).opts(
-        logx=True, height=320, responsive=True, show_grid=True, framewise=True,
-        title="probe 1 (blue) and probe 2 (red) at perigee")
+    return Plot((prof, *marks), {"logx": True, "height": 320, "responsive": True,
+                                 "show_grid": True, "framewise": True,
+                                 "title": "probe 1 (blue) and probe 2 (red) at perigee"})
 
 
 def modes_table(rows) -> str:

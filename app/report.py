@@ -29,24 +29,26 @@ def figure(name: str, *, eps_m=0.5, eps_L=0.02, e=0.005, H=10.0, atmosphere="exp
         data = compute.bifurcation(model, eps_m, eps_L, H, atmosphere, probe_altitude,
                                    strobe_orbits, compute.e_max(e))
         title = f"Fig. 1, {model} model, zero initial conditions"
-        return hv.Layout([plots.bifurcation(data, 0, e, title),
-                          plots.bifurcation(data, 1, e)]).cols(1)
+        return hv.Layout([plots.bifurcation(data, 0, e, title).element(),
+                          plots.bifurcation(data, 1, e).element()]).cols(1)
     if name == "fig2":
         xs, ys, amax, tumbled = compute.parameter_map(model, e, H, atmosphere, probe_altitude,
                                                       drag)
         title = (f"Fig. 2, {model} model, e = {e:g}, {'with' if drag else 'no'} drag, "
                  f"{int(tumbled.sum())} tumbled cells blank")
-        return hv.Layout([plots.parameter_map(xs, ys, amax, model, title, (eps_m, eps_L))])
+        return hv.Layout([plots.parameter_map(xs, ys, amax, model, title,
+                                              (eps_m, eps_L)).element()])
     if name == "modes":
         lam = make_mission(eps_m, eps_L, 0.0, H, atmosphere, probe_altitude).params().lam
         rows = compute.modes_rows(eps_m, eps_L, lam)
         grid, curves = compute.omega_curves(eps_m, lam)
-        return hv.Layout([plots.mode_chain(rows, 0), plots.mode_chain(rows, 1),
-                          plots.omegas(grid, curves, eps_L, rows)]).cols(2)
+        return hv.Layout([plots.mode_chain(rows, 0).element(),
+                          plots.mode_chain(rows, 1).element(),
+                          plots.omegas(grid, curves, eps_L, rows).element()]).cols(2)
     if name == "history":
         curves = {m: compute.history(m, eps_m, eps_L, e, H, atmosphere, probe_altitude, drag,
                                      orbits, 0.0, 0.0) for m in ("note", "tidal")}
-        return hv.Layout([plots.history(curves, j) for j in (1, 2, 3)]).cols(1)
+        return hv.Layout([plots.history(curves, j).element() for j in (1, 2, 3)]).cols(1)
     raise ValueError(f"figure must be one of {', '.join(FIGURES)}, got {name!r}")
 
 

@@ -87,13 +87,14 @@ class View(pn.viewable.Viewer):
         return pn.panel(pn.bind(_guard(self._build), **deps), lazy=True,
                         loading_indicator=True, sizing_mode="stretch_width")
 
-    def live(self, element, sizing_mode: str = "stretch_width") -> pn.pane.Bokeh:
-        """A plot of ``element()`` redrawn in place when a data parameter changes. A plot of
-        fixed size needs ``sizing_mode="fixed"``: in a stretching pane, each redraw first
-        stretched it and then set it back (two layouts in the browser)."""
-        plot = LivePlot(element, sizing_mode)
-        self._plots.append(plot)
-        return plot.pane
+    def live(self, plot, sizing_mode: str = "stretch_width") -> pn.pane.Bokeh:
+        """``plot()`` (an :class:`app.plots.Plot`) drawn and redrawn in place when a data
+        parameter changes. A plot of fixed size needs ``sizing_mode="fixed"``: in a
+        stretching pane, each redraw first stretched it and then set it back (two layouts
+        in the browser)."""
+        drawn = LivePlot(plot, sizing_mode)
+        self._plots.append(drawn)
+        return drawn.pane
 
     def live_text(self, text) -> pn.pane.Markdown:
         """Markdown from ``text()``, recomputed when a data parameter changes while the view

@@ -9,7 +9,8 @@ import panel as pn
 import pytest
 from panel.io.location import Location
 
-from app.live import LivePlot, layers
+from app.live import LivePlot
+from app.plots import Layer, Plot
 from app.state import QUERY, DashboardState
 from app.views import BifurcationView, DragView, HistoryView, MapView, ModesView, _guard
 
@@ -17,6 +18,12 @@ NON_DEFAULT = {"eps_m": 0.3, "eps_L": 0.05, "e": 0.01, "H": 12.5, "models": ["ex
                "drag": False, "atmosphere": "ussa1976", "probe_altitude": 140.0, "orbits": 7,
                "overlays": ["eq12", "eq5"], "alpha1_0": 2.5, "alpha2_0": -1.0,
                "strobe_orbits": 40}
+
+
+def _curve(y, label: str = "", *more: Layer) -> Plot:
+    """A plot of one curve through (0, y[0]), (1, y[1]) (and more layers)."""
+    return Plot((Layer(hv.Curve, (np.array([0.0, 1.0]), np.asarray(y, float)), ("x", "y"),
+                       label), *more), {})
 
 
 def test_every_control_has_a_query_name_and_a_non_default_test_value():
@@ -111,7 +118,7 @@ def test_a_view_redraws_only_while_shown_and_rebuilds_without_leaking_plots():
     s = DashboardState()
     view = DragView(state=s, visible=False)
     calls = []
-    view.plot = lambda: calls.append(s.H) or hv.Curve([(0, s.H), (1, s.H)])
+    view.plot = lambda: calls.append(s.H) or _curve([s.H, s.H])
     doc = Document()
     pn.panel(view).get_root(doc)
     built = len(calls)
@@ -177,7 +184,7 @@ def test_a_pushed_redraw_draws_what_holoviews_draws():
     mappers = 0
     for plot, figure in zip(plots, figures, strict=True):
         assert plot.pane.object is figure
-        element = plot._element()
+        element = plot._plot().element()
         fresh = hv.render(element)
         for drawn, new in zip(figure.renderers, fresh.renderers, strict=True):
             if isinstance(drawn, GlyphRenderer):
@@ -191,7 +198,7 @@ def test_a_pushed_redraw_draws_what_holoviews_draws():
             mappers += 1
         spans = [m.location for m in figure.renderers if isinstance(m, Span)]
         assert spans == [m.location for m in fresh.renderers if isinstance(m, Span)]
-        assert len(spans) == sum(isinstance(el, (hv.VLine, hv.HLine)) for el in layers(element))
+        assert len(spans) == sum(isinstance(el, (hv.VLine, hv.HLine)) for el in element)
         for name in ("x_range", "y_range"):
             rng, ref = getattr(figure, name), getattr(fresh, name)
             opts = hv.Store.lookup_options("bokeh", element, "plot").kwargs
@@ -202,7 +209,7 @@ def test_a_pushed_redraw_draws_what_holoviews_draws():
             axis = {"x_range": 0, "y_range": 1}[name]
             values = np.concatenate([np.atleast_1d(np.asarray(
                 el.data if isinstance(el, (hv.VLine, hv.HLine)) else el.dimension_values(axis),
-                dtype=float)) for el in layers(element)
+                dtype=float)) for el in element
                 if not isinstance(el, (hv.VLine, hv.HLine))
                 or isinstance(el, hv.VLine) == (axis == 0)])
             values = values[np.isfinite(values)]
@@ -218,13 +225,31 @@ def test_a_pushed_redraw_draws_what_holoviews_draws():
     assert mappers == 1
 
 
+def test_a_push_builds_no_holoviews_element(monkeypatch):
+    """A slider redraw of plots with the same layers writes their arrays into the drawn
+    figures without building a HoloViews element (building them took 27-37 ms of the
+    time histories' 45-50 ms per release in the server, docs/dashboard.md)."""
+    from bokeh.models import Plot as Figure
+
+    s = DashboardState()
+    _, views = _all_views(s)
+
+    def refuse(self):
+        raise AssertionError("a redraw built a HoloViews element")
+
+    monkeypatch.setattr(Layer, "element", refuse)
+    s.param.update(eps_m=0.62, eps_L=0.09, e=0.013, H=11.0)
+    drawn = [plot.pane.object for view in views for plot in view._plots]
+    assert len(drawn) == 10 and all(isinstance(f, Figure) for f in drawn)
+
+
 def test_a_plot_with_other_layers_is_rendered_afresh():
     """When the layers change (here a curve's label), the redraw renders a new figure
     instead of pushing data into the old one."""
     from bokeh.models import GlyphRenderer
 
     label = ["a"]
-    plot = LivePlot(lambda: hv.Curve([(0, 1), (1, 2)], label=label[0]) * hv.VLine(0.5))
+    plot = LivePlot(lambda: _curve([1, 2], label[0], Layer(hv.VLine, 0.5)))
     first = plot.pane.object
     plot.redraw()
     assert plot.pane.object is first
@@ -245,7 +270,7 @@ def test_a_plot_whose_data_fails_shows_the_error_and_recovers():
     def element():
         if fail[0]:
             raise ValueError("eps_L out of range")
-        return hv.Curve([(0, 1), (1, 2)])
+        return _curve([1, 2])
 
     plot = LivePlot(element)
     fail[0] = True
@@ -264,7 +289,8 @@ def test_the_map_legend_covers_no_cell():
     from app import plots
 
     xs, ys = np.linspace(0.2, 1.0, 4), np.linspace(0.01, 0.3, 3)
-    fig = hv.render(plots.parameter_map(xs, ys, np.ones((3, 4)), "note", "t", (0.5, 0.05)))
+    fig = hv.render(plots.parameter_map(xs, ys, np.ones((3, 4)), "note", "t",
+                                       (0.5, 0.05)).element())
     legends = list(fig.select(type=Legend))
     assert legends and all(lg in fig.below for lg in legends)
     assert not any(lg in fig.center for lg in legends)
@@ -281,7 +307,7 @@ def test_an_empty_bifurcation_layer_keeps_its_legend_symbol():
 
     es = np.linspace(0, 0.01, 3)
     st = np.zeros((3, 4, 4))
-    fig = hv.render(plots.bifurcation({False: (es, st, np.zeros(3, bool))}, 0, 0.005))
+    fig = hv.render(plots.bifurcation({False: (es, st, np.zeros(3, bool))}, 0, 0.005).element())
     items = {item.label["value"]: item for lg in fig.select(type=Legend) for item in lg.items}
     source = items["no drag: chaotic / tumbled"].renderers[0].data_source
     assert isinstance(source, ColumnDataSource)
