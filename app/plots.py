@@ -181,7 +181,7 @@ def parameter_map(xs, ys, amax, model: str, title: str,
         layers.extend(_resonance_curves())
     if current is not None:
         layers.append(_xy(hv.Scatter, [current[0]], [current[1]], MAP, "current",
-                          color="red", size=10, marker="x"))
+                          color="red", size=16, marker="x", line_width=3))
     return Plot(tuple(layers), {"title": title, **MAP_OPTS})
 
 
