@@ -10,6 +10,7 @@ import panel as pn
 import tornado.web
 
 import tethermodel as tm
+from tethermodel import engine
 
 from .main import create_app
 from .state import LIVE_STATES
@@ -29,10 +30,9 @@ class SessionsHandler(tornado.web.RequestHandler):
 
 
 def warm() -> None:
-    """Compile (or load from the disk cache) the engine's kernels before serving."""
-    p = tm.Params(0.5, 0.05, 0.01)
-    tm.history(p, 1)
-    tm.bifurcation(p, [0.0, 0.01], 2)
+    """Compile (or load from the disk cache) the engine's kernels before serving, and build
+    the default mission's density table."""
+    engine.warm()
     m = tm.Mission()
     tm.history(m.params(), 1, drag=m)
 

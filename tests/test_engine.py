@@ -109,6 +109,29 @@ def test_one_launch_runs_every_group_as_alone():
         assert batch.growth[i] == alone.growth[0]
 
 
+def test_one_thread_of_work_runs_in_the_calling_thread(monkeypatch):
+    """A batch whose plan gives all its work to one thread runs without a parallel launch
+    (the serial kernel); a batch with work for two threads launches; both give the same
+    bits for the same case."""
+    import tethermodel.engine as E
+
+    if numba.get_num_threads() < 2:
+        pytest.skip("needs two numba threads")  # CI and this machine have two cores
+    m = Mission()
+    p, d = m.params(), m.drag()
+
+    def refuse(*args):
+        raise AssertionError("the other kernel ran")
+
+    monkeypatch.setattr(E, "_run", refuse)
+    alone, _ = run_batch([p], 3, drags=[d])
+    monkeypatch.undo()
+    monkeypatch.setattr(E, "_run_serial", refuse)
+    batch, _ = run_batch([p] * (2 * MIN_CHUNK), 3, drags=[d] * (2 * MIN_CHUNK))
+    for states in batch.states:
+        assert np.array_equal(states, alone.states[0])
+
+
 def test_plan_covers_each_case_once_in_even_shares():
     ns = np.repeat([48, 48, 64, 96], [300, 40, 8, 16])
     drag = np.repeat([0, 1, 1, 1], [300, 40, 8, 16]).astype(bool)

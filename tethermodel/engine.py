@@ -374,25 +374,48 @@ def _chunk(model, drag, P, D, lnf, Y, orbits, nsteps, every, sc, cc, A, B, strob
             amax[i, c] = M[c, i]
 
 
-@numba.njit(parallel=True, **_JIT)
-def _run(model, P, Y0, D, lnf, orbits, every, hlen, A, B, C, plan):
-    """Integrate a batch, one thread per row of plan (threads, chunks, 4): the chunks
-    (lo, hi, steps per orbit, drag) each thread runs in turn. (strobe, hist, amax)."""
-    n = P.shape[0]
+@numba.njit(**_JIT)
+def _outputs(Y0, orbits, hlen):
+    """The kernel's outputs (strobe, hist, amax), the initial states in place."""
+    n = Y0.shape[0]
     strobe = np.empty((n, orbits + 1, 4))
     hist = np.empty((n, hlen, 4))
     amax = np.zeros((n, 2))
     for i in range(n):
         strobe[i, 0] = Y0[i]
         hist[i, 0] = Y0[i]
+    return strobe, hist, amax
+
+
+@numba.njit(**_JIT)
+def _thread(t, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, strobe, hist, amax):
+    """Run thread t's chunks of plan (threads, chunks, 4), each (lo, hi, steps per orbit,
+    drag), in turn."""
+    for q in range(plan.shape[1]):
+        lo, hi, nsteps, drag = plan[t, q, 0], plan[t, q, 1], plan[t, q, 2], plan[t, q, 3]
+        if lo < hi:
+            sc, cc = _theta_table(nsteps, C)
+            Y = np.ascontiguousarray(Y0[lo:hi].T)
+            _chunk(model, drag != 0, P[lo:hi], D[lo:hi], lnf, Y, orbits, nsteps, every,
+                   sc, cc, A, B, strobe[lo:hi], hist[lo:hi], amax[lo:hi])
+
+
+@numba.njit(parallel=True, **_JIT)
+def _run(model, P, Y0, D, lnf, orbits, every, hlen, A, B, C, plan):
+    """Integrate a batch, one thread per row of plan (see _thread). (strobe, hist, amax)."""
+    strobe, hist, amax = _outputs(Y0, orbits, hlen)
     for t in numba.prange(plan.shape[0]):
-        for q in range(plan.shape[1]):
-            lo, hi, nsteps, drag = plan[t, q, 0], plan[t, q, 1], plan[t, q, 2], plan[t, q, 3]
-            if lo < hi:
-                sc, cc = _theta_table(nsteps, C)
-                Y = np.ascontiguousarray(Y0[lo:hi].T)
-                _chunk(model, drag != 0, P[lo:hi], D[lo:hi], lnf, Y, orbits, nsteps, every,
-                       sc, cc, A, B, strobe[lo:hi], hist[lo:hi], amax[lo:hi])
+        _thread(t, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, strobe, hist, amax)
+    return strobe, hist, amax
+
+
+@numba.njit(**_JIT)
+def _run_serial(model, P, Y0, D, lnf, orbits, every, hlen, A, B, C, plan):
+    """As _run for a plan of one thread, in the calling thread: no launch. A launch for
+    one thread's work made the caller wait for the idle worker thread to wake up and
+    finish, which on a busy machine took longer than the work (docs/engine.md)."""
+    strobe, hist, amax = _outputs(Y0, orbits, hlen)
+    _thread(0, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, strobe, hist, amax)
     return strobe, hist, amax
 
 
@@ -517,6 +540,14 @@ class BatchResult:
         return ~(self.tumbled | self.chaotic)
 
 
+def warm() -> None:
+    """Compile (or load from the disk cache) both batch kernels: the parallel one, and the
+    one that runs a single thread's work in the calling thread."""
+    p = Params(0.5, 0.05, 0.01)
+    run_batch([p], 1, shadow=False)
+    run_batch([p] * (2 * MIN_CHUNK), 1, shadow=False)  # two threads' work, when there are
+
+
 def _drag_arrays(drags, n):
     """Per-case drag coefficients (n, 7) and the density table the cases share."""
     if all(d is None for d in drags):
@@ -588,8 +619,11 @@ def run_batch(params_list, orbits: int, *, model: str = "note", drags=None, y0=(
     plan = _plan(steps[order], drag[order], orbits, max(1, numba.get_num_threads()))
     every = int(history_every)
     hlen = orbits * int(ns[0]) // every + 1 if every else 1
-    runs = _run(_MODEL_ID[model], P[order], Y0[order], D[order], lnf, orbits, every, hlen,
-                _A, _B, _C, plan)
+    kernel = _run
+    if not plan[1:, :, 1].any():  # one thread's work: run it here
+        kernel, plan = _run_serial, plan[:1]
+    runs = kernel(_MODEL_ID[model], P[order], Y0[order], D[order], lnf, orbits, every, hlen,
+                  _A, _B, _C, plan)
     st, hist, amax = (np.empty_like(r) for r in runs)
     for out, r in zip((st, hist, amax), runs, strict=True):
         out[order] = r
