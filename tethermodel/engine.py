@@ -545,7 +545,7 @@ def warm() -> None:
     one that runs a single thread's work in the calling thread."""
     p = Params(0.5, 0.05, 0.01)
     run_batch([p], 1, shadow=False)
-    run_batch([p] * (2 * MIN_CHUNK), 1, shadow=False)  # two threads' work, when there are
+    run_batch([p] * (2 * MIN_CHUNK), 1, shadow=False)  # work for two threads, if numba has two
 
 
 def _drag_arrays(drags, n):
