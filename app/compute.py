@@ -68,30 +68,42 @@ def e_max(e: float) -> float:
     return max(0.02, 2 * e)
 
 
+BIFURCATION_E = 50  # eccentricities of the bifurcation diagram (half as many first)
+
+
 @functools.lru_cache(maxsize=64)
 def bifurcation(model: str, eps_m: float, eps_L: float, H: float, atmosphere: str,
-                probe_altitude: float, strobe_orbits: int, emax: float):
-    """{drag: (50 e values in [0, emax], perigee states, tumbled | chaotic flags)} for
+                probe_altitude: float, strobe_orbits: int, emax: float,
+                n_e: int = BIFURCATION_E):
+    """{drag: (n_e e values in [0, emax], perigee states, tumbled | chaotic flags)} for
     drag False and True (the Note's Fig. 1), in one engine batch."""
-    es = np.linspace(0.0, emax, 50)
+    es = np.linspace(0.0, emax, n_e)
     m = make_mission(eps_m, eps_L, 0.0, H, atmosphere, probe_altitude)
     off, on = bifurcation_drag_pair(m.params(), es, strobe_orbits, m, model=model)
     return {False: (es, off.states, ~off.regular), True: (es, on.states, ~on.regular)}
 
 
 MAP_ORBITS = 40  # orbits from rest over which the parameter map takes its maxima
+MAP_N = 16  # grid points per axis of the parameter map (every other one first)
 
 
 @functools.lru_cache(maxsize=32)
 def parameter_map(model: str, e: float, H: float, atmosphere: str, probe_altitude: float,
-                  drag: bool, n: int = 16, orbits: int = MAP_ORBITS):
-    """Max |alpha2| [deg] over (eps_m, eps_L) for the Note's Fig. 2, and the irregular cells."""
+                  drag: bool, stride: int = 1, n: int = MAP_N, orbits: int = MAP_ORBITS):
+    """Max |alpha2| [deg] over an n x n grid of (eps_m, eps_L) for the Note's Fig. 2, and
+    the irregular cells. With ``stride`` > 1 only every stride-th point of each axis is
+    computed and stands for the cells up to the next one (a coarse map on the same grid,
+    so that the dashboard pushes only new values)."""
     xs, ys = np.linspace(0.2, 1.0, n), np.linspace(0.01, 0.3, n)
     m = make_mission(0.5, 0.05, e, H, atmosphere, probe_altitude)
-    res = tm.parameter_map(m.params(), ("eps_m", xs), ("eps_L", ys), orbits, model=model,
-                           drag=m if drag else None)
+    res = tm.parameter_map(m.params(), ("eps_m", xs[::stride]), ("eps_L", ys[::stride]),
+                           orbits, model=model, drag=m if drag else None)
     amax = np.where(res["tumbled"], np.nan, res["amax2"] * DEG)
-    return xs, ys, amax, res["tumbled"]
+    tumbled = res["tumbled"]
+    if stride > 1:
+        amax, tumbled = (np.repeat(np.repeat(a, stride, 0), stride, 1)[:n, :n]
+                         for a in (amax, tumbled))
+    return xs, ys, amax, tumbled
 
 
 @functools.lru_cache(maxsize=64)

@@ -18,7 +18,6 @@ elements that the push then only read took most of the rest.
 from __future__ import annotations
 
 from collections.abc import Callable
-from html import escape
 
 import holoviews as hv
 import numpy as np
@@ -140,9 +139,17 @@ def _fit(axes, pads, layers) -> None:
         rng.start, rng.end = lo, hi
 
 
+def text_div(text: str = "", **styles) -> Div:
+    """A Bokeh ``Div`` that shows ``text`` as text (``render_as_text``: the browser sets
+    ``textContent``, so no value can become markup, a script or a link)."""
+    return Div(text=text, render_as_text=True,
+               styles={"white-space": "pre-wrap", **styles})
+
+
 class LivePlot:
-    """``plot()`` drawn in a Bokeh pane; :meth:`redraw` draws the current ``plot()`` in
-    place (see the module docstring)."""
+    """``plot()`` drawn in a Bokeh pane; :meth:`show` draws a new plot in place (see the
+    module docstring). :meth:`compute` may run in any thread (it builds plain arrays),
+    :meth:`show` runs on the session's document."""
 
     def __init__(self, plot: Callable[[], Plot], sizing_mode: str = "stretch_width"):
         self._plot = plot
@@ -151,7 +158,7 @@ class LivePlot:
         self._signature: tuple = ()
         self._axes: list = []
         self._pads: list = []
-        self._render(plot())
+        self.show(self.compute())
 
     def _render(self, plot: Plot) -> None:
         overlay = plot.element()
@@ -166,15 +173,20 @@ class LivePlot:
         self._axes, self._pads = _axes(drawn, subplots)
         self.pane.object = drawn.state
 
-    def redraw(self) -> None:
-        """Draw the current ``plot()``: push its arrays, or render it when its layers differ
-        from the drawn ones. If ``plot()`` fails, the pane shows the error instead of the
-        plot (the next redraw renders afresh)."""
+    def compute(self) -> Plot | Exception:
+        """The current ``plot()``, or the exception it raised."""
         try:
-            plot = self._plot()
+            return self._plot()
         except Exception as exc:  # noqa: BLE001 - a plot must never break the session
+            return exc
+
+    def show(self, plot: Plot | Exception) -> None:
+        """Draw ``plot``: push its arrays, or render it when its layers differ from the
+        drawn ones. An exception is shown as text instead of the plot (the next plot is
+        rendered afresh)."""
+        if isinstance(plot, Exception):
             self._setters = None
-            self.pane.object = Div(text=f"<b>Could not compute this plot:</b> {escape(str(exc))}")
+            self.pane.object = text_div(f"Could not compute this plot: {plot}")
             return
         if self._setters is None or signature(plot) != self._signature:
             self._render(plot)
@@ -182,3 +194,41 @@ class LivePlot:
         for push, layer in zip(self._setters, plot.layers, strict=True):
             push(layer)
         _fit(self._axes, self._pads, plot.layers)
+
+    def redraw(self) -> None:
+        """Compute and draw the current ``plot()`` in the calling thread."""
+        self.show(self.compute())
+
+
+class LiveText:
+    """Markdown of numbers from ``text()`` (tables built by :mod:`app.plots`, no user
+    input), with :meth:`compute` and :meth:`show` as :class:`LivePlot`. A failure is shown
+    as plain text in place of the Markdown."""
+
+    def __init__(self, text: Callable[[], str]):
+        self._text = text
+        self._markdown = pn.pane.Markdown(sizing_mode="stretch_width")
+        self._error = text_div()
+        self.pane = pn.Column(self._markdown, pn.pane.Bokeh(self._error, visible=False),
+                              sizing_mode="stretch_width")
+        self.show(self.compute())
+
+    def compute(self) -> str | Exception:
+        """The current ``text()``, or the exception it raised."""
+        try:
+            return self._text()
+        except Exception as exc:  # noqa: BLE001 - a view must never break the session
+            return exc
+
+    def show(self, text: str | Exception) -> None:
+        """Show the Markdown ``text``, or an exception as plain text."""
+        failed = isinstance(text, Exception)
+        if failed:
+            self._error.text = f"Could not compute this view: {text}"
+        elif text != self._markdown.object:
+            self._markdown.object = text
+        self._markdown.visible, self.pane[1].visible = not failed, failed
+
+    def redraw(self) -> None:
+        """Compute and show the current ``text()`` in the calling thread."""
+        self.show(self.compute())

@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import urllib.parse
+
 import holoviews as hv
 import panel as pn
+import panel.io.location
 
+from .live import text_div
 from .report import report_bytes
 from .state import QUERY, DashboardState
 from .views import BifurcationView, DragView, HistoryView, MapView, ModesView
+from .work import Session
 
 ALWAYS = ("eps_m", "eps_L", "e", "H")
 REST = ("models", "drag", "atmosphere", "probe_altitude", "orbits", "overlays", "alpha1_0",
@@ -51,25 +56,72 @@ def controls(state: DashboardState) -> tuple[pn.viewable.Viewable, pn.viewable.V
     return main, pn.Card(rest, title="More controls", collapsed=False)
 
 
-# The header's busy spinner shows at once but turns only once the app has been busy for
-# 0.5 s, the redraw target: a turning spinner cost headless chromium about 0.25 s of CPU per
-# slider press, CPU that the server's redraw competes for on two cores (docs/dashboard.md)
-BUSY_CSS = ":host(.loader.spin) div::after { animation-delay: 0.5s; }"
+class QueryLocation(pn.io.location.Location):
+    """Panel's Location with the URL query read by :meth:`DashboardState.apply_query` only.
+
+    Panel parses every query value when the page is requested (``int()`` on any string of
+    Unicode digits, ``ast.literal_eval`` on brackets), so ``?foo=%C2%B2`` or 5000 digits
+    ended in HTTP 500 and ``?e=-----...`` in a traceback (issue 14). This Location is made
+    for the session before Panel's, with only the path and the dashboard's own canonical
+    query (:meth:`DashboardState.query`): whatever else the visitor's URL held, a server
+    session id included, is not parsed and is replaced in the browser's address bar."""
+
+    @property
+    def query_params(self) -> dict:
+        """The query as plain strings (the last value of a repeated name)."""
+        return dict(urllib.parse.parse_qsl(self.search[1:], max_num_fields=len(QUERY) + 1))
+
+    def _update_synced(self, event=None) -> None:
+        """Nothing is synced through Panel (the app writes ``search`` itself)."""
+
+
+def _location(state: DashboardState) -> list[str]:
+    """Apply the session's URL query to ``state``, keep the browser's URL its canonical
+    query, and return the messages about refused values."""
+    doc = pn.state.curdoc
+    request = doc.session_context.request if doc and doc.session_context else None
+    errors = state.apply_query(request.arguments) if request is not None else []
+    loc = QueryLocation(pathname="/", search=state.query())
+    pn.state._locations[doc] = loc  # before Panel makes its own from the raw request
+
+    def write(*_) -> None:
+        if loc.search != state.query():
+            loc.search = state.query()
+
+    state.param.watch(write, list(QUERY))
+    loc.param.watch(write, "search")  # the browser reports its URL: make it canonical
+    return errors
+
+
+def busy_spinner() -> pn.indicators.LoadingSpinner:
+    """The header's spinner, on while this session computes (Panel's own busy indicator
+    follows the whole process: every page's spinner turned whenever anyone worked). It
+    shows at once but turns only after 0.5 s, the redraw target: a turning spinner cost
+    headless chromium about 0.25 s of CPU per press (docs/dashboard.md)."""
+    return pn.indicators.LoadingSpinner(
+        value=False, width=20, height=20, color="light", bgcolor="dark",
+        stylesheets=[":host(.loader.spin) div::after { animation-delay: 0.5s; }"])
 
 
 def create_app() -> pn.template.FastListTemplate:
-    """Build one session's page (one DashboardState per session)."""
+    """Build one session's page (one DashboardState and one work Session per session)."""
     hv.extension("bokeh")
     state = DashboardState()
-    errors = []
-    if pn.state.location is not None:
-        errors = state.apply_query(dict(pn.state.location.query_params))
-        pn.state.location.sync(state, QUERY, on_error=lambda refused: None)
-    alert = pn.pane.Alert("\n\n".join(["**Ignored URL values:**", *errors]),
-                          alert_type="danger", visible=bool(errors))
-    history, bif = HistoryView(state=state), BifurcationView(state=state, visible=False)
-    views = [history, ModesView(state=state, visible=False), bif,
-             MapView(state=state, visible=False), DragView(state=state, visible=False)]
+    errors = _location(state) if pn.state.curdoc is not None else []
+    doc = pn.state.curdoc if pn.state.curdoc and pn.state.curdoc.session_context else None
+    spinner = busy_spinner()
+    session = Session(doc, on_busy=lambda busy: setattr(spinner, "value", busy))
+    if doc is not None:
+        doc.on_session_destroyed(lambda _ctx: session.close())
+    alert = pn.pane.Bokeh(text_div("\n".join(["Ignored URL values:", *errors]),
+                                   color="#842029", background="#f8d7da", padding="8px",
+                                   border_radius="4px"),
+                          visible=bool(errors), sizing_mode="stretch_width")
+    history = HistoryView(state=state, session=session)
+    bif = BifurcationView(state=state, session=session, visible=False)
+    views = [history, ModesView(state=state, session=session, visible=False), bif,
+             MapView(state=state, session=session, visible=False),
+             DragView(state=state, session=session, visible=False)]
     downloads = pn.Row(
         pn.widgets.FileDownload(callback=history.csv, filename="time_histories.csv",
                                 label="Time histories (CSV)", button_type="primary"),
@@ -91,4 +143,4 @@ def create_app() -> pn.template.FastListTemplate:
     return pn.template.FastListTemplate(
         title="Dual-probe tether dynamics: the Note and consistent physics",
         sidebar=[alert, main, rest], main=[downloads, tabs], sidebar_width=360,
-        busy_indicator=pn.indicators.LoadingSpinner(width=20, height=20, stylesheets=[BUSY_CSS]))
+        header=[spinner], busy_indicator=None)

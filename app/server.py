@@ -1,13 +1,24 @@
-"""``tether-dashboard``: serve the dashboard with Panel."""
+"""``tether-dashboard``: serve the dashboard with Panel.
+
+Safe to share by link (issue 14): session ids are signed with a secret (generated at start,
+or the operator's ``BOKEH_SECRET_KEY``), a link that names a session id opens a new session
+with the same view instead of joining someone else's, and websocket connections are taken
+only from the origins of the address served (``--allow-websocket-origin`` adds more).
+"""
 
 from __future__ import annotations
 
 import argparse
 import gc
+import os
+import secrets
+import socket
 import sys
+import urllib.parse
 
 import panel as pn
 import tornado.web
+from panel.io.server import DocHandler
 
 import tethermodel as tm
 from tethermodel import engine
@@ -18,6 +29,10 @@ from .state import LIVE_STATES
 # a session whose browser connection closed is destroyed (and its memory freed) this many
 # milliseconds later, checked as often
 SESSION_CLEANUP_MS = 2000
+# the largest request head the server reads [bytes]: a query of 100 kB must still give the
+# page (whose session token repeats the query), and no request may hold more memory
+MAX_HEADER_BYTES = 1 << 20
+SESSION_ID = "bokeh-session-id"
 
 
 class SessionsHandler(tornado.web.RequestHandler):
@@ -29,6 +44,21 @@ class SessionsHandler(tornado.web.RequestHandler):
         self.write({"states": len(LIVE_STATES)})
 
 
+class PageHandler(DocHandler):
+    """Panel's page handler, except that a request naming a session id is redirected to
+    the same URL without it: a link opens a new session with the same view, never a live
+    one (with signed sessions a forged id would otherwise get HTTP 403)."""
+
+    async def get(self, *args, **kwargs):
+        if SESSION_ID in self.request.arguments:
+            query = [(k, v) for k, v in urllib.parse.parse_qsl(
+                self.request.query, keep_blank_values=True) if k != SESSION_ID]
+            self.redirect(self.request.path + ("?" + urllib.parse.urlencode(query)
+                                               if query else ""))
+            return
+        return await super().get(*args, **kwargs)
+
+
 def warm() -> None:
     """Compile (or load from the disk cache) the engine's kernels before serving, and build
     the default mission's density table."""
@@ -37,16 +67,65 @@ def warm() -> None:
     tm.history(m.params(), 1, drag=m)
 
 
+def _origin(text: str) -> str:
+    """``HOST[:PORT]`` checked (no scheme, no path)."""
+    host, _, port = text.rpartition(":") if ":" in text else (text, "", "")
+    if not host or "/" in text or (port and not port.isdigit()):
+        raise argparse.ArgumentTypeError(f"expected HOST[:PORT], got {text!r}")
+    return text
+
+
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog="tether-dashboard",
                                  description="Serve the tethered-probe dynamics dashboard.")
     ap.add_argument("--port", type=int, default=5006, help="TCP port (default 5006)")
-    ap.add_argument("--address", default="0.0.0.0",
-                    help="address to listen on (default 0.0.0.0, all interfaces)")
+    ap.add_argument("--address", default="127.0.0.1",
+                    help="address to listen on (default 127.0.0.1; 0.0.0.0 for all "
+                         "interfaces)")
+    ap.add_argument("--allow-websocket-origin", action="append", type=_origin, default=[],
+                    metavar="HOST[:PORT]",
+                    help="a browser origin allowed to connect besides the address served "
+                         "(a reverse proxy, a team host name); repeatable")
     args = ap.parse_args(argv)
-    if not 0 <= args.port <= 65535:
-        ap.error(f"--port must be in [0, 65535], got {args.port}")
+    if not 1 <= args.port <= 65535:
+        ap.error(f"--port must be in [1, 65535], got {args.port}")
     return args
+
+
+def origins(address: str, port: int, extra: list[str]) -> list[str]:
+    """The websocket origins accepted: the address served (for 0.0.0.0 or ::, this host's
+    names), localhost, and ``extra``."""
+    hosts = ["localhost", "127.0.0.1"]
+    if address in ("0.0.0.0", "::", ""):
+        hosts += [socket.gethostname(), socket.getfqdn()]
+    else:
+        hosts.append(address)
+    out = [f"{h}:{port}" for h in dict.fromkeys(hosts)]
+    return out + [o for o in extra if o not in out]
+
+
+def server_options(args: argparse.Namespace) -> dict:
+    """Keyword arguments of ``pn.serve`` for the parsed options."""
+    secret = os.environ.get("BOKEH_SECRET_KEY") or secrets.token_urlsafe(32)
+    return dict(port=args.port, address=args.address, show=False, start=False,
+                liveness=True, title="tethermodel", verbose=False,
+                websocket_origin=origins(args.address, args.port,
+                                         args.allow_websocket_origin),
+                extra_patterns=[(r"/sessions", SessionsHandler)],
+                check_unused_sessions_milliseconds=SESSION_CLEANUP_MS,
+                unused_session_lifetime_milliseconds=SESSION_CLEANUP_MS,
+                sign_sessions=True, secret_key=secret, generate_session_ids=True,
+                http_server_kwargs={"max_header_size": MAX_HEADER_BYTES})
+
+
+def install_page_handler(server) -> int:
+    """Serve pages with :class:`PageHandler`; returns how many routes it took over."""
+    n = 0
+    for rule in server._tornado.wildcard_router.rules:
+        if isinstance(rule.target, type) and rule.target is DocHandler:
+            rule.target = PageHandler
+            n += 1
+    return n
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -54,12 +133,12 @@ def main(argv: list[str] | None = None) -> None:
     ``/sessions``) until stopped."""
     args = parse(argv)
     warm()
+    server = pn.serve({"/": create_app}, **server_options(args))
+    if install_page_handler(server) != 1:
+        raise RuntimeError("tether-dashboard: Panel's page route was not found")
     print(f"tether-dashboard: serving on http://{args.address}:{args.port}/", flush=True)
-    pn.serve({"/": create_app}, port=args.port, address=args.address, show=False,
-             liveness=True, websocket_origin="*", title="tethermodel", verbose=False,
-             extra_patterns=[(r"/sessions", SessionsHandler)],
-             check_unused_sessions_milliseconds=SESSION_CLEANUP_MS,
-             unused_session_lifetime_milliseconds=SESSION_CLEANUP_MS)
+    server.start()
+    server.io_loop.start()
 
 
 if __name__ == "__main__":

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import ast
 import json
+import re
+import urllib.parse
 import weakref
 
 import param
@@ -82,49 +83,159 @@ class DashboardState(param.Parameterized):
                 "atmosphere": self.atmosphere, "probe_altitude": self.probe_altitude,
                 "strobe_orbits": self.strobe_orbits}
 
-    def apply_query(self, query: dict) -> list[str]:
-        """Set controls from URL query strings; return one message per refused value.
+    def apply_query(self, query) -> list[str]:
+        """Set controls from a URL query; return one plain-text message per refused value.
 
-        Values may be parsed already (panel's ``Location.query_params``) or strings in JSON,
-        Python literal (what ``Location`` writes) or plain form; each is validated on its
-        own and a refused one leaves its default.
+        Parameters
+        ----------
+        query : mapping
+            Query name -> raw value: a string, or the list of every value the URL gave that
+            name (as Tornado's ``request.arguments``, bytes or str). Each value is parsed
+            strictly by the control's type (:func:`parse_value`): a number in ASCII decimal
+            form, ``true``/``false``, a name from the control's list, a comma-separated or
+            JSON list without repeats. A refused value (or a name given more than once)
+            leaves the default; unknown names are listed once.
+
+        Returns
+        -------
+        list of str
+            Messages meant to be shown as text (never as HTML or Markdown).
         """
-        errors = []
-        for pname, qname in QUERY.items():
-            if qname not in query:
+        errors, unknown = [], []
+        names = {q: p for p, q in QUERY.items()}
+        for qname, raw in query.items():
+            qname = _text(qname)
+            if qname.startswith("bokeh-"):
+                continue  # the server's own arguments (session id, absolute URL)
+            if qname not in names:
+                unknown.append(qname)
                 continue
-            raw = query[qname]
+            values = list(raw) if isinstance(raw, list | tuple) else [raw]
+            pname = names[qname]
             p = self.param[pname]
-            value = _parse(raw)
-            if isinstance(p, param.ListSelector) and isinstance(value, str):
-                value = [v for v in value.split(",") if v]  # hand-written "note,tidal"
+            if len(values) != 1:
+                errors.append(f"{qname} was given {len(values)} times; using the default "
+                              f"{_show(getattr(self, pname))}")
+                continue
+            text = _text(values[0])
             try:
-                setattr(self, pname, value)
-            except Exception:
-                errors.append(f"{qname} must be {_valid(p)}, got {raw!r}; using the default "
-                              f"{getattr(self, pname)!r}")
+                value = parse_value(p, text)
+                setattr(self, pname, value)  # param checks the bounds
+            except ValueError as exc:  # a reason of parse_value's, or param's bounds check
+                reason = str(exc) if str(exc).startswith(" (") else ""
+                errors.append(f"{qname} must be {_valid(p)}{reason}, got {_show(text)}; "
+                              f"using the default {_show(getattr(self, pname))}")
+        if unknown:
+            shown = ", ".join(_show(n) for n in unknown[:MAX_LISTED])
+            more = f" and {len(unknown) - MAX_LISTED} more" if len(unknown) > MAX_LISTED else ""
+            errors.append(f"unknown URL parameters ignored: {shown}{more}")
         return errors
 
+    def query(self) -> str:
+        """The URL query of the current controls (``?eps_m=0.5&...``), which
+        :meth:`apply_query` reads back to the same state."""
+        return "?" + urllib.parse.urlencode(
+            {q: format_value(self.param[p], getattr(self, p)) for p, q in QUERY.items()},
+            safe=",")
 
-def _parse(raw):
-    if not isinstance(raw, str):
-        return raw
-    for parse in (json.loads, ast.literal_eval):
+
+# a value longer than this is refused unread; messages show at most SHOWN characters of it
+MAX_VALUE_CHARS = 200
+SHOWN = 40
+MAX_LISTED = 10  # unknown names listed by name
+NON_EMPTY = ("models",)  # list controls that need at least one entry
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]{1,3})?")
+_INTEGER = re.compile(r"[+-]?[0-9]{1,9}")
+
+
+def _text(raw) -> str:
+    """A query name or value as text (bytes decoded as UTF-8, undecodable bytes replaced)."""
+    if isinstance(raw, bytes):
+        return raw.decode("utf-8", errors="replace")
+    return raw if isinstance(raw, str) else repr(raw)
+
+
+def _show(value) -> str:
+    """A value for a message: its repr, cut to SHOWN characters (with the full length)."""
+    text = value if isinstance(value, str) else str(value)
+    if len(text) > SHOWN:
+        return f"{text[:SHOWN]!r}... ({len(text)} characters)"
+    return repr(text) if isinstance(value, str) else text
+
+
+def parse_value(p: param.Parameter, text: str):
+    """The value of control ``p`` that the URL text ``text`` stands for.
+
+    Raises
+    ------
+    ValueError
+        With a reason (or an empty message when the expected form says it all).
+    """
+    if len(text) > MAX_VALUE_CHARS:
+        raise ValueError(f" (at most {MAX_VALUE_CHARS} characters)")
+    text = text.strip()
+    if isinstance(p, param.Boolean):
+        if text.lower() not in ("true", "false", "1", "0"):
+            raise ValueError("")
+        return text.lower() in ("true", "1")
+    if isinstance(p, param.Integer):
+        if not _INTEGER.fullmatch(text):
+            raise ValueError("")
+        return int(text)
+    if isinstance(p, param.Number):
+        if not _NUMBER.fullmatch(text):
+            raise ValueError("")
+        return float(text)
+    if isinstance(p, param.ListSelector):
+        items = _list(text)
+        if len(set(items)) != len(items):
+            raise ValueError(" (each at most once)")
+        if not items and p.name in NON_EMPTY:
+            raise ValueError(" (at least one)")
+        if any(i not in p.objects for i in items):
+            raise ValueError("")
+        return items
+    if isinstance(p, param.Selector):
+        if text not in p.objects:
+            raise ValueError("")
+        return text
+    raise ValueError("")  # pragma: no cover - every control has one of the types above
+
+
+def _list(text: str) -> list[str]:
+    """Items of a list value: a JSON list of strings or comma-separated names."""
+    if text.startswith("["):
         try:
-            return parse(raw)
-        except (ValueError, SyntaxError):
-            pass
-    return raw
+            items = json.loads(text)
+        except (ValueError, RecursionError):
+            raise ValueError("") from None
+        if not isinstance(items, list) or not all(isinstance(i, str) for i in items):
+            raise ValueError("")
+        return items
+    return [v.strip() for v in text.split(",") if v.strip()]
+
+
+def format_value(p: param.Parameter, value) -> str:
+    """``value`` of control ``p`` as URL text (what :func:`parse_value` reads)."""
+    if isinstance(p, param.Boolean):
+        return "true" if value else "false"
+    if isinstance(p, param.ListSelector):
+        return ",".join(value)
+    if isinstance(p, param.Integer):
+        return str(int(value))
+    if isinstance(p, param.Number):
+        return repr(float(value))
+    return str(value)
 
 
 def _valid(p: param.Parameter) -> str:
     if isinstance(p, param.ListSelector):
-        return f"a list from {p.objects}"
+        return f"a comma-separated list from {', '.join(p.objects)}"
     if isinstance(p, param.Selector):
-        return f"one of {p.objects}"
+        return f"one of {', '.join(p.objects)}"
     if isinstance(p, param.Boolean):
         return "true or false"
     if isinstance(p, param.Number):
         kind = "an integer" if isinstance(p, param.Integer) else "a number"
         return f"{kind} in [{p.bounds[0]}, {p.bounds[1]}]"
-    return "valid"
+    return "valid"  # pragma: no cover

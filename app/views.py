@@ -8,51 +8,61 @@ parameters: models, overlays) rebuilds the view.
 from __future__ import annotations
 
 import io
+import threading
 
 import panel as pn
 import param
 
 from . import compute, plots
-from .live import LivePlot
+from .live import LivePlot, LiveText, text_div
 from .plots import LABELS
 from .state import DashboardState
+from .work import Session
 
 PHYS = ("eps_m", "eps_L", "e", "H", "atmosphere", "probe_altitude")
 
 
 def _guard(render):
-    """Run a renderer; show a message instead of failing the session."""
+    """Run a renderer; show a message (as text) instead of failing the session."""
     def wrapped(*args, **kwargs):
         try:
             return render(*args, **kwargs)
         except Exception as exc:  # noqa: BLE001 - a view must never break the session
-            return pn.pane.Alert(f"Could not compute this view: {exc}", alert_type="warning")
+            return pn.pane.Bokeh(text_div(f"Could not compute this view: {exc}"))
     return wrapped
 
 
-def _text(render):
-    """Like :func:`_guard` for Markdown text."""
-    def wrapped():
-        try:
-            return render()
-        except Exception as exc:  # noqa: BLE001
-            return f"**Could not compute this view:** {exc}"
-    return wrapped
+# the resolution of the work in this thread: a view's first stage computes coarse results
+# (View.coarse) in a worker thread while the document's thread may build at full resolution
+_LEVEL = threading.local()
+
+
+def coarse() -> bool:
+    """Whether the current thread computes a view's coarse first stage."""
+    return getattr(_LEVEL, "coarse", False)
 
 
 class View(pn.viewable.Viewer):
-    """Base: ``build`` makes the view for the current ``structure`` values; its plots
-    (:meth:`live`) are redrawn when one of its ``data`` parameters changes while the view is
-    ``visible`` (a view in a hidden tab is not redrawn, and catches up when shown)."""
+    """Base: ``build`` makes the view for the current ``structure`` values; its plots and
+    texts (:meth:`live`, :meth:`live_text`) are redrawn when one of its ``data`` parameters
+    changes while the view is ``visible`` (a view in a hidden tab is not redrawn, and
+    catches up when shown). A redraw computes off the event loop (:mod:`app.work`) and
+    pushes the results in place; a view with ``refines`` first paints a coarse result
+    (:func:`coarse` is True while it computes) and then the full one."""
 
     state = param.ClassSelector(class_=DashboardState)
+    session = param.ClassSelector(class_=Session, default=None,
+                                  doc="Where redraws compute (default: in the caller)")
     visible = param.Boolean(True, doc="Whether the view is on screen (set by the tabs)")
     structure: tuple = ()
     data: tuple = ()
+    refines = False
 
     def __init__(self, **params):
         super().__init__(**params)
-        self._plots: list[LivePlot] = []
+        if self.session is None:
+            self.session = Session()
+        self._items: list[LivePlot | LiveText] = []
         self._stale = False
         self.state.param.watch(self._changed, list(self.data))
         self.param.watch(self._shown, "visible")
@@ -67,19 +77,39 @@ class View(pn.viewable.Viewer):
         if event.new and self._stale:
             self._redraw()
 
+    def _compute(self) -> list:
+        items = list(self._items)
+        return [items, [item.compute() for item in items]]
+
+    def _compute_coarse(self) -> list:
+        _LEVEL.coarse = True
+        try:
+            return self._compute()
+        finally:
+            _LEVEL.coarse = False
+
     def _redraw(self) -> None:
-        """Redraw every plot, the changes sent to the browser as one message (measured: the
-        browser applies and paints them in 0.11-0.13 s instead of 0.17-0.21 s, the whole
-        press up to 20% shorter). A push of new data changes no model references, so Bokeh
-        does not recompute the document's model graph (``doc.models.freeze()`` would
-        recompute it once on exit, 20 ms for nothing)."""
+        """Compute every plot and text off the loop and push them."""
         self._stale = False
+        stages = (self._compute_coarse, self._compute) if self.refines else (self._compute,)
+        self.session.run(id(self), stages, self._apply)
+
+    def _apply(self, result) -> None:
+        """Push computed plots and texts, the changes sent to the browser as one message
+        (measured: the browser applies and paints them in 0.11-0.13 s instead of
+        0.17-0.21 s). A push changes no model references, so Bokeh does not recompute the
+        document's model graph. Results for the items of an earlier build are dropped."""
+        if isinstance(result, Exception):
+            result = [list(self._items), [result] * len(self._items)]
+        items, values = result
+        if items != self._items:
+            return
         with pn.io.hold():
-            for plot in self._plots:
-                plot.redraw()
+            for item, value in zip(items, values, strict=True):
+                item.show(value)
 
     def _build(self, **_):
-        self._plots, self._stale = [], False  # the plots of an earlier build are gone
+        self._items, self._stale = [], False  # the plots of an earlier build are gone
         return self.build()
 
     def __panel__(self):
@@ -93,24 +123,14 @@ class View(pn.viewable.Viewer):
         stretching pane, each redraw first stretched it and then set it back (two layouts
         in the browser)."""
         drawn = LivePlot(plot, sizing_mode)
-        self._plots.append(drawn)
+        self._items.append(drawn)
         return drawn.pane
 
-    def live_text(self, text) -> pn.pane.Markdown:
-        """Markdown from ``text()``, recomputed when a data parameter changes while the view
-        is visible (and when it is shown again)."""
-        render = _text(text)
-        last = []
-
-        def markdown(visible, **_):
-            if last and not visible:
-                return last[0]
-            last[:] = [render()]
-            return last[0]
-
-        deps = {n: self.state.param[n] for n in self.data}
-        return pn.pane.Markdown(pn.bind(markdown, visible=self.param.visible, **deps),
-                                sizing_mode="stretch_width")
+    def live_text(self, text) -> pn.Column:
+        """Markdown from ``text()``, redrawn with the plots."""
+        shown = LiveText(text)
+        self._items.append(shown)
+        return shown.pane
 
     def build(self):  # pragma: no cover - abstract
         raise NotImplementedError
@@ -201,13 +221,15 @@ class BifurcationView(View):
 
     structure = ("models",)
     data = ("eps_m", "eps_L", "e", "H", "atmosphere", "probe_altitude", "strobe_orbits")
+    refines = True
 
     def computed(self):
         s = self.state
         model = s.primary_model
         emax = compute.e_max(s.e)
+        n = compute.BIFURCATION_E // 2 if coarse() else compute.BIFURCATION_E
         return model, compute.bifurcation(model, s.eps_m, s.eps_L, s.H, s.atmosphere,
-                                          s.probe_altitude, s.strobe_orbits, emax)
+                                          s.probe_altitude, s.strobe_orbits, emax, n)
 
     def angle(self, j: int):
         model, data = self.computed()
@@ -237,11 +259,12 @@ class MapView(View):
 
     structure = ("models",)
     data = ("eps_m", "eps_L", "e", "H", "atmosphere", "probe_altitude", "drag")
+    refines = True
 
     def computed(self):
         s = self.state
         return compute.parameter_map(s.primary_model, s.e, s.H, s.atmosphere,
-                                     s.probe_altitude, s.drag)
+                                     s.probe_altitude, s.drag, 2 if coarse() else 1)
 
     def plot(self):
         xs, ys, amax, _ = self.computed()

@@ -2,12 +2,12 @@
 
 import csv
 import io
+import urllib.parse
 
 import holoviews as hv
 import numpy as np
 import panel as pn
 import pytest
-from panel.io.location import Location
 
 from app.live import LivePlot
 from app.plots import Layer, Plot
@@ -45,16 +45,26 @@ def test_controls_change_model_parameters():
     assert type(s.mission().atmosphere).__name__ == "USSA1976"
 
 
+def _plots(view) -> list[LivePlot]:
+    return [item for item in view._items if isinstance(item, LivePlot)]
+
+
 def test_every_control_round_trips_through_the_url():
+    """The query the app writes (as Tornado parses it: name -> list of bytes) reads back
+    to the same state, and a default state's query reads back to the defaults."""
     a = DashboardState()
-    loc = Location()
-    loc.sync(a, QUERY)
     a.param.update(**NON_DEFAULT)
+    query = a.query()
     for name in QUERY.values():
-        assert f"{name}=" in loc.search
+        assert f"{name}=" in query
+    args = {k: [x.encode() for x in v]
+            for k, v in urllib.parse.parse_qs(query[1:], keep_blank_values=True).items()}
     b = DashboardState()
-    assert b.apply_query(Location(search=loc.search).query_params) == []
+    assert b.apply_query(args) == []
     assert {n: getattr(b, n) for n in NON_DEFAULT} == NON_DEFAULT
+    c = DashboardState()
+    assert c.apply_query(urllib.parse.parse_qs(DashboardState().query()[1:])) == []
+    assert c.query() == DashboardState().query()
 
 
 def test_hand_written_query_values():
@@ -81,14 +91,23 @@ def test_bad_query_values_give_a_message_and_keep_the_default(query, name):
 
 def test_views_render_and_downloads_parse():
     s = DashboardState(orbits=2, strobe_orbits=10, overlays=["eq5", "corrected"])
-    for view in (HistoryView, ModesView, BifurcationView, MapView, DragView):
-        out = view(state=s).build()
-        assert not isinstance(out, pn.pane.Alert)
-        for pane in out.select(pn.pane.HoloViews):
-            hv.render(pane.object[()])  # every plot draws for the current state
-        assert all(pane.object is not None for pane in out.select(pn.pane.Bokeh))
-        for pane in out.select(pn.pane.Markdown):
-            assert "Could not compute" not in str(pane.object)
+    from bokeh.models import Div, GlyphRenderer
+    from bokeh.models import Plot as Figure
+
+    for cls in (HistoryView, ModesView, BifurcationView, MapView, DragView):
+        view = cls(state=s)
+        out = view.build()
+        assert isinstance(out, pn.Column)
+        plots = _plots(view)
+        assert plots
+        for plot in plots:  # every plot drew a figure with data, none an error text
+            fig = plot.pane.object
+            assert isinstance(fig, Figure), (cls.__name__, getattr(fig, "text", fig))
+            sizes = [len(next(iter(r.data_source.data.values()), ()))
+                     for r in fig.renderers if isinstance(r, GlyphRenderer)]
+            assert sizes and max(sizes) > 0
+        for pane in out.select(pn.pane.Bokeh):
+            assert not isinstance(pane.object, Div) or not pane.visible
     rows = list(csv.DictReader(io.StringIO(HistoryView(state=s).csv().read())))
     assert {r["curve"] for r in rows} == {"note", "tidal", "eq5"}
     rows = list(csv.DictReader(BifurcationView(state=s).csv()))
@@ -97,7 +116,7 @@ def test_views_render_and_downloads_parse():
 
 def test_a_failing_view_shows_a_message_instead_of_raising():
     out = _guard(lambda: 1 / 0)()
-    assert isinstance(out, pn.pane.Alert) and "Could not compute" in out.object
+    assert out.object.render_as_text and "Could not compute" in out.object.text
 
 
 def test_report_button_values_fit_the_report():
@@ -131,10 +150,10 @@ def test_a_view_redraws_only_while_shown_and_rebuilds_without_leaking_plots():
     assert calls[-1] == 12.0 and len(calls) == built + 2
     hist = HistoryView(state=s)
     pn.panel(hist).get_root(doc)
-    n = len(hist._plots)
+    n = len(_plots(hist))
     for models in (["note"], ["tidal", "exact"], ["note", "tidal"]):
         s.models = models
-    assert len(hist._plots) == n
+    assert len(_plots(hist)) == n
 
 
 def _all_views(s: DashboardState):
@@ -175,7 +194,7 @@ def test_a_pushed_redraw_draws_what_holoviews_draws():
 
     s = DashboardState()
     doc, views = _all_views(s)
-    plots = [plot for view in views for plot in view._plots]
+    plots = [plot for view in views for plot in _plots(view)]
     assert len(plots) == 10
     figures = [p.pane.object for p in plots]
     models = {m.id for m in doc.models}
@@ -239,7 +258,7 @@ def test_a_push_builds_no_holoviews_element(monkeypatch):
 
     monkeypatch.setattr(Layer, "element", refuse)
     s.param.update(eps_m=0.62, eps_L=0.09, e=0.013, H=11.0)
-    drawn = [plot.pane.object for view in views for plot in view._plots]
+    drawn = [plot.pane.object for view in views for plot in _plots(view)]
     assert len(drawn) == 10 and all(isinstance(f, Figure) for f in drawn)
 
 

@@ -91,6 +91,8 @@ def test_dragging_a_slider_recomputes_only_on_release(server_url, browser):
     handle = page.locator("#sidebar .noUi-handle").first
     tip = handle.locator(".noUi-tooltip")
     before, shown = page.evaluate(FINGERPRINT), tip.text_content()
+    url = page.evaluate("() => window.location.search")
+    assert "eps_m=0.5&" in url
     page.evaluate(BUSY_SEEN)
     box = handle.bounding_box()
     x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
@@ -101,11 +103,11 @@ def test_dragging_a_slider_recomputes_only_on_release(server_url, browser):
         page.wait_for_timeout(400)
     assert tip.text_content() != shown  # the handle follows the mouse
     assert page.evaluate(FINGERPRINT) == before
-    assert "eps_m" not in page.evaluate("() => window.location.search")
+    assert page.evaluate("() => window.location.search") == url
     assert page.evaluate("() => window.__busy") is False
     page.mouse.up()
     _wait_change(page, before)
-    page.wait_for_function("() => window.location.search.includes('eps_m=')", timeout=10_000)
+    page.wait_for_function("(u) => window.location.search !== u", arg=url, timeout=10_000)
     page.close()
 
 

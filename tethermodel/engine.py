@@ -37,8 +37,9 @@ CHAOS_GROWTH = 1e5  # growth of the shadow offset that flags a case as chaotic
 STEP_PHASE = 1.0  # [rad] of the fastest mode per step; tests hold perigee states to 1e-6
 BLOCK = 256  # cases per block of the batch kernel: its stage arrays stay in the core's cache
 # numpy's error model (no zero-division checks) and fused multiply-adds let the loops over
-# cases vectorise; every kernel uses the same flags, so a case gives the same bits anywhere
-_JIT = {"cache": True, "error_model": "numpy", "fastmath": {"contract"}}
+# cases vectorise; every kernel uses the same flags, so a case gives the same bits anywhere;
+# the kernels release the GIL, so the dashboard computes two sessions at once (app.work)
+_JIT = {"cache": True, "nogil": True, "error_model": "numpy", "fastmath": {"contract"}}
 
 
 _LOG2E = 1.4426950408889634

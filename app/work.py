@@ -1,0 +1,173 @@
+"""Heavy work off the server's event loop, coalesced per session, results applied in place.
+
+Every slider release used to compute its view on the Tornado event loop that serves every
+session, so one heavy redraw (a map, a bifurcation diagram) held up every other session,
+and a queue of one session's releases held up everyone (issue 14). Here:
+
+- a :class:`Session` (one per browser session) runs each view's work as a *job* on a
+  process-wide pool of worker threads (:data:`POOL`); the engine's kernels release the
+  GIL, so two jobs compute at once on two cores while the loop keeps serving;
+- jobs are coalesced per key (one view): a key has at most one job queued or running; a
+  release that arrives meanwhile only raises the key's generation, and the job that
+  finishes with an older generation drops its result and runs once more for the newest
+  values, so a newer release supersedes every queued one and stale results never paint;
+- a job may have several *stages* (a coarse result first, then the full one): a later
+  stage runs at a lower priority, after every pending first stage of every session, and not
+  at all once a newer release has arrived;
+- results are applied on the session's own document (``add_next_tick_callback``, Bokeh's
+  thread-safe entry), and the session's busy flag counts only its own jobs.
+
+Without a server session (tests, the CLI, the report) a job runs at once in the calling
+thread, every stage in turn.
+"""
+
+from __future__ import annotations
+
+import itertools
+import queue
+import threading
+from collections.abc import Callable, Sequence
+
+THREADS = 2  # worker threads: one per core of the machine the dashboard is sized for
+
+
+class Pool:
+    """Worker threads taking jobs by priority (0 first), then in submission order."""
+
+    def __init__(self, threads: int = THREADS):
+        self._queue: queue.PriorityQueue = queue.PriorityQueue()
+        self._count = itertools.count()
+        self._threads = threads
+        self._started = False
+        self._lock = threading.Lock()
+
+    def submit(self, priority: int, job: Callable[[], None]) -> None:
+        """Queue ``job`` (it must not raise)."""
+        with self._lock:
+            if not self._started:
+                for i in range(self._threads):
+                    threading.Thread(target=self._work, name=f"tether-work-{i}",
+                                     daemon=True).start()
+                self._started = True
+        self._queue.put((priority, next(self._count), job))
+
+    def _work(self) -> None:
+        while True:  # (no name keeps the last job, and its session, alive)
+            self._queue.get()[2]()
+
+
+POOL = Pool()
+
+
+class Session:
+    """One browser session's jobs (see the module docstring).
+
+    Parameters
+    ----------
+    doc : bokeh.document.Document or None
+        The session's document; None runs every job at once in the calling thread.
+    on_busy : callable, optional
+        Called on the document's thread with True when the session starts working and
+        False when its last job has been applied.
+    """
+
+    def __init__(self, doc=None, on_busy: Callable[[bool], None] | None = None):
+        self._doc = doc
+        self._on_busy = on_busy
+        self._gen: dict = {}  # key -> generation of its newest request
+        self._jobs: dict = {}  # key -> (stages, apply) of its newest request
+        self._ticket: dict = {}  # key -> ticket of the one job that may act for it
+        self._state: dict = {}  # key -> "first" (queued), "later" (queued) or "running"
+        self._count = itertools.count()
+        self._lock = threading.Lock()
+        self._closed = False
+
+    @property
+    def busy(self) -> bool:
+        """Whether a job of this session is queued or running."""
+        return bool(self._state)
+
+    def close(self) -> None:
+        """Drop every result still to come (the session's page has gone)."""
+        self._closed = True
+
+    def run(self, key, stages: Sequence[Callable[[], object]],
+            apply: Callable[[object], None]) -> None:
+        """Compute ``stages`` in turn off the loop, applying each result with ``apply`` on
+        the document (a stage's exception is passed to ``apply`` as the result).
+
+        Called on the document's thread (a param watcher); a newer call with the same
+        ``key`` supersedes this one.
+        """
+        self._gen[key] = self._gen.get(key, 0) + 1
+        self._jobs[key] = (tuple(stages), apply)
+        if self._doc is None:
+            for stage in stages:
+                apply(_result(stage))
+            return
+        with self._lock:
+            if self._state.get(key) in ("first", "running"):
+                return  # that job picks the newest request up
+        # idle, or a later stage still queued: that stage's ticket is revoked
+        self._submit(key, 0)
+
+    def _submit(self, key, i: int) -> None:
+        """Document thread: queue stage ``i`` as the key's one job."""
+        was_busy = self.busy
+        with self._lock:
+            ticket = self._ticket[key] = next(self._count)
+            self._state[key] = "first" if i == 0 else "later"
+        if not was_busy and self._on_busy is not None:
+            self._on_busy(True)
+        POOL.submit(min(i, 1), lambda: self._stage(key, ticket, i))
+
+    def _stage(self, key, ticket: int, i: int) -> None:
+        """Worker thread: stage ``i`` of the key's newest request, unless revoked."""
+        with self._lock:
+            if self._closed or ticket != self._ticket[key]:
+                return
+            self._state[key] = "running"
+            gen = self._gen[key]
+            stages, _ = self._jobs[key]
+        result = _result(stages[i])
+        self._later(lambda: self._done(key, ticket, gen, i, result))
+
+    def _done(self, key, ticket: int, gen: int, i: int, result) -> None:
+        """Document thread: apply a stage's result, then queue what is left."""
+        if self._closed or ticket != self._ticket[key]:
+            return
+        stages, apply = self._jobs[key]
+        if gen != self._gen[key]:  # superseded while it ran: run for the newest request
+            self._submit(key, 0)
+            return
+        apply(result)
+        if i + 1 < len(stages):
+            self._submit(key, i + 1)
+            return
+        with self._lock:
+            del self._state[key]
+        if not self.busy and self._on_busy is not None:
+            self._on_busy(False)
+
+    def _later(self, fn: Callable[[], None]) -> None:
+        """Run ``fn`` on the document's thread (with it as Panel's current document)."""
+        from panel.io.state import set_curdoc
+
+        doc = self._doc
+
+        def callback() -> None:
+            with set_curdoc(doc):
+                fn()
+
+        try:
+            doc.add_next_tick_callback(callback)
+        except Exception:  # noqa: BLE001 - the session was destroyed meanwhile
+            self._closed = True
+
+
+def _result(stage: Callable[[], object]):
+    """``stage()``, or the exception it raised (shown by the view instead of a plot)."""
+    try:
+        return stage()
+    except Exception as exc:  # noqa: BLE001 - a view must never break the session
+        return exc
