@@ -103,8 +103,18 @@ def busy_spinner() -> pn.indicators.LoadingSpinner:
         stylesheets=[":host(.loader.spin) div::after { animation-delay: 0.5s; }"])
 
 
-def create_app() -> pn.template.FastListTemplate:
-    """Build one session's page (one DashboardState and one work Session per session)."""
+def create_app() -> None:
+    """Build one session's page (one DashboardState and one work Session per session) into
+    Panel's current document; the document's model graph is computed once at the end
+    instead of after every root added (about 60 ms of a page's 0.4 s)."""
+    page = build_page()
+    doc = pn.state.curdoc
+    with doc.models.freeze():
+        page.server_doc(doc, title=page.title)
+
+
+def build_page() -> pn.template.FastListTemplate:
+    """One session's page (one DashboardState and one work Session per session)."""
     hv.extension("bokeh")
     state = DashboardState()
     errors = _location(state) if pn.state.curdoc is not None else []

@@ -114,7 +114,9 @@ class View(pn.viewable.Viewer):
 
     def __panel__(self):
         deps = {n: self.state.param[n] for n in self.structure}
-        return pn.panel(pn.bind(_guard(self._build), **deps), lazy=True,
+        # defer_load: a page is served before its plots are built (once the browser has
+        # connected), so that opening a page costs the shared event loop little (issue 14)
+        return pn.panel(pn.bind(_guard(self._build), **deps), lazy=True, defer_load=True,
                         loading_indicator=True, sizing_mode="stretch_width")
 
     def live(self, plot, sizing_mode: str = "stretch_width") -> pn.pane.Bokeh:

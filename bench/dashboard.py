@@ -28,7 +28,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from tests.conftest import CHROMIUM, CHROMIUM_FLAGS, server_url  # noqa: E402
+from tests.conftest import CHROMIUM, CHROMIUM_FLAGS  # noqa: E402
+from tests.serving import running_server  # noqa: E402
 from tests.test_server import FINGERPRINT, nudge_slider  # noqa: E402
 
 SLIDERS = ("eps_m", "eps_L", "e", "H")
@@ -109,9 +110,7 @@ def main(only: str = "") -> None:
 
     base = baseline()
     print(f"solve_ivp baseline (the histories tab computed the plain way): {base:.3f} s")
-    gen = server_url.__wrapped__()  # the test fixture, as a plain generator
-    url = next(gen)
-    try:
+    with running_server() as url:
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_FLAGS)
             page = browser.new_page(viewport={"width": 1400, "height": 1000})
@@ -134,8 +133,6 @@ def main(only: str = "") -> None:
                       f"({med / base:.2f} x baseline), max {max(ts):.3f} s (target {target} s); "
                       + " ".join(f"{t:.3f}" for t in ts))
             browser.close()
-    finally:
-        gen.close()
     print(f"solve_ivp baseline after the presses: {baseline():.3f} s")
 
 
