@@ -18,7 +18,8 @@ import urllib.parse
 
 import panel as pn
 import tornado.web
-from panel.io.server import DocHandler
+from bokeh.protocol.exceptions import ProtocolError
+from panel.io.server import DocHandler, WSHandler
 
 import tethermodel as tm
 from tethermodel import engine
@@ -57,6 +58,19 @@ class PageHandler(DocHandler):
                                                if query else ""))
             return
         return await super().get(*args, **kwargs)
+
+
+class SocketHandler(WSHandler):
+    """Panel's websocket handler, except that a refused connection (a forged or expired
+    session token, a wrong subprotocol) is closed with one log line: Bokeh raises after
+    closing it, which Tornado logged as an uncaught exception with a traceback."""
+
+    def open(self, *args, **kwargs):
+        try:
+            return super().open(*args, **kwargs)
+        except ProtocolError as exc:
+            print(f"tether-dashboard: websocket refused: {exc}", file=sys.stderr, flush=True)
+            return None
 
 
 def warm() -> None:
@@ -118,12 +132,14 @@ def server_options(args: argparse.Namespace) -> dict:
                 http_server_kwargs={"max_header_size": MAX_HEADER_BYTES})
 
 
-def install_page_handler(server) -> int:
-    """Serve pages with :class:`PageHandler`; returns how many routes it took over."""
+def install_handlers(server) -> int:
+    """Serve pages with :class:`PageHandler` and websockets with :class:`SocketHandler`
+    (Panel's routes, their handler classes swapped); returns how many routes changed."""
+    ours = {DocHandler: PageHandler, WSHandler: SocketHandler}
     n = 0
     for rule in server._tornado.wildcard_router.rules:
-        if isinstance(rule.target, type) and rule.target is DocHandler:
-            rule.target = PageHandler
+        if rule.target in ours:
+            rule.target = ours[rule.target]
             n += 1
     return n
 
@@ -134,8 +150,8 @@ def main(argv: list[str] | None = None) -> None:
     args = parse(argv)
     warm()
     server = pn.serve({"/": create_app}, **server_options(args))
-    if install_page_handler(server) != 1:
-        raise RuntimeError("tether-dashboard: Panel's page route was not found")
+    if install_handlers(server) != 2:
+        raise RuntimeError("tether-dashboard: Panel's page and websocket routes not found")
     print(f"tether-dashboard: serving on http://{args.address}:{args.port}/", flush=True)
     server.start()
     server.io_loop.start()

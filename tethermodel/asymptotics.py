@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from .linear import modes, modes_approx, stiffness
-from .params import Params
+from .params import Params, check_type
 from .simulate import simulate
 
 SQ3 = np.sqrt(3.0)
@@ -18,6 +18,7 @@ APPROXIMATIONS = ("eq12", "eq13", "eq13-D12", "corrected", "eq10", "forced", "du
 
 def ratio_eq11(params: Params, theta):
     """Zero-order amplitude ratio alpha2/alpha1 of Eq. (11) [-]."""
+    check_type("params", params, Params)
     ec = params.e * np.cos(theta)
     return (4 + ec) / (1 + ec)  # Eq. (11)
 
@@ -93,6 +94,7 @@ def approximation(name: str, params: Params, theta) -> tuple[np.ndarray, np.ndar
     alpha1, alpha2 : ndarray
         [rad].
     """
+    check_type("params", params, Params)
     th = np.asarray(theta, dtype=float)
     funcs = {"eq12": _eq12, "eq13": lambda p, t: _eq13(p, t, False),
              "eq13-D12": lambda p, t: _eq13(p, t, True), "corrected": _corrected,
@@ -113,7 +115,8 @@ def approximation_error(name: str, params: Params, orbits: float = 10.0, *,
     name : str
         See :func:`approximation`.
     params : Params
-        Needs e > 0 for a nonzero response.
+        Needs e > 0: the response from rest is zero at e = 0, so a relative error has no
+        meaning there (ValueError).
     orbits : float
         Span compared [orbits].
     model : str
@@ -129,6 +132,10 @@ def approximation_error(name: str, params: Params, orbits: float = 10.0, *,
         ``abs1``, ``abs2``: max |approx - numerics| [rad]; ``rel1``, ``rel2``: the same
         divided by max |numerics| [-].
     """
+    check_type("params", params, Params)
+    if params.e == 0:
+        raise ValueError("approximation_error needs e > 0: from rest at e = 0 the motion is "
+                         "zero and no relative error is defined")
     if reference is None:
         r = simulate(params, orbits, model=model, points_per_orbit=points_per_orbit)
         reference = (r.theta, r.alpha1, r.alpha2)

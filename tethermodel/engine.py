@@ -26,7 +26,7 @@ from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from .eom import check_model
 from .linear import stiffness
-from .params import Params, check_y0
+from .params import Params, check_orbits, check_type, check_y0
 
 _MODEL_ID = {"note": 0, "tidal": 1, "exact": 2, "note-linear": 3}
 _A = np.ascontiguousarray(_dop.A[:12, :12])
@@ -435,6 +435,42 @@ def _costs(steps, drag) -> tuple[float, float]:
     return steps * _CASE_COST[int(drag)], steps * _STEP_COST
 
 
+# The largest batch run_batch starts: its outputs in memory, and its work as the cost model
+# (_costs) estimates it for one thread (a larger study runs as many batches)
+MAX_BATCH_BYTES = 4 * 2**30
+MAX_BATCH_SECONDS = 1800.0
+
+
+def check_batch(n: int, orbits: int, steps: int, *, drag: bool = False, shadow: bool = True,
+                history_every: int = 0) -> None:
+    """Refuse up front, with the estimate, a batch larger than MAX_BATCH_BYTES of outputs or
+    MAX_BATCH_SECONDS of estimated single-thread work.
+
+    Parameters
+    ----------
+    n : int
+        Cases [-].
+    orbits : int
+        Orbits per case [-].
+    steps : int
+        Steps per orbit of a typical case [-] (:func:`steps_per_orbit`).
+    drag, shadow : bool
+        With drag; with shadow trajectories (twice the cases).
+    history_every : int
+        Stored states every this many steps (0: perigees only).
+    """
+    cases = n * (1 + bool(shadow))
+    stored = orbits + 1 + (orbits * steps // history_every + 1 if history_every else 0)
+    size = cases * stored * 4 * 8.0
+    work = cases * _costs(orbits * steps, drag)[0] * 1e-9
+    if size > MAX_BATCH_BYTES or work > MAX_BATCH_SECONDS:
+        raise ValueError(
+            f"a batch of {n} cases x {orbits} orbits ({steps} steps per orbit) needs about "
+            f"{size / 2**30:.3g} GiB of outputs and {work:.3g} s of work on one core, more "
+            f"than the limits of {MAX_BATCH_BYTES / 2**30:.0f} GiB and {MAX_BATCH_SECONDS:.0f}"
+            " s: use fewer cases or orbits")
+
+
 def _plan(ns, drag, orbits, threads):
     """Chunks (lo, hi, steps per orbit, drag) of each thread, shape (threads, m, 4), for
     cases sorted so that each group (one step count, with or without drag) is contiguous.
@@ -595,6 +631,9 @@ def run_batch(params_list, orbits: int, *, model: str = "note", drags=None, y0=(
     n = len(params_list)
     if n == 0:
         raise ValueError("a batch needs at least one case")
+    for p in params_list:
+        check_type("params", p, Params)
+    orbits = check_orbits(orbits)
     if model == "exact" and any(p.lam is None for p in params_list):
         raise ValueError("the 'exact' model needs lam = L1/p in (0, 1/(1+eps_L)); got None")
     P = np.array([[p.eps_m, p.eps_L, p.e, p.lam or 0.0, 1 / p.eps_L, 1 / (p.eps_m * p.eps_L)]
@@ -608,7 +647,8 @@ def run_batch(params_list, orbits: int, *, model: str = "note", drags=None, y0=(
         raise ValueError("history_every needs nsteps: one step grid for the whole batch")
     else:
         ns = np.array([steps_per_orbit(p, model) for p in params_list])
-    orbits = int(orbits)
+    check_batch(n, orbits, int(ns.max()), drag=bool(np.any(D != 0)), shadow=shadow,
+                history_every=int(history_every))
     if shadow:  # the shadow trajectories run as extra cases
         Z0 = Y0.copy()
         Z0[:, 0] += SHADOW

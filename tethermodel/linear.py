@@ -8,7 +8,7 @@ import numpy as np
 import scipy.linalg
 
 from .eom import accelerations, check_model
-from .params import Params, check_range
+from .params import Params, check_range, check_type
 
 
 @dataclass(frozen=True)
@@ -38,6 +38,7 @@ def stiffness(params: Params, model: str = "note") -> np.ndarray:
     ndarray, shape (2, 2)
     """
     check_model(model)
+    check_type("params", params, Params)
     p = params.replace(e=0.0)
     h = 1e-30
     A = np.empty((2, 2))
@@ -71,6 +72,7 @@ def modes(params: Params, model: str = "note") -> Modes:
 
 def modes_approx(params: Params) -> Modes:
     """The Note's first-order expansions in eps_L, Eqs. (8)-(9)."""
+    check_type("params", params, Params)
     eps, eL = params.eps_m, params.eps_L
     c = 5 * eps / (2 * (1 + eps)) * eL
     w1 = np.sqrt(3) * (1 - c)  # Eq. (8)

@@ -6,8 +6,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from .engine import BatchResult, run_batch, steps_per_orbit
-from .params import Params, check_orbits, check_range
+from .engine import BatchResult, check_batch, run_batch, steps_per_orbit
+from .params import Params, check_orbits, check_range, check_type
+from .simulate import check_drag
 
 MAP_PARAMETERS = ("eps_m", "eps_L", "e")
 
@@ -15,7 +16,7 @@ MAP_PARAMETERS = ("eps_m", "eps_L", "e")
 def _case(drag, p: Params):
     """(Params, Drag or None) of one case; a Mission is rebuilt with p's values (perigee
     altitude kept, as in the Note), which also sets lam; a Drag is used as it is."""
-    if drag is not None and hasattr(drag, "drag"):
+    if check_drag(drag) is not drag:  # a Mission (anything else raised TypeError)
         m = replace(drag, eps_m=p.eps_m, eps_L=p.eps_L, e=p.e)
         return m.params(), m.drag()
     return p, drag
@@ -24,6 +25,13 @@ def _case(drag, p: Params):
 def _batch(drag, params_list):
     cases = [_case(drag, p) for p in params_list]
     return [c[0] for c in cases], [c[1] for c in cases]
+
+
+def _check_size(params: Params, n: int, orbits: int, model: str, drag, flag_chaos: bool):
+    """Refuse a batch too large for memory or time before building its cases."""
+    check_type("params", params, Params)
+    check_batch(n, check_orbits(orbits), steps_per_orbit(params, model),
+                drag=drag is not None, shadow=flag_chaos)
 
 
 def bifurcation(params: Params, e_values, orbits: int, *, model: str = "note", drag=None,
@@ -52,7 +60,9 @@ def bifurcation(params: Params, e_values, orbits: int, *, model: str = "note", d
     BatchResult
         ``states`` of shape (len(e_values), orbits + 1, 4), with per-case flags.
     """
-    cases, drags = _batch(drag, [params.replace(e=float(e)) for e in np.atleast_1d(e_values)])
+    e_values = np.atleast_1d(e_values)
+    _check_size(params, e_values.size, orbits, model, drag, flag_chaos)
+    cases, drags = _batch(drag, [params.replace(e=float(e)) for e in e_values])
     return run_batch(cases, check_orbits(orbits), model=model, drags=drags, y0=y0,
                      shadow=flag_chaos)[0]
 
@@ -66,6 +76,7 @@ def bifurcation_drag_pair(params: Params, e_values, orbits: int, drag, *, model:
     (no drag, with drag). Without drag, lam is taken from the drag's Mission too.
     """
     es = np.atleast_1d(np.asarray(e_values, dtype=float))
+    _check_size(params, 2 * np.size(es), orbits, model, drag, flag_chaos)
     cases, drags = _batch(drag, [params.replace(e=float(e)) for e in es])
     res, _ = run_batch(cases + cases, check_orbits(orbits), model=model,
                        drags=[None] * len(cases) + drags, y0=y0, shadow=flag_chaos)
@@ -105,6 +116,7 @@ def parameter_map(params: Params, x: tuple[str, np.ndarray], y: tuple[str, np.nd
     if xn == yn:
         raise ValueError("the two map parameters must differ")
     xv, yv = np.atleast_1d(np.asarray(xv, float)), np.atleast_1d(np.asarray(yv, float))
+    _check_size(params, xv.size * yv.size, orbits, model, drag, flag_chaos)
     cases, drags = _batch(drag, [params.replace(**{xn: a, yn: b}) for b in yv for a in xv])
     res, _ = run_batch(cases, check_orbits(orbits), model=model, drags=drags, y0=y0,
                        shadow=flag_chaos)
@@ -126,6 +138,7 @@ def history(params: Params, orbits: int, *, points_per_orbit: int = 200, model: 
         States at theta.
     """
     ppo = int(check_range("points_per_orbit", points_per_orbit, 1, 1e4, lo_open=False))
+    check_type("params", params, Params)
     p, d = _case(drag, params)
     every = max(1, int(np.ceil(steps_per_orbit(p, model) / ppo)))
     _, hist = run_batch([p], check_orbits(orbits), model=model, drags=[d], y0=y0, history_every=1,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,7 +18,8 @@ def check_range(name: str, value: float, lo: float | None, hi: float | None, *,
     name : str
         Parameter name used in the message.
     value : float
-        Value to check; NaN and infinities are always refused.
+        Value to check: a real number (not a bool, not a string); NaN and infinities are
+        always refused.
     lo, hi : float or None
         Bounds of the valid interval (None = unbounded).
     lo_open, hi_open : bool
@@ -26,18 +28,31 @@ def check_range(name: str, value: float, lo: float | None, hi: float | None, *,
     left = "(" if lo_open or lo is None else "["
     right = ")" if hi_open or hi is None else "]"
     rng = f"{left}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{right}"
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number in {rng}, got {value!r}") from None
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a number in {rng}, got {_short(value)}")
+    v = float(value)
     ok = math.isfinite(v)
     if ok and lo is not None:
         ok = v > lo if lo_open else v >= lo
     if ok and hi is not None:
         ok = v < hi if hi_open else v <= hi
     if not ok:
-        raise ValueError(f"{name} must be in {rng}, got {value!r}")
+        raise ValueError(f"{name} must be in {rng}, got {_short(value)}")
     return v
+
+
+def _short(value) -> str:
+    """``repr(value)``, cut to 60 characters for a message."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def check_type(name: str, value, cls: type):
+    """Return ``value`` if it is a ``cls``, else raise ``TypeError`` naming ``name``."""
+    if not isinstance(value, cls):
+        raise TypeError(f"{name} must be a {cls.__module__.split('.')[0]}.{cls.__name__}, "
+                        f"got {type(value).__name__} {_short(value)}")
+    return value
 
 
 def check_orbits(orbits) -> int:
@@ -48,13 +63,32 @@ def check_orbits(orbits) -> int:
     return n
 
 
-def check_y0(y0):
-    """Return the initial state as a float array (4,), or raise ValueError."""
-    y = np.asarray(y0, dtype=float)
-    if y.shape != (4,) or not np.all(np.isfinite(y)):
-        raise ValueError("y0 must be 4 finite numbers [alpha1, alpha2, alpha1', alpha2'], "
-                         f"got {y0!r}")
+def check_y0(y0, n: int = 4):
+    """Return the initial state as a float array (n,), or raise ValueError.
+
+    Parameters
+    ----------
+    y0 : sequence of n real numbers (not bools, not strings), all finite
+        [alpha1, alpha2, alpha1', alpha2'] [rad, rad, -, -] for n = 4; [alpha, alpha'] for
+        the dumbbell (n = 2).
+    """
+    form = "[alpha1, alpha2, alpha1', alpha2']" if n == 4 else "[alpha, alpha']"
+    message = f"y0 must be {n} finite numbers {form}, got {_short(y0)}"
+    try:
+        arr = np.asarray(y0, dtype=object)
+    except Exception:  # noqa: BLE001 - anything that is not a sequence of numbers
+        raise ValueError(message) from None
+    items = list(arr) if arr.shape == (n,) else []
+    if len(items) != n or any(isinstance(v, bool | np.bool_) or not isinstance(v, numbers.Real)
+                              for v in items):
+        raise ValueError(message)
+    y = np.array(items, dtype=float)
+    if not np.all(np.isfinite(y)):
+        raise ValueError(message)
     return y
+
+
+RATIO_RANGE = (1e-6, 1e6)  # valid eps_m and eps_L [-]
 
 
 @dataclass(frozen=True)
@@ -64,9 +98,10 @@ class Params:
     Parameters
     ----------
     eps_m : float
-        Probe mass ratio m2/m1 [-], > 0.
+        Probe mass ratio m2/m1 [-], in [1e-6, 1e6] (beyond, the equations' coefficients
+        1/(eps_m eps_L) and their products overflow).
     eps_L : float
-        Tether length ratio L2/L1 [-], > 0.
+        Tether length ratio L2/L1 [-], in [1e-6, 1e6].
     e : float
         Orbiter orbit eccentricity [-], in [0, 1).
     lam : float or None
@@ -81,8 +116,10 @@ class Params:
     lam: float | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "eps_m", check_range("eps_m", self.eps_m, 0.0, None))
-        object.__setattr__(self, "eps_L", check_range("eps_L", self.eps_L, 0.0, None))
+        object.__setattr__(self, "eps_m", check_range("eps_m", self.eps_m, *RATIO_RANGE,
+                                                      lo_open=False, hi_open=False))
+        object.__setattr__(self, "eps_L", check_range("eps_L", self.eps_L, *RATIO_RANGE,
+                                                      lo_open=False, hi_open=False))
         object.__setattr__(self, "e", check_range("e", self.e, 0.0, 1.0, lo_open=False))
         if self.lam is not None:
             lam = check_range("lam", self.lam, 0.0, 1.0 / (1.0 + self.eps_L))

@@ -9,10 +9,15 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .eom import accelerations, check_model, dumbbell_acceleration, tensions
-from .params import Params, check_orbits, check_range, check_y0
+from .params import Params, check_orbits, check_range, check_type, check_y0
 
 RTOL = 1e-10
 ATOL = 1e-12
+# right-hand-side evaluations per orbit after which an integration counts as stalled:
+# measured needs are 40-7300 (DOP853 at RTOL, e <= 0.1, eps_L >= 0.005, drag at 130 km), and
+# an evaluation takes about 56 us, so a stalled run stops within about 2 s per orbit
+MAX_EVALS_PER_ORBIT = 40_000
+MAX_OUTPUT_POINTS = 10_000_000  # output samples of one history (7 arrays of 8 bytes each)
 
 
 class IntegrationError(RuntimeError):
@@ -84,9 +89,52 @@ def _forces(drag, p, theta, y):
     return drag.forces(p, theta, y)
 
 
-def _solve(fun, y0, theta_end, t_eval, rtol, atol):
-    sol = solve_ivp(fun, (0.0, theta_end), np.asarray(y0, float), method="DOP853",
-                    t_eval=t_eval, rtol=rtol, atol=atol)
+def check_drag(drag):
+    """The generalised forces of ``drag``: None, anything with a ``forces`` method
+    (:class:`GeneralisedForces`, e.g. a :class:`tethermodel.drag.Drag`) or a Mission (its
+    :meth:`~tethermodel.Mission.drag`); anything else raises ``TypeError``."""
+    from .mission import Mission
+
+    if drag is None or callable(getattr(drag, "forces", None)):
+        return drag
+    if isinstance(drag, Mission):
+        return drag.drag()
+    raise TypeError(f"drag must be a tethermodel Drag, a Mission or None, got "
+                    f"{type(drag).__name__}")
+
+
+def check_tolerances(rtol, atol) -> tuple[float, float]:
+    """Integrator tolerances as floats in (0, 1), or ValueError naming the bad one."""
+    return check_range("rtol", rtol, 0.0, 1.0), check_range("atol", atol, 0.0, 1.0)
+
+
+class _Stalled(Exception):
+    """Raised inside the right-hand side when the integration has stopped progressing."""
+
+
+def _solve(fun, y0, theta_end, t_eval, rtol, atol, context: str = ""):
+    """solve_ivp (DOP853) from theta = 0 to ``theta_end``, stopped with IntegrationError
+    when it needs more than MAX_EVALS_PER_ORBIT evaluations per orbit (``context``, the
+    inputs that make a motion stiff, goes into the message)."""
+    rtol, atol = check_tolerances(rtol, atol)
+    count = [0]
+
+    def counted(theta, y):
+        count[0] += 1
+        if count[0] > MAX_EVALS_PER_ORBIT * (1.0 + theta / (2 * np.pi)):
+            raise _Stalled(theta)
+        return fun(theta, y)
+
+    try:
+        sol = solve_ivp(counted, (0.0, theta_end), np.asarray(y0, float), method="DOP853",
+                        t_eval=t_eval, rtol=rtol, atol=atol)
+    except _Stalled as stop:
+        theta = stop.args[0]
+        raise IntegrationError(
+            f"the integration is not making progress: {count[0] - 1} evaluations by theta = "
+            f"{theta:.4g} rad ({theta / (2 * np.pi):.3g} of {theta_end / (2 * np.pi):.3g} "
+            f"orbits), more than {MAX_EVALS_PER_ORBIT} per orbit; the motion is too fast or "
+            f"too stiff for these inputs{': ' + context if context else ''}") from None
     if sol.status != 0 or not np.all(np.isfinite(sol.y)):
         reached = f"{sol.t[-1]:.6g}" if len(sol.t) else "0"
         raise IntegrationError(f"integration failed: last output at theta = {reached} rad "
@@ -97,6 +145,8 @@ def _solve(fun, y0, theta_end, t_eval, rtol, atol):
 def rhs(model: str, p: Params, drag=None):
     """Return f(theta, y) -> y' for the chosen model (first-order form)."""
     check_model(model)
+    check_type("params", p, Params)
+    drag = check_drag(drag)
 
     def f(theta, y):
         q1, q2, _, _ = _forces(drag, p, theta, y)
@@ -120,8 +170,8 @@ def simulate(params: Params, orbits: float, *, model: str = "note",
     model : {"note", "tidal", "exact", "note-linear"}
     y0 : sequence of 4 floats
         Initial state at perigee [alpha1, alpha2, alpha1', alpha2'] [rad, rad, -, -].
-    drag : Drag, optional
-        Generalised drag forces (:mod:`tethermodel.drag`); None for no drag.
+    drag : Drag or Mission, optional
+        Generalised drag forces (:mod:`tethermodel.drag`, or a Mission's); None for no drag.
     points_per_orbit : int
         Output points per orbit.
     rtol, atol : float
@@ -134,19 +184,30 @@ def simulate(params: Params, orbits: float, *, model: str = "note",
     Raises
     ------
     ValueError
-        Invalid arguments. IntegrationError if the integrator fails.
+        Invalid arguments (TypeError: an argument of the wrong type).
+    IntegrationError
+        The integrator failed, or stalled (more than MAX_EVALS_PER_ORBIT evaluations per
+        orbit: near-parabolic orbits, very low probes in thin air), or the tensions are not
+        finite.
     """
     check_model(model)
+    check_type("params", params, Params)
     orbits = check_range("orbits", orbits, 0.0, 1e5)
     ppo = int(check_range("points_per_orbit", points_per_orbit, 1, 1e6, lo_open=False))
     y0 = check_y0(y0)
+    drag = check_drag(drag)
     end = 2 * np.pi * orbits
     n = max(int(np.ceil(orbits * ppo)), 1) + 1
+    if n > MAX_OUTPUT_POINTS:
+        raise ValueError(f"orbits x points_per_orbit = {n - 1} output points, more than "
+                         f"{MAX_OUTPUT_POINTS} (about {7 * 8 * n / 1e9:.1f} GB)")
     th = np.linspace(0.0, end, n)
-    y = _solve(rhs(model, params, drag), y0, end, th, rtol, atol)
+    y = _solve(rhs(model, params, drag), y0, end, th, rtol, atol, _context(params, drag))
     q1, q2, f1, f2 = _forces(drag, params, th, y)
     dd = accelerations(model, params, th, y, q1, q2)
     t1, t2 = tensions(model, params, th, y, dd, (f1, f2))
+    if not (np.all(np.isfinite(t1)) and np.all(np.isfinite(t2))):
+        raise IntegrationError(f"the tensions are not finite for {params}")
     return SimResult(theta=th, alpha1=y[0], alpha2=y[1], dalpha1=y[2], dalpha2=y[3],
                      tension1=t1, tension2=t2,
                      slack=bool(np.any(t1 <= 0) or np.any(t2 <= 0)),
@@ -176,7 +237,14 @@ def strobe(params: Params, orbits: int, *, model: str = "note", y0=(0.0, 0.0, 0.
     n = check_orbits(orbits)
     y0 = check_y0(y0)
     th = 2 * np.pi * np.arange(n + 1)
-    return _solve(rhs(model, params, drag), y0, th[-1], th, rtol, atol).T
+    return _solve(rhs(model, params, drag), y0, th[-1], th, rtol, atol,
+                  _context(params, check_drag(drag))).T
+
+
+def _context(p: Params, drag) -> str:
+    """The inputs that make a motion fast or stiff, for a stalled integration's message."""
+    return f"e = {p.e:g}" + (" (near-parabolic orbit)" if p.e > 0.5 else "") + (
+        ", with drag (a low probe or a thin scale height makes it stiff)" if drag else "")
 
 
 def dumbbell(e: float, orbits: float, *, y0=(0.0, 0.0), points_per_orbit: int = 200,
@@ -190,10 +258,15 @@ def dumbbell(e: float, orbits: float, *, y0=(0.0, 0.0), points_per_orbit: int = 
     """
     e = check_range("e", e, 0.0, 1.0, lo_open=False)
     orbits = check_range("orbits", orbits, 0.0, 1e5)
+    ppo = int(check_range("points_per_orbit", points_per_orbit, 1, 1e6, lo_open=False))
+    if orbits * ppo > MAX_OUTPUT_POINTS:
+        raise ValueError(f"orbits x points_per_orbit = {orbits * ppo:.0f} output points, "
+                         f"more than {MAX_OUTPUT_POINTS}")
+    y0 = check_y0(y0, 2)
     end = 2 * np.pi * orbits
-    th = np.linspace(0.0, end, max(int(np.ceil(orbits * points_per_orbit)), 1) + 1)
+    th = np.linspace(0.0, end, max(int(np.ceil(orbits * ppo)), 1) + 1)
 
     def f(theta, y):
         return np.array([y[1], dumbbell_acceleration(e, theta, y)])
 
-    return th, _solve(f, y0, end, th, rtol, atol)[0]
+    return th, _solve(f, y0, end, th, rtol, atol, f"e = {e:g}")[0]

@@ -12,7 +12,7 @@ from scipy.optimize import root
 from .eom import NONLINEAR_MODELS, accelerations, tensions
 from .maps import history
 from .mission import LOWEST_PROBE_ALTITUDE, Mission
-from .params import check_range
+from .params import check_range, check_type
 
 
 class Pitch(NamedTuple):
@@ -23,6 +23,7 @@ class Pitch(NamedTuple):
 
 
 def _circular(mission: Mission):
+    check_type("mission", mission, Mission)
     m = replace(mission, e=0.0)
     return m.params(), m.drag()
 
@@ -55,6 +56,7 @@ def steady_ratio(mission: Mission, formula: str = "consistent") -> float:
         ``printed``: the Note's formula (Sec. III.B) as printed; ``note``: the same model
         without the Note's two further truncations; ``consistent``: the tidal model.
     """
+    check_type("mission", mission, Mission)
     atm = mission.atmosphere
     H = float(atm.scale_height(mission.probe_perigee_altitude))
     L1, L2, eps = mission.L1, mission.L2, mission.eps_m
@@ -103,6 +105,7 @@ def is_bounded(mission: Mission, orbits: int = 20, model: str = "tidal") -> bool
     Integrated by the fast engine (:func:`tethermodel.maps.history`, 100 points per orbit);
     the tensions at those points come from :func:`tethermodel.eom.tensions`.
     """
+    check_type("mission", mission, Mission)
     p, d = mission.params(), mission.drag()
     theta, y = history(p, orbits, points_per_orbit=100, model=model, drag=d)
     y = y.T
@@ -135,6 +138,7 @@ def lowest_probe_altitude(mission: Mission, orbits: int = 20, *, model: str = "t
     float
         Altitude [m]; 90 km if the motion is bounded all the way down.
     """
+    check_type("mission", mission, Mission)
     tol = check_range("tol", tol, 0.0, 1e5)
     lo, hi = LOWEST_PROBE_ALTITUDE, check_range("top", top, LOWEST_PROBE_ALTITUDE, 2e6)
     if not is_bounded(mission.with_probe_altitude(hi), orbits, model):
