@@ -3,20 +3,22 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
 import csv
 import json
 import math
 import sys
-import threading
-import time
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 import tethermodel as tm
 
+from .files import OutputError, atomic, check_file
+
 DEG = 180 / math.pi
+CHUNK_CASES = 256  # cases per engine batch of the batched commands (the bar's steps)
+MAX_GRID = 100_000  # eccentricities of `bifurcation`, cells of `map` (then the engine's limit)
 
 
 class CliError(Exception):
@@ -28,30 +30,35 @@ class Parser(argparse.ArgumentParser):
         raise CliError(message)
 
 
-@contextlib.contextmanager
-def progress(label: str):
-    """A progress indicator on stderr for work that takes longer than a second."""
-    done = threading.Event()
+def bar(a, label: str, total: float, unit: str):
+    """A tqdm progress bar on stderr, shown when stderr is a terminal or with --progress."""
+    return tqdm(total=total, desc=label, unit=unit, file=sys.stderr, leave=True,
+                disable=not (a.progress or sys.stderr.isatty()),
+                bar_format="{desc}: {percentage:3.0f}%|{bar:20}| {n:.6g}/{total:.6g} {unit}"
+                           " [{elapsed}<{remaining}]")
 
-    def run():
-        t0 = time.time()
-        if done.wait(1.0):
-            return
-        frames = "|/-\\"
-        i = 0
-        while not done.wait(0.2):
-            sys.stderr.write(f"\r{label} {frames[i % 4]} {time.time() - t0:5.1f} s")
-            sys.stderr.flush()
-            i += 1
-        sys.stderr.write(f"\r{label} done in {time.time() - t0:.1f} s\n")
 
-    th = threading.Thread(target=run, daemon=True)
-    th.start()
-    try:
-        yield
-    finally:
-        done.set()
-        th.join()
+def orbit_bar(a, label: str, orbits: float):
+    """(bar, callback): a bar counting orbits, fed with the true anomaly reached [rad]."""
+    b = bar(a, label, orbits, "orbits")
+
+    def update(theta: float) -> None:
+        b.update(round(theta / (2 * math.pi), 3) - b.n)
+
+    return b, update
+
+
+def batches(a, label: str, values: np.ndarray, per_case: int, run):
+    """``run(chunk)`` over chunks of ``values`` (about CHUNK_CASES cases each), with a bar
+    counting the cases; returns the list of results. Cases are independent in the engine,
+    so chunking changes no bit of a result."""
+    n = max(1, -(-values.size * per_case // CHUNK_CASES))
+    out = []
+    with bar(a, label, values.size * per_case, "cases") as b:
+        for chunk in np.array_split(values, min(n, values.size)):
+            out.append(run(chunk))
+            b.update(chunk.size * per_case)
+    return out
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -69,6 +76,8 @@ def _common(p: argparse.ArgumentParser) -> None:
     g.add_argument("--probe-altitude", type=float, default=130.0,
                    help="lower probe perigee altitude [km] (130); tether 100 km")
     g.add_argument("--json", action="store_true", help="machine-readable output")
+    g.add_argument("--progress", action="store_true",
+                   help="progress bar on stderr even when it is not a terminal")
 
 
 def _mission(a) -> tm.Mission:
@@ -85,20 +94,24 @@ def _drag(a):
     return _mission(a).drag() if a.drag else None
 
 
+def _write(a, rows: list[dict], stream) -> None:
+    if a.json:
+        json.dump(rows, stream, indent=1, default=float)
+        stream.write("\n")
+    elif rows:
+        w = csv.DictWriter(stream, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
 def _emit(a, rows: list[dict], out=None) -> None:
-    """rows as JSON (--json) or CSV, to --out or stdout."""
-    stream = open(out, "w", newline="") if out else sys.stdout  # noqa: SIM115
-    try:
-        if a.json:
-            json.dump(rows, stream, indent=1, default=float)
-            stream.write("\n")
-        elif rows:
-            w = csv.DictWriter(stream, fieldnames=list(rows[0]))
-            w.writeheader()
-            w.writerows(rows)
-    finally:
-        if out:
-            stream.close()
+    """rows as JSON (--json) or CSV, to stdout or to the file --out (written whole or not
+    at all: app.files.atomic)."""
+    if not out:
+        _write(a, rows, sys.stdout)
+        return
+    with atomic(Path(out)) as tmp, open(tmp, "w", newline="") as stream:
+        _write(a, rows, stream)
 
 
 def cmd_modes(a) -> None:
@@ -114,11 +127,19 @@ def cmd_modes(a) -> None:
     _emit(a, rows)
 
 
+def _out_first(a) -> None:
+    """Refuse an unwritable --out before any work."""
+    if getattr(a, "out", None):
+        check_file(Path(a.out))
+
+
 def cmd_simulate(a) -> None:
-    with progress("simulate"):
+    _out_first(a)
+    b, update = orbit_bar(a, "simulate", a.orbits)
+    with b:
         r = tm.simulate(_params(a), a.orbits, model=a.model, drag=_drag(a),
                         points_per_orbit=a.points_per_orbit,
-                        y0=(a.alpha1_0 / DEG, a.alpha2_0 / DEG, 0.0, 0.0))
+                        y0=(a.alpha1_0 / DEG, a.alpha2_0 / DEG, 0.0, 0.0), progress=update)
     rows = [{"theta": t, "alpha1": x1, "alpha2": x2, "dalpha1": d1, "dalpha2": d2,
              "tension1": t1, "tension2": t2}
             for t, x1, x2, d1, d2, t1, t2 in zip(r.theta, r.alpha1, r.alpha2, r.dalpha1,
@@ -130,29 +151,47 @@ def cmd_simulate(a) -> None:
 
 
 def cmd_strobe(a) -> None:
-    with progress("strobe"):
-        s = tm.strobe(_params(a), a.orbits, model=a.model, drag=_drag(a))
+    _out_first(a)
+    b, update = orbit_bar(a, "strobe", a.orbits)
+    with b:
+        s = tm.strobe(_params(a), a.orbits, model=a.model, drag=_drag(a), progress=update)
     _emit(a, [{"k": k, "alpha1": y[0], "alpha2": y[1], "dalpha1": y[2], "dalpha2": y[3]}
               for k, y in enumerate(s)], a.out)
 
 
+def _grid(name: str, n: int) -> int:
+    return int(tm.params.check_range(name, n, 1, MAX_GRID, lo_open=False, hi_open=False))
+
+
 def cmd_bifurcation(a) -> None:
-    es = np.linspace(a.e_min, a.e_max, a.n_e)
+    _out_first(a)
+    es = np.linspace(a.e_min, a.e_max, _grid("n_e", a.n_e))
     m = _mission(a)
-    with progress("bifurcation"):
-        b = tm.bifurcation(m.params(), es, a.orbits, model=a.model, drag=m if a.drag else None)
+    p, drag = m.params(), m if a.drag else None
+    tm.engine.check_batch(es.size, a.orbits, tm.engine.steps_per_orbit(p, a.model),
+                          drag=a.drag)
+    parts = batches(a, "bifurcation", es, 1,
+                    lambda chunk: tm.bifurcation(p, chunk, a.orbits, model=a.model, drag=drag))
+    states = np.concatenate([b.states for b in parts])
+    chaotic = np.concatenate([b.chaotic for b in parts])
+    tumbled = np.concatenate([b.tumbled for b in parts])
     rows = [{"e": e, "k": k, "alpha1": y[0], "alpha2": y[1], "dalpha1": y[2], "dalpha2": y[3],
-             "chaotic": bool(b.chaotic[i]), "tumbled": bool(b.tumbled[i])}
-            for i, e in enumerate(es) for k, y in enumerate(b.states[i])]
+             "chaotic": bool(chaotic[i]), "tumbled": bool(tumbled[i])}
+            for i, e in enumerate(es) for k, y in enumerate(states[i])]
     _emit(a, rows, a.out)
 
 
 def cmd_map(a) -> None:
-    xs, ys = np.linspace(0.2, 1.0, a.n), np.linspace(0.01, 0.3, a.n)
+    _out_first(a)
+    n = _grid("n", a.n) if a.n * a.n <= MAX_GRID else _grid("n * n", a.n * a.n)
+    xs, ys = np.linspace(0.2, 1.0, n), np.linspace(0.01, 0.3, n)
     m = _mission(a)
-    with progress("map"):
-        r = tm.parameter_map(m.params(), ("eps_m", xs), ("eps_L", ys), a.orbits, model=a.model,
-                             drag=m if a.drag else None)
+    p, drag = m.params(), m if a.drag else None
+    tm.engine.check_batch(n * n, a.orbits, tm.engine.steps_per_orbit(p, a.model),
+                          drag=a.drag)
+    parts = batches(a, "map", ys, n, lambda rows: tm.parameter_map(
+        p, ("eps_m", xs), ("eps_L", rows), a.orbits, model=a.model, drag=drag))
+    r = {k: np.concatenate([part[k] for part in parts]) for k in ("amax1", "amax2", "tumbled")}
     rows = [{"eps_m": x, "eps_L": y, "amax1": r["amax1"][j, i], "amax2": r["amax2"][j, i],
              "tumbled": bool(r["tumbled"][j, i])}
             for j, y in enumerate(ys) for i, x in enumerate(xs)]
@@ -181,27 +220,28 @@ def cmd_figure(a) -> None:
     from .report import figure, save_figure
 
     _mission(a)  # validates the inputs before any work
-    with progress(f"figure {a.name}"):
-        html, png = save_figure(figure(a.name, model=a.model, drag=a.drag, orbits=a.orbits,
-                                       **_fig_kw(a)), Path(a.out))
+    out = Path(a.out)
+    check_file(out.with_suffix(".html"))
+    html, png = save_figure(figure(a.name, model=a.model, drag=a.drag, orbits=a.orbits,
+                                   **_fig_kw(a)), out)
     _emit(a, [{"html": str(html), "png": str(png)}])
 
 
 def cmd_claims(a) -> None:
     from .report import claims
 
-    with progress("claims"):
-        rows = claims(**_fig_kw(a))
+    rows = claims(**_fig_kw(a))
     keys = ("claim", "note_model", "consistent", "verdict")
     _emit(a, rows if a.json else [{k: r.get(k) for k in keys} for r in rows])
 
 
 def cmd_report(a) -> None:
+    from .files import output_dir
     from .report import save_report
 
     _mission(a)
-    with progress("report"):
-        path = save_report(Path(a.out), **_fig_kw(a))
+    output_dir(Path(a.out))  # refused before any work if it cannot be one
+    path = save_report(Path(a.out), **_fig_kw(a))
     _emit(a, [{"report": str(path)}])
 
 
@@ -251,7 +291,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = parser().parse_args(argv)
         args.func(args)
-    except (CliError, ValueError, tm.IntegrationError) as exc:
+    except tm.IntegrationError as exc:  # name what the user set that makes it stiff
+        print(f"tethermodel: error: {exc} (-e {args.e:g}"
+              + (f", --drag with the lower probe at {args.probe_altitude:g} km and "
+                 f"-H {args.H:g} km" if args.drag else "") + ")", file=sys.stderr)
+        return 2
+    except (CliError, OutputError, ValueError, TypeError) as exc:
         print(f"tethermodel: error: {exc}", file=sys.stderr)
         return 2
     return 0

@@ -15,6 +15,7 @@ import panel as pn
 import tethermodel as tm
 
 from . import compute, plots
+from .files import atomic, output_dir
 from .state import make_mission
 
 FIGURES = ("fig1", "fig2", "modes", "history")
@@ -71,12 +72,15 @@ def save_figure(obj, out: Path) -> tuple[Path, Path]:
     out = Path(out)
     html, png = out.with_suffix(".html"), out.with_suffix(".png")
     obj = _static(obj)
-    hv.save(obj, html, backend="bokeh", resources="inline")
-    driver = create_chromium_webdriver(extra_options=CHROMIUM_FLAGS)
-    try:
-        export_png(hv.render(obj, backend="bokeh"), filename=str(png), webdriver=driver)
-    finally:
-        driver.quit()
+    # both files appear together or not at all (app.files.atomic)
+    with atomic(html) as html_tmp, atomic(png) as png_tmp:
+        hv.save(obj, html_tmp, backend="bokeh", resources="inline")
+        driver = create_chromium_webdriver(extra_options=CHROMIUM_FLAGS)
+        try:
+            export_png(hv.render(obj, backend="bokeh"), filename=str(png_tmp),
+                       webdriver=driver)
+        finally:
+            driver.quit()
     return html, png
 
 
@@ -183,10 +187,9 @@ def report(*, eps_m=0.5, eps_L=0.02, e=0.005, H=10.0, atmosphere="exponential",
 
 def save_report(out_dir: Path, **kw) -> Path:
     """Write DIR/report.html, self-contained (inline resources). Returns the file."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    path = out_dir / "report.html"
-    report(**kw).save(path, resources="inline", title="tethermodel design review")
+    path = output_dir(out_dir) / "report.html"
+    with atomic(path) as tmp:
+        report(**kw).save(tmp, resources="inline", title="tethermodel design review")
     return path
 
 

@@ -77,10 +77,75 @@ def test_bad_options_one_line_exit_2(args, words):
     assert "Traceback" not in err
 
 
-def test_progress_bar_on_long_work():
-    code, _, err = run("bifurcation", "--n-e", "60", "--orbits", "300", "--model", "tidal",
-                       "--drag", "--json")
-    assert code == 0 and "bifurcation" in err and "done in" in err
+@pytest.mark.parametrize("args, counts", [
+    (["bifurcation", "--n-e", "300", "--orbits", "4"], "300/300 cases"),
+    (["map", "--n", "20", "--orbits", "4"], "400/400 cases"),
+    (["strobe", "--orbits", "3"], "3/3 orbits"),
+    (["simulate", "--orbits", "2"], "2/2 orbits"),
+])
+def test_progress_bar_counts_the_work(args, counts):
+    """With --progress the bar is drawn on stderr (not a terminal here) and ends at the
+    full count; without it, stderr stays empty. Neither depends on the machine's speed."""
+    code, out, err = run(*args, "--progress", "--json")
+    assert code == 0 and out
+    assert f"{args[0]}: 100%" in err and counts in err
+    code, _, err = run(*args, "--json")
+    assert code == 0 and err == ""
+
+
+def test_chunked_batches_equal_one_batch(capsys):
+    """The CLI runs a bifurcation in chunks (for its bar): the same bits as one API call."""
+    assert main(["bifurcation", "--n-e", "300", "--orbits", "3", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    b = tm.bifurcation(tm.Mission().params(), np.linspace(0, 0.02, 300), 3)
+    np.testing.assert_array_equal([r["alpha2"] for r in rows], b.states[:, :, 1].ravel())
+
+
+@pytest.mark.parametrize("args, words", [
+    (["simulate", "-e", "0.999", "--orbits", "1"], "not making progress"),
+    (["simulate", "--drag", "--probe-altitude", "90", "-H", "3"], "lower probe at 90 km"),
+    (["bifurcation", "--n-e", "100000000"], "n_e must be in [1, 100000]"),
+    (["map", "--n", "100000"], "n * n must be in [1, 100000]"),
+    (["bifurcation", "--n-e", "100000", "--orbits", "1000"], "GiB of outputs"),
+    (["simulate", "--orbits", "20000", "--points-per-orbit", "1000"], "output points"),
+])
+def test_work_that_cannot_finish_is_refused_or_stopped(args, words):
+    """Near-parabolic orbits and a probe at 90 km in 3 km air stall the integrator: it
+    stops (an evaluation budget per orbit, so within seconds, not a wall-clock limit);
+    grids too large for memory or time are refused before any work, with the estimate."""
+    code, out, err = run(*args)
+    assert code == 2 and out == "" and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1 and words in err
+
+
+def test_output_path_problems_are_one_line_and_leave_nothing(tmp_path):
+    (tmp_path / "file.txt").write_text("keep")
+    cases = [(["simulate", "--orbits", "1", "--out", str(tmp_path / "no" / "x.csv")],
+              "does not exist"),
+             (["simulate", "--orbits", "1", "--out", str(tmp_path)], "is a folder"),
+             (["report", "--out", str(tmp_path / "file.txt")], "is a file"),
+             (["figure", "modes", "--out", str(tmp_path / "no" / "f")], "does not exist")]
+    for args, words in cases:
+        code, out, err = run(*args)
+        assert code == 2 and words in err and len(err.strip().splitlines()) == 1, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file.txt"]
+    assert (tmp_path / "file.txt").read_text() == "keep"
+
+
+def test_a_failed_write_leaves_no_partial_file(tmp_path):
+    """The file appears whole or not at all: a failure while writing removes the
+    temporary file and leaves an existing target as it was."""
+    from app.files import atomic
+
+    target = tmp_path / "out.csv"
+    target.write_text("old")
+    with pytest.raises(RuntimeError), atomic(target) as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("disk full")
+    assert target.read_text() == "old" and sorted(tmp_path.iterdir()) == [target]
+    with atomic(target) as tmp:
+        tmp.write_text("new")
+    assert target.read_text() == "new" and sorted(tmp_path.iterdir()) == [target]
 
 
 @pytest.mark.parametrize("name, text", [("fig1", "alpha1 at perigee"), ("fig2", "max |alpha2|"),

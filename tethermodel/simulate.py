@@ -17,7 +17,10 @@ ATOL = 1e-12
 # measured needs are 40-7300 (DOP853 at RTOL, e <= 0.1, eps_L >= 0.005, drag at 130 km), and
 # an evaluation takes about 56 us, so a stalled run stops within about 2 s per orbit
 MAX_EVALS_PER_ORBIT = 40_000
+# evaluations of one integration at most (about 20 minutes): the time budget of a call
+MAX_EVALS = 20_000_000
 MAX_OUTPUT_POINTS = 10_000_000  # output samples of one history (7 arrays of 8 bytes each)
+PROGRESS_EVERY = 500  # evaluations between two calls of a progress callback
 
 
 class IntegrationError(RuntimeError):
@@ -112,17 +115,20 @@ class _Stalled(Exception):
     """Raised inside the right-hand side when the integration has stopped progressing."""
 
 
-def _solve(fun, y0, theta_end, t_eval, rtol, atol, context: str = ""):
+def _solve(fun, y0, theta_end, t_eval, rtol, atol, context: str = "", progress=None):
     """solve_ivp (DOP853) from theta = 0 to ``theta_end``, stopped with IntegrationError
     when it needs more than MAX_EVALS_PER_ORBIT evaluations per orbit (``context``, the
-    inputs that make a motion stiff, goes into the message)."""
+    inputs that make a motion stiff, goes into the message). ``progress(theta)``, if given,
+    is called every PROGRESS_EVERY evaluations and at the end."""
     rtol, atol = check_tolerances(rtol, atol)
     count = [0]
 
     def counted(theta, y):
         count[0] += 1
-        if count[0] > MAX_EVALS_PER_ORBIT * (1.0 + theta / (2 * np.pi)):
+        if count[0] > min(MAX_EVALS_PER_ORBIT * (1.0 + theta / (2 * np.pi)), MAX_EVALS):
             raise _Stalled(theta)
+        if progress is not None and count[0] % PROGRESS_EVERY == 0:
+            progress(min(theta, theta_end))
         return fun(theta, y)
 
     try:
@@ -130,6 +136,12 @@ def _solve(fun, y0, theta_end, t_eval, rtol, atol, context: str = ""):
                         t_eval=t_eval, rtol=rtol, atol=atol)
     except _Stalled as stop:
         theta = stop.args[0]
+        if count[0] > MAX_EVALS:
+            raise IntegrationError(
+                f"the integration exceeds its budget of {MAX_EVALS} evaluations (about 20 "
+                f"minutes) at {theta / (2 * np.pi):.4g} of {theta_end / (2 * np.pi):.4g} "
+                "orbits: integrate fewer orbits (or use tethermodel.history, the engine)"
+            ) from None
         raise IntegrationError(
             f"the integration is not making progress: {count[0] - 1} evaluations by theta = "
             f"{theta:.4g} rad ({theta / (2 * np.pi):.3g} of {theta_end / (2 * np.pi):.3g} "
@@ -139,6 +151,8 @@ def _solve(fun, y0, theta_end, t_eval, rtol, atol, context: str = ""):
         reached = f"{sol.t[-1]:.6g}" if len(sol.t) else "0"
         raise IntegrationError(f"integration failed: last output at theta = {reached} rad "
                                f"of {theta_end:.6g} rad: {sol.message}")
+    if progress is not None:
+        progress(theta_end)
     return sol.y
 
 
@@ -158,8 +172,8 @@ def rhs(model: str, p: Params, drag=None):
 
 def simulate(params: Params, orbits: float, *, model: str = "note",
              y0=(0.0, 0.0, 0.0, 0.0), drag: GeneralisedForces | None = None,
-             points_per_orbit: int = 200, rtol: float = RTOL, atol: float = ATOL
-             ) -> SimResult:
+             points_per_orbit: int = 200, rtol: float = RTOL, atol: float = ATOL,
+             progress=None) -> SimResult:
     """Integrate the pitch motion from perigee over ``orbits`` orbits.
 
     Parameters
@@ -175,7 +189,9 @@ def simulate(params: Params, orbits: float, *, model: str = "note",
     points_per_orbit : int
         Output points per orbit.
     rtol, atol : float
-        Tolerances of the DOP853 integrator.
+        Tolerances of the DOP853 integrator, in (0, 1).
+    progress : callable, optional
+        Called now and then with the true anomaly reached [rad] (a progress bar).
 
     Returns
     -------
@@ -202,7 +218,8 @@ def simulate(params: Params, orbits: float, *, model: str = "note",
         raise ValueError(f"orbits x points_per_orbit = {n - 1} output points, more than "
                          f"{MAX_OUTPUT_POINTS} (about {7 * 8 * n / 1e9:.1f} GB)")
     th = np.linspace(0.0, end, n)
-    y = _solve(rhs(model, params, drag), y0, end, th, rtol, atol, _context(params, drag))
+    y = _solve(rhs(model, params, drag), y0, end, th, rtol, atol, _context(params, drag),
+               progress)
     q1, q2, f1, f2 = _forces(drag, params, th, y)
     dd = accelerations(model, params, th, y, q1, q2)
     t1, t2 = tensions(model, params, th, y, dd, (f1, f2))
@@ -216,8 +233,8 @@ def simulate(params: Params, orbits: float, *, model: str = "note",
 
 
 def strobe(params: Params, orbits: int, *, model: str = "note", y0=(0.0, 0.0, 0.0, 0.0),
-           drag: GeneralisedForces | None = None, rtol: float = RTOL, atol: float = ATOL
-           ) -> np.ndarray:
+           drag: GeneralisedForces | None = None, rtol: float = RTOL, atol: float = ATOL,
+           progress=None) -> np.ndarray:
     """States at every perigee passage theta = 2 pi k, k = 0..orbits (stroboscopic map).
 
     Parameters
@@ -225,7 +242,7 @@ def strobe(params: Params, orbits: int, *, model: str = "note", y0=(0.0, 0.0, 0.
     params : Params
     orbits : int
         Number of orbits, >= 1.
-    model, y0, drag, rtol, atol
+    model, y0, drag, rtol, atol, progress
         As for :func:`simulate`.
 
     Returns
@@ -238,7 +255,7 @@ def strobe(params: Params, orbits: int, *, model: str = "note", y0=(0.0, 0.0, 0.
     y0 = check_y0(y0)
     th = 2 * np.pi * np.arange(n + 1)
     return _solve(rhs(model, params, drag), y0, th[-1], th, rtol, atol,
-                  _context(params, check_drag(drag))).T
+                  _context(params, check_drag(drag)), progress).T
 
 
 def _context(p: Params, drag) -> str:
