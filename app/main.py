@@ -123,7 +123,8 @@ def build_page() -> pn.template.FastListTemplate:
     session = Session(doc, on_busy=lambda busy: setattr(spinner, "value", busy))
     if doc is not None:
         doc.on_session_destroyed(lambda _ctx: session.close())
-    alert = pn.pane.Bokeh(text_div("\n".join(["Ignored URL values:", *errors]),
+    message = "\n".join(["Ignored URL values:", *errors]) if errors else ""
+    alert = pn.pane.Bokeh(text_div(message,
                                    color="#842029", background="#f8d7da", padding="8px",
                                    border_radius="4px"),
                           visible=bool(errors), sizing_mode="stretch_width")

@@ -30,7 +30,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from tests.serving import running_server  # noqa: E402
+from tests.serving import pull_signed, running_server  # noqa: E402
 
 SECRET = os.environ.get("BOKEH_SECRET_KEY") or secrets.token_urlsafe(32)
 # tab -> (index of the tab, the slider's title prefix, its grid: lo, hi, step)
@@ -56,17 +56,13 @@ class User:
         self._t0 = 0.0
 
     def open(self) -> None:
-        import panel.models  # noqa: F401 - the page's model types, for the client
-        from bokeh.client import pull_session
         from bokeh.document.events import MessageSentEvent
         from bokeh.events import DocumentReady
-        from bokeh.util.token import generate_session_id
         from tornado.ioloop import IOLoop
 
         t0 = self._t0 = time.perf_counter()
         self.loop = IOLoop()
-        sid = generate_session_id(secret_key=SECRET.encode(), signed=True)
-        self.session = pull_session(session_id=sid, url=self.url, io_loop=self.loop)
+        self.session = pull_signed(self.url, SECRET, io_loop=self.loop)
         self.open_time = time.perf_counter() - t0
         self.doc = self.session.document
         self.doc.on_change(self._changed)
@@ -182,8 +178,6 @@ def main() -> None:
     ap.add_argument("--url", help="a running server's URL (started with BOKEH_SECRET_KEY set "
                                   "as here; default: start one)")
     a = ap.parse_args()
-    os.environ["BOKEH_SECRET_KEY"] = SECRET  # the clients sign their session ids with it
-    os.environ["BOKEH_SIGN_SESSIONS"] = "true"
     with contextlib.nullcontext(a.url) if a.url else running_server(
             env={"BOKEH_SECRET_KEY": SECRET}) as url:
         warm, _ = open_users(url, 1)

@@ -23,8 +23,8 @@ def free_port() -> int:
 
 
 @contextlib.contextmanager
-def running_server(*args: str, env: dict | None = None, startup: float = 120
-                   ) -> Iterator[str]:
+def running_server(*args: str, env: dict | None = None, startup: float = 120,
+                   log_path: Path | None = None) -> Iterator[str]:
     """``tether-dashboard`` (the installed command) on 127.0.0.1 and a free port, as a
     subprocess, until the block ends; yields its URL.
 
@@ -36,12 +36,15 @@ def running_server(*args: str, env: dict | None = None, startup: float = 120
         Environment variables added to this process's.
     startup : float
         Seconds to wait for ``/liveness`` [s].
+    log_path : Path, optional
+        File for the server's output (default: a temporary file, its tail printed when it
+        holds a traceback or a warning).
     """
     exe = Path(sys.executable).parent / "tether-dashboard"
     exe = str(exe) if exe.exists() else shutil.which("tether-dashboard")
     port = free_port()
     # the server's log goes to a file: an unread pipe would fill and block the server
-    log = tempfile.TemporaryFile(mode="w+")
+    log = open(log_path, "w+") if log_path else tempfile.TemporaryFile(mode="w+")  # noqa: SIM115
     proc = subprocess.Popen([exe, "--port", str(port), "--address", "127.0.0.1", *args],
                             stdout=log, stderr=subprocess.STDOUT, text=True,
                             env={**os.environ, **(env or {})})
@@ -73,3 +76,27 @@ def running_server(*args: str, env: dict | None = None, startup: float = 120
         log.close()
         if "Traceback" in tail or "Warning" in tail:
             print("tether-dashboard log (tail):\n" + tail)
+
+
+def pull_signed(url: str, secret: str, query: str = "", io_loop=None):
+    """A ``bokeh.client`` session on the server at ``url`` (started with
+    ``BOKEH_SECRET_KEY=secret``), as a page with the URL query ``query`` would open: its id
+    and token signed with ``secret`` (Bokeh's own client signs with the settings it read
+    at import), the document pulled."""
+    import panel.models  # noqa: F401 - the page's model types, for the client
+    from bokeh.client.session import ClientSession
+    from bokeh.client.util import websocket_url_for_server_url
+    from bokeh.util.token import generate_jwt_token, generate_session_id
+
+    key = secret.encode()
+
+    class Signed(ClientSession):
+        @property
+        def token(self) -> str:
+            return generate_jwt_token(self.id, secret_key=key, signed=True)
+
+    ws = websocket_url_for_server_url(url) + (f"?{query}" if query else "")
+    session = Signed(session_id=generate_session_id(secret_key=key, signed=True),
+                     websocket_url=ws, io_loop=io_loop)
+    session.pull()
+    return session

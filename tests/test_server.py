@@ -7,6 +7,8 @@ import pytest
 
 from app.server import parse
 
+pytestmark = [pytest.mark.browser, pytest.mark.slow]
+
 # Count of the numbers and a weighted sum per column of every Bokeh ColumnDataSource of the
 # page (one sum per column, so that small-valued columns such as densities count too):
 # changes when any plot's data changes.

@@ -1,0 +1,121 @@
+"""Work off the event loop (app.work, issue 14): coalescing, stale results, busy flags."""
+
+import threading
+import time
+
+from app.work import Pool, Session
+
+
+class FakeDoc:
+    """A document whose next-tick callbacks wait until the test runs them (as the event
+    loop would, on its own thread)."""
+
+    def __init__(self):
+        self.callbacks = []
+        self.lock = threading.Lock()
+
+    def add_next_tick_callback(self, cb):
+        with self.lock:
+            self.callbacks.append(cb)
+
+    def run_pending(self, timeout=10.0, until=None):
+        """Run queued callbacks until ``until()`` holds (default: one batch ran)."""
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            with self.lock:
+                todo, self.callbacks = self.callbacks, []
+            for cb in todo:
+                cb()
+            if (until() if until else todo):
+                return
+            time.sleep(0.005)
+        raise AssertionError("the work did not finish")
+
+
+def test_without_a_document_every_stage_runs_at_once():
+    applied = []
+    Session().run("k", [lambda: 1, lambda: 2], applied.append)
+    assert applied == [1, 2]
+
+
+def test_a_newer_request_supersedes_the_queued_and_running_ones():
+    """While a request computes, three more arrive: the running one's result is dropped,
+    the queued ones never run, and the newest is computed once and applied."""
+    doc, applied, started = FakeDoc(), [], []
+    gate = threading.Event()
+    s = Session(doc)
+
+    def slow(v):
+        def stage():
+            started.append(v)
+            gate.wait(10)
+            return v
+        return stage
+
+    s.run("view", [slow(1)], applied.append)
+    deadline = time.time() + 10
+    while not started and time.time() < deadline:
+        time.sleep(0.005)
+    for v in (2, 3, 4):
+        s.run("view", [slow(v)], applied.append)
+    gate.set()
+    doc.run_pending(until=lambda: not s.busy)
+    assert applied == [4] and started == [1, 4]
+
+
+def test_stages_apply_in_turn_and_a_new_request_cancels_the_refinement():
+    doc, applied = FakeDoc(), []
+    s = Session(doc)
+    s.run("map", [lambda: "coarse-1", lambda: "fine-1"], applied.append)
+    doc.run_pending(until=lambda: applied == ["coarse-1"])
+    # the refinement is queued (or running); a newer release arrives before it is applied
+    s.run("map", [lambda: "coarse-2", lambda: "fine-2"], applied.append)
+    doc.run_pending(until=lambda: not s.busy)
+    assert applied == ["coarse-1", "coarse-2", "fine-2"]
+
+
+def test_busy_follows_this_sessions_own_work_only():
+    doc_a, doc_b = FakeDoc(), FakeDoc()
+    flags_a, flags_b = [], []
+    a, b = Session(doc_a, flags_a.append), Session(doc_b, flags_b.append)
+    a.run("view", [lambda: 1, lambda: 2], lambda _: None)
+    a.run("other", [lambda: 3], lambda _: None)
+    doc_a.run_pending(until=lambda: not a.busy)
+    assert flags_a == [True, False]  # one busy period for all of a's work
+    assert flags_b == [] and not b.busy and doc_b.callbacks == []
+
+
+def test_a_failing_stage_is_applied_as_its_exception():
+    doc, applied = FakeDoc(), []
+    s = Session(doc)
+    s.run("view", [lambda: 1 / 0], applied.append)
+    doc.run_pending(until=lambda: not s.busy)
+    assert len(applied) == 1 and isinstance(applied[0], ZeroDivisionError)
+
+
+def test_a_closed_session_applies_nothing():
+    doc, applied = FakeDoc(), []
+    s = Session(doc)
+    gate = threading.Event()
+    s.run("view", [lambda: gate.wait(10) or 1], applied.append)
+    s.close()
+    gate.set()
+    time.sleep(0.2)
+    doc.run_pending(timeout=1, until=lambda: True)
+    assert applied == []
+
+
+def test_first_stages_run_before_refinements():
+    """The pool takes priority 0 (a release's first paint) before priority 1 (a
+    refinement), whatever the order of submission."""
+    pool, order = Pool(threads=1), []
+    gate = threading.Event()
+    pool.submit(0, lambda: gate.wait(10))  # holds the one worker while the queue fills
+    pool.submit(1, lambda: order.append("refine"))
+    pool.submit(0, lambda: order.append("first"))
+    gate.set()
+    deadline = time.time() + 10
+    while len(order) < 2 and time.time() < deadline:
+        time.sleep(0.005)
+    assert order == ["first", "refine"]
+
