@@ -241,7 +241,7 @@ SPIN_STYLE = """() => {
 
 def test_busy_indicator_spins_while_the_bifurcation_recomputes(server_url, browser):
     """The header's spinner shows while the server is busy, and turns once it has been busy
-    for 0.5 s (the redraw target; app.main.BUSY_CSS)."""
+    for 0.5 s (the redraw target; app.main.busy_spinner)."""
     page = _open(browser, server_url + "/")
     page.locator(".bk-tab", has_text="Bifurcation").first.click()
     page.wait_for_timeout(3000)
