@@ -26,6 +26,7 @@ from bokeh.models import Div, Range1d
 from holoviews.core.util import dimension_sanitizer, range_pad
 
 from .plots import Layer, Plot
+from .work import attempt
 
 LINES = (hv.VLine, hv.HLine)
 
@@ -175,10 +176,7 @@ class LivePlot:
 
     def compute(self) -> Plot | Exception:
         """The current ``plot()``, or the exception it raised."""
-        try:
-            return self._plot()
-        except Exception as exc:  # noqa: BLE001 - a plot must never break the session
-            return exc
+        return attempt(self._plot)
 
     def show(self, plot: Plot | Exception) -> None:
         """Draw ``plot``: push its arrays, or render it when its layers differ from the
@@ -215,10 +213,7 @@ class LiveText:
 
     def compute(self) -> str | Exception:
         """The current ``text()``, or the exception it raised."""
-        try:
-            return self._text()
-        except Exception as exc:  # noqa: BLE001 - a view must never break the session
-            return exc
+        return attempt(self._text)
 
     def show(self, text: str | Exception) -> None:
         """Show the Markdown ``text``, or an exception as plain text."""
@@ -228,7 +223,3 @@ class LiveText:
         elif text != self._markdown.object:
             self._markdown.object = text
         self._markdown.visible, self.pane[1].visible = not failed, failed
-
-    def redraw(self) -> None:
-        """Compute and show the current ``text()`` in the calling thread."""
-        self.show(self.compute())

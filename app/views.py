@@ -114,9 +114,11 @@ class View(pn.viewable.Viewer):
 
     def __panel__(self):
         deps = {n: self.state.param[n] for n in self.structure}
-        # defer_load: a page is served before its plots are built (once the browser has
-        # connected), so that opening a page costs the shared event loop little (issue 14)
-        return pn.panel(pn.bind(_guard(self._build), **deps), lazy=True, defer_load=True,
+        # defer_load for the view shown first: a page is served before its plots are built
+        # (once the browser has connected), so that opening a page holds the shared event
+        # loop briefly (issue 14); a view shown later is built when its tab is opened
+        return pn.panel(pn.bind(_guard(self._build), **deps), lazy=True,
+                        defer_load=self.visible,
                         loading_indicator=True, sizing_mode="stretch_width")
 
     def live(self, plot, sizing_mode: str = "stretch_width") -> pn.pane.Bokeh:

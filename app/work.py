@@ -103,7 +103,7 @@ class Session:
         self._jobs[key] = (tuple(stages), apply)
         if self._doc is None:
             for stage in stages:
-                apply(_result(stage))
+                apply(attempt(stage))
             return
         with self._lock:
             if self._state.get(key) in ("first", "running"):
@@ -129,7 +129,7 @@ class Session:
             self._state[key] = "running"
             gen = self._gen[key]
             stages, _ = self._jobs[key]
-        result = _result(stages[i])
+        result = attempt(stages[i])
         self._later(lambda: self._done(key, ticket, gen, i, result))
 
     def _done(self, key, ticket: int, gen: int, i: int, result) -> None:
@@ -165,7 +165,7 @@ class Session:
             self._closed = True
 
 
-def _result(stage: Callable[[], object]):
+def attempt(stage: Callable[[], object]):
     """``stage()``, or the exception it raised (shown by the view instead of a plot)."""
     try:
         return stage()

@@ -92,11 +92,13 @@ class User:
         """Switch to ``tab`` and wait for its plots."""
         index = TABS[tab][0]
         tabs = self._models("Tabs")[0]
-        self.loop.add_callback(lambda: setattr(tabs, "active", index))
+        before = {m.id for m in self._models("figure")} if index else set()
+        if index:
+            self.loop.add_callback(lambda: setattr(tabs, "active", index))
         deadline = time.time() + 60
-        while time.time() < deadline:
-            time.sleep(0.2)
-            if tab == "histories" or len(self._models("ColumnDataSource")) > 12:
+        while time.time() < deadline:  # the tab's figures are built when it is shown
+            time.sleep(0.1)
+            if {m.id for m in self._models("figure")} - before:
                 break
         time.sleep(1.0)
 

@@ -146,7 +146,7 @@ def test_dockerfile_runs_the_readme_serve_command():
     readme = (root / "README.md").read_text()
     assert "\n    bash scripts/serve\n" in readme
     cmd = [ln for ln in (root / "Dockerfile").read_text().splitlines() if ln.startswith("CMD")]
-    assert cmd == ['CMD ["bash", "scripts/serve"]']
+    assert cmd == ['CMD ["bash", "scripts/serve", "--address", "0.0.0.0"]']
     assert "tether-dashboard" in (root / "scripts" / "serve").read_text()
 
 
