@@ -68,18 +68,21 @@ def e_max(e: float) -> float:
     return max(0.02, 2 * e)
 
 
-BIFURCATION_E = 50  # eccentricities of the bifurcation diagram (half as many first)
+BIFURCATION_E = 50  # eccentricities of the bifurcation diagram
+BIFURCATION_E_COARSE = 17  # ... of its coarse first stage (every third), without chaos flags
 
 
 @functools.lru_cache(maxsize=64)
 def bifurcation(model: str, eps_m: float, eps_L: float, H: float, atmosphere: str,
                 probe_altitude: float, strobe_orbits: int, emax: float,
-                n_e: int = BIFURCATION_E):
+                n_e: int = BIFURCATION_E, flag_chaos: bool = True):
     """{drag: (n_e e values in [0, emax], perigee states, tumbled | chaotic flags)} for
-    drag False and True (the Note's Fig. 1), in one engine batch."""
+    drag False and True (the Note's Fig. 1), in one engine batch; without ``flag_chaos``
+    (no shadow trajectories: half the work) only tumbling is flagged."""
     es = np.linspace(0.0, emax, n_e)
     m = make_mission(eps_m, eps_L, 0.0, H, atmosphere, probe_altitude)
-    off, on = bifurcation_drag_pair(m.params(), es, strobe_orbits, m, model=model)
+    off, on = bifurcation_drag_pair(m.params(), es, strobe_orbits, m, model=model,
+                                    flag_chaos=flag_chaos)
     return {False: (es, off.states, ~off.regular), True: (es, on.states, ~on.regular)}
 
 
@@ -96,8 +99,9 @@ def parameter_map(model: str, e: float, H: float, atmosphere: str, probe_altitud
     so that the dashboard pushes only new values)."""
     xs, ys = np.linspace(0.2, 1.0, n), np.linspace(0.01, 0.3, n)
     m = make_mission(0.5, 0.05, e, H, atmosphere, probe_altitude)
+    # the map shows peaks and tumbling only: no shadow trajectories (half the work)
     res = tm.parameter_map(m.params(), ("eps_m", xs[::stride]), ("eps_L", ys[::stride]),
-                           orbits, model=model, drag=m if drag else None)
+                           orbits, model=model, drag=m if drag else None, flag_chaos=False)
     amax = np.where(res["tumbled"], np.nan, res["amax2"] * DEG)
     tumbled = res["tumbled"]
     if stride > 1:

@@ -231,9 +231,12 @@ class BifurcationView(View):
         s = self.state
         model = s.primary_model
         emax = compute.e_max(s.e)
-        n = compute.BIFURCATION_E // 2 if coarse() else compute.BIFURCATION_E
+        if coarse():  # a sixth of the work: a third of the e values, no chaos flags
+            return model, compute.bifurcation(model, s.eps_m, s.eps_L, s.H, s.atmosphere,
+                                              s.probe_altitude, s.strobe_orbits, emax,
+                                              compute.BIFURCATION_E_COARSE, False)
         return model, compute.bifurcation(model, s.eps_m, s.eps_L, s.H, s.atmosphere,
-                                          s.probe_altitude, s.strobe_orbits, emax, n)
+                                          s.probe_altitude, s.strobe_orbits, emax)
 
     def angle(self, j: int):
         model, data = self.computed()

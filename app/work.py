@@ -12,8 +12,9 @@ and a queue of one session's releases held up everyone (issue 14). Here:
   finishes with an older generation drops its result and runs once more for the newest
   values, so a newer release supersedes every queued one and stale results never paint;
 - a job may have several *stages* (a coarse result first, then the full one): a later
-  stage runs at a lower priority, after every pending first stage of every session, and not
-  at all once a newer release has arrived;
+  stage runs at a lower priority, after every pending first stage of every session, on one
+  of the threads only (the other stays free for first stages), and not at all once a newer
+  release has arrived;
 - results are applied on the session's own document (``add_next_tick_callback``, Bokeh's
   thread-safe entry), and the session's busy flag counts only its own jobs.
 
@@ -23,8 +24,8 @@ thread, every stage in turn.
 
 from __future__ import annotations
 
+import collections
 import itertools
-import queue
 import threading
 from collections.abc import Callable, Sequence
 
@@ -32,28 +33,40 @@ THREADS = 2  # worker threads: one per core of the machine the dashboard is size
 
 
 class Pool:
-    """Worker threads taking jobs by priority (0 first), then in submission order."""
+    """Worker threads for jobs of two priorities: 0 (a release's first stage) and 1 (a later
+    stage, a refinement), each kind in submission order. Every thread takes first stages,
+    oldest first; only the first thread takes later stages, and only when no first stage
+    waits: a first stage never waits for more than one refinement to finish, however many
+    sessions refine."""
 
     def __init__(self, threads: int = THREADS):
-        self._queue: queue.PriorityQueue = queue.PriorityQueue()
-        self._count = itertools.count()
+        self._queues: tuple[collections.deque, collections.deque] = (collections.deque(),
+                                                                     collections.deque())
+        self._ready = threading.Condition()
         self._threads = threads
         self._started = False
-        self._lock = threading.Lock()
 
     def submit(self, priority: int, job: Callable[[], None]) -> None:
-        """Queue ``job`` (it must not raise)."""
-        with self._lock:
+        """Queue ``job`` (it must not raise) at ``priority`` 0 or 1."""
+        with self._ready:
             if not self._started:
                 for i in range(self._threads):
-                    threading.Thread(target=self._work, name=f"tether-work-{i}",
-                                     daemon=True).start()
+                    threading.Thread(target=self._work, args=(i == 0,),
+                                     name=f"tether-work-{i}", daemon=True).start()
                 self._started = True
-        self._queue.put((priority, next(self._count), job))
+            self._queues[min(int(priority), 1)].append(job)
+            self._ready.notify_all()
 
-    def _work(self) -> None:
+    def _next(self, refines: bool) -> Callable[[], None]:
+        first, later = self._queues
+        with self._ready:
+            while not (first or (refines and later)):
+                self._ready.wait()
+            return first.popleft() if first else later.popleft()
+
+    def _work(self, refines: bool) -> None:
         while True:  # (no name keeps the last job, and its session, alive)
-            self._queue.get()[2]()
+            self._next(refines)()
 
 
 POOL = Pool()

@@ -214,3 +214,34 @@ def test_feasibility_bisection_brackets_the_tumble():
     assert is_bounded(m.with_probe_altitude(h), 2, "note")
     if h > 90e3:
         assert not is_bounded(m.with_probe_altitude(h - 2e3), 2, "note")
+
+
+@pytest.mark.parametrize("model", ["note", "tidal", "exact"])
+def test_steady_pitch_exists_and_is_continuous_from_150_down_to_100_km(model):
+    """Issue 16: a 1 km scan of the lower probe's altitude finds the equilibrium at every
+    step (it failed at 107 and 113-119 km when the residual check was stricter than the
+    solver's tolerance). Each root satisfies the equations, evaluated independently from
+    eom.accelerations and Drag.forces, to RESIDUAL_TOL relative to the drag forces; the
+    branch is continuous (no step jumps by more than 3x the largest neighbouring step) and
+    the pitch grows monotonically as the probe goes down into denser air."""
+    from tethermodel.eom import accelerations
+    from tethermodel.steady import RESIDUAL_TOL
+
+    hs = np.arange(150, 99, -1) * 1e3
+    angles = []
+    for h in hs:
+        m = replace(MISSION.with_probe_altitude(h), e=0.0)
+        eq = steady_pitch(m, model)
+        p, d = m.params(), m.drag()
+        y = np.array([eq.alpha1, eq.alpha2, 0.0, 0.0])
+        q1, q2, _, _ = d.forces(p, 0.0, y)
+        res = np.abs(accelerations(model, p, 0.0, y, q1, q2))
+        assert np.max(res) <= RESIDUAL_TOL * max(1.0, abs(q1), abs(q2)), (h, res)
+        angles.append([eq.alpha1, eq.alpha2])
+    a = np.array(angles)
+    steps = np.abs(np.diff(a, axis=0))
+    for j in range(2):
+        assert np.all(np.diff(np.abs(a[:, j])) > 0), (model, j)  # denser air, more pitch
+        s = steps[:, j]
+        neighbours = np.maximum(np.r_[s[1:], s[-1]], np.r_[s[0], s[:-1]])
+        assert np.all(s <= 3 * neighbours + 1e-12), (model, j)

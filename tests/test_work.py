@@ -119,3 +119,22 @@ def test_first_stages_run_before_refinements():
         time.sleep(0.005)
     assert order == ["first", "refine"]
 
+
+
+def test_one_thread_stays_free_for_first_stages():
+    """However many refinements wait, only one runs at a time, and a first stage runs
+    beside it at once."""
+    pool, started = Pool(threads=2), []
+    gate = threading.Event()
+    for i in range(3):
+        pool.submit(1, lambda i=i: started.append(f"refine{i}") or gate.wait(10))
+    done = threading.Event()
+    pool.submit(0, done.set)
+    assert done.wait(5)
+    time.sleep(0.1)
+    assert started == ["refine0"]  # the others wait for the one thread that refines
+    gate.set()
+    deadline = time.time() + 10
+    while len(started) < 3 and time.time() < deadline:
+        time.sleep(0.005)
+    assert started == ["refine0", "refine1", "refine2"]

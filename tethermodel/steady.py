@@ -75,27 +75,58 @@ def steady_ratio(mission: Mission, formula: str = "consistent") -> float:
     raise ValueError(f"formula must be 'printed', 'note' or 'consistent', got {formula!r}")
 
 
+# a root is accepted when every acceleration residual is below this, relative to the
+# largest generalised force (or 1) [-]; the solver runs to xtol ROOT_XTOL
+RESIDUAL_TOL = 1e-9
+ROOT_XTOL = 1e-13
+CONTINUATION_STEPS = 16  # drag scalings tried in turn when the direct solve fails
+
+
 def steady_pitch(mission: Mission, model: str = "tidal") -> Pitch:
     """Nonlinear drag equilibrium (alpha1s, alpha2s) on a circular orbit at the mission's
     perigee altitude [rad].
 
     Solves accelerations = 0 with zero rates and the drag at the equilibrium's own altitudes
-    (scipy ``root``), starting from :func:`steady_pitch_small`.
+    (scipy ``root``, hybr, to ``xtol`` = ROOT_XTOL), starting from
+    :func:`steady_pitch_small`; if that fails, by continuation in the drag (scaled from 0 to
+    1 in CONTINUATION_STEPS steps, each solve starting from the last root). A root is
+    accepted when every residual is below RESIDUAL_TOL relative to the largest drag force
+    and both angles are below pi/2.
+
+    Raises
+    ------
+    ValueError
+        No equilibrium with |alpha| < pi/2 was found.
     """
     if model not in NONLINEAR_MODELS:
         raise ValueError(f"model must be one of {', '.join(NONLINEAR_MODELS)}, got {model!r}")
     p, d = _circular(mission)
 
-    def residual(a):
+    def residual(a, scale=1.0):
         y = np.array([a[0], a[1], 0.0, 0.0])
         q1, q2, _, _ = d.forces(p, 0.0, y)
-        return np.array(accelerations(model, p, 0.0, y, q1, q2), dtype=float)
+        return np.array(accelerations(model, p, 0.0, y, scale * q1, scale * q2), dtype=float)
 
-    sol = root(residual, np.array(steady_pitch_small(mission, model)))
-    if np.max(np.abs(residual(sol.x))) > 1e-11 or np.max(np.abs(sol.x)) > np.pi / 2:
+    def accepted(a) -> bool:
+        y = np.array([a[0], a[1], 0.0, 0.0])
+        q1, q2, _, _ = d.forces(p, 0.0, y)
+        size = max(1.0, abs(float(q1)), abs(float(q2)))
+        return (bool(np.all(np.isfinite(a))) and np.max(np.abs(a)) < np.pi / 2
+                and np.max(np.abs(residual(a))) <= RESIDUAL_TOL * size)
+
+    sol = root(residual, np.array(steady_pitch_small(mission, model)), tol=ROOT_XTOL)
+    x = sol.x
+    if not accepted(x):
+        x = np.zeros(2)
+        for scale in np.linspace(0.0, 1.0, CONTINUATION_STEPS + 1)[1:]:
+            x = root(residual, x, args=(scale,), tol=ROOT_XTOL).x
+            if not np.all(np.abs(x) < np.pi / 2):
+                break
+    if not accepted(x):
         raise ValueError(f"no drag equilibrium with |alpha| < pi/2 for this mission "
-                         f"({sol.message})")
-    return Pitch(float(sol.x[0]), float(sol.x[1]))
+                         f"(lower probe at {mission.probe_perigee_altitude / 1e3:g} km, "
+                         f"{model} model: {sol.message})")
+    return Pitch(float(x[0]), float(x[1]))
 
 
 def is_bounded(mission: Mission, orbits: int = 20, model: str = "tidal") -> bool:
