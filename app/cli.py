@@ -94,9 +94,24 @@ def _drag(a):
     return _mission(a).drag() if a.drag else None
 
 
+def _json_value(v):
+    """A value for strict JSON: numbers as float (NaN and infinities as null), lists and
+    dicts item by item."""
+    if isinstance(v, bool | np.bool_):
+        return bool(v)
+    if isinstance(v, str) or v is None:
+        return v
+    if isinstance(v, dict):
+        return {str(k): _json_value(x) for k, x in v.items()}
+    if isinstance(v, list | tuple | np.ndarray):
+        return [_json_value(x) for x in v]
+    f = float(v)
+    return f if math.isfinite(f) else None
+
+
 def _write(a, rows: list[dict], stream) -> None:
-    if a.json:
-        json.dump(rows, stream, indent=1, default=float)
+    if a.json:  # valid JSON: NaN is not (json.loads of other languages refuse it)
+        json.dump(_json_value(rows), stream, indent=1, allow_nan=False)
         stream.write("\n")
     elif rows:
         w = csv.DictWriter(stream, fieldnames=list(rows[0]))

@@ -29,6 +29,8 @@ import itertools
 import threading
 from collections.abc import Callable, Sequence
 
+import numba
+
 THREADS = 2  # worker threads: one per core of the machine the dashboard is sized for
 
 
@@ -57,16 +59,22 @@ class Pool:
             self._queues[min(int(priority), 1)].append(job)
             self._ready.notify_all()
 
-    def _next(self, refines: bool) -> Callable[[], None]:
+    def _next(self, refines: bool) -> tuple[Callable[[], None], bool]:
         first, later = self._queues
         with self._ready:
             while not (first or (refines and later)):
                 self._ready.wait()
-            return first.popleft() if first else later.popleft()
+            return (first.popleft(), False) if first else (later.popleft(), True)
 
     def _work(self, refines: bool) -> None:
+        cores = numba.get_num_threads()
         while True:  # (no name keeps the last job, and its session, alive)
-            self._next(refines)()
+            job, later = self._next(refines)
+            # numba's thread count is the calling thread's: a refinement's kernels run on
+            # one core, so that a first stage always has the other one
+            numba.set_num_threads(1 if later else cores)
+            job()
+            del job
 
 
 POOL = Pool()

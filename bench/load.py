@@ -6,7 +6,9 @@ users can sign their session ids) and simulates users speaking the Bokeh protoco
 session in a thread of its own, shows one tab and releases a slider about once a second
 (0.8-1.2 s apart, a random value on the slider's grid, so the users rarely share a cached
 result); the latency of a release is the time from sending it to the arrival of the first
-new plot data (a ColumnDataSource change), i.e. the server's time plus the loopback.
+new plot data (a ColumnDataSource change), i.e. the server's time plus the loopback; a
+release superseded by a newer one before its data came counts until the newer one's data
+arrive (the user sees up-to-date plots only then).
 
 For 1, 5, 10 and 20 users (``--users``) and each tab it prints p50 / p95 / max and how many
 releases got no data within the run. Session opening: N users connect at once; printed is
@@ -48,8 +50,7 @@ class User:
     def __init__(self, url: str):
         self.url = url
         self.latencies: list[float] = []
-        self.lost = 0
-        self._sent: float | None = None
+        self._sent: list[float] = []  # releases still without data (send times)
         self._ready = threading.Event()
         self.open_time = float("nan")
         self.plots_time = float("nan")
@@ -79,10 +80,11 @@ class User:
         model = getattr(event, "model", None)
         if self.plots_time != self.plots_time and self._models("ColumnDataSource"):
             self.plots_time = time.perf_counter() - self._t0  # the first plot arrived
-        if self._sent is None or model is None or type(model).__name__ != "ColumnDataSource":
+        if not self._sent or model is None or type(model).__name__ != "ColumnDataSource":
             return
-        self.latencies.append(time.perf_counter() - self._sent)
-        self._sent = None
+        now = time.perf_counter()  # a release superseded by a newer one waits for its data
+        self.latencies += [now - t for t in self._sent]
+        self._sent = []
         self._ready.set()
 
     def _models(self, kind: str) -> list:
@@ -109,12 +111,10 @@ class User:
         value = slider.value
         while value == slider.value:
             value = round(lo + step * rng.randrange(int(round((hi - lo) / step)) + 1), 6)
-        if self._sent is not None:
-            self.lost += 1
         self._ready.clear()
 
         def send():
-            self._sent = time.perf_counter()
+            self._sent.append(time.perf_counter())
             slider.value = value
             slider.set_from_json("value_throttled", value)  # readonly in Python
 
@@ -143,8 +143,11 @@ def open_users(url: str, n: int) -> tuple[list[User], float]:
 def run(url: str, n: int, tab: str, seconds: float) -> tuple[list[float], int]:
     """n users on ``tab`` releasing for ``seconds``; (latencies [s], releases lost)."""
     users, _ = open_users(url, n)
-    for u in users:
-        u.show(tab)
+    shows = [threading.Thread(target=u.show, args=(tab,)) for u in users]
+    for t in shows:
+        t.start()
+    for t in shows:
+        t.join()
     stop = time.time() + seconds
 
     def act(u: User, seed: int) -> None:
@@ -161,7 +164,7 @@ def run(url: str, n: int, tab: str, seconds: float) -> tuple[list[float], int]:
     for t in threads:
         t.join()
     out = [x for u in users for x in u.latencies]
-    lost = sum(u.lost + (u._sent is not None) for u in users)
+    lost = sum(len(u._sent) for u in users)
     for u in users:
         u.close()
     return out, lost

@@ -182,3 +182,19 @@ def test_report_has_every_section(tmp_path):
                     "Steady drag pitch", "Feasibility", "Where the Note"):
         assert section in html, section
     assert "<script src=\"http" not in html  # self-contained: inline resources
+
+
+def test_json_output_is_strict_json(capsys):
+    """NaN is not JSON: a tumbled case's NaN peaks are written as null, and the output
+    parses with NaN refused."""
+    def refuse(name):
+        raise ValueError(f"bare {name} in the output")
+
+    assert main(["map", "--n", "3", "--orbits", "30", "-e", "0.1", "--eps-m", "0.5",
+                 "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out, parse_constant=refuse)
+    assert len(rows) == 9
+    from app.cli import _json_value
+
+    assert _json_value([float("nan"), np.float64(1.5), np.bool_(True), {"a": np.inf}]) == [
+        None, 1.5, True, {"a": None}]
