@@ -69,7 +69,10 @@ def e_max(e: float) -> float:
 
 
 BIFURCATION_E = 50  # eccentricities of the bifurcation diagram
-BIFURCATION_E_COARSE = 17  # ... of its coarse first stage (every third), without chaos flags
+# its coarse first stage: every third eccentricity, at most 20 perigees, no chaos flags
+# (a tenth of the work: 0.019 against 0.21 CPU-s in one process)
+BIFURCATION_E_COARSE = 17
+BIFURCATION_ORBITS_COARSE = 20
 
 
 @functools.lru_cache(maxsize=64)
@@ -87,7 +90,9 @@ def bifurcation(model: str, eps_m: float, eps_L: float, H: float, atmosphere: st
 
 
 MAP_ORBITS = 40  # orbits from rest over which the parameter map takes its maxima
-MAP_N = 16  # grid points per axis of the parameter map (every other one first)
+MAP_N = 16  # grid points per axis of the parameter map
+# its coarse first stage: every 4th point of each axis (0.034 against 0.26 CPU-s)
+MAP_COARSE_STRIDE = 4
 
 
 @functools.lru_cache(maxsize=32)

@@ -231,9 +231,10 @@ class BifurcationView(View):
         s = self.state
         model = s.primary_model
         emax = compute.e_max(s.e)
-        if coarse():  # a sixth of the work: a third of the e values, no chaos flags
+        if coarse():  # a tenth of the work (compute.BIFURCATION_E_COARSE)
+            orbits = min(s.strobe_orbits, compute.BIFURCATION_ORBITS_COARSE)
             return model, compute.bifurcation(model, s.eps_m, s.eps_L, s.H, s.atmosphere,
-                                              s.probe_altitude, s.strobe_orbits, emax,
+                                              s.probe_altitude, orbits, emax,
                                               compute.BIFURCATION_E_COARSE, False)
         return model, compute.bifurcation(model, s.eps_m, s.eps_L, s.H, s.atmosphere,
                                           s.probe_altitude, s.strobe_orbits, emax)
@@ -271,7 +272,8 @@ class MapView(View):
     def computed(self):
         s = self.state
         return compute.parameter_map(s.primary_model, s.e, s.H, s.atmosphere,
-                                     s.probe_altitude, s.drag, 2 if coarse() else 1)
+                                     s.probe_altitude, s.drag,
+                                     compute.MAP_COARSE_STRIDE if coarse() else 1)
 
     def plot(self):
         xs, ys, amax, _ = self.computed()
