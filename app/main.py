@@ -68,8 +68,8 @@ class QueryLocation(pn.io.location.Location):
 
     @property
     def query_params(self) -> dict:
-        """The query as plain strings (the last value of a repeated name)."""
-        return dict(urllib.parse.parse_qsl(self.search[1:], max_num_fields=len(QUERY) + 1))
+        """The query as plain strings (the last value of a repeated name); never raises."""
+        return dict(urllib.parse.parse_qsl(self.search[1:]))
 
     def _update_synced(self, event=None) -> None:
         """Nothing is synced through Panel (the app writes ``search`` itself)."""
