@@ -33,7 +33,8 @@ def _guard(render):
 
 
 # the resolution of the work in this thread: a view's first stage computes coarse results
-# (View.coarse) in a worker thread while the document's thread may build at full resolution
+# (coarse() is True) in a worker thread while the document's thread may build at full
+# resolution
 _LEVEL = threading.local()
 
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import collections
 import itertools
+import sys
 import threading
 from collections.abc import Callable, Sequence
 
@@ -161,7 +162,11 @@ class Session:
         if gen != self._gen[key]:  # superseded while it ran: run for the newest request
             self._submit(key, 0)
             return
-        apply(result)
+        try:
+            apply(result)
+        except Exception as exc:  # noqa: BLE001 - the key must not stay busy for ever
+            print(f"tether-dashboard: a view's redraw failed: {type(exc).__name__}",
+                  file=sys.stderr, flush=True)
         if i + 1 < len(stages):
             self._submit(key, i + 1)
             return

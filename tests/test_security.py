@@ -145,6 +145,19 @@ def test_origins_default_to_the_address_served():
         parse(["--allow-websocket-origin", "http://x/y"])
 
 
+# how many elements match a selector (and a filter), in the document and in every nested
+# shadow root (Panel renders each component into one)
+COUNT = """([sel, keep]) => {
+  const out = [];
+  const walk = (root) => {
+    out.push(...root.querySelectorAll(sel));
+    for (const e of root.querySelectorAll('*')) if (e.shadowRoot) walk(e.shadowRoot);
+  };
+  walk(document);
+  return out.filter(e => !keep || (e.getAttribute(keep) || '').startsWith('javascript')).length;
+}"""
+
+
 INJECTIONS = ["H=<script>window.x=1</script>",
               "models=<details open ontoggle=window.x=2>",
               "e=[click](javascript:alert(1))",
@@ -161,14 +174,11 @@ def test_injection_urls_run_nothing_and_show_the_text(server, browser):
         value = urllib.parse.unquote(query.split("=", 1)[1])
         page.get_by_text(value[:20], exact=False).first.wait_for(timeout=10_000)
         assert page.evaluate("() => window.x") is None
-        assert page.evaluate("() => document.querySelectorAll('script:not([src])').length"
-                             ) == page.evaluate("() => window.__scripts ?? "
-                                                "document.querySelectorAll("
-                                                "'script:not([src])').length")
-        links = page.evaluate("""() => [...document.querySelectorAll('*')].flatMap(e =>
-            [e, ...(e.shadowRoot ? e.shadowRoot.querySelectorAll('a') : [])])
-            .filter(e => e.tagName === 'A' && (e.href || '').startsWith('javascript')).length""")
-        assert links == 0
+        # no element made from a value: no <img> or <details> anywhere (Panel uses neither),
+        # shadow roots included
+        assert page.evaluate(COUNT, ["img, details", ""]) == 0
+        assert page.evaluate(COUNT, ["a", "href"]) == 0  # no javascript: link
+        assert page.evaluate(COUNT, ["div", ""]) > 50  # the walk reaches the components
         search = page.evaluate("() => window.location.search")
         assert "bokeh-session-id" not in search and "<" not in urllib.parse.unquote(search)
         page.close()

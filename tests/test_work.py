@@ -138,3 +138,20 @@ def test_one_thread_stays_free_for_first_stages():
     while len(started) < 3 and time.time() < deadline:
         time.sleep(0.005)
     assert started == ["refine0", "refine1", "refine2"]
+
+
+def test_a_failing_apply_does_not_leave_the_view_busy():
+    """If pushing a result fails, the view's key is freed: the next release still runs."""
+    doc, applied = FakeDoc(), []
+    s = Session(doc)
+
+    def apply(v):
+        if v == 1:
+            raise RuntimeError("push failed")
+        applied.append(v)
+
+    s.run("view", [lambda: 1], apply)
+    doc.run_pending(until=lambda: not s.busy)
+    s.run("view", [lambda: 2], apply)
+    doc.run_pending(until=lambda: not s.busy)
+    assert applied == [2]

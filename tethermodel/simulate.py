@@ -253,9 +253,10 @@ def strobe(params: Params, orbits: int, *, model: str = "note", y0=(0.0, 0.0, 0.
     check_model(model)
     n = check_orbits(orbits)
     y0 = check_y0(y0)
+    drag = check_drag(drag)
     th = 2 * np.pi * np.arange(n + 1)
     return _solve(rhs(model, params, drag), y0, th[-1], th, rtol, atol,
-                  _context(params, check_drag(drag)), progress).T
+                  _context(params, drag), progress).T
 
 
 def _context(p: Params, drag) -> str:
