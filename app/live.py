@@ -18,10 +18,12 @@ elements that the push then only read took most of the rest.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import holoviews as hv
 import numpy as np
 import panel as pn
+from bokeh.document import Document
 from bokeh.models import Div, Range1d
 from holoviews.core.util import dimension_sanitizer, range_pad
 
@@ -147,51 +149,76 @@ def text_div(text: str = "", **styles) -> Div:
                styles={"white-space": "pre-wrap", **styles})
 
 
+@dataclass(frozen=True, eq=False)
+class Drawing:
+    """A plot rendered to a Bokeh figure that no document holds yet, with what a push into
+    it needs (see :func:`draw`)."""
+
+    figure: object
+    setters: list | None
+    signature: tuple
+    axes: list
+    pads: list
+
+
+def draw(plot: Plot) -> Drawing:
+    """Render ``plot`` with HoloViews to a new Bokeh figure. Any thread may draw: the
+    figure is made on a throwaway document and joins the session's document only when a
+    pane shows it (:meth:`LivePlot.show`, on the document's thread), so a server builds
+    the figures of an opening tab off its event loop."""
+    overlay = plot.element()
+    drawn = hv.renderer("bokeh").get_plot(overlay, doc=Document())
+    subplots, elements = list(drawn.subplots.values()), list(overlay.values())
+    setters = None
+    if len(subplots) == len(plot.layers):
+        setters = [_setter(*args) for args in zip(subplots, plot.layers, elements,
+                                                  strict=True)]
+    axes, pads = _axes(drawn, subplots)
+    return Drawing(drawn.state, None if setters is None or None in setters else setters,
+                   signature(plot), axes, pads)
+
+
 class LivePlot:
-    """``plot()`` drawn in a Bokeh pane; :meth:`show` draws a new plot in place (see the
-    module docstring). :meth:`compute` may run in any thread (it builds plain arrays),
-    :meth:`show` runs on the session's document."""
+    """``plot()`` drawn in a Bokeh pane (empty until the first :meth:`show`); :meth:`show`
+    draws a new plot in place (see the module docstring). :meth:`compute` may run in any
+    thread (it builds plain arrays, and renders them when the drawn figure cannot take
+    them); :meth:`show` runs on the session's document."""
 
     def __init__(self, plot: Callable[[], Plot], sizing_mode: str = "stretch_width"):
         self._plot = plot
         self.pane = pn.pane.Bokeh(sizing_mode=sizing_mode)
-        self._setters: list | None = None
-        self._signature: tuple = ()
-        self._axes: list = []
-        self._pads: list = []
-        self.show(self.compute())
+        self._drawing: Drawing | None = None
 
-    def _render(self, plot: Plot) -> None:
-        overlay = plot.element()
-        drawn = hv.renderer("bokeh").get_plot(overlay)
-        subplots, elements = list(drawn.subplots.values()), list(overlay.values())
-        setters = None
-        if len(subplots) == len(plot.layers):
-            setters = [_setter(*args) for args in zip(subplots, plot.layers, elements,
-                                                      strict=True)]
-        self._setters = None if setters is None or None in setters else setters
-        self._signature = signature(plot)
-        self._axes, self._pads = _axes(drawn, subplots)
-        self.pane.object = drawn.state
+    def _pushes(self, plot: Plot) -> bool:
+        """Whether ``plot`` can be pushed into the drawn figure."""
+        d = self._drawing
+        return d is not None and d.setters is not None and signature(plot) == d.signature
 
-    def compute(self) -> Plot | Exception:
-        """The current ``plot()``, or the exception it raised."""
-        return attempt(self._plot)
+    def compute(self) -> Plot | Drawing | Exception:
+        """The current ``plot()`` (rendered when it cannot be pushed into the drawn
+        figure), or the exception raised."""
+        plot = attempt(self._plot)
+        if isinstance(plot, Exception) or self._pushes(plot):
+            return plot
+        return attempt(lambda: draw(plot))
 
-    def show(self, plot: Plot | Exception) -> None:
-        """Draw ``plot``: push its arrays, or render it when its layers differ from the
-        drawn ones. An exception is shown as text instead of the plot (the next plot is
-        rendered afresh)."""
+    def show(self, plot: Plot | Drawing | Exception) -> None:
+        """Show ``plot``: push its arrays, or show its figure (rendered here when its
+        layers differ from the drawn ones). An exception is shown as text instead of the
+        plot (the next plot is rendered afresh)."""
         if isinstance(plot, Exception):
-            self._setters = None
+            self._drawing = None
             self.pane.object = text_div(f"Could not compute this plot: {plot}")
             return
-        if self._setters is None or signature(plot) != self._signature:
-            self._render(plot)
+        if isinstance(plot, Plot) and not self._pushes(plot):
+            plot = draw(plot)  # the drawn figure changed meanwhile
+        if isinstance(plot, Drawing):
+            self._drawing = plot
+            self.pane.object = plot.figure
             return
-        for push, layer in zip(self._setters, plot.layers, strict=True):
+        for push, layer in zip(self._drawing.setters, plot.layers, strict=True):
             push(layer)
-        _fit(self._axes, self._pads, plot.layers)
+        _fit(self._drawing.axes, self._drawing.pads, plot.layers)
 
     def redraw(self) -> None:
         """Compute and draw the current ``plot()`` in the calling thread."""
@@ -200,7 +227,8 @@ class LivePlot:
 
 class LiveText:
     """Markdown of numbers from ``text()`` (tables built by :mod:`app.plots`, no user
-    input), with :meth:`compute` and :meth:`show` as :class:`LivePlot`. A failure is shown
+    input), with :meth:`compute` and :meth:`show` as :class:`LivePlot` (empty until the
+    first :meth:`show`). A failure is shown
     as plain text in place of the Markdown."""
 
     def __init__(self, text: Callable[[], str]):
@@ -209,7 +237,6 @@ class LiveText:
         self._error = text_div()
         self.pane = pn.Column(self._markdown, pn.pane.Bokeh(self._error, visible=False),
                               sizing_mode="stretch_width")
-        self.show(self.compute())
 
     def compute(self) -> str | Exception:
         """The current ``text()``, or the exception it raised."""

@@ -110,8 +110,12 @@ class View(pn.viewable.Viewer):
                 item.show(value)
 
     def _build(self, **_):
-        self._items, self._stale = [], False  # the plots of an earlier build are gone
-        return self.build()
+        self._items = []  # the plots of an earlier build are gone
+        view = self.build()
+        # the plots are drawn as a redraw draws them: off the loop, a coarse result first
+        # (opening a tab holds the shared event loop only to lay the page out)
+        self._redraw()
+        return view
 
     def __panel__(self):
         deps = {n: self.state.param[n] for n in self.structure}

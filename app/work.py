@@ -14,7 +14,9 @@ and a queue of one session's releases held up everyone (issue 14). Here:
 - a job may have several *stages* (a coarse result first, then the full one): a later
   stage runs at a lower priority, after every pending first stage of every session, on one
   of the threads only (the other stays free for first stages), and not at all once a newer
-  release has arrived;
+  release has arrived; a release that arrives while its key refines does not wait for
+  the refinement: its first stage starts at once and the stale refinement's result is
+  dropped;
 - results are applied on the session's own document (``add_next_tick_callback``, Bokeh's
   thread-safe entry), and the session's busy flag counts only its own jobs.
 
@@ -99,7 +101,9 @@ class Session:
         self._gen: dict = {}  # key -> generation of its newest request
         self._jobs: dict = {}  # key -> (stages, apply) of its newest request
         self._ticket: dict = {}  # key -> ticket of the one job that may act for it
-        self._state: dict = {}  # key -> "first" (queued), "later" (queued) or "running"
+        # key -> "first" / "later" (that stage queued), "running" (a first stage) or
+        # "refining" (a later stage running)
+        self._state: dict = {}
         self._count = itertools.count()
         self._lock = threading.Lock()
         self._closed = False
@@ -130,7 +134,9 @@ class Session:
         with self._lock:
             if self._state.get(key) in ("first", "running"):
                 return  # that job picks the newest request up
-        # idle, or a later stage still queued: that stage's ticket is revoked
+        # idle, or a later stage queued or running: its ticket is revoked (a running
+        # refinement finishes on its thread, and its result is dropped), and the new
+        # first stage starts at once on the other thread
         self._submit(key, 0)
 
     def _submit(self, key, i: int) -> None:
@@ -148,7 +154,7 @@ class Session:
         with self._lock:
             if self._closed or ticket != self._ticket[key]:
                 return
-            self._state[key] = "running"
+            self._state[key] = "running" if i == 0 else "refining"
             gen = self._gen[key]
             stages, _ = self._jobs[key]
         result = attempt(stages[i])

@@ -96,7 +96,7 @@ def test_views_render_and_downloads_parse():
 
     for cls in (HistoryView, ModesView, BifurcationView, MapView, DragView):
         view = cls(state=s)
-        out = view.build()
+        out = view._build()  # as its pane builds it: drawn at once without a server
         assert isinstance(out, pn.Column)
         plots = _plots(view)
         assert plots
@@ -269,6 +269,8 @@ def test_a_plot_with_other_layers_is_rendered_afresh():
 
     label = ["a"]
     plot = LivePlot(lambda: _curve([1, 2], label[0], Layer(hv.VLine, 0.5)))
+    assert plot.pane.object is None  # drawn by its first redraw (off the loop in a server)
+    plot.redraw()
     first = plot.pane.object
     plot.redraw()
     assert plot.pane.object is first
@@ -277,6 +279,25 @@ def test_a_plot_with_other_layers_is_rendered_afresh():
     assert plot.pane.object is not first
     assert [r.data_source.data["y"].tolist() for r in plot.pane.object.renderers
             if isinstance(r, GlyphRenderer)] == [[1, 2]]
+
+
+def test_a_first_draw_renders_off_the_documents_thread():
+    """A worker thread renders the figure (no document holds it yet); the document's thread
+    only shows it, and later redraws of the same layers are pushed as arrays."""
+    import threading
+
+    from app.live import Drawing
+    from app.plots import Plot
+
+    plot = LivePlot(lambda: _curve([1, 2]))
+    out = []
+    worker = threading.Thread(target=lambda: out.append(plot.compute()))
+    worker.start()
+    worker.join()
+    assert isinstance(out[0], Drawing) and out[0].figure.document is None
+    plot.show(out[0])
+    assert plot.pane.object is out[0].figure
+    assert isinstance(plot.compute(), Plot)
 
 
 def test_a_plot_whose_data_fails_shows_the_error_and_recovers():
@@ -292,6 +313,7 @@ def test_a_plot_whose_data_fails_shows_the_error_and_recovers():
         return _curve([1, 2])
 
     plot = LivePlot(element)
+    plot.redraw()
     fail[0] = True
     plot.redraw()
     assert isinstance(plot.pane.object, Div) and "eps_L out of range" in plot.pane.object.text

@@ -87,10 +87,11 @@ def test_a_good_query_shows_no_alert(server):
 
 def test_a_link_with_a_session_id_opens_a_new_session_with_the_same_view(server):
     url, _ = server
-    code, _, headers = _get(f"{url}/?bokeh-session-id=abc&eps_m=0.4&e=0.02")
+    sid = "linked-session-id-1234"  # (long enough that no random token holds it by chance)
+    code, _, headers = _get(f"{url}/?bokeh-session-id={sid}&eps_m=0.4&e=0.02")
     assert code == 302 and headers["Location"] == "/?eps_m=0.4&e=0.02"
     code, body, _ = _get(url + headers["Location"])
-    assert code == 200 and "abc" not in body
+    assert code == 200 and sid not in body
 
 
 def test_a_forged_session_id_is_refused_without_a_traceback(server):

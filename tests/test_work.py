@@ -74,6 +74,28 @@ def test_stages_apply_in_turn_and_a_new_request_cancels_the_refinement():
     assert applied == ["coarse-1", "coarse-2", "fine-2"]
 
 
+def test_a_release_does_not_wait_for_a_running_refinement():
+    """A refinement that is still computing holds up no newer release: the new first stage
+    is applied while the stale refinement is blocked, and the stale result is dropped."""
+    doc, applied = FakeDoc(), []
+    s = Session(doc)
+    gate, refining = threading.Event(), threading.Event()
+
+    def stale_refinement():
+        refining.set()
+        gate.wait(10)
+        return "fine-1"
+
+    s.run("fig1", [lambda: "coarse-1", stale_refinement], applied.append)
+    doc.run_pending(until=lambda: refining.is_set())
+    s.run("fig1", [lambda: "coarse-2", lambda: gate.wait(10) and "fine-2"], applied.append)
+    doc.run_pending(until=lambda: "coarse-2" in applied)
+    assert not gate.is_set()  # the stale refinement is still running
+    gate.set()
+    doc.run_pending(until=lambda: not s.busy)
+    assert applied == ["coarse-1", "coarse-2", "fine-2"]
+
+
 def test_busy_follows_this_sessions_own_work_only():
     doc_a, doc_b = FakeDoc(), FakeDoc()
     flags_a, flags_b = [], []
