@@ -63,10 +63,14 @@ def test_virtual_power_equals_sum_q_alpha_dot():
 
 
 def test_phi_series_continuous():
-    for f in (phi1, phi2):
-        x = np.array([-1.001e-3, -0.999e-3, -1.001e-4, -0.999e-4, 0, 0.999e-4, 1.001e-4,
-                      0.999e-3, 1.001e-3])
-        assert np.all(np.abs(np.diff(f(x))) < 1e-3)
+    """Across each series switch (phi1 at |x| = 1e-4, phi2 at 1e-3) the jump is below the
+    series' truncation (its first omitted term: x^3/24 = 4.2e-14, x^3/120 = 8.4e-12) plus
+    the exact forms' rounding (1e-16 / |x| for phi2's cancellation) and the change over the
+    2e-9 |x| step (slopes 1/2 and 1/6); a wrong series coefficient jumps by 1e-9 or more."""
+    for f, switch, bound in ((phi1, 1e-4, 4.3e-14 + 1e-15), (phi2, 1e-3, 8.5e-12 + 3e-13)):
+        for t in (switch, -switch):
+            below, above = f(t * (1 - 1e-9)), f(t * (1 + 1e-9))
+            assert abs(above - below) <= bound + 1e-9 * switch
     assert phi1(0.0) == 1 and phi2(0.0) == 0.5
 
 

@@ -85,8 +85,27 @@ def test_note_resonance_value():
     assert resonance_eps_L(1.0) == pytest.approx(0.26, abs=0.01)
 
 
-def test_eq11_ratio():
-    assert ratio_eq11(tm.Params(0.5, 0.05, 0.0), 1.0) == 4.0
+def test_eq11_is_the_zero_order_balance_of_eq5_row_2():
+    """Eq. (11) at e = 0.1: with alpha2 = ratio alpha1, row 2 of Eq. (5) times eps_L (the
+    force on the light lower probe) vanishes to O(eps_L) at every anomaly, while the
+    circular-orbit ratio 4 leaves an O(e) residual (it would pass an e = 0 test)."""
+    from tethermodel.eom import accelerations
+
+    for theta in np.linspace(0, 2 * np.pi, 7):
+        res = {}
+        for eL in (1e-5, 1e-6):
+            p = tm.Params(0.5, eL, 0.1)
+            k = 1 + p.e * np.cos(theta)
+
+            def row2(ratio, p=p, k=k, theta=theta):  # eps_L k alpha2'' of Eq. (5)
+                y = np.array([0.01, 0.01 * ratio, 0.0, 0.0])
+                return p.eps_L * k * accelerations("note-linear", p, theta, y)[1]
+
+            res[eL] = row2(ratio_eq11(p, theta))
+            if abs(np.cos(theta)) > 0.1:
+                assert abs(row2(4.0)) > 1e-4  # (1 + eps) e |cos| 3 alpha1 / k
+        assert abs(res[1e-5]) < 1e-5  # O(eps_L): eps_L (eps alpha1 + 2 e ...) terms
+        assert res[1e-5] == pytest.approx(10 * res[1e-6], rel=1e-3)  # linear in eps_L
 
 
 def test_eq12_alpha1_solves_single_tether_to_second_order_in_e():

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import rhs
 from .params import Params
 
 
@@ -98,11 +99,6 @@ class Drag:
         f1, s1 = self.density(h1)
         f2, s2 = self.density(h2)
         x1, x2 = -s1 * c1, -s2 * eL * c2  # L_j c_j / H_j
-        I1 = f1 * phi2(x1)  # drag.md Sec. 3: int_0^L1 rho s ds / (rho_ref L1^2)
-        J2 = f2 * eL * phi1(x2)  # int over segment 2 of rho ds / (rho_ref L1)
-        I2 = f2 * eL**2 * phi2(x2)  # int over segment 2 of rho u du / (rho_ref L1^2)
-        n1, n2 = c1 * np.abs(c1), c2 * np.abs(c2)  # |v_n| v_n / V^2
-        q1 = (self.bt * (n1 * I1 + n2 * np.cos(a1 - a2) * J2)  # drag.md Sec. 4, q1
-              + self.bp * c1 * (f1 + self.a23 * f2)) / k
-        q2 = (self.bt * n2 * I2 + self.bp * self.a23 * f2 * eL * c2) / k  # drag.md Sec. 4, q2
+        q1, q2 = rhs.drag_q(eL, 1 / k, c1, c2, np.cos(a1 - a2), self.bt, self.bp, self.a23,
+                            f1, f2, phi2(x1), phi1(x2), phi2(x2))  # drag.md Sec. 4
         return q1, q2, self.bp * k**2 * f1, self.bp * self.a23 * k**2 * f2  # drag.md Sec. 5

@@ -6,9 +6,9 @@ sin/cos of theta are tabulated once per orbit. The step count comes from the hig
 eigenfrequency of each case (``steps_per_orbit``); accuracy is checked against scipy's
 adaptive DOP853 in the tests. Each case also carries a shadow trajectory started 1e-9 rad
 away, whose growth flags chaotic motion. One kernel integrates a batch with the cases in
-the inner loops; the right-hand side (``_accel``, ``_drag_q``, ``_exact_gravity``) restates
-:func:`tethermodel.eom.accelerations` and :meth:`tethermodel.drag.Drag.forces` in scalar form
-(docs/model.md Sec. 2, docs/drag.md Sec. 4; tests hold them to the scipy reference). Cases
+the inner loops; the right-hand side is :mod:`tethermodel.rhs`'s, compiled here (the scipy
+reference, :mod:`tethermodel.eom`, calls the same functions on arrays; tests hold the
+kernels' rates to it pointwise). Cases
 without drag of the note, tidal and note-linear models take a stage with no library calls
 (sin/cos from ``_sincos``, exp from ``_exp``), so the loops over cases vectorise; the exact
 model's gravity calls libm.
@@ -24,6 +24,7 @@ import numba
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
+from . import rhs
 from .eom import check_model
 from .linear import stiffness
 from .params import Params, check_orbits, check_type, check_y0
@@ -145,65 +146,47 @@ def _heights(eL, ik, c1, c2, D, i):
     return hh1, hh1 - eL * c2
 
 
+# (inlined into the cached kernels: not cached on their own)
+_LEAF = {**_JIT, "cache": False, "inline": "always"}
+_drag_terms = numba.njit(**_LEAF)(rhs.drag_q)
+_gravity_note = numba.njit(**_LEAF)(rhs.gravity_note)
+_tidal_terms = numba.njit(**_LEAF)(rhs.tidal_terms)
+_gravity_exact = numba.njit(**_LEAF)(rhs.gravity_exact)
+_angle_difference = numba.njit(**_LEAF)(rhs.angle_difference)
+_second_derivatives = numba.njit(**_LEAF)(rhs.second_derivatives)
+_note_linear = numba.njit(**_LEAF)(rhs.note_linear)
+
+
 @numba.njit(inline="always", **_JIT)
 def _drag_q(eL, ik, s1, c1, s2, c2, D, i, f1, sl1, f2, sl2):
-    """Generalised drag forces (q1, q2) of case i from the densities (f1, f2) and their
-    log slopes at the two probes, drag.md Sec. 4 (ik = 1 / (1 + e cos theta))."""
+    """Generalised drag forces (q1, q2) of case i (:func:`tethermodel.rhs.drag_q`) from the
+    densities (f1, f2) and their log slopes at the two probes (ik = 1 / (1 + e cos theta))."""
     bt, bp, a23 = D[0, i], D[1, i], D[2, i]
-    cdd = c1 * c2 + s1 * s2
+    cd = c1 * c2 + s1 * s2
     p21 = _phis(-sl1 * c1)[1]
     p12, p22 = _phis(-sl2 * eL * c2)
-    I1 = f1 * p21
-    J2 = f2 * eL * p12
-    I2 = f2 * eL * eL * p22
-    n1, n2 = c1 * abs(c1), c2 * abs(c2)
-    q1 = (bt * (n1 * I1 + n2 * cdd * J2) + bp * c1 * (f1 + a23 * f2)) * ik
-    q2 = (bt * n2 * I2 + bp * a23 * f2 * eL * c2) * ik
-    return q1, q2
-
-
-@numba.njit(**_JIT)
-def _exact_gravity(eps, eL, lam, k, s1, c1, s2, c2):
-    """(G1, G2) of inverse-square gravity, model.md Sec. 2."""
-    sd = s1 * c2 - c1 * s2
-    cd = c1 * c2 + s1 * s2
-    l = lam * k
-    lg1 = -1.5 * math.log1p(-2 * l * c1 + l * l)
-    lg2 = -1.5 * math.log1p(-2 * l * (c1 + eL * c2) + l * l * (1 + eL * eL + 2 * eL * cd))
-    g1, g2, f2 = math.expm1(lg1) / l, math.expm1(lg2) / l, math.exp(lg2)
-    return g1 * s1 + eps * g2 * s1 - eps * eL * f2 * sd, eps * eL * (g2 * s2 + f2 * sd)
+    return _drag_terms(eL, ik, c1, c2, cd, bt, bp, a23, f1, f2, p21, p12, p22)
 
 
 @numba.njit(inline="always", **_JIT)
 def _accel(model, Q, i, st, ct, ik, a1, a2, d1, d2, s1, c1, s2, c2, G1, G2, q1, q2):
     """(alpha1'', alpha2'') of case i (Q (6, n): eps, eps_L, e, lam, 1/eps_L,
-    1/(eps eps_L)) from the sin/cos of the angles, ik = 1 / (1 + e cos theta) and the
-    exact-gravity terms (G1, G2 used for model 2 only); see the module docstring. One
-    division, the determinant's: the divider bounds the vectorised loops (docs/engine.md)."""
+    1/(eps eps_L)) from the sin/cos of the angles, ik = 1 / (1 + e cos theta) and, for the
+    exact model (id 2), its gravity (G1, G2); the pieces are :mod:`tethermodel.rhs`'s.
+    Model ids: 0 note, 1 tidal, 2 exact, 3 note-linear (:data:`_MODEL_ID`; the kernels
+    refuse any other before they start)."""
     eps, eL, e, iL, ieL = Q[0, i], Q[1, i], Q[2, i], Q[4, i], Q[5, i]
+    if model == 3:
+        return _note_linear(eps, eL, e, iL, ieL, st, ct, ik, a1, a2, d1, d2, q1, q2)
     k = 1 + e * ct
     es = 2 * e * st
-    if model == 3:  # Eq. (5) as printed
-        ec = e * ct
-        r1 = (es * d1 - (3 + eps * (4 + ec + eL)) * a1 + eps * (1 + eL) * k * a2 + es
-              + q1 - q2 * iL)
-        r2 = (es * eL * d2 + ((1 + eps) * (4 + ec) + eps * eL) * a1
-              - (1 + eps + eps * eL) * k * a2 + eL * es - q1 + (1 + eps) * ieL * q2)
-        return r1 * ik, r2 * iL * ik
-    sd = s1 * c2 - c1 * s2
-    cd = c1 * c2 + s1 * s2
-    if model != 2:
-        G1 = 3 * (1 + eps) * s1 * c1  # Eq. (3)
-        G2 = 0.0
-        if model == 1:  # model.md Sec. 2, tidal
-            G1 += eps * eL * (2 * s1 * c2 + c1 * s2)
-            G2 = eps * eL * (2 * c1 * s2 + s1 * c2) + 3 * eps * eL * eL * s2 * c2
-    R1 = -eps * eL * k * (d2 + 1) * (d2 + 1) * sd - G1 + q1
-    R2 = k * (d1 + 1) * (d1 + 1) * sd - (G2 - q2) * ieL
-    idet = 1 / (1 + eps * sd * sd)  # the mass matrix's determinant over eps_L
-    X1 = (R1 - eps * cd * R2) * idet
-    X2 = ((1 + eps) * R2 - cd * R1) * idet * iL
-    return (X1 + es * (d1 + 1)) * ik, (X2 + es * (d2 + 1)) * ik
+    sd, cd = _angle_difference(s1, c1, s2, c2)
+    if model != 2:  # 0 or 1
+        G1, G2 = _gravity_note(eps, s1, c1)
+        if model == 1:
+            dG1, G2 = _tidal_terms(eps, eL, s1, c1, s2, c2)
+            G1 += dG1
+    return _second_derivatives(eps, eL, k, es, iL, ieL, ik, d1, d2, sd, cd, G1, G2, q1, q2)
 
 
 @numba.njit(**_JIT)
@@ -298,10 +281,31 @@ def _stage_rates_exact(drag, Q, D, lnf, S, K, s, st, ct):
             f1, sl1 = _density(x1, lnf[j1], lnf[j1 + 1], D[6, i], m)
             f2, sl2 = _density(x2, lnf[j2], lnf[j2 + 1], D[6, i], m)
             q1, q2 = _drag_q(eL, ik, s1, c1, s2, c2, D, i, f1, sl1, f2, sl2)
-        G1, G2 = _exact_gravity(eps, eL, Q[3, i], k, s1, c1, s2, c2)
+        G1, G2 = _gravity_exact(eps, eL, Q[3, i], k, s1, c1, s2, c2)
         dd1, dd2 = _accel(2, Q, i, st, ct, ik, S[0, i], S[1, i], S[2, i], S[3, i],
                           s1, c1, s2, c2, G1, G2, q1, q2)
         _store_rates(K, s, i, S, dd1, dd2)
+
+
+@numba.njit(inline="always", **_JIT)
+def _rates(model, drag, Q, D, lnf, S, K, s, st, ct, W):
+    """K[s] = rates of every case at the stage states S (theta's sin/cos st, ct): the
+    stage kernel for the model, with or without drag."""
+    if model == 2:
+        _stage_rates_exact(drag, Q, D, lnf, S, K, s, st, ct)
+    elif drag:
+        _stage_rates_drag(model, Q, D, lnf, S, K, s, st, ct, W)
+    else:
+        _stage_rates(model, Q, S, K, s, st, ct)
+
+
+@numba.njit(**_JIT)
+def _rates_at(model, drag, Q, D, lnf, S, st, ct):
+    """(4, n) rates of the states S at one true anomaly, as a kernel's stage computes
+    them (for :func:`rates`)."""
+    K = np.empty((1, 4, S.shape[1]))
+    _rates(model, drag, Q, D, lnf, S, K, 0, st, ct, np.empty((11, S.shape[1])))
+    return K[0]
 
 
 @numba.njit(**_JIT)
@@ -353,13 +357,7 @@ def _chunk(model, drag, P, D, lnf, Y, orbits, nsteps, every, sc, cc, A, B, strob
         for j in range(nsteps):
             for s in range(12):
                 _stage_state(S, Y, K, hA[s], s)
-                st, ct = sc[j, s], cc[j, s]
-                if model == 2:
-                    _stage_rates_exact(drag, Q, DT, lnf, S, K, s, st, ct)
-                elif drag:
-                    _stage_rates_drag(model, Q, DT, lnf, S, K, s, st, ct, W)
-                else:
-                    _stage_rates(model, Q, S, K, s, st, ct)
+                _rates(model, drag, Q, DT, lnf, S, K, s, sc[j, s], cc[j, s], W)
             _advance(Y, Yp, K, hB)
             _peaks(Yp, Y, h, M)
             if every > 0 and (o * nsteps + j + 1) % every == 0:
@@ -601,6 +599,42 @@ def _drag_arrays(drags, n):
     return D, np.array(ref.lnf, dtype=float)  # a writable copy: one kernel signature
 
 
+def _case_rows(params_list) -> np.ndarray:
+    """(n, 6) rows of the kernels' Q (_accel): eps, eps_L, e, lam, 1/eps_L, 1/(eps eps_L)."""
+    return np.array([[p.eps_m, p.eps_L, p.e, p.lam or 0.0, 1 / p.eps_L, 1 / (p.eps_m * p.eps_L)]
+                     for p in params_list], dtype=float)
+
+
+def rates(params_list, theta: float, states, *, model: str = "note", drags=None) -> np.ndarray:
+    """Rates (alpha1', alpha2', alpha1'', alpha2'') of a batch of states at one true anomaly,
+    computed by the kernels' own stage code (tests hold it to :mod:`tethermodel.eom`).
+
+    Parameters
+    ----------
+    params_list : sequence of Params
+        One per state.
+    theta : float
+        True anomaly [rad].
+    states : array_like, shape (n, 4)
+        [alpha1, alpha2, alpha1', alpha2'] [rad, rad, -, -].
+    model : str
+    drags : sequence of Drag or None, optional
+        One per state (all of one density table), or None for no drag.
+
+    Returns
+    -------
+    ndarray, shape (n, 4)
+    """
+    check_model(model)
+    n = len(params_list)
+    D, lnf = _drag_arrays(list(drags) if drags is not None else [None] * n, n)
+    S = np.ascontiguousarray(np.asarray(states, dtype=float).reshape(n, 4).T)
+    K = _rates_at(_MODEL_ID[model], bool(np.any(D != 0)),
+                  np.ascontiguousarray(_case_rows(params_list).T), np.ascontiguousarray(D.T),
+                  lnf, S, math.sin(theta), math.cos(theta))
+    return K.T.copy()
+
+
 def run_batch(params_list, orbits: int, *, model: str = "note", drags=None, y0=(0, 0, 0, 0),
               history_every: int = 0, shadow: bool = True, nsteps: int | None = None):
     """Integrate a batch of cases with the fixed-step RK8 kernel.
@@ -636,8 +670,7 @@ def run_batch(params_list, orbits: int, *, model: str = "note", drags=None, y0=(
     orbits = check_orbits(orbits)
     if model == "exact" and any(p.lam is None for p in params_list):
         raise ValueError("the 'exact' model needs lam = L1/p in (0, 1/(1+eps_L)); got None")
-    P = np.array([[p.eps_m, p.eps_L, p.e, p.lam or 0.0, 1 / p.eps_L, 1 / (p.eps_m * p.eps_L)]
-                  for p in params_list], dtype=float)  # the rows of Q (_accel)
+    P = _case_rows(params_list)
     y0 = np.asarray(y0, dtype=float)
     Y0 = np.array([check_y0(v) for v in np.broadcast_to(y0, (n, 4))])
     D, lnf = _drag_arrays(list(drags) if drags is not None else [None] * n, n)

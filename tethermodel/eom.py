@@ -1,7 +1,8 @@
 """Equations of motion in true anomaly for every model (docs/model.md Sec. 2).
 
 All functions are written with numpy ufuncs so that they accept scalars, arrays (a batch
-of states) and complex numbers (complex-step linearisation in :mod:`tethermodel.linear`).
+of states) and complex numbers (complex-step linearisation in :mod:`tethermodel.linear`);
+the right-hand side's pieces are :mod:`tethermodel.rhs`'s, which the engine compiles.
 State ``y = [alpha1, alpha2, alpha1', alpha2']`` [rad, rad, -, -], ``()' = d/dtheta``,
 theta [rad] the true anomaly, zero at perigee.
 """
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import rhs
 from .params import Params
 
 MODELS = ("note", "tidal", "exact", "note-linear")
@@ -21,12 +23,6 @@ def check_model(model: str) -> str:
     if model not in MODELS:
         raise ValueError(f"model must be one of {', '.join(MODELS)}, got {model!r}")
     return model
-
-
-def _exact_f(l, x):
-    """Return ((1 + x)^(-3/2) - 1) / l and (1 + x)^(-3/2) without cancellation for small x."""
-    lg = -1.5 * np.log1p(x)
-    return np.expm1(lg) / l, np.exp(lg)
 
 
 def gravity(model: str, p: Params, a1, a2, k):
@@ -49,24 +45,15 @@ def gravity(model: str, p: Params, a1, a2, k):
     eps, eL = p.eps_m, p.eps_L
     s1, c1, s2, c2 = np.sin(a1), np.cos(a1), np.sin(a2), np.cos(a2)
     if model == "note":
-        G1 = 1.5 * (1 + eps) * np.sin(2 * a1)  # Eq. (3), last term of the left side
-        return G1, 0.0 * G1
+        return rhs.gravity_note(eps, s1, c1)  # Eq. (3), last term of the left side
     if model == "tidal":
-        G1 = (1.5 * (1 + eps) * np.sin(2 * a1)  # model.md Sec. 2, tidal G1
-              + eps * eL * (2 * s1 * c2 + c1 * s2))
-        G2 = eps * eL * (2 * c1 * s2 + s1 * c2) + 1.5 * eps * eL**2 * np.sin(2 * a2)
-        return G1, G2
+        G1, _ = rhs.gravity_note(eps, s1, c1)
+        dG1, G2 = rhs.tidal_terms(eps, eL, s1, c1, s2, c2)
+        return G1 + dG1, G2
     if model == "exact":
         if p.lam is None:
             raise ValueError("the 'exact' model needs lam = L1/p in (0, 1/(1+eps_L)); got None")
-        l = p.lam * k  # l = L1/r
-        cd = np.cos(a1 - a2)
-        g1, f1 = _exact_f(l, -2 * l * c1 + l**2)  # model.md Sec. 2, f1
-        g2, f2 = _exact_f(l, -2 * l * (c1 + eL * c2) + l**2 * (1 + eL**2 + 2 * eL * cd))
-        sd = np.sin(a1 - a2)
-        G1 = g1 * s1 + eps * g2 * s1 - eps * eL * f2 * sd  # model.md Sec. 2, exact G1
-        G2 = eps * eL * (g2 * s2 + f2 * sd)  # model.md Sec. 2, exact G2
-        return G1, G2
+        return rhs.gravity_exact(eps, eL, p.lam, k, s1, c1, s2, c2)
     raise ValueError(f"gravity is defined for 'note', 'tidal', 'exact', got {model!r}")
 
 
@@ -110,30 +97,18 @@ def accelerations(model: str, p: Params, theta, y, q1=0.0, q2=0.0):
     dd1, dd2 : ndarray
         alpha1'', alpha2'' [rad].
     """
+    check_model(model)
     a1, a2, d1, d2 = y[0], y[1], y[2], y[3]
     eps, eL, e = p.eps_m, p.eps_L, p.e
-    k = 1 + e * np.cos(theta)
-    es = 2 * e * np.sin(theta)
-    if model == "note-linear":
-        ec = e * np.cos(theta)
-        # Eq. (5) as printed, row 1 and row 2; forces from the linearised right sides of (3), (4)
-        r1 = es * d1 - (3 + eps * (4 + ec + eL)) * a1 + eps * (1 + eL) * k * a2 + es \
-            + q1 - q2 / eL
-        r2 = (es * eL * d2 + ((1 + eps) * (4 + ec) + eps * eL) * a1
-              - (1 + eps + eps * eL) * k * a2 + eL * es
-              - q1 + (1 + eps) / (eps * eL) * q2)
-        return r1 / k, r2 / (eL * k)
+    st, ct = np.sin(theta), np.cos(theta)
+    k = 1 + e * ct
+    iL, ieL = 1 / eL, 1 / (eps * eL)
+    if model == "note-linear":  # Eq. (5) as printed
+        return rhs.note_linear(eps, eL, e, iL, ieL, st, ct, 1 / k, a1, a2, d1, d2, q1, q2)
     G1, G2 = gravity(model, p, a1, a2, k)
-    da = a1 - a2
-    sd, cd = np.sin(da), np.cos(da)
-    # model.md Sec. 2: (1+eps) X1 + eps eL cd X2 = R1,  cd X1 + eL X2 = R2
-    R1 = -eps * eL * k * (d2 + 1) ** 2 * sd - G1 + q1
-    R2 = k * (d1 + 1) ** 2 * sd - (G2 - q2) / (eps * eL)
-    det = eL * (1 + eps * sd**2)  # = (1+eps) eL - eps eL cd^2 > 0
-    X1 = (eL * R1 - eps * eL * cd * R2) / det
-    X2 = ((1 + eps) * R2 - cd * R1) / det
-    # X_j = k alpha_j'' - 2 e sin(theta) (alpha_j' + 1)
-    return (X1 + es * (d1 + 1)) / k, (X2 + es * (d2 + 1)) / k
+    sd, cd = np.sin(a1 - a2), np.cos(a1 - a2)
+    return rhs.second_derivatives(eps, eL, k, 2 * e * st, iL, ieL, 1 / k, d1, d2, sd, cd,
+                                  G1, G2, q1, q2)
 
 
 def jacobi(model: str, p: Params, y):
@@ -180,6 +155,7 @@ def tensions(model: str, p: Params, theta, y, dd, fd=(0.0, 0.0)):
     s1, c1, s2, c2 = np.sin(a1), np.cos(a1), np.sin(a2), np.cos(a2)
     sd, cd = np.sin(a1 - a2), np.cos(a1 - a2)
     X1 = k * dd[0] - es * (d1 + 1)  # k^3 X1 = phi1 double dot [mu/p^3]
+    check_model(model)
     if model == "exact":
         # gravity difference (g(R_j) - g(r)) . u_j / L1 in units mu/p^3, orbital frame (r, t)
         lam = p.lam
@@ -190,7 +166,7 @@ def tensions(model: str, p: Params, theta, y, dd, fd=(0.0, 0.0)):
         n2 = (x2**2 + z2**2) ** 1.5
         g1 = (-(x1 / n1 - 1 / r**2) * c1 - z1 / n1 * s1) / lam
         g2 = (-(x2 / n2 - 1 / r**2) * c2 - z2 / n2 * s2) / lam
-    else:
+    else:  # "note", "note-linear" and "tidal": the tidal field
         g1 = k**3 * (1 - 3 * c1**2)  # tidal field, model.md Sec. 4
         g2 = k**3 * (cd + eL - 3 * (c1 + eL * c2) * c2)
     T2 = eps * (k**3 * X1 * sd + k**4 * (1 + d1) ** 2 * cd + eL * k**4 * (1 + d2) ** 2 - g2) \
