@@ -13,8 +13,10 @@ import numpy as np
 from tqdm import tqdm
 
 import tethermodel as tm
+from tethermodel.atmosphere import ATMOSPHERES
 
 from .files import OutputError, atomic, check_file
+from .inputs import DEFAULT, NONLINEAR, Inputs
 
 DEG = 180 / math.pi
 CHUNK_CASES = 256  # cases per engine batch of the batched commands (the bar's steps)
@@ -62,28 +64,44 @@ def batches(a, label: str, values: np.ndarray, per_case: int, run):
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    g = p.add_argument_group("system (names and defaults as tethermodel.Params / Mission)")
-    g.add_argument("--eps-m", type=float, default=0.5, help="mass ratio m2/m1 (default 0.5)")
-    g.add_argument("--eps-L", type=float, default=0.02, help="length ratio L2/L1 (0.02)")
-    g.add_argument("-e", type=float, default=0.0, help="eccentricity (default 0)")
-    g.add_argument("-H", type=float, default=10.0,
-                   help="scale height of the exponential atmosphere [km] (10)")
-    g.add_argument("--model", default="note", choices=tm.MODELS, help="model (note)")
-    g.add_argument("--drag", action=argparse.BooleanOptionalAction, default=False,
-                   help="atmospheric drag (default off, as in the API)")
-    g.add_argument("--atmosphere", default="exponential",
-                   choices=("exponential", "ussa1976", "nrlmsis"))
-    g.add_argument("--probe-altitude", type=float, default=130.0,
-                   help="lower probe perigee altitude [km] (130); tether 100 km")
+    d = DEFAULT
+    g = p.add_argument_group("system (the dashboard's controls and defaults, app.inputs.Inputs)")
+    g.add_argument("--eps-m", type=float, default=d.eps_m,
+                   help=f"mass ratio m2/m1 (default {d.eps_m})")
+    g.add_argument("--eps-L", type=float, default=d.eps_L,
+                   help=f"length ratio L2/L1 ({d.eps_L})")
+    g.add_argument("-e", type=float, default=d.e, help=f"eccentricity ({d.e})")
+    g.add_argument("-H", type=float, default=d.H,
+                   help=f"scale height of the exponential atmosphere [km] ({d.H})")
+    g.add_argument("--model", default=d.model, choices=tm.MODELS,
+                   help=f"model ({d.model}; the figures and the report draw the Note's "
+                        "beside it where they discuss its claims)")
+    g.add_argument("--drag", action=argparse.BooleanOptionalAction, default=d.drag,
+                   help="atmospheric drag (default on, as in the dashboard)")
+    g.add_argument("--atmosphere", default=d.atmosphere, choices=tuple(ATMOSPHERES))
+    g.add_argument("--probe-altitude", type=float, default=d.probe_altitude,
+                   help=f"lower probe perigee altitude [km] ({d.probe_altitude}); tether "
+                        "100 km")
     g.add_argument("--json", action="store_true", help="machine-readable output")
     g.add_argument("--progress", action="store_true",
                    help="progress bar on stderr even when it is not a terminal")
 
 
-def _mission(a) -> tm.Mission:
-    from .state import make_mission
+def _inputs(a) -> Inputs:
+    """The review inputs of the command line (validated: a bad value raises ValueError)."""
+    # the chosen model first (the single-model figures), the dashboard's others after it
+    models = ((a.model,) if a.model in NONLINEAR else ()) + tuple(
+        m for m in DEFAULT.models if m != a.model)
+    inputs = Inputs(eps_m=a.eps_m, eps_L=a.eps_L, e=a.e, H=a.H, atmosphere=a.atmosphere,
+                    probe_altitude=a.probe_altitude, models=models, drag=a.drag,
+                    **{k: getattr(a, k) for k in ("orbits", "strobe_orbits")
+                       if isinstance(getattr(a, k, None), int)})
+    inputs.mission()  # validates the physical inputs before any work
+    return inputs
 
-    return make_mission(a.eps_m, a.eps_L, a.e, a.H, a.atmosphere, a.probe_altitude)
+
+def _mission(a) -> tm.Mission:
+    return _inputs(a).mission()
 
 
 def _params(a) -> tm.Params:
@@ -226,27 +244,19 @@ def cmd_steady(a) -> None:
     _emit(a, rows)
 
 
-def _fig_kw(a) -> dict:
-    return {"eps_m": a.eps_m, "eps_L": a.eps_L, "e": a.e, "H": a.H, "atmosphere": a.atmosphere,
-            "probe_altitude": a.probe_altitude}
-
-
 def cmd_figure(a) -> None:
     from .report import figure, save_figure
 
-    _mission(a)  # validates the inputs before any work
+    inputs = _inputs(a)  # validated before any work
     out = Path(a.out)
     check_file(out.with_suffix(".html"))
-    html, png = save_figure(figure(a.name, model=a.model, drag=a.drag, orbits=a.orbits,
-                                   **_fig_kw(a)), out)
+    html, png = save_figure(figure(a.name, inputs), out)
     _emit(a, [{"html": str(html), "png": str(png)}])
 
 
 def cmd_claims(a) -> None:
-    from .report import claims
-
-    rows = claims(**_fig_kw(a))
-    keys = ("claim", "note_model", "consistent", "verdict")
+    rows = tm.claims(_mission(a))
+    keys = ("claim", "note_model", "consistent", "unit", "verdict")
     _emit(a, rows if a.json else [{k: r.get(k) for k in keys} for r in rows])
 
 
@@ -254,9 +264,9 @@ def cmd_report(a) -> None:
     from .files import output_dir
     from .report import save_report
 
-    _mission(a)
+    inputs = _inputs(a)
     output_dir(Path(a.out))  # refused before any work if it cannot be one
-    path = save_report(Path(a.out), **_fig_kw(a))
+    path = save_report(Path(a.out), inputs)
     _emit(a, [{"report": str(path)}])
 
 
@@ -294,7 +304,10 @@ def parser() -> Parser:
     p = add("figure", cmd_figure, "write a dashboard figure as HTML and PNG")
     p.add_argument("name", choices=("fig1", "fig2", "modes", "history"))
     p.add_argument("--out", required=True, help="file name; .html and .png are written")
-    p.add_argument("--orbits", type=int, default=10, help="orbits of the history figure")
+    p.add_argument("--orbits", type=int, default=DEFAULT.orbits,
+                   help="orbits of the history figure")
+    p.add_argument("--strobe-orbits", type=int, default=DEFAULT.strobe_orbits,
+                   help="perigee passes of Fig. 1")
     add("claims", cmd_claims, "the Note's claims, each with the number that decides it")
     p = add("report", cmd_report, "write the design-review report into a directory")
     p.add_argument("--out", required=True, help="directory")

@@ -1,4 +1,5 @@
-"""Model results for the views, cached on plain values (no Panel import here)."""
+"""Model results for the views, the figures and the report, cached on the review inputs
+(:class:`app.inputs.Inputs`, reduced to the fields each result reads; no Panel import)."""
 
 from __future__ import annotations
 
@@ -10,26 +11,41 @@ import tethermodel as tm
 from tethermodel.asymptotics import approximation, approximation_error
 from tethermodel.maps import bifurcation_drag_pair
 
-from .state import make_mission
+from .inputs import NONLINEAR, PHYSICS, Inputs
 
 DEG = 180 / np.pi
-MODELS_E0 = ("note", "tidal", "exact")
+# the inputs each result reads (its cache key; a view redraws when one of them changes)
+HISTORY = PHYSICS + ("drag", "orbits", "alpha1_0", "alpha2_0")
+MODES = ("eps_m", "eps_L", "probe_altitude")  # (lam = L1/p depends on the altitude)
+BIFURCATION = ("eps_m", "eps_L", "e", "H", "atmosphere", "probe_altitude", "strobe_orbits",
+               "models")  # (e sets the diagram's e range)
+MAP = ("e", "H", "atmosphere", "probe_altitude", "drag", "models")
+DRAG = ("eps_m", "eps_L", "H", "atmosphere", "probe_altitude")
+
+
+def history(inputs: Inputs, model: str):
+    """(orbits axis, alpha1 [deg], alpha2 [deg]) of ``model`` on the fast engine."""
+    return _history(inputs.only(*HISTORY), model)
 
 
 @functools.lru_cache(maxsize=256)
-def history(model: str, eps_m: float, eps_L: float, e: float, H: float, atmosphere: str,
-            probe_altitude: float, drag: bool, orbits: int, a10: float, a20: float):
-    """(orbits axis, alpha1 [deg], alpha2 [deg]) on the fast engine."""
-    m = make_mission(eps_m, eps_L, e, H, atmosphere, probe_altitude)
-    th, y = tm.history(m.params(), orbits, points_per_orbit=100, model=model,
-                       drag=m if drag else None, y0=(a10 / DEG, a20 / DEG, 0.0, 0.0))
+def _history(inputs: Inputs, model: str):
+    m = inputs.mission()
+    th, y = tm.history(m.params(), inputs.orbits, points_per_orbit=100, model=model,
+                       drag=m if inputs.drag else None,
+                       y0=(inputs.alpha1_0 / DEG, inputs.alpha2_0 / DEG, 0.0, 0.0))
     return th / (2 * np.pi), y[:, 0] * DEG, y[:, 1] * DEG
 
 
+def approx(inputs: Inputs, name: str):
+    """(orbits axis, alpha1 [deg], alpha2 [deg], error dict) of the approximation ``name``,
+    its error against the engine's numerics of Eq. (5) from rest without drag."""
+    return _approx(inputs.only("eps_m", "eps_L", "e", "orbits"), name)
+
+
 @functools.lru_cache(maxsize=256)
-def approx(name: str, eps_m: float, eps_L: float, e: float, orbits: int):
-    """(orbits axis, alpha1 [deg], alpha2 [deg], error dict) of an approximation, its error
-    against the engine's numerics of Eq. (5) from rest without drag."""
+def _approx(inputs: Inputs, name: str):
+    eps_m, eps_L, e, orbits = inputs.eps_m, inputs.eps_L, inputs.e, inputs.orbits
     p = tm.Params(eps_m, eps_L, e)
     th, y = tm.history(p, orbits, points_per_orbit=100, model="note-linear")
     a1, a2 = approximation(name, p, th)
@@ -37,12 +53,16 @@ def approx(name: str, eps_m: float, eps_L: float, e: float, orbits: int):
     return th / (2 * np.pi), a1 * DEG, a2 * DEG, err
 
 
+def modes_rows(inputs: Inputs):
+    """Eigen-analysis rows at e = 0: model, omega1, omega2, ratio1, ratio2."""
+    return _modes_rows(inputs.eps_m, inputs.eps_L, inputs.params().lam)
+
+
 @functools.lru_cache(maxsize=256)
-def modes_rows(eps_m: float, eps_L: float, lam: float):
-    """Eigen-analysis rows: model, omega1, omega2, ratio1, ratio2."""
+def _modes_rows(eps_m: float, eps_L: float, lam: float):
     p = tm.Params(eps_m, eps_L, lam=lam)
     rows = []
-    for model in MODELS_E0:
+    for model in NONLINEAR:
         m = tm.modes(p, model)
         rows.append((model, *m.omega, *m.ratio))
     a = tm.modes_approx(p)
@@ -50,12 +70,16 @@ def modes_rows(eps_m: float, eps_L: float, lam: float):
     return tuple(rows)
 
 
-@functools.lru_cache(maxsize=64)
-def omega_curves(eps_m: float, lam: float):
+def omega_curves(inputs: Inputs):
     """eps_L grid and {model: (omega1, omega2)} on it."""
+    return _omega_curves(inputs.eps_m, inputs.params().lam)
+
+
+@functools.lru_cache(maxsize=64)
+def _omega_curves(eps_m: float, lam: float):
     grid = np.geomspace(0.005, 0.5, 40)
     out = {}
-    for model in MODELS_E0:
+    for model in NONLINEAR:
         w = np.array([tm.modes(tm.Params(eps_m, x, lam=lam), model).omega for x in grid])
         out[model] = (w[:, 0], w[:, 1])
     a = np.array([tm.modes_approx(tm.Params(eps_m, x)).omega for x in grid])
@@ -75,17 +99,27 @@ BIFURCATION_E_COARSE = 17
 BIFURCATION_ORBITS_COARSE = 20
 
 
+def bifurcation(inputs: Inputs, *, coarse: bool = False):
+    """{drag: (e values in [0, e_max(e)], perigee states, tumbled | chaotic flags)} for drag
+    False and True (the Note's Fig. 1) of the first chosen model, in one engine batch; the
+    ``coarse`` first stage (BIFURCATION_E_COARSE e values, at most
+    BIFURCATION_ORBITS_COARSE perigees, no shadow trajectories: a tenth of the work) flags
+    only tumbling."""
+    key = inputs.only(*BIFURCATION).replace(e=0.0)
+    emax = e_max(inputs.e)
+    if coarse:
+        return _bifurcation(key.replace(strobe_orbits=min(inputs.strobe_orbits,
+                                                          BIFURCATION_ORBITS_COARSE)),
+                            emax, BIFURCATION_E_COARSE, False)
+    return _bifurcation(key, emax, BIFURCATION_E, True)
+
+
 @functools.lru_cache(maxsize=64)
-def bifurcation(model: str, eps_m: float, eps_L: float, H: float, atmosphere: str,
-                probe_altitude: float, strobe_orbits: int, emax: float,
-                n_e: int = BIFURCATION_E, flag_chaos: bool = True):
-    """{drag: (n_e e values in [0, emax], perigee states, tumbled | chaotic flags)} for
-    drag False and True (the Note's Fig. 1), in one engine batch; without ``flag_chaos``
-    (no shadow trajectories: half the work) only tumbling is flagged."""
+def _bifurcation(inputs: Inputs, emax: float, n_e: int, flag_chaos: bool):
     es = np.linspace(0.0, emax, n_e)
-    m = make_mission(eps_m, eps_L, 0.0, H, atmosphere, probe_altitude)
-    off, on = bifurcation_drag_pair(m.params(), es, strobe_orbits, m, model=model,
-                                    flag_chaos=flag_chaos)
+    m = inputs.mission()  # (e = 0: each case's e is set by the batch)
+    off, on = bifurcation_drag_pair(m.params(), es, inputs.strobe_orbits, m,
+                                    model=inputs.model, flag_chaos=flag_chaos)
     return {False: (es, off.states, ~off.regular), True: (es, on.states, ~on.regular)}
 
 
@@ -95,18 +129,25 @@ MAP_N = 16  # grid points per axis of the parameter map
 MAP_COARSE_STRIDE = 4
 
 
+def parameter_map(inputs: Inputs, *, coarse: bool = False, n: int = MAP_N,
+                  orbits: int = MAP_ORBITS):
+    """Max |alpha2| [deg] over an n x n grid of (eps_m, eps_L) for the Note's Fig. 2 (the
+    first chosen model, the other inputs as given), and the tumbled cells. The ``coarse``
+    first stage computes every MAP_COARSE_STRIDE-th point of each axis, each standing for
+    the cells up to the next one (a coarse map on the same grid, so that the dashboard
+    pushes only new values)."""
+    key = inputs.only(*MAP)
+    return _parameter_map(key, MAP_COARSE_STRIDE if coarse else 1, n, orbits)
+
+
 @functools.lru_cache(maxsize=32)
-def parameter_map(model: str, e: float, H: float, atmosphere: str, probe_altitude: float,
-                  drag: bool, stride: int = 1, n: int = MAP_N, orbits: int = MAP_ORBITS):
-    """Max |alpha2| [deg] over an n x n grid of (eps_m, eps_L) for the Note's Fig. 2, and
-    the irregular cells. With ``stride`` > 1 only every stride-th point of each axis is
-    computed and stands for the cells up to the next one (a coarse map on the same grid,
-    so that the dashboard pushes only new values)."""
+def _parameter_map(inputs: Inputs, stride: int, n: int, orbits: int):
     xs, ys = np.linspace(0.2, 1.0, n), np.linspace(0.01, 0.3, n)
-    m = make_mission(0.5, 0.05, e, H, atmosphere, probe_altitude)
+    m = inputs.replace(eps_m=0.5, eps_L=0.05).mission()
     # the map shows peaks and tumbling only: no shadow trajectories (half the work)
     res = tm.parameter_map(m.params(), ("eps_m", xs[::stride]), ("eps_L", ys[::stride]),
-                           orbits, model=model, drag=m if drag else None, flag_chaos=False)
+                           orbits, model=inputs.model, drag=m if inputs.drag else None,
+                           flag_chaos=False)
     amax = np.where(res["tumbled"], np.nan, res["amax2"] * DEG)
     tumbled = res["tumbled"]
     if stride > 1:
@@ -115,10 +156,14 @@ def parameter_map(model: str, e: float, H: float, atmosphere: str, probe_altitud
     return xs, ys, amax, tumbled
 
 
-@functools.lru_cache(maxsize=64)
-def drag_summary(eps_m: float, eps_L: float, H: float, atmosphere: str, probe_altitude: float):
+def drag_summary(inputs: Inputs):
     """Density profile, probe altitudes and steady pitch on a circular orbit [deg]."""
-    m = make_mission(eps_m, eps_L, 0.0, H, atmosphere, probe_altitude)
+    return _drag_summary(inputs.only(*DRAG).replace(e=0.0))
+
+
+@functools.lru_cache(maxsize=64)
+def _drag_summary(inputs: Inputs):
+    m = inputs.mission()
     h = np.linspace(90e3, 250e3, 161)
     rho = m.atmosphere.density(h)
     rows = []

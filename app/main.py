@@ -138,7 +138,7 @@ def build_page() -> pn.template.FastListTemplate:
                                 label="Time histories (CSV)", button_type="primary"),
         pn.widgets.FileDownload(callback=bif.csv, filename="perigee_samples.csv",
                                 label="Perigee samples (CSV)", button_type="primary"),
-        pn.widgets.FileDownload(callback=lambda: report_bytes(**state.report_values()),
+        pn.widgets.FileDownload(callback=lambda: report_bytes(state.inputs()),
                                 filename="tether_review_report.html",
                                 label="Review report (HTML)", button_type="success"))
     names = ("Time histories", "Eigenmodes", "Bifurcation (Fig. 1)", "Parameter map (Fig. 2)",

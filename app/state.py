@@ -10,24 +10,13 @@ import weakref
 import param
 
 import tethermodel as tm
-from tethermodel.atmosphere import NRLMSIS, USSA1976, Exponential
+from tethermodel.atmosphere import ATMOSPHERES
 
-OVERLAYS = ("eq5", "eq12", "eq13", "eq13-D12", "corrected")
-# URL query name of every control (the contract of design-review links)
-QUERY = {"eps_m": "eps_m", "eps_L": "eps_L", "e": "e", "H": "H", "models": "models",
-         "drag": "drag", "atmosphere": "atmosphere", "probe_altitude": "probe_altitude",
-         "orbits": "orbits", "overlays": "overlays", "alpha1_0": "alpha1_0",
-         "alpha2_0": "alpha2_0", "strobe_orbits": "strobe_orbits"}
+from .inputs import DEFAULT as D
+from .inputs import FIELDS, NONLINEAR, OVERLAYS, Inputs
 
-
-def make_mission(eps_m: float, eps_L: float, e: float, H: float, atmosphere: str,
-                 probe_altitude: float) -> tm.Mission:
-    """Mission from plain control values (H and probe_altitude in km; tether 100 km)."""
-    atm = {"ussa1976": USSA1976(), "nrlmsis": NRLMSIS()}.get(atmosphere) \
-        or Exponential(H=H * 1e3)
-    return tm.Mission(eps_m=eps_m, eps_L=eps_L, e=e, perigee_altitude=(probe_altitude + 100) * 1e3,
-                      atmosphere=atm)
-
+# control -> URL query name (the contract of design-review links): the controls' own names
+QUERY = {name: name for name in FIELDS}
 
 # every DashboardState not yet garbage-collected: one per open session (the server's
 # /sessions endpoint reports it, and tests check that closed sessions free theirs)
@@ -35,53 +24,46 @@ LIVE_STATES: weakref.WeakSet = weakref.WeakSet()
 
 
 class DashboardState(param.Parameterized):
-    """What the user has chosen; defaults are the Note's typical mission (Sec. II)."""
+    """What the user has chosen: a parameter per field of :class:`app.inputs.Inputs`, of the
+    same name and default, with the control's bounds and label."""
 
-    eps_m = param.Number(0.5, bounds=(0.05, 2.0), step=0.01, label="mass ratio eps_m",
+    eps_m = param.Number(D.eps_m, bounds=(0.05, 2.0), step=0.01, label="mass ratio eps_m",
                          doc="Probe mass ratio m2/m1 [-]")
-    eps_L = param.Number(0.02, bounds=(0.005, 0.5), step=0.005, label="length ratio eps_L",
+    eps_L = param.Number(D.eps_L, bounds=(0.005, 0.5), step=0.005, label="length ratio eps_L",
                          doc="Length ratio L2/L1 [-]")
-    e = param.Number(0.005, bounds=(0.0, 0.1), step=0.001, label="eccentricity e",
+    e = param.Number(D.e, bounds=(0.0, 0.1), step=0.001, label="eccentricity e",
                      doc="Orbiter eccentricity [-]")
-    H = param.Number(10.0, bounds=(3.0, 30.0), step=0.5, label="scale height H [km]",
+    H = param.Number(D.H, bounds=(3.0, 30.0), step=0.5, label="scale height H [km]",
                      doc="Scale height of the exponential atmosphere [km]")
-    models = param.ListSelector(default=["note", "tidal"], objects=["note", "tidal", "exact"],
+    models = param.ListSelector(default=list(D.models), objects=list(NONLINEAR),
                                 doc="Nonlinear models drawn side by side")
-    drag = param.Boolean(True, doc="Atmospheric drag on tether and probes")
-    atmosphere = param.Selector(default="exponential",
-                                objects=["exponential", "ussa1976", "nrlmsis"])
-    probe_altitude = param.Number(130.0, bounds=(90.0, 200.0), step=1.0,
+    drag = param.Boolean(D.drag, doc="Atmospheric drag on tether and probes")
+    atmosphere = param.Selector(default=D.atmosphere, objects=list(ATMOSPHERES))
+    probe_altitude = param.Number(D.probe_altitude, bounds=(90.0, 200.0), step=1.0,
                                   label="lower probe perigee altitude [km]")
-    orbits = param.Integer(10, bounds=(1, 50), label="orbits shown")
-    overlays = param.ListSelector(default=["corrected"], objects=list(OVERLAYS),
+    orbits = param.Integer(D.orbits, bounds=(1, 50), label="orbits shown")
+    overlays = param.ListSelector(default=list(D.overlays), objects=list(OVERLAYS),
                                   doc="Linear Eq. (5) and analytic approximations")
-    alpha1_0 = param.Number(0.0, bounds=(-30.0, 30.0), step=0.5, label="alpha1(0) [deg]")
-    alpha2_0 = param.Number(0.0, bounds=(-30.0, 30.0), step=0.5, label="alpha2(0) [deg]")
-    strobe_orbits = param.Integer(60, bounds=(10, 300), label="perigee passes (Fig. 1)")
+    alpha1_0 = param.Number(D.alpha1_0, bounds=(-30.0, 30.0), step=0.5, label="alpha1(0) [deg]")
+    alpha2_0 = param.Number(D.alpha2_0, bounds=(-30.0, 30.0), step=0.5, label="alpha2(0) [deg]")
+    strobe_orbits = param.Integer(D.strobe_orbits, bounds=(10, 300),
+                                  label="perigee passes (Fig. 1)")
 
     def __init__(self, **params):
         super().__init__(**params)
         LIVE_STATES.add(self)
 
+    def inputs(self) -> Inputs:
+        """The current controls as one frozen value (the argument of every figure)."""
+        return Inputs(**{name: getattr(self, name) for name in FIELDS})
+
     def mission(self) -> tm.Mission:
         """The Mission of the current controls (total tether 100 km, Note Sec. II)."""
-        return make_mission(self.eps_m, self.eps_L, self.e, self.H, self.atmosphere,
-                            self.probe_altitude)
+        return self.inputs().mission()
 
     def params(self) -> tm.Params:
         """Dimensionless parameters (with lam) of the current controls."""
         return self.mission().params()
-
-    @property
-    def primary_model(self) -> str:
-        """The model of the single-model views (Fig. 1, Fig. 2): the first one selected."""
-        return self.models[0] if self.models else "note"
-
-    def report_values(self) -> dict:
-        """The controls the review report takes (:func:`app.report.report`)."""
-        return {"eps_m": self.eps_m, "eps_L": self.eps_L, "e": self.e, "H": self.H,
-                "atmosphere": self.atmosphere, "probe_altitude": self.probe_altitude,
-                "strobe_orbits": self.strobe_orbits}
 
     def apply_query(self, query) -> list[str]:
         """Set controls from a URL query; return one plain-text message per refused value.

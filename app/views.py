@@ -19,8 +19,6 @@ from .plots import LABELS
 from .state import DashboardState
 from .work import Session
 
-PHYS = ("eps_m", "eps_L", "e", "H", "atmosphere", "probe_altitude")
-
 
 def _guard(render):
     """Run a renderer; show a message (as text) instead of failing the session."""
@@ -149,28 +147,20 @@ class HistoryView(View):
     """alpha1, alpha2 and delta alpha over the chosen orbits for each model and overlay."""
 
     structure = ("models", "overlays")
-    data = PHYS + ("drag", "orbits", "alpha1_0", "alpha2_0")
-
-    def phys(self):
-        s = self.state
-        return (s.eps_m, s.eps_L, s.e, s.H, s.atmosphere, s.probe_altitude)
+    data = compute.HISTORY
 
     def curves(self) -> dict:
         """Numerical curves: name -> (orbits, alpha1 [deg], alpha2 [deg])."""
-        s = self.state
-        out = {}
-        for model in s.models:
-            out[model] = compute.history(model, *self.phys(), s.drag, s.orbits, s.alpha1_0,
-                                         s.alpha2_0)
-        if "eq5" in s.overlays:
-            out["eq5"] = compute.history("note-linear", *self.phys(), s.drag, s.orbits,
-                                         s.alpha1_0, s.alpha2_0)
+        inputs = self.state.inputs()
+        out = {model: compute.history(inputs, model) for model in inputs.models}
+        if "eq5" in inputs.overlays:
+            out["eq5"] = compute.history(inputs, "note-linear")
         return out
 
     def approximations(self) -> dict:
-        s = self.state
-        return {name: compute.approx(name, s.eps_m, s.eps_L, s.e, s.orbits)
-                for name in s.overlays if name != "eq5"}
+        inputs = self.state.inputs()
+        return {name: compute.approx(inputs, name) for name in inputs.overlays
+                if name != "eq5"}
 
     def angle(self, j: int):
         curves = dict(self.curves())
@@ -204,19 +194,17 @@ class HistoryView(View):
 class ModesView(View):
     """Eigenfrequencies, mode shapes as the tether chain and omega vs eps_L."""
 
-    data = ("eps_m", "eps_L", "probe_altitude")
+    data = compute.MODES
 
     def rows(self):
-        s = self.state
-        return compute.modes_rows(s.eps_m, s.eps_L, s.params().lam)
+        return compute.modes_rows(self.state.inputs())
 
     def table(self) -> str:
         return plots.modes_table(self.rows())
 
     def omegas(self):
-        s = self.state
-        grid, curves = compute.omega_curves(s.eps_m, s.params().lam)
-        return plots.omegas(grid, curves, s.eps_L, self.rows())
+        grid, curves = compute.omega_curves(self.state.inputs())
+        return plots.omegas(grid, curves, self.state.eps_L, self.rows())
 
     def build(self):
         return pn.Column(self.live_text(self.table),
@@ -229,20 +217,13 @@ class BifurcationView(View):
     """Perigee samples vs e with and without drag (the Note's Fig. 1)."""
 
     structure = ("models",)
-    data = ("eps_m", "eps_L", "e", "H", "atmosphere", "probe_altitude", "strobe_orbits")
+    data = tuple(n for n in compute.BIFURCATION if n != "models")
     refines = True
 
     def computed(self):
-        s = self.state
-        model = s.primary_model
-        emax = compute.e_max(s.e)
-        if coarse():  # a tenth of the work (compute.BIFURCATION_E_COARSE)
-            orbits = min(s.strobe_orbits, compute.BIFURCATION_ORBITS_COARSE)
-            return model, compute.bifurcation(model, s.eps_m, s.eps_L, s.H, s.atmosphere,
-                                              s.probe_altitude, orbits, emax,
-                                              compute.BIFURCATION_E_COARSE, False)
-        return model, compute.bifurcation(model, s.eps_m, s.eps_L, s.H, s.atmosphere,
-                                          s.probe_altitude, s.strobe_orbits, emax)
+        inputs = self.state.inputs()
+        # coarse(): a tenth of the work (compute.BIFURCATION_E_COARSE)
+        return inputs.model, compute.bifurcation(inputs, coarse=coarse())
 
     def angle(self, j: int):
         model, data = self.computed()
@@ -271,24 +252,22 @@ class MapView(View):
     """Max pitch amplitude of the lower link over (eps_m, eps_L) (the Note's Fig. 2)."""
 
     structure = ("models",)
-    data = ("eps_m", "eps_L", "e", "H", "atmosphere", "probe_altitude", "drag")
+    data = ("eps_m", "eps_L") + tuple(n for n in compute.MAP if n != "models")
+    # (eps_m, eps_L: the current-point marker)
     refines = True
 
     def computed(self):
-        s = self.state
-        return compute.parameter_map(s.primary_model, s.e, s.H, s.atmosphere,
-                                     s.probe_altitude, s.drag,
-                                     compute.MAP_COARSE_STRIDE if coarse() else 1)
+        return compute.parameter_map(self.state.inputs(), coarse=coarse())
 
     def plot(self):
         xs, ys, amax, _ = self.computed()
         s = self.state
-        return plots.parameter_map(xs, ys, amax, s.primary_model, "", (s.eps_m, s.eps_L))
+        return plots.parameter_map(xs, ys, amax, s.inputs().model, "", (s.eps_m, s.eps_L))
 
     def caption(self) -> str:
         s = self.state
         tumbled = int(self.computed()[3].sum())
-        return (f"**{s.primary_model} model, e = {s.e:g}, {'with' if s.drag else 'no'} drag**"
+        return (f"**{s.inputs().model} model, e = {s.e:g}, {'with' if s.drag else 'no'} drag**"
                 f" (max over {compute.MAP_ORBITS} orbits from rest; {tumbled} tumbled cells left"
                 " blank)")
 
@@ -300,11 +279,10 @@ class MapView(View):
 class DragView(View):
     """Density profile, probe altitudes and the steady drag pitch."""
 
-    data = ("eps_m", "eps_L", "H", "atmosphere", "probe_altitude")
+    data = compute.DRAG
 
     def summary(self):
-        s = self.state
-        return compute.drag_summary(s.eps_m, s.eps_L, s.H, s.atmosphere, s.probe_altitude)
+        return compute.drag_summary(self.state.inputs())
 
     def plot(self):
         h, rho, alts, _, _, _ = self.summary()

@@ -119,14 +119,25 @@ def test_a_failing_view_shows_a_message_instead_of_raising():
     assert out.object.render_as_text and "Could not compute" in out.object.text
 
 
-def test_report_button_values_fit_the_report():
-    import inspect
+def test_one_set_of_inputs_behind_the_dashboard_the_cli_and_the_report():
+    """The state has one parameter per field of Inputs, with its default; the CLI's
+    defaults are the same inputs (so `tethermodel report` and the report button render the
+    same review); a control's value reaches the inputs."""
+    import dataclasses
 
-    from app.report import report
+    from app.cli import _inputs, parser
+    from app.inputs import DEFAULT, Inputs
 
-    params = inspect.signature(report).parameters
-    values = DashboardState().report_values()
-    assert set(values) == set(params)
+    s = DashboardState()
+    names = {n for n in s.param if n != "name"}
+    assert names == {f.name for f in dataclasses.fields(Inputs)}
+    assert s.inputs() == DEFAULT
+    for cmd in ("report", "figure fig1", "claims", "steady"):
+        args = parser().parse_args([*cmd.split(), "--out", "x"] if cmd in ("report",
+                                   "figure fig1") else cmd.split())
+        assert _inputs(args) == DEFAULT, cmd
+    s.param.update(eps_m=0.7, models=["exact"], overlays=[])
+    assert s.inputs() == DEFAULT.replace(eps_m=0.7, models=("exact",), overlays=())
 
 
 def test_a_view_redraws_only_while_shown_and_rebuilds_without_leaking_plots():

@@ -12,6 +12,7 @@ import pytest
 
 import tethermodel as tm
 from app.cli import main
+from app.inputs import DEFAULT
 
 EXE = str(Path(sys.executable).parent / "tethermodel")
 
@@ -25,7 +26,7 @@ def test_modes_json_equals_api():
     code, out, _ = run("modes", "--eps-m", "0.7", "--eps-L", "0.1", "--json")
     assert code == 0
     rows = {r["model"]: r for r in json.loads(out)}
-    p = tm.Mission(eps_m=0.7, eps_L=0.1).params()
+    p = DEFAULT.replace(eps_m=0.7, eps_L=0.1).params()  # the CLI's defaults: the dashboard's
     for model in ("note", "tidal", "exact"):
         m = tm.modes(p, model)
         assert [rows[model]["omega1"], rows[model]["omega2"]] == list(m.omega)
@@ -33,10 +34,11 @@ def test_modes_json_equals_api():
 
 
 def test_simulate_csv_equals_api(tmp_path, capsys):
-    assert main(["simulate", "--orbits", "2", "-e", "0.01", "--model", "tidal"]) == 0
+    assert main(["simulate", "--orbits", "2", "-e", "0.01", "--no-drag"]) == 0
     rows = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
-    p = tm.Mission(e=0.01).params()
-    r = tm.simulate(p, 2, model="tidal", points_per_orbit=100)
+    p = DEFAULT.replace(e=0.01).params()
+    r = tm.simulate(p, 2, model=DEFAULT.model, points_per_orbit=100)
+    assert DEFAULT.model == "tidal"  # consistent physics by default (issue 16)
     assert len(rows) == r.theta.size
     np.testing.assert_array_equal([float(x["alpha2"]) for x in rows], r.alpha2)
     assert {"tension1", "tension2", "dalpha1"} <= set(rows[0])
@@ -45,10 +47,10 @@ def test_simulate_csv_equals_api(tmp_path, capsys):
 def test_strobe_bifurcation_map_steady_parse(capsys):
     assert main(["strobe", "--orbits", "3", "--json"]) == 0
     assert len(json.loads(capsys.readouterr().out)) == 4
-    assert main(["bifurcation", "--n-e", "3", "--orbits", "4", "--drag"]) == 0
+    assert main(["bifurcation", "--n-e", "3", "--orbits", "4", "--model", "note"]) == 0
     rows = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
     assert len(rows) == 3 * 5
-    m = tm.Mission()
+    m = DEFAULT.mission()  # (drag on by default, as in the dashboard)
     b = tm.bifurcation(m.params(), np.linspace(0, 0.02, 3), 4, drag=m)
     assert float(rows[-1]["alpha2"]) == b.states[-1, -1, 1]
     assert main(["map", "--n", "3", "--orbits", "5", "--json"]) == 0
@@ -95,9 +97,9 @@ def test_progress_bar_counts_the_work(args, counts):
 
 def test_chunked_batches_equal_one_batch(capsys):
     """The CLI runs a bifurcation in chunks (for its bar): the same bits as one API call."""
-    assert main(["bifurcation", "--n-e", "300", "--orbits", "3", "--json"]) == 0
+    assert main(["bifurcation", "--n-e", "300", "--orbits", "3", "--json", "--no-drag"]) == 0
     rows = json.loads(capsys.readouterr().out)
-    b = tm.bifurcation(tm.Mission().params(), np.linspace(0, 0.02, 300), 3)
+    b = tm.bifurcation(DEFAULT.params(), np.linspace(0, 0.02, 300), 3, model=DEFAULT.model)
     np.testing.assert_array_equal([r["alpha2"] for r in rows], b.states[:, :, 1].ravel())
 
 
@@ -198,3 +200,23 @@ def test_json_output_is_strict_json(capsys):
 
     assert _json_value([float("nan"), np.float64(1.5), np.bool_(True), {"a": np.inf}]) == [
         None, 1.5, True, {"a": None}]
+
+
+def test_headless_commands_import_no_ui_stack():
+    """modes, simulate, strobe, bifurcation, map, steady and claims run without Panel,
+    HoloViews or Bokeh (a server without the UI stack can run them)."""
+    script = """
+import contextlib, io, sys
+from app.cli import main
+for cmd in (["modes"], ["simulate", "--orbits", "1"], ["strobe", "--orbits", "1"],
+            ["bifurcation", "--n-e", "2", "--orbits", "2"], ["map", "--n", "2", "--orbits", "2"],
+            ["steady"], ["claims"]):
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(cmd) == 0, cmd
+ui = sorted({m.split(".")[0] for m in sys.modules} & {"panel", "holoviews", "bokeh", "param"})
+print(ui)
+"""
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                       timeout=600, cwd=Path(__file__).resolve().parents[1])
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "[]"

@@ -1,0 +1,113 @@
+"""The review inputs: one frozen value for what a reviewer chooses (no Panel import here).
+
+:class:`Inputs` holds the dashboard's controls in the units they show (deg, km), with the
+defaults of every front end: the dashboard's state has a parameter of the same name for
+each field (:mod:`app.state`), the CLI's options and the report take their defaults from
+here, and every cached computation of :mod:`app.compute` takes an ``Inputs`` (reduced to
+the fields it reads, :meth:`Inputs.only`) as its key. A new control is one field here and
+the state's parameter of the same name.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import tethermodel as tm
+from tethermodel.atmosphere import ATMOSPHERES
+
+# curves drawn over the time histories: the linear Eq. (5) numerics, then approximations
+OVERLAYS = ("eq5", "eq12", "eq13", "eq13-D12", "corrected")
+NONLINEAR = tuple(m for m in tm.MODELS if m != "note-linear")  # models drawn side by side
+TETHER_LENGTH = 100e3  # [m], total, the Note's Sec. II
+
+
+@dataclass(frozen=True)
+class Inputs:
+    """The review inputs (the Note's typical mission, Sec. II, with consistent physics
+    first).
+
+    Attributes
+    ----------
+    eps_m, eps_L : float
+        Probe mass ratio m2/m1 and length ratio L2/L1 [-].
+    e : float
+        Orbiter eccentricity [-].
+    H : float
+        Scale height of the exponential atmosphere [km].
+    atmosphere : str
+        One of :data:`tethermodel.atmosphere.ATMOSPHERES`.
+    probe_altitude : float
+        Perigee altitude of the lower probe [km] (the tether is 100 km long).
+    models : tuple of str
+        Nonlinear models drawn side by side, the first for the single-model views.
+    drag : bool
+        Atmospheric drag on tether and probes.
+    orbits : int
+        Orbits of the time histories [-].
+    overlays : tuple of str
+        Linear Eq. (5) numerics and analytic approximations drawn over the histories.
+    alpha1_0, alpha2_0 : float
+        Initial pitch angles [deg].
+    strobe_orbits : int
+        Perigee passes of the bifurcation diagram (Fig. 1) [-].
+    """
+
+    eps_m: float = 0.5
+    eps_L: float = 0.02
+    e: float = 0.005
+    H: float = 10.0
+    atmosphere: str = "exponential"
+    probe_altitude: float = 130.0
+    models: tuple[str, ...] = ("tidal", "note")
+    drag: bool = True
+    orbits: int = 10
+    overlays: tuple[str, ...] = ("corrected",)
+    alpha1_0: float = 0.0
+    alpha2_0: float = 0.0
+    strobe_orbits: int = 60
+
+    def __post_init__(self):
+        if self.atmosphere not in ATMOSPHERES:
+            raise ValueError(f"atmosphere must be one of {', '.join(ATMOSPHERES)}, got "
+                             f"{self.atmosphere!r}")
+        for name, allowed in (("models", NONLINEAR), ("overlays", OVERLAYS)):
+            value = tuple(getattr(self, name))
+            object.__setattr__(self, name, value)
+            if any(v not in allowed for v in value) or len(set(value)) != len(value):
+                raise ValueError(f"{name} must be distinct names from {', '.join(allowed)}, "
+                                 f"got {value!r}")
+        if not self.models:
+            raise ValueError("models must name at least one model")
+
+    @property
+    def model(self) -> str:
+        """The model of the single-model views (Fig. 1, Fig. 2): the first one chosen."""
+        return self.models[0]
+
+    def mission(self) -> tm.Mission:
+        """The Mission of these inputs (total tether 100 km, Note Sec. II) [SI]."""
+        kind = ATMOSPHERES[self.atmosphere]
+        atm = kind(H=self.H * 1e3) if self.atmosphere == "exponential" else kind()
+        return tm.Mission(eps_m=self.eps_m, eps_L=self.eps_L, e=self.e,
+                          perigee_altitude=self.probe_altitude * 1e3 + TETHER_LENGTH,
+                          atmosphere=atm)
+
+    def params(self) -> tm.Params:
+        """Dimensionless parameters (with lam) of these inputs."""
+        return self.mission().params()
+
+    def only(self, *names: str) -> Inputs:
+        """These inputs with every field but ``names`` at its default: the key of a
+        computation that reads only ``names`` (so that another control's change keeps
+        its cached result)."""
+        return dataclasses.replace(Inputs(), **{n: getattr(self, n) for n in names})
+
+    def replace(self, **changes) -> Inputs:
+        """A copy with ``changes``."""
+        return dataclasses.replace(self, **changes)
+
+
+DEFAULT = Inputs()  # every front end's defaults
+FIELDS = tuple(f.name for f in dataclasses.fields(Inputs))
+PHYSICS = ("eps_m", "eps_L", "e", "H", "atmosphere", "probe_altitude")  # the Mission's fields
