@@ -302,7 +302,8 @@ def parser() -> Parser:
     p.add_argument("--out")
     add("steady", cmd_steady, "steady drag pitch on a circular orbit, every formula")
     p = add("figure", cmd_figure, "write a dashboard figure as HTML and PNG")
-    p.add_argument("name", choices=("fig1", "fig2", "modes", "history"))
+    p.add_argument("name", help="a view of the dashboard that exports a figure "
+                                "(app.views.FIGURES: fig1, fig2, modes, history)")
     p.add_argument("--out", required=True, help="file name; .html and .png are written")
     p.add_argument("--orbits", type=int, default=DEFAULT.orbits,
                    help="orbits of the history figure")

@@ -7,11 +7,12 @@ import urllib.parse
 import holoviews as hv
 import panel as pn
 import panel.io.location
+import param
 
 from .live import text_div
 from .report import report_bytes
 from .state import QUERY, DashboardState
-from .views import BifurcationView, DragView, HistoryView, MapView, ModesView
+from .views import VIEWS, BifurcationView, HistoryView
 from .work import Session
 
 ALWAYS = ("eps_m", "eps_L", "e", "H")
@@ -41,12 +42,14 @@ class IntSlider(pn.widgets.IntSlider):
 def controls(state: DashboardState) -> tuple[pn.viewable.Viewable, pn.viewable.Viewable]:
     """The always-visible sliders and the card with the other controls; numeric controls
     update the state on release only (value_throttled)."""
-    throttled = {n: {"type": FloatSlider, "throttled": True}
-                 for n in ("eps_m", "eps_L", "e", "H", "probe_altitude", "alpha1_0", "alpha2_0")}
-    for n in ("eps_L", "e"):  # steps of 0.005 and 0.001 need three decimals
-        throttled[n]["format"] = "0.000"
-    throttled.update({n: {"type": IntSlider, "throttled": True}
-                      for n in ("orbits", "strobe_orbits")})
+    throttled = {}
+    for n, p in state.param.objects().items():  # by type: no slider computes while dragged
+        if isinstance(p, param.Integer):
+            throttled[n] = {"type": IntSlider, "throttled": True}
+        elif isinstance(p, param.Number):
+            throttled[n] = {"type": FloatSlider, "throttled": True}
+            if p.step is not None and p.step < 0.01:  # steps of 0.005, 0.001: three decimals
+                throttled[n]["format"] = "0.000"
     throttled["models"] = pn.widgets.CheckButtonGroup
     throttled["overlays"] = pn.widgets.CheckBoxGroup
     main = pn.Param(state.param, parameters=list(ALWAYS), widgets=throttled, show_name=False,
@@ -128,11 +131,9 @@ def build_page() -> pn.template.FastListTemplate:
                                    color="#842029", background="#f8d7da", padding="8px",
                                    border_radius="4px"),
                           visible=bool(errors), sizing_mode="stretch_width")
-    history = HistoryView(state=state, session=session)
-    bif = BifurcationView(state=state, session=session, visible=False)
-    views = [history, ModesView(state=state, session=session, visible=False), bif,
-             MapView(state=state, session=session, visible=False),
-             DragView(state=state, session=session, visible=False)]
+    views = [cls(state=state, session=session, visible=i == 0) for i, cls in enumerate(VIEWS)]
+    history, bif = (next(v for v in views if isinstance(v, cls))
+                    for cls in (HistoryView, BifurcationView))
     downloads = pn.Row(
         pn.widgets.FileDownload(callback=history.csv, filename="time_histories.csv",
                                 label="Time histories (CSV)", button_type="primary"),
@@ -141,9 +142,7 @@ def build_page() -> pn.template.FastListTemplate:
         pn.widgets.FileDownload(callback=lambda: report_bytes(state.inputs()),
                                 filename="tether_review_report.html",
                                 label="Review report (HTML)", button_type="success"))
-    names = ("Time histories", "Eigenmodes", "Bifurcation (Fig. 1)", "Parameter map (Fig. 2)",
-             "Drag")
-    tabs = pn.Tabs(*zip(names, views, strict=True), dynamic=True, sizing_mode="stretch_width")
+    tabs = pn.Tabs(*((v.title, v) for v in views), dynamic=True, sizing_mode="stretch_width")
 
     def show(event) -> None:
         for i, view in enumerate(views):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as dt
 import io
 import math
@@ -17,37 +18,45 @@ from . import compute, plots
 from .files import atomic, output_dir
 from .inputs import DEFAULT, Inputs
 
-FIGURES = ("fig1", "fig2", "modes", "history")
 CHROMIUM_FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
                   "--disable-component-update", "--disable-sync", "--no-first-run"]
 
 
 def figure(name: str, inputs: Inputs = DEFAULT):
-    """The dashboard's plot ``name`` (one of FIGURES) for ``inputs`` as one HoloViews
-    layout; Fig. 1 and Fig. 2 are of the first chosen model."""
+    """The dashboard's view ``name`` (a key of :data:`app.views.FIGURES`) for ``inputs`` as
+    one HoloViews layout: the view's own plots, the first titled with the inputs it shows
+    (Fig. 1 and Fig. 2 are of the first chosen model)."""
+    from .state import DashboardState
+    from .views import FIGURES
+
+    if name not in FIGURES:
+        raise ValueError(f"figure must be one of {', '.join(FIGURES)}, got {name!r}")
+    state = DashboardState(**{k: list(v) if isinstance(v, tuple) else v
+                              for k, v in dataclasses.asdict(inputs).items()})
+    view = FIGURES[name](state=state)
+    shown = view.figures()
+    first = shown[0]
+    shown[0] = dataclasses.replace(first, opts={**first.opts, "title": _title(name, inputs,
+                                                                          first)})
+    return hv.Layout([plot.element() for plot in shown]).cols(view.columns)
+
+
+def _title(name: str, inputs: Inputs, plot) -> str:
+    """An exported figure's title: the view's, with the inputs that the dashboard shows
+    beside it (its controls)."""
+    drag = "with" if inputs.drag else "no"
     if name == "fig1":
-        data = compute.bifurcation(inputs)
-        title = (f"Fig. 1, {inputs.model} model, zero initial conditions, "
-                 f"{inputs.strobe_orbits} perigees")
-        return hv.Layout([plots.bifurcation(data, 0, inputs.e, title).element(),
-                          plots.bifurcation(data, 1, inputs.e).element()]).cols(1)
+        return (f"Fig. 1, {inputs.model} model, zero initial conditions, "
+                f"{inputs.strobe_orbits} perigees, eps_m = {inputs.eps_m:g}, "
+                f"eps_L = {inputs.eps_L:g}")
     if name == "fig2":
-        xs, ys, amax, tumbled = compute.parameter_map(inputs)
-        title = (f"Fig. 2, {inputs.model} model, e = {inputs.e:g}, "
-                 f"{'with' if inputs.drag else 'no'} drag, {int(tumbled.sum())} tumbled "
-                 "cells blank")
-        return hv.Layout([plots.parameter_map(xs, ys, amax, inputs.model, title,
-                                              (inputs.eps_m, inputs.eps_L)).element()])
-    if name == "modes":
-        rows = compute.modes_rows(inputs)
-        grid, curves = compute.omega_curves(inputs)
-        return hv.Layout([plots.mode_chain(rows, 0).element(),
-                          plots.mode_chain(rows, 1).element(),
-                          plots.omegas(grid, curves, inputs.eps_L, rows).element()]).cols(2)
+        tumbled = int(compute.parameter_map(inputs)[3].sum())
+        return (f"Fig. 2, {inputs.model} model, e = {inputs.e:g}, {drag} drag, {tumbled} "
+                "tumbled cells blank")
     if name == "history":
-        curves = {m: compute.history(inputs, m) for m in inputs.models}
-        return hv.Layout([plots.history(curves, j).element() for j in (1, 2, 3)]).cols(1)
-    raise ValueError(f"figure must be one of {', '.join(FIGURES)}, got {name!r}")
+        return (f"eps_m = {inputs.eps_m:g}, eps_L = {inputs.eps_L:g}, e = {inputs.e:g}, "
+                f"{drag} drag")
+    return plot.opts.get("title", "") or f"eps_m = {inputs.eps_m:g}, eps_L = {inputs.eps_L:g}"
 
 
 def _static(obj):

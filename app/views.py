@@ -56,6 +56,9 @@ class View(pn.viewable.Viewer):
     structure: tuple = ()
     data: tuple = ()
     refines = False
+    title = ""  # the tab's title
+    figure: str | None = None  # the view's name as an exported figure (app.report.figure)
+    columns = 1  # of the exported figure
 
     def __init__(self, **params):
         super().__init__(**params)
@@ -142,12 +145,17 @@ class View(pn.viewable.Viewer):
     def build(self):  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def figures(self) -> list:
+        """The view's plots (:class:`app.plots.Plot`), as the exported figure shows them."""
+        raise NotImplementedError  # pragma: no cover - views without a figure
+
 
 class HistoryView(View):
     """alpha1, alpha2 and delta alpha over the chosen orbits for each model and overlay."""
 
     structure = ("models", "overlays")
     data = compute.HISTORY
+    title, figure = "Time histories", "history"
 
     def curves(self) -> dict:
         """Numerical curves: name -> (orbits, alpha1 [deg], alpha2 [deg])."""
@@ -176,6 +184,9 @@ class HistoryView(View):
                 "max |alpha|:\n\n| approximation | alpha1 | alpha2 |\n|---|---|---|\n"
                 + "\n".join(rows))
 
+    def figures(self) -> list:
+        return [self.angle(j) for j in (1, 2, 3)]
+
     def build(self):
         panes = [self.live(lambda j=j: self.angle(j)) for j in (1, 2, 3)]
         return pn.Column(*panes, self.live_text(self.errors), sizing_mode="stretch_width")
@@ -195,6 +206,7 @@ class ModesView(View):
     """Eigenfrequencies, mode shapes as the tether chain and omega vs eps_L."""
 
     data = compute.MODES
+    title, figure, columns = "Eigenmodes", "modes", 2
 
     def rows(self):
         return compute.modes_rows(self.state.inputs())
@@ -205,6 +217,10 @@ class ModesView(View):
     def omegas(self):
         grid, curves = compute.omega_curves(self.state.inputs())
         return plots.omegas(grid, curves, self.state.eps_L, self.rows())
+
+    def figures(self) -> list:
+        return [plots.mode_chain(self.rows(), 0), plots.mode_chain(self.rows(), 1),
+                self.omegas()]
 
     def build(self):
         return pn.Column(self.live_text(self.table),
@@ -219,6 +235,7 @@ class BifurcationView(View):
     structure = ("models",)
     data = tuple(n for n in compute.BIFURCATION if n != "models")
     refines = True
+    title, figure = "Bifurcation (Fig. 1)", "fig1"
 
     def computed(self):
         inputs = self.state.inputs()
@@ -227,8 +244,11 @@ class BifurcationView(View):
 
     def angle(self, j: int):
         model, data = self.computed()
-        title = f"{model} model, zero initial conditions" if j == 0 else ""
+        title = f"Fig. 1, {model} model, zero initial conditions" if j == 0 else ""
         return plots.bifurcation(data, j, self.state.e, title)
+
+    def figures(self) -> list:
+        return [self.angle(0), self.angle(1)]
 
     def build(self):
         return pn.Column(self.live(lambda: self.angle(0)), self.live(lambda: self.angle(1)),
@@ -255,6 +275,7 @@ class MapView(View):
     data = ("eps_m", "eps_L") + tuple(n for n in compute.MAP if n != "models")
     # (eps_m, eps_L: the current-point marker)
     refines = True
+    title, figure = "Parameter map (Fig. 2)", "fig2"
 
     def computed(self):
         return compute.parameter_map(self.state.inputs(), coarse=coarse())
@@ -271,6 +292,9 @@ class MapView(View):
                 f" (max over {compute.MAP_ORBITS} orbits from rest; {tumbled} tumbled cells left"
                 " blank)")
 
+    def figures(self) -> list:
+        return [self.plot()]
+
     def build(self):
         return pn.Column(self.live_text(self.caption), self.live(self.plot),
                          sizing_mode="stretch_width")
@@ -280,6 +304,7 @@ class DragView(View):
     """Density profile, probe altitudes and the steady drag pitch."""
 
     data = compute.DRAG
+    title = "Drag"
 
     def summary(self):
         return compute.drag_summary(self.state.inputs())
@@ -294,3 +319,8 @@ class DragView(View):
     def build(self):
         return pn.Column(self.live(self.plot), self.live_text(self.table),
                          sizing_mode="stretch_width")
+
+
+# the tabs, in order; the exported figures are those of the views that name one
+VIEWS = (HistoryView, ModesView, BifurcationView, MapView, DragView)
+FIGURES = {cls.figure: cls for cls in VIEWS if cls.figure}

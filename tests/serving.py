@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import asyncio
+import concurrent.futures
 import contextlib
 import os
 import shutil
@@ -88,6 +90,11 @@ def pull_signed(url: str, secret: str, query: str = "", io_loop=None):
     from bokeh.client.util import websocket_url_for_server_url
     from bokeh.util.token import generate_jwt_token, generate_session_id
 
+    if io_loop is None and _loop_running():
+        # a loop already runs in this thread (Playwright's sync API keeps one for the
+        # test session): the client's own loop runs in a thread of its own
+        with concurrent.futures.ThreadPoolExecutor(1) as pool:
+            return pool.submit(pull_signed, url, secret, query).result()
     key = secret.encode()
 
     class Signed(ClientSession):
@@ -100,3 +107,11 @@ def pull_signed(url: str, secret: str, query: str = "", io_loop=None):
                      websocket_url=ws, io_loop=io_loop)
     session.pull()
     return session
+
+
+def _loop_running() -> bool:
+    try:
+        asyncio.get_running_loop()
+    except RuntimeError:
+        return False
+    return True

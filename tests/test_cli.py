@@ -69,7 +69,7 @@ def test_strobe_bifurcation_map_steady_parse(capsys):
     (["nope"], "invalid choice"),
     (["simulate", "--orbits", "x"], "invalid float"),
     (["steady", "--probe-altitude", "50"], "perigee_altitude must be"),
-    (["figure", "fig9", "--out", "x"], "invalid choice"),
+    (["figure", "fig9", "--out", "x"], "figure must be one of"),
 ])
 def test_bad_options_one_line_exit_2(args, words):
     code, out, err = run(*args)

@@ -106,8 +106,10 @@ def test_a_forged_session_id_is_refused_without_a_traceback(server):
 def test_a_websocket_from_another_origin_is_refused(server):
     """Only the origins of the address served (and --allow-websocket-origin) may connect:
     another site's page cannot drive a reviewer's session."""
+    import asyncio
+    import concurrent.futures
+
     from tornado.httpclient import HTTPClientError, HTTPRequest
-    from tornado.ioloop import IOLoop
     from tornado.websocket import websocket_connect
 
     url, _ = server
@@ -121,8 +123,12 @@ def test_a_websocket_from_another_origin_is_refused(server):
         conn.close()
         return 101
 
-    assert IOLoop.current().run_sync(lambda: connect("http://evil.example")) == 403
-    assert IOLoop.current().run_sync(lambda: connect(url)) != 403
+    def status(origin):  # on a loop of its own (another may run in this thread)
+        with concurrent.futures.ThreadPoolExecutor(1) as pool:
+            return pool.submit(asyncio.run, connect(origin)).result()
+
+    assert status("http://evil.example") == 403
+    assert status(url) != 403
 
 
 def test_the_server_prints_no_warnings_per_session(server):
