@@ -244,6 +244,22 @@ def cmd_steady(a) -> None:
     _emit(a, rows)
 
 
+def cmd_budget(a) -> None:
+    import dataclasses
+
+    m = _mission(a)
+    tm.params.check_range("--floor-altitude [km]", a.floor_altitude, 90.0,
+                          m.probe_perigee_altitude / 1e3, lo_open=False, hi_open=False)
+    b = tm.drag_budget(m, a.model if a.model in NONLINEAR else "tidal", isp=a.isp,
+                       floor_altitude=a.floor_altitude * 1e3)
+    units = {"probe_altitude": "km", "alpha1": "deg", "alpha2": "deg", "force_tether": "N",
+             "force_probes": "N", "force": "N", "force_orbiter": "N",
+             "delta_v_per_day": "m/s", "propellant_per_day": "kg", "decay_per_day": "km",
+             "days_to_floor": "days"}
+    _emit(a, [{f"{k}_{units[k]}".replace("/", "_per_"): v
+               for k, v in dataclasses.asdict(b).items()}])
+
+
 def cmd_figure(a) -> None:
     from .report import figure, save_figure
 
@@ -301,6 +317,10 @@ def parser() -> Parser:
     p.add_argument("--orbits", type=int, default=40)
     p.add_argument("--out")
     add("steady", cmd_steady, "steady drag pitch on a circular orbit, every formula")
+    p = add("budget", cmd_budget, "the orbiter's drag budget at the steady pitch (SI)")
+    p.add_argument("--isp", type=float, default=300.0, help="specific impulse [s] (300)")
+    p.add_argument("--floor-altitude", type=float, default=90.0,
+                   help="lower-probe altitude that ends the uncompensated decay [km] (90)")
     p = add("figure", cmd_figure, "write a dashboard figure as HTML and PNG")
     p.add_argument("name", help="a view of the dashboard that exports a figure "
                                 "(app.views.FIGURES: fig1, fig2, modes, history)")

@@ -178,4 +178,8 @@ def _drag_summary(inputs: Inputs):
     ratios = {f: tm.steady_ratio(m, f) for f in ("printed", "note", "consistent")}
     alts = (m.probe_perigee_altitude + m.L2, m.probe_perigee_altitude)
     H_local = float(m.atmosphere.scale_height(m.probe_perigee_altitude))
-    return h / 1e3, rho, alts, tuple(rows), ratios, H_local
+    try:
+        budget = tm.drag_budget(m, "tidal")
+    except ValueError:  # no steady pitch: no budget
+        budget = None
+    return h / 1e3, rho, alts, tuple(rows), ratios, H_local, budget

@@ -216,7 +216,7 @@ def modes_table(rows) -> str:
 
 def drag_table(summary) -> str:
     """Markdown table of the steady pitch from :func:`app.compute.drag_summary`."""
-    _, _, _, rows, ratios, H_local = summary
+    _, _, _, rows, ratios, H_local, budget = summary
     return ("Steady pitch on a circular orbit at this perigee "
             f"(local scale height {H_local / 1e3:.1f} km):\n\n"
             "| model | small-angle alpha1 | alpha2 | nonlinear alpha1 | alpha2 |\n"
@@ -225,4 +225,16 @@ def drag_table(summary) -> str:
                         f"{r[4]:.2f} deg |" for r in rows)
             + "\n\nRatio alpha2/alpha1: Note's printed formula "
             f"**{ratios['printed']:.3f}**, Note's model **{ratios['note']:.3f}**, "
-            f"consistent physics **{ratios['consistent']:.3f}**.")
+            f"consistent physics **{ratios['consistent']:.3f}**."
+            + ("\n\n" + budget_table(budget) if budget is not None else ""))
+
+
+def budget_table(b) -> str:
+    """Markdown table of the orbiter's drag budget (:func:`tethermodel.drag_budget`)."""
+    return ("The orbiter's drag budget (consistent model, steady pitch, circular orbit):\n\n"
+            "| drag on tether [N] | on probes [N] | total [N] | delta-v [m/s per day] | "
+            "propellant at Isp 300 s [kg per day] | uncompensated decay [km per day] | "
+            "days until the lower probe is at 90 km |\n|---|---|---|---|---|---|---|\n"
+            f"| {b.force_tether:.2f} | {b.force_probes:.2f} | {b.force:.2f} | "
+            f"{b.delta_v_per_day:.2f} | {b.propellant_per_day:.0f} | {b.decay_per_day:.1f} | "
+            f"{b.days_to_floor:.2f} |")

@@ -130,7 +130,8 @@ def report(inputs: Inputs = DEFAULT) -> pn.Column:
                                       "(eps_m, eps_L)"))
         items.append(pn.pane.HoloViews(_static(figure("fig2", shown))))
     summary = compute.drag_summary(inputs)
-    items.append(pn.pane.Markdown("## Steady drag pitch\n\n" + plots.drag_table(summary)))
+    items.append(pn.pane.Markdown("## Steady drag pitch and the orbiter's drag budget\n\n"
+                                  + plots.drag_table(summary)))
     items.append(pn.pane.Markdown(
         "## Feasibility\n\nLowest perigee altitude of the lower probe with bounded motion "
         f"(from rest, 20 orbits, 1 km resolution): Note's model {feas['note_model']:.1f} km, "

@@ -310,7 +310,7 @@ class DragView(View):
         return compute.drag_summary(self.state.inputs())
 
     def plot(self):
-        h, rho, alts, _, _, _ = self.summary()
+        h, rho, alts, *_ = self.summary()
         return plots.density(h, rho, alts)
 
     def table(self) -> str:

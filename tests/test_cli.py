@@ -220,3 +220,15 @@ print(ui)
                        timeout=600, cwd=Path(__file__).resolve().parents[1])
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "[]"
+
+
+def test_budget_command_in_si_with_units(capsys):
+    """`tethermodel budget` gives the API's numbers under headers with units; a floor
+    above the probe is refused in the unit the user gave."""
+    assert main(["budget", "--json", "--isp", "220"]) == 0
+    row = json.loads(capsys.readouterr().out)[0]
+    b = tm.drag_budget(DEFAULT.mission(), isp=220.0)
+    assert row["force_N"] == b.force and row["propellant_per_day_kg"] == b.propellant_per_day
+    assert row["decay_per_day_km"] == b.decay_per_day
+    code, _, err = run("budget", "--floor-altitude", "200")
+    assert code == 2 and "--floor-altitude [km] must be in [90.0, 130.0]" in err
