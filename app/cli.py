@@ -260,6 +260,28 @@ def cmd_budget(a) -> None:
                for k, v in dataclasses.asdict(b).items()}])
 
 
+def cmd_feasibility(a) -> None:
+    m = _mission(a)
+    for name in ("top", "bottom"):
+        tm.params.check_range(f"--{name} [km]", getattr(a, name), 90.0, 2000.0,
+                              lo_open=False, hi_open=False)
+    f = tm.feasibility(m, a.model if a.model in NONLINEAR else "tidal",
+                       max_pitch_deg=a.max_pitch, min_tension_fraction=a.min_tension_fraction,
+                       orbits=a.orbits, start=a.start, top=a.top * 1e3,
+                       bottom=a.bottom * 1e3, step=a.step * 1e3)
+    rows = [{"probe_altitude_km": r.probe_altitude, "alpha1_steady_deg": r.alpha1_steady,
+             "alpha2_steady_deg": r.alpha2_steady, "peak1_deg": r.peak1, "peak2_deg": r.peak2,
+             "swing1_deg": r.swing1, "swing2_deg": r.swing2,
+             "probe1_min_km": r.altitude1[1], "probe1_max_km": r.altitude1[2],
+             "probe2_min_km": r.altitude2[1], "probe2_max_km": r.altitude2[2],
+             "T1_min_N": r.tension1[0], "T1_max_N": r.tension1[1], "T2_min_N": r.tension2[0],
+             "T2_max_N": r.tension2[1], "passed": r.passed, "reason": r.reason}
+            for r in f.rows]
+    _emit(a, rows)
+    print(f"tethermodel: lowest passing altitude {f.lowest:g} km ({f.criterion})",
+          file=sys.stderr)
+
+
 def cmd_figure(a) -> None:
     from .report import figure, save_figure
 
@@ -317,6 +339,16 @@ def parser() -> Parser:
     p.add_argument("--orbits", type=int, default=40)
     p.add_argument("--out")
     add("steady", cmd_steady, "steady drag pitch on a circular orbit, every formula")
+    p = add("feasibility", cmd_feasibility,
+            "altitude sweep of the lower probe against pitch and tension limits (SI)")
+    p.add_argument("--max-pitch", type=float, default=20.0, help="largest |alpha| [deg] (20)")
+    p.add_argument("--min-tension-fraction", type=float, default=0.2,
+                   help="smallest tension over its steady value (0.2)")
+    p.add_argument("--orbits", type=int, default=20)
+    p.add_argument("--start", choices=("steady", "rest"), default="steady")
+    p.add_argument("--top", type=float, default=150.0, help="sweep from [km] (150)")
+    p.add_argument("--bottom", type=float, default=100.0, help="sweep to [km] (100)")
+    p.add_argument("--step", type=float, default=2.0, help="sweep step [km] (2)")
     p = add("budget", cmd_budget, "the orbiter's drag budget at the steady pitch (SI)")
     p.add_argument("--isp", type=float, default=300.0, help="specific impulse [s] (300)")
     p.add_argument("--floor-altitude", type=float, default=90.0,

@@ -238,3 +238,21 @@ def budget_table(b) -> str:
             f"| {b.force_tether:.2f} | {b.force_probes:.2f} | {b.force:.2f} | "
             f"{b.delta_v_per_day:.2f} | {b.propellant_per_day:.0f} | {b.decay_per_day:.1f} | "
             f"{b.days_to_floor:.2f} |")
+
+
+def feasibility_table(f) -> str:
+    """Markdown table of an altitude sweep (:func:`tethermodel.feasibility`)."""
+    def fmt(x):
+        return "-" if x != x else f"{x:.1f}"
+
+    rows = "\n".join(
+        f"| {r.probe_altitude:.0f} | {fmt(r.alpha1_steady)} / {fmt(r.alpha2_steady)} | "
+        f"{fmt(r.peak1)} / {fmt(r.peak2)} | {fmt(r.altitude2[1])} - {fmt(r.altitude2[2])} | "
+        f"{fmt(r.tension1[0])} - {fmt(r.tension1[1])} | {fmt(r.tension2[0])} - "
+        f"{fmt(r.tension2[1])} | {'pass' if r.passed else 'fail: ' + r.reason} |"
+        for r in f.rows)
+    lowest = "none" if f.lowest != f.lowest else f"{f.lowest:.0f} km"
+    return (f"Criterion: {f.criterion}. Lowest passing altitude of the lower probe: "
+            f"**{lowest}**.\n\n| lower probe [km] | steady alpha1 / alpha2 [deg] | peak "
+            "alpha1 / alpha2 [deg] | lower probe min - max [km] | T1 min - max [N] | "
+            "T2 min - max [N] | verdict |\n|---|---|---|---|---|---|---|\n" + rows)

@@ -105,7 +105,6 @@ def report(inputs: Inputs = DEFAULT) -> pn.Column:
     m = inputs.mission()
     p = m.params()
     rows = tm.claims(m)
-    feas = rows[4]
     md = [
         "# Design review: dual-probe tether",
         f"tethermodel {version('tethermodel')}, {dt.date.today().isoformat()}",
@@ -132,10 +131,8 @@ def report(inputs: Inputs = DEFAULT) -> pn.Column:
     summary = compute.drag_summary(inputs)
     items.append(pn.pane.Markdown("## Steady drag pitch and the orbiter's drag budget\n\n"
                                   + plots.drag_table(summary)))
-    items.append(pn.pane.Markdown(
-        "## Feasibility\n\nLowest perigee altitude of the lower probe with bounded motion "
-        f"(from rest, 20 orbits, 1 km resolution): Note's model {feas['note_model']:.1f} km, "
-        f"consistent {feas['consistent']:.1f} km."))
+    items.append(pn.pane.Markdown("## Feasibility\n\n" + plots.feasibility_table(
+        tm.feasibility(m, inputs.model))))
     items.append(pn.pane.Markdown("## Where the Note's claims hold\n\n" + _claims_table(rows)))
     return pn.Column(*items, width=1000)
 

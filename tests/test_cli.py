@@ -232,3 +232,18 @@ def test_budget_command_in_si_with_units(capsys):
     assert row["decay_per_day_km"] == b.decay_per_day
     code, _, err = run("budget", "--floor-altitude", "200")
     assert code == 2 and "--floor-altitude [km] must be in [90.0, 130.0]" in err
+
+
+def test_feasibility_command_in_si(capsys):
+    """`tethermodel feasibility` prints the API's sweep with units in every header and the
+    lowest passing altitude with its criterion; a sweep below 90 km is refused in km."""
+    assert main(["feasibility", "--top", "130", "--bottom", "110", "--step", "10",
+                 "--orbits", "5", "--json"]) == 0
+    out, err = capsys.readouterr()
+    rows = json.loads(out)
+    f = tm.feasibility(DEFAULT.mission(), orbits=5, top=130e3, bottom=110e3, step=10e3)
+    assert [r["peak2_deg"] for r in rows] == [r.peak2 for r in f.rows]
+    assert all(k.endswith(("_deg", "_km", "_N")) or k in ("passed", "reason") for k in rows[0])
+    assert f"lowest passing altitude {f.lowest:g} km" in err and "20 deg" in err
+    code, _, err = run("feasibility", "--bottom", "80")
+    assert code == 2 and "--bottom [km] must be in [90.0, 2000.0]" in err

@@ -8,6 +8,7 @@ from .asymptotics import APPROXIMATIONS, approximation, approximation_error, rat
 from .budget import DragBudget, drag_budget
 from .claims import claims
 from .eom import MODELS
+from .feasibility import Feasibility, feasibility
 from .linear import Modes, modes, modes_approx, resonance_eps_L
 from .maps import bifurcation, history, parameter_map
 from .mission import Mission
@@ -15,8 +16,9 @@ from .params import Params
 from .simulate import IntegrationError, SimResult, dumbbell, simulate, strobe
 from .steady import lowest_probe_altitude, steady_pitch, steady_pitch_small, steady_ratio
 
-__all__ = ["APPROXIMATIONS", "MODELS", "DragBudget", "IntegrationError", "Mission", "Modes",
-           "Params", "SimResult", "approximation", "approximation_error", "bifurcation",
-           "claims", "drag_budget", "dumbbell", "history", "lowest_probe_altitude", "modes",
-           "modes_approx", "parameter_map", "ratio_eq11", "resonance_eps_L", "simulate",
-           "steady_pitch", "steady_pitch_small", "steady_ratio", "strobe"]
+__all__ = ["APPROXIMATIONS", "MODELS", "DragBudget", "Feasibility", "IntegrationError",
+           "Mission", "Modes", "Params", "SimResult", "approximation", "approximation_error",
+           "bifurcation", "claims", "drag_budget", "dumbbell", "feasibility", "history",
+           "lowest_probe_altitude", "modes", "modes_approx", "parameter_map", "ratio_eq11",
+           "resonance_eps_L", "simulate", "steady_pitch", "steady_pitch_small", "steady_ratio",
+           "strobe"]

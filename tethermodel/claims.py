@@ -9,11 +9,12 @@ import math
 
 import numpy as np
 
+from .feasibility import feasibility
 from .linear import modes, resonance_eps_L
 from .maps import bifurcation
 from .mission import Mission
 from .params import check_type
-from .steady import lowest_probe_altitude, steady_pitch
+from .steady import steady_pitch
 
 DEG = 180 / math.pi
 
@@ -27,7 +28,8 @@ def claims(mission: Mission, *, feasibility_orbits: int = 20) -> list[dict]:
     mission : Mission
         The mission whose ratios, orbit and atmosphere the claims are checked at.
     feasibility_orbits : int
-        Orbits from rest of the bounded-motion criterion of the feasibility claim [-].
+        Orbits from rest of the feasibility claim's runs (:func:`tethermodel.feasibility`,
+        its default limits) [-].
 
     Returns
     -------
@@ -66,17 +68,17 @@ def claims(mission: Mission, *, feasibility_orbits: int = 20) -> list[dict]:
                 "note_model": amp["note"][0], "consistent": amp["tidal"][0],
                 "verdict": "holds" if amp["note"][1] and amp["tidal"][1] else
                            "does not hold for every model", "unit": "max |alpha| [deg]"})
-    feas = {}
-    for model in ("note", "tidal"):
-        try:
-            feas[model] = lowest_probe_altitude(m, feasibility_orbits, model=model,
-                                                tol=1e3) / 1e3
-        except ValueError:
-            feas[model] = math.nan
-    out.append({"claim": "a dual probe reaches about 130 km (lowest bounded perigee altitude)",
-                "note_model": feas["note"], "consistent": feas["tidal"], "unit": "km",
-                "verdict": "feasible at 130 km" if max(feas.values()) <= 130 else
-                           "not feasible at 130 km for every model"})
+    feas = {model: feasibility(m, model, start="rest", orbits=feasibility_orbits)
+            for model in ("note", "tidal")}
+    low = {model: f.lowest for model, f in feas.items()}
+    out.append({"claim": "a dual probe reaches about 130 km (lowest feasible perigee of the "
+                         "lower probe)",
+                "note_model": low["note"], "consistent": low["tidal"], "unit": "km",
+                "criterion": feas["tidal"].criterion.replace("tidal model, ", ""),
+                "verdict": ("feasible at 130 km for both models" if max(low.values()) <= 130
+                            else "feasible at 130 km with consistent physics only"
+                            if low["tidal"] <= 130 else "not feasible at 130 km")
+                           + " (|alpha| <= 20 deg, tensions >= 20% of steady, from rest)"})
     sn, st = steady_pitch(m, "note"), steady_pitch(m, "tidal")
     out.append({"claim": "drag makes the lower probe pitch more than the upper one",
                 "note_model": sn.alpha2 / sn.alpha1, "consistent": st.alpha2 / st.alpha1,
