@@ -51,7 +51,7 @@ def test_strobe_bifurcation_map_steady_parse(capsys):
     rows = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
     assert len(rows) == 3 * 5
     m = DEFAULT.mission()  # (drag on by default, as in the dashboard)
-    b = tm.bifurcation(m.params(), np.linspace(0, 0.02, 3), 4, drag=m)
+    b = tm.bifurcation(m.params(), np.linspace(0, 0.02, 3), 4, drag=m, model="note")
     assert float(rows[-1]["alpha2"]) == b.states[-1, -1, 1]
     assert main(["map", "--n", "3", "--orbits", "5", "--json"]) == 0
     assert len(json.loads(capsys.readouterr().out)) == 9

@@ -605,7 +605,7 @@ def _case_rows(params_list) -> np.ndarray:
                      for p in params_list], dtype=float)
 
 
-def rates(params_list, theta: float, states, *, model: str = "note", drags=None) -> np.ndarray:
+def rates(params_list, theta: float, states, *, model: str = "tidal", drags=None) -> np.ndarray:
     """Rates (alpha1', alpha2', alpha1'', alpha2'') of a batch of states at one true anomaly,
     computed by the kernels' own stage code (tests hold it to :mod:`tethermodel.eom`).
 
@@ -635,7 +635,7 @@ def rates(params_list, theta: float, states, *, model: str = "note", drags=None)
     return K.T.copy()
 
 
-def run_batch(params_list, orbits: int, *, model: str = "note", drags=None, y0=(0, 0, 0, 0),
+def run_batch(params_list, orbits: int, *, model: str = "tidal", drags=None, y0=(0, 0, 0, 0),
               history_every: int = 0, shadow: bool = True, nsteps: int | None = None):
     """Integrate a batch of cases with the fixed-step RK8 kernel.
 

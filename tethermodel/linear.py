@@ -27,7 +27,7 @@ class Modes:
     ratio: np.ndarray
 
 
-def stiffness(params: Params, model: str = "note") -> np.ndarray:
+def stiffness(params: Params, model: str = "tidal") -> np.ndarray:
     """Matrix A of alpha'' = -A alpha, the model linearised about alpha = 0 at e = 0.
 
     Computed by complex-step differentiation of the model's own accelerations
@@ -49,7 +49,7 @@ def stiffness(params: Params, model: str = "note") -> np.ndarray:
     return A
 
 
-def modes(params: Params, model: str = "note") -> Modes:
+def modes(params: Params, model: str = "tidal") -> Modes:
     """Eigenfrequencies and mode shapes of the chosen model at e = 0.
 
     Parameters

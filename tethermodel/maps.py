@@ -34,7 +34,7 @@ def _check_size(params: Params, n: int, orbits: int, model: str, drag, flag_chao
                 drag=drag is not None, shadow=flag_chaos)
 
 
-def bifurcation(params: Params, e_values, orbits: int, *, model: str = "note", drag=None,
+def bifurcation(params: Params, e_values, orbits: int, *, model: str = "tidal", drag=None,
                 y0=(0.0, 0.0, 0.0, 0.0), flag_chaos: bool = True) -> BatchResult:
     """Perigee states for every eccentricity (the Note's Fig. 1).
 
@@ -67,7 +67,7 @@ def bifurcation(params: Params, e_values, orbits: int, *, model: str = "note", d
                      shadow=flag_chaos)[0]
 
 
-def bifurcation_drag_pair(params: Params, e_values, orbits: int, drag, *, model: str = "note",
+def bifurcation_drag_pair(params: Params, e_values, orbits: int, drag, *, model: str = "tidal",
                           y0=(0.0, 0.0, 0.0, 0.0), flag_chaos: bool = True
                           ) -> tuple[BatchResult, BatchResult]:
     """The Note's Fig. 1 without and with drag, integrated as one batch.
@@ -88,7 +88,7 @@ def bifurcation_drag_pair(params: Params, e_values, orbits: int, drag, *, model:
 
 
 def parameter_map(params: Params, x: tuple[str, np.ndarray], y: tuple[str, np.ndarray],
-                  orbits: int, *, model: str = "note", drag=None, y0=(0.0, 0.0, 0.0, 0.0),
+                  orbits: int, *, model: str = "tidal", drag=None, y0=(0.0, 0.0, 0.0, 0.0),
                   flag_chaos: bool = False) -> dict:
     """Maximum pitch amplitudes over a grid of two parameters (the Note's Fig. 2).
 
@@ -126,7 +126,7 @@ def parameter_map(params: Params, x: tuple[str, np.ndarray], y: tuple[str, np.nd
             "x": xv, "y": yv}
 
 
-def history(params: Params, orbits: int, *, points_per_orbit: int = 200, model: str = "note",
+def history(params: Params, orbits: int, *, points_per_orbit: int = 200, model: str = "tidal",
             drag=None, y0=(0.0, 0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
     """Fast time history on the engine's fixed steps (for live views).
 

@@ -170,7 +170,7 @@ def rhs(model: str, p: Params, drag=None):
     return f
 
 
-def simulate(params: Params, orbits: float, *, model: str = "note",
+def simulate(params: Params, orbits: float, *, model: str = "tidal",
              y0=(0.0, 0.0, 0.0, 0.0), drag: GeneralisedForces | None = None,
              points_per_orbit: int = 200, rtol: float = RTOL, atol: float = ATOL,
              progress=None) -> SimResult:
@@ -232,7 +232,7 @@ def simulate(params: Params, orbits: float, *, model: str = "note",
                      model=model, params=params)
 
 
-def strobe(params: Params, orbits: int, *, model: str = "note", y0=(0.0, 0.0, 0.0, 0.0),
+def strobe(params: Params, orbits: int, *, model: str = "tidal", y0=(0.0, 0.0, 0.0, 0.0),
            drag: GeneralisedForces | None = None, rtol: float = RTOL, atol: float = ATOL,
            progress=None) -> np.ndarray:
     """States at every perigee passage theta = 2 pi k, k = 0..orbits (stroboscopic map).
