@@ -151,8 +151,8 @@ def text_div(text: str = "", **styles) -> Div:
 
 @dataclass(frozen=True, eq=False)
 class Drawing:
-    """A plot rendered to a Bokeh figure that no document holds yet, with what a push into
-    it needs (see :func:`draw`)."""
+    """A plot rendered to a Bokeh figure, with what a push into it needs (see
+    :func:`draw`)."""
 
     figure: object
     setters: list | None
@@ -162,10 +162,10 @@ class Drawing:
 
 
 def draw(plot: Plot) -> Drawing:
-    """Render ``plot`` with HoloViews to a new Bokeh figure. Any thread may draw: the
-    figure is made on a throwaway document and joins the session's document only when a
-    pane shows it (:meth:`LivePlot.show`, on the document's thread), so a server builds
-    the figures of an opening tab off its event loop."""
+    """Render ``plot`` with HoloViews to a new Bokeh figure, on the session's document's
+    thread (:meth:`LivePlot.show`). (Drawn in a worker thread on a throwaway document, the
+    figures of tabs opened by ten sessions at once broke a client's session now and then:
+    a message referenced a model the browser did not have; docs/performance.md.)"""
     overlay = plot.element()
     drawn = hv.renderer("bokeh").get_plot(overlay, doc=Document())
     subplots, elements = list(drawn.subplots.values()), list(overlay.values())
@@ -181,8 +181,7 @@ def draw(plot: Plot) -> Drawing:
 class LivePlot:
     """``plot()`` drawn in a Bokeh pane (empty until the first :meth:`show`); :meth:`show`
     draws a new plot in place (see the module docstring). :meth:`compute` may run in any
-    thread (it builds plain arrays, and renders them when the drawn figure cannot take
-    them); :meth:`show` runs on the session's document."""
+    thread (it builds plain arrays); :meth:`show` runs on the session's document."""
 
     def __init__(self, plot: Callable[[], Plot], sizing_mode: str = "stretch_width"):
         self._plot = plot
@@ -194,27 +193,21 @@ class LivePlot:
         d = self._drawing
         return d is not None and d.setters is not None and signature(plot) == d.signature
 
-    def compute(self) -> Plot | Drawing | Exception:
-        """The current ``plot()`` (rendered when it cannot be pushed into the drawn
-        figure), or the exception raised."""
-        plot = attempt(self._plot)
-        if isinstance(plot, Exception) or self._pushes(plot):
-            return plot
-        return attempt(lambda: draw(plot))
+    def compute(self) -> Plot | Exception:
+        """The current ``plot()``, or the exception it raised."""
+        return attempt(self._plot)
 
-    def show(self, plot: Plot | Drawing | Exception) -> None:
-        """Show ``plot``: push its arrays, or show its figure (rendered here when its
-        layers differ from the drawn ones). An exception is shown as text instead of the
-        plot (the next plot is rendered afresh)."""
+    def show(self, plot: Plot | Exception) -> None:
+        """Draw ``plot``: push its arrays, or render it when its layers differ from the
+        drawn ones. An exception is shown as text instead of the plot (the next plot is
+        rendered afresh)."""
         if isinstance(plot, Exception):
             self._drawing = None
             self.pane.object = text_div(f"Could not compute this plot: {plot}")
             return
-        if isinstance(plot, Plot) and not self._pushes(plot):
-            plot = draw(plot)  # the drawn figure changed meanwhile
-        if isinstance(plot, Drawing):
-            self._drawing = plot
-            self.pane.object = plot.figure
+        if not self._pushes(plot):
+            self._drawing = draw(plot)
+            self.pane.object = self._drawing.figure
             return
         for push, layer in zip(self._drawing.setters, plot.layers, strict=True):
             push(layer)

@@ -113,8 +113,8 @@ class View(pn.viewable.Viewer):
     def _build(self, **_):
         self._items = []  # the plots of an earlier build are gone
         view = self.build()
-        # the plots are drawn as a redraw draws them: off the loop, a coarse result first
-        # (opening a tab holds the shared event loop only to lay the page out)
+        # the plots are drawn as a redraw draws them: computed off the loop, a coarse
+        # result first, then rendered on the session's document
         self._redraw()
         return view
 

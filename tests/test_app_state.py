@@ -292,25 +292,6 @@ def test_a_plot_with_other_layers_is_rendered_afresh():
             if isinstance(r, GlyphRenderer)] == [[1, 2]]
 
 
-def test_a_first_draw_renders_off_the_documents_thread():
-    """A worker thread renders the figure (no document holds it yet); the document's thread
-    only shows it, and later redraws of the same layers are pushed as arrays."""
-    import threading
-
-    from app.live import Drawing
-    from app.plots import Plot
-
-    plot = LivePlot(lambda: _curve([1, 2]))
-    out = []
-    worker = threading.Thread(target=lambda: out.append(plot.compute()))
-    worker.start()
-    worker.join()
-    assert isinstance(out[0], Drawing) and out[0].figure.document is None
-    plot.show(out[0])
-    assert plot.pane.object is out[0].figure
-    assert isinstance(plot.compute(), Plot)
-
-
 def test_a_plot_whose_data_fails_shows_the_error_and_recovers():
     """A redraw that raises shows the message in place of the plot (the session goes on);
     the next good redraw draws the plot again."""

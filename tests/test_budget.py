@@ -77,15 +77,16 @@ def test_days_to_floor_against_the_exponential_decay_law():
     fall from h0 to h_f at dh/dt = -2F/(Mn) is H M n (1 - exp(-(h0 - h_f)/H)) / (2 F0). The
     pitch grows as the probes sink, which lifts them (620 m at 120 km: 6% of the density)
     and turns the tether from the wind (cos^3), so the drag grows more slowly and the
-    model's time is longer, by less than 10% down to 120 km; the quadrature converges with
-    the step (1 km and 0.5 km agree to 1%)."""
+    model's time is longer, by less than 10% down to 120 km; the quadrature (exact for an
+    exponential rate over each step) converges with the step (5 km and 1 km agree to
+    0.5%)."""
     m = tm.Mission(atmosphere=Exponential(H=10e3))
     b = tm.drag_budget(m, floor_altitude=120e3)
     n = math.sqrt(MU_EARTH / m.p**3)
     law = 10e3 * m.M * n * (1 - math.exp(-1.0)) / (2 * b.force) / 86400
     assert law < b.days_to_floor < 1.1 * law
-    fine = tm.drag_budget(m, floor_altitude=120e3, step=500.0)
-    assert fine.days_to_floor == pytest.approx(b.days_to_floor, rel=0.01)
+    fine = tm.drag_budget(m, floor_altitude=120e3, step=1e3)
+    assert fine.days_to_floor == pytest.approx(b.days_to_floor, rel=0.005)
 
 
 def test_budget_inputs_are_checked():

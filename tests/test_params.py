@@ -49,3 +49,12 @@ def test_bad_model_and_orbits():
         tm.strobe(p, 2.5)
     with pytest.raises(ValueError, match="y0"):
         tm.simulate(p, 1, y0=(0, 0, 0))
+
+
+def test_a_chain_reaching_the_centre_at_perigee_is_refused_naming_lam_and_e():
+    """lam (1 + eps_L) < 1 keeps the chain above the attracting centre on a circular
+    orbit; at e > 0 the perigee radius is p / (1 + e), so the limit is lam (1 + eps_L)
+    (1 + e) < 1 (the exact model's gravity diverges there)."""
+    tm.Params(0.5, 0.05, e=0.5, lam=0.6)  # 0.6 * 1.05 * 1.5 = 0.945: above the centre
+    with pytest.raises(ValueError, match=r"lam = 0\.6 with e = 0\.7.*attracting centre"):
+        tm.Params(0.5, 0.05, e=0.7, lam=0.6)  # 1.071

@@ -51,8 +51,8 @@ class DragBudget:
     decay_per_day : float
         Uncompensated fall of the orbit's semi-major axis [km per day].
     days_to_floor : float
-        Uncompensated days until the lower probe reaches the floor altitude (the drag
-        growing as it sinks) [days]; inf when the drag is nil.
+        Uncompensated days until the lower probe reaches the floor altitude (the drag, and
+        the steady pitch, recomputed as it sinks) [days]; inf when the drag is nil.
     """
 
     probe_altitude: float
@@ -100,7 +100,7 @@ def _forces(mission: Mission, model: str) -> tuple[float, float, float, float, f
 
 def drag_budget(mission: Mission, model: str = "tidal", *, isp: float = 300.0,
                 floor_altitude: float = LOWEST_PROBE_ALTITUDE,
-                step: float = 1e3) -> DragBudget:
+                step: float = 5e3) -> DragBudget:
     """The orbiter's drag budget with the lower probe at the mission's perigee altitude, on
     a circular orbit at the steady drag pitch (:func:`tethermodel.steady_pitch`).
 
@@ -115,7 +115,8 @@ def drag_budget(mission: Mission, model: str = "tidal", *, isp: float = 300.0,
     floor_altitude : float
         Lower-probe altitude at which the uncompensated decay is stopped [m].
     step : float
-        Altitude step of the decay quadrature [m].
+        Altitude step of the decay quadrature [m] (the rate is taken exponential in the
+        altitude over each step).
 
     Returns
     -------
@@ -137,7 +138,13 @@ def drag_budget(mission: Mission, model: str = "tidal", *, isp: float = 300.0,
     rates = np.array([2 * sum(_forces(mission.with_probe_altitude(h), model)[2:4])
                       / (mission.M * n) for h in heights])  # [m/s]
     if h0 > floor_altitude and np.all(rates > 0):
-        seconds = float(np.sum(0.5 * (1 / rates[1:] + 1 / rates[:-1]) * -np.diff(heights)))
+        # each step with the rate exponential in h between its ends (exact for exponential
+        # air at a fixed pitch): t = dh (1/r_top - 1/r_bottom) / ln(r_bottom / r_top)
+        top, bottom, dh = rates[:-1], rates[1:], -np.diff(heights)
+        ratio = np.log(bottom / top)
+        flat = np.abs(ratio) < 1e-12
+        steps = np.where(flat, dh / top, dh * (1 / top - 1 / bottom) / np.where(flat, 1, ratio))
+        seconds = float(np.sum(steps))
     else:
         seconds = 0.0 if h0 <= floor_altitude else math.inf
     return DragBudget(

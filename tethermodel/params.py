@@ -106,8 +106,8 @@ class Params:
         Orbiter orbit eccentricity [-], in [0, 1).
     lam : float or None
         L1/p, upper tether length over the orbit's semi-latus rectum [-]; needed only by
-        the ``"exact"`` model. Must satisfy 0 < lam and lam (1 + eps_L) < 1 (the chain
-        ends above the attracting centre).
+        the ``"exact"`` model. Must satisfy 0 < lam and lam (1 + eps_L) (1 + e) < 1 (the
+        chain ends above the attracting centre, also at perigee).
     """
 
     eps_m: float
@@ -124,6 +124,12 @@ class Params:
         if self.lam is not None:
             lam = check_range("lam", self.lam, 0.0, 1.0 / (1.0 + self.eps_L))
             object.__setattr__(self, "lam", lam)
+            reach = lam * (1 + self.eps_L) * (1 + self.e)  # chain length / perigee radius
+            if reach >= 1:
+                raise ValueError(f"lam = {lam:g} with e = {self.e:g}: at perigee the chain "
+                                 f"(lam (1 + eps_L) = {lam * (1 + self.eps_L):g} of p) reaches "
+                                 f"the attracting centre (perigee radius p / (1 + e) = "
+                                 f"{1 / (1 + self.e):g} p); lower lam or e")
 
     def replace(self, **changes: float | None) -> Params:
         """Return a copy with some fields changed (validated again)."""
