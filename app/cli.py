@@ -173,10 +173,16 @@ def cmd_simulate(a) -> None:
         r = tm.simulate(_params(a), a.orbits, model=a.model, drag=_drag(a),
                         points_per_orbit=a.points_per_orbit,
                         y0=(a.alpha1_0 / DEG, a.alpha2_0 / DEG, 0.0, 0.0), progress=update)
-    rows = [{"theta": t, "alpha1": x1, "alpha2": x2, "dalpha1": d1, "dalpha2": d2,
-             "tension1": t1, "tension2": t2}
-            for t, x1, x2, d1, d2, t1, t2 in zip(r.theta, r.alpha1, r.alpha2, r.dalpha1,
-                                                 r.dalpha2, r.tension1, r.tension2, strict=True)]
+    m = _mission(a)
+    minutes = m.time_since_perigee(r.theta) / 60
+    unit = m.tension_unit
+    # SI where a person reads: minutes (Kepler) beside the anomaly, deg, N; rates d/dtheta
+    rows = [{"time_min": tm_, "orbits": t / (2 * math.pi), "theta_rad": t,
+             "alpha1_deg": x1 * DEG, "alpha2_deg": x2 * DEG, "dalpha1_dtheta": d1,
+             "dalpha2_dtheta": d2, "tension1_N": t1 * unit, "tension2_N": t2 * unit}
+            for tm_, t, x1, x2, d1, d2, t1, t2 in zip(minutes, r.theta, r.alpha1, r.alpha2,
+                                                      r.dalpha1, r.dalpha2, r.tension1,
+                                                      r.tension2, strict=True)]
     _emit(a, rows, a.out)
     if r.slack or r.tumbled:
         print(f"tethermodel: warning: slack tether at theta = {r.slack_at}, tumbled at theta = "
@@ -188,8 +194,9 @@ def cmd_strobe(a) -> None:
     b, update = orbit_bar(a, "strobe", a.orbits)
     with b:
         s = tm.strobe(_params(a), a.orbits, model=a.model, drag=_drag(a), progress=update)
-    _emit(a, [{"k": k, "alpha1": y[0], "alpha2": y[1], "dalpha1": y[2], "dalpha2": y[3]}
-              for k, y in enumerate(s)], a.out)
+    _emit(a, [{"perigee": k, "alpha1_deg": y[0] * DEG, "alpha2_deg": y[1] * DEG,
+               "dalpha1_dtheta": y[2], "dalpha2_dtheta": y[3]} for k, y in enumerate(s)],
+          a.out)
 
 
 def _grid(name: str, n: int) -> int:
@@ -208,8 +215,9 @@ def cmd_bifurcation(a) -> None:
     states = np.concatenate([b.states for b in parts])
     chaotic = np.concatenate([b.chaotic for b in parts])
     tumbled = np.concatenate([b.tumbled for b in parts])
-    rows = [{"e": e, "k": k, "alpha1": y[0], "alpha2": y[1], "dalpha1": y[2], "dalpha2": y[3],
-             "chaotic": bool(chaotic[i]), "tumbled": bool(tumbled[i])}
+    rows = [{"e": e, "perigee": k, "alpha1_deg": y[0] * DEG, "alpha2_deg": y[1] * DEG,
+             "dalpha1_dtheta": y[2], "dalpha2_dtheta": y[3], "chaotic": bool(chaotic[i]),
+             "tumbled": bool(tumbled[i])}
             for i, e in enumerate(es) for k, y in enumerate(states[i])]
     _emit(a, rows, a.out)
 
@@ -225,8 +233,8 @@ def cmd_map(a) -> None:
     parts = batches(a, "map", ys, n, lambda rows: tm.parameter_map(
         p, ("eps_m", xs), ("eps_L", rows), a.orbits, model=a.model, drag=drag))
     r = {k: np.concatenate([part[k] for part in parts]) for k in ("amax1", "amax2", "tumbled")}
-    rows = [{"eps_m": x, "eps_L": y, "amax1": r["amax1"][j, i], "amax2": r["amax2"][j, i],
-             "tumbled": bool(r["tumbled"][j, i])}
+    rows = [{"eps_m": x, "eps_L": y, "amax1_deg": r["amax1"][j, i] * DEG,
+             "amax2_deg": r["amax2"][j, i] * DEG, "tumbled": bool(r["tumbled"][j, i])}
             for j, y in enumerate(ys) for i, x in enumerate(xs)]
     _emit(a, rows, a.out)
 

@@ -40,8 +40,15 @@ def test_simulate_csv_equals_api(tmp_path, capsys):
     r = tm.simulate(p, 2, model=DEFAULT.model, points_per_orbit=100)
     assert DEFAULT.model == "tidal"  # consistent physics by default (issue 16)
     assert len(rows) == r.theta.size
-    np.testing.assert_array_equal([float(x["alpha2"]) for x in rows], r.alpha2)
-    assert {"tension1", "tension2", "dalpha1"} <= set(rows[0])
+    np.testing.assert_allclose([float(x["alpha2_deg"]) for x in rows], np.degrees(r.alpha2),
+                               rtol=1e-15)
+    unit = DEFAULT.replace(e=0.01).mission().tension_unit
+    np.testing.assert_allclose([float(x["tension1_N"]) for x in rows], r.tension1 * unit,
+                               rtol=1e-15)
+    assert {"time_min", "orbits", "dalpha1_dtheta", "tension2_N"} <= set(rows[0])
+    # two orbits take two periods: the last row's time is 2 T
+    T = 2 * np.pi / DEFAULT.replace(e=0.01).mission().orbital_rate
+    assert float(rows[-1]["time_min"]) == pytest.approx(2 * T / 60, rel=1e-12)
 
 
 def test_strobe_bifurcation_map_steady_parse(capsys):
@@ -52,7 +59,8 @@ def test_strobe_bifurcation_map_steady_parse(capsys):
     assert len(rows) == 3 * 5
     m = DEFAULT.mission()  # (drag on by default, as in the dashboard)
     b = tm.bifurcation(m.params(), np.linspace(0, 0.02, 3), 4, drag=m, model="note")
-    assert float(rows[-1]["alpha2"]) == b.states[-1, -1, 1]
+    assert float(rows[-1]["alpha2_deg"]) == pytest.approx(np.degrees(b.states[-1, -1, 1]),
+                                                          rel=1e-15)
     assert main(["map", "--n", "3", "--orbits", "5", "--json"]) == 0
     assert len(json.loads(capsys.readouterr().out)) == 9
     assert main(["steady", "--json"]) == 0
@@ -100,7 +108,8 @@ def test_chunked_batches_equal_one_batch(capsys):
     assert main(["bifurcation", "--n-e", "300", "--orbits", "3", "--json", "--no-drag"]) == 0
     rows = json.loads(capsys.readouterr().out)
     b = tm.bifurcation(DEFAULT.params(), np.linspace(0, 0.02, 300), 3, model=DEFAULT.model)
-    np.testing.assert_array_equal([r["alpha2"] for r in rows], b.states[:, :, 1].ravel())
+    np.testing.assert_allclose([r["alpha2_deg"] for r in rows],
+                               np.degrees(b.states[:, :, 1].ravel()), rtol=1e-15)
 
 
 @pytest.mark.parametrize("args, words", [

@@ -1,5 +1,6 @@
 import math
 
+import numpy as np
 import pytest
 
 import tethermodel as tm
@@ -58,3 +59,22 @@ def test_a_chain_reaching_the_centre_at_perigee_is_refused_naming_lam_and_e():
     tm.Params(0.5, 0.05, e=0.5, lam=0.6)  # 0.6 * 1.05 * 1.5 = 0.945: above the centre
     with pytest.raises(ValueError, match=r"lam = 0\.6 with e = 0\.7.*attracting centre"):
         tm.Params(0.5, 0.05, e=0.7, lam=0.6)  # 1.071
+
+
+def test_time_since_perigee_is_keplers():
+    """Kepler's equation against its limits and an independent quadrature: t = theta / n on
+    a circular orbit, half a period at apogee for any e, a period per orbit, and
+    dt/dtheta = r^2 / h (angular momentum h = sqrt(mu p)) by finite differences."""
+    from tethermodel.mission import MU_EARTH
+
+    circ, ecc = tm.Mission(e=0.0), tm.Mission(e=0.1)
+    theta = np.linspace(0, 4 * np.pi, 9)
+    np.testing.assert_allclose(circ.time_since_perigee(theta), theta / circ.orbital_rate,
+                               rtol=1e-13)
+    T = 2 * np.pi / ecc.orbital_rate
+    assert ecc.time_since_perigee(np.pi - 1e-12) == pytest.approx(T / 2, rel=1e-9)
+    assert ecc.time_since_perigee(6 * np.pi) == pytest.approx(3 * T, rel=1e-13)
+    th = np.linspace(0.1, 12.0, 50)
+    r = ecc.p / (1 + ecc.e * np.cos(th))
+    dt = (ecc.time_since_perigee(th + 1e-6) - ecc.time_since_perigee(th - 1e-6)) / 2e-6
+    np.testing.assert_allclose(dt, r**2 / np.sqrt(MU_EARTH * ecc.p), rtol=1e-6)

@@ -106,6 +106,16 @@ class Mission:
         a = self.p / (1 - self.e**2)
         return math.sqrt(MU_EARTH / a**3)
 
+    def time_since_perigee(self, theta) -> np.ndarray:
+        """Time since the first perigee at true anomaly ``theta`` [rad] (any number of
+        orbits), by Kepler's equation: E = 2 atan(sqrt((1-e)/(1+e)) tan(theta/2)),
+        M = E - e sin E, t = (M + 2 pi k) / n over orbit k [s]."""
+        theta = np.asarray(theta, dtype=float)
+        k = np.floor((theta + np.pi) / (2 * np.pi))  # orbit count, theta - 2 pi k in [-pi, pi)
+        th = theta - 2 * np.pi * k
+        E = 2 * np.arctan(np.sqrt((1 - self.e) / (1 + self.e)) * np.tan(th / 2))
+        return (E - self.e * np.sin(E) + 2 * np.pi * k) / self.orbital_rate
+
     @property
     def tension_unit(self) -> float:
         """Unit of the tensions of :func:`tethermodel.simulate`, m1 L1 mu / p^3 [N]."""
