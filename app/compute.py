@@ -105,7 +105,8 @@ def bifurcation(inputs: Inputs, *, coarse: bool = False):
     ``coarse`` first stage (BIFURCATION_E_COARSE e values, at most
     BIFURCATION_ORBITS_COARSE perigees, no shadow trajectories: a tenth of the work) flags
     only tumbling."""
-    key = inputs.only(*BIFURCATION).replace(e=0.0)
+    # (only the first model is drawn: the others do not enter the key)
+    key = inputs.only(*BIFURCATION).replace(e=0.0, models=(inputs.model,))
     emax = e_max(inputs.e)
     if coarse:
         return _bifurcation(key.replace(strobe_orbits=min(inputs.strobe_orbits,
@@ -136,7 +137,7 @@ def parameter_map(inputs: Inputs, *, coarse: bool = False, n: int = MAP_N,
     first stage computes every MAP_COARSE_STRIDE-th point of each axis, each standing for
     the cells up to the next one (a coarse map on the same grid, so that the dashboard
     pushes only new values)."""
-    key = inputs.only(*MAP)
+    key = inputs.only(*MAP).replace(models=(inputs.model,))
     return _parameter_map(key, MAP_COARSE_STRIDE if coarse else 1, n, orbits)
 
 

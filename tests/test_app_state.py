@@ -347,3 +347,17 @@ def test_an_empty_bifurcation_layer_keeps_its_legend_symbol():
     assert all(len(v) == 1 and np.isnan(v[0]) for v in source.data.values())
     regular = items["no drag"].renderers[0].data_source.data
     assert all(len(v) == 12 for v in regular.values())  # 3 e x 4 perigees, no NaN added
+
+
+def test_a_result_is_cached_on_the_inputs_it_reads():
+    """Another control's change keeps a cached result: Fig. 1 reads neither the histories'
+    orbits nor the models after the first, the drag summary not the eccentricity."""
+    from app import compute
+    from app.inputs import DEFAULT
+
+    a = DEFAULT.replace(strobe_orbits=10)
+    first = compute.bifurcation(a, coarse=True)
+    assert compute.bifurcation(a.replace(orbits=3, models=("tidal", "exact")),
+                               coarse=True) is first
+    assert compute.bifurcation(a.replace(models=("note",)), coarse=True) is not first
+    assert compute.drag_summary(DEFAULT.replace(e=0.05)) is compute.drag_summary(DEFAULT)
