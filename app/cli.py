@@ -375,10 +375,36 @@ def parser() -> Parser:
     return ap
 
 
+# options of the common group that a command would ignore, and why: refused, not ignored
+NOT_APPLICABLE = {
+    "modes": (("--model", "--drag", "--no-drag", "--atmosphere", "-H"),
+              "it gives every model at e = 0 without drag"),
+    "steady": (("--model", "--drag", "--no-drag", "-e"),
+               "it gives every model with drag on a circular orbit"),
+    "claims": (("--model", "--drag", "--no-drag"),
+               "it checks each claim with the models and drag the claim is about"),
+    "budget": (("--drag", "--no-drag", "-e"), "it is the drag on a circular orbit"),
+    "feasibility": (("--drag", "--no-drag"), "its runs are with drag"),
+}
+
+
+def _refuse_inapplicable(cmd: str, argv: list[str]) -> None:
+    """Refuse an option that ``cmd`` would ignore (given as ``--opt``, ``--opt=v`` or, for
+    the one-letter options, ``-ev``)."""
+    options, why = NOT_APPLICABLE.get(cmd, ((), ""))
+    for token in argv:
+        for opt in options:
+            if token == opt or token.startswith(opt + "=") or (
+                    len(opt) == 2 and token.startswith(opt) and not token.startswith("--")):
+                raise CliError(f"{opt} does not apply to '{cmd}': {why}")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit code (2 for bad input)."""
+    argv = sys.argv[1:] if argv is None else list(argv)
     try:
         args = parser().parse_args(argv)
+        _refuse_inapplicable(args.cmd, argv)
         args.func(args)
     except tm.IntegrationError as exc:  # name what the user set that makes it stiff
         print(f"tethermodel: error: {exc} (-e {args.e:g}"

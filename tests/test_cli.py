@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import tethermodel as tm
-from app.cli import main
+from app.cli import NOT_APPLICABLE, main
 from app.inputs import DEFAULT
 
 EXE = str(Path(sys.executable).parent / "tethermodel")
@@ -256,3 +256,18 @@ def test_feasibility_command_in_si(capsys):
     assert f"lowest passing altitude {f.lowest:g} km" in err and "20 deg" in err
     code, _, err = run("feasibility", "--bottom", "80")
     assert code == 2 and "--bottom [km] must be in [90.0, 2000.0]" in err
+
+
+@pytest.mark.parametrize("args, opt", [
+    (["modes", "--drag"], "--drag"), (["modes", "--model", "tidal"], "--model"),
+    (["modes", "-H", "8"], "-H"), (["steady", "-e", "0.01"], "-e"),
+    (["steady", "-e0.01"], "-e"), (["claims", "--no-drag"], "--no-drag"),
+    (["budget", "-e=0.01"], "-e"), (["feasibility", "--drag"], "--drag"),
+])
+def test_an_option_a_command_would_ignore_is_refused(args, opt):
+    """modes prints every model at e = 0 without drag, steady every model on a circular
+    orbit: an option they would ignore is one line and exit 2, not silently dropped."""
+    code, out, err = run(*args)
+    assert code == 2 and out == ""
+    why = NOT_APPLICABLE[args[0]][1]
+    assert err.strip() == f"tethermodel: error: {opt} does not apply to '{args[0]}': {why}"
