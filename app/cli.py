@@ -87,15 +87,24 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="progress bar on stderr even when it is not a terminal")
 
 
+def _nonlinear(a) -> str:
+    """``--model`` for a command that needs a nonlinear model (refused otherwise)."""
+    if a.model not in NONLINEAR:
+        raise CliError(f"--model {a.model} does not apply to '{a.cmd}': it needs one of "
+                       f"{', '.join(NONLINEAR)}")
+    return a.model
+
+
 def _inputs(a) -> Inputs:
     """The review inputs of the command line (validated: a bad value raises ValueError)."""
     # the chosen model first (the single-model figures), the dashboard's others after it
     models = ((a.model,) if a.model in NONLINEAR else ()) + tuple(
         m for m in DEFAULT.models if m != a.model)
+    # (only `figure` has the history's orbits and Fig. 1's perigee passes)
+    extra = ({"orbits": a.orbits, "strobe_orbits": a.strobe_orbits}
+             if hasattr(a, "strobe_orbits") else {})
     inputs = Inputs(eps_m=a.eps_m, eps_L=a.eps_L, e=a.e, H=a.H, atmosphere=a.atmosphere,
-                    probe_altitude=a.probe_altitude, models=models, drag=a.drag,
-                    **{k: getattr(a, k) for k in ("orbits", "strobe_orbits")
-                       if isinstance(getattr(a, k, None), int)})
+                    probe_altitude=a.probe_altitude, models=models, drag=a.drag, **extra)
     inputs.mission()  # validates the physical inputs before any work
     return inputs
 
@@ -168,12 +177,12 @@ def _out_first(a) -> None:
 
 def cmd_simulate(a) -> None:
     _out_first(a)
+    m = _mission(a)
     b, update = orbit_bar(a, "simulate", a.orbits)
     with b:
-        r = tm.simulate(_params(a), a.orbits, model=a.model, drag=_drag(a),
+        r = tm.simulate(m.params(), a.orbits, model=a.model, drag=m.drag() if a.drag else None,
                         points_per_orbit=a.points_per_orbit,
                         y0=(a.alpha1_0 / DEG, a.alpha2_0 / DEG, 0.0, 0.0), progress=update)
-    m = _mission(a)
     minutes = m.time_since_perigee(r.theta) / 60
     unit = m.tension_unit
     # SI where a person reads: minutes (Kepler) beside the anomaly, deg, N; rates d/dtheta
@@ -258,7 +267,7 @@ def cmd_budget(a) -> None:
     m = _mission(a)
     tm.params.check_range("--floor-altitude [km]", a.floor_altitude, 90.0,
                           m.probe_perigee_altitude / 1e3, lo_open=False, hi_open=False)
-    b = tm.drag_budget(m, a.model if a.model in NONLINEAR else "tidal", isp=a.isp,
+    b = tm.drag_budget(m, _nonlinear(a), isp=a.isp,
                        floor_altitude=a.floor_altitude * 1e3)
     units = {"probe_altitude": "km", "alpha1": "deg", "alpha2": "deg", "force_tether": "N",
              "force_probes": "N", "force": "N", "force_orbiter": "N",
@@ -273,7 +282,7 @@ def cmd_feasibility(a) -> None:
     for name in ("top", "bottom"):
         tm.params.check_range(f"--{name} [km]", getattr(a, name), 90.0, 2000.0,
                               lo_open=False, hi_open=False)
-    f = tm.feasibility(m, a.model if a.model in NONLINEAR else "tidal",
+    f = tm.feasibility(m, _nonlinear(a),
                        max_pitch_deg=a.max_pitch, min_tension_fraction=a.min_tension_fraction,
                        orbits=a.orbits, start=a.start, top=a.top * 1e3,
                        bottom=a.bottom * 1e3, step=a.step * 1e3)
@@ -293,6 +302,7 @@ def cmd_feasibility(a) -> None:
 def cmd_figure(a) -> None:
     from .report import figure, save_figure
 
+    _nonlinear(a)
     inputs = _inputs(a)  # validated before any work
     out = Path(a.out)
     check_file(out.with_suffix(".html"))
@@ -310,6 +320,7 @@ def cmd_report(a) -> None:
     from .files import output_dir
     from .report import save_report
 
+    _nonlinear(a)
     inputs = _inputs(a)
     output_dir(Path(a.out))  # refused before any work if it cannot be one
     path = save_report(Path(a.out), inputs)

@@ -16,7 +16,7 @@ from .inputs import NONLINEAR, PHYSICS, Inputs
 DEG = 180 / np.pi
 # the inputs each result reads (its cache key; a view redraws when one of them changes)
 HISTORY = PHYSICS + ("drag", "orbits", "alpha1_0", "alpha2_0")
-MODES = ("eps_m", "eps_L", "probe_altitude")  # (lam = L1/p depends on the altitude)
+MODES = ("eps_m", "eps_L", "e", "probe_altitude")  # (lam = L1/p: p from perigee and e)
 BIFURCATION = ("eps_m", "eps_L", "e", "H", "atmosphere", "probe_altitude", "strobe_orbits",
                "models")  # (e sets the diagram's e range)
 MAP = ("e", "H", "atmosphere", "probe_altitude", "drag", "models")

@@ -263,11 +263,13 @@ def test_feasibility_command_in_si(capsys):
     (["modes", "-H", "8"], "-H"), (["steady", "-e", "0.01"], "-e"),
     (["steady", "-e0.01"], "-e"), (["claims", "--no-drag"], "--no-drag"),
     (["budget", "-e=0.01"], "-e"), (["feasibility", "--drag"], "--drag"),
+    (["budget", "--model", "note-linear"], "--model note-linear"),
 ])
 def test_an_option_a_command_would_ignore_is_refused(args, opt):
     """modes prints every model at e = 0 without drag, steady every model on a circular
     orbit: an option they would ignore is one line and exit 2, not silently dropped."""
     code, out, err = run(*args)
     assert code == 2 and out == ""
-    why = NOT_APPLICABLE[args[0]][1]
+    why = NOT_APPLICABLE[args[0]][1] if opt in NOT_APPLICABLE[args[0]][0] else (
+        "it needs one of note, tidal, exact")
     assert err.strip() == f"tethermodel: error: {opt} does not apply to '{args[0]}': {why}"
