@@ -1,18 +1,18 @@
 """Plots redrawn in place.
 
-A :class:`LivePlot` renders a :class:`app.plots.Plot` (curves, scatters, a mesh and lines as
-plain arrays) with HoloViews to a Bokeh figure once. A redraw takes the new plot and, when
+A :class:`LivePlot` draws a :class:`app.plots.Plot` (curves, scatters, a mesh and lines as
+plain arrays) as a Bokeh figure once (:func:`draw`). A redraw takes the new plot and, when
 it has the same layers as the drawn one, only writes their arrays into the figure's
-existing glyph sources (and moves the lines): no HoloViews element or plot update and no new
-or moved Bokeh models, so the browser gets the new columns and repaints. A plot with other
-layers, or with a layer the push does not handle, is rendered afresh. Axes without fixed
-limits are fitted to the new data with HoloViews' padding (as its ``framewise`` option
-does).
+existing glyph sources (and moves the lines): no new or moved Bokeh models, so the browser
+gets the new columns and repaints. A plot with other layers is drawn afresh. Axes without
+fixed limits are fitted to the new data with HoloViews' padding (as its ``framewise``
+option does).
 
-Measured (docs/dashboard.md): HoloViews' update of an overlay and Bokeh's recompute of the
-model graph it caused (HoloViews removes and re-adds an outside legend on every update)
-took about two thirds of the server's time per slider release; building the HoloViews
-elements that the push then only read took most of the rest.
+The figures are drawn with Bokeh directly, in HoloViews' look; the exported figures and
+the report are HoloViews layouts of the same plots (:meth:`app.plots.Plot.element`).
+Measured (docs/dashboard.md, docs/performance.md): HoloViews' update of an overlay and
+Bokeh's recompute of the model graph it caused took about two thirds of the server's time
+per slider release, and HoloViews' first render of a figure 70-95 ms against about 20 ms.
 """
 
 from __future__ import annotations
@@ -23,9 +23,20 @@ from dataclasses import dataclass
 import holoviews as hv
 import numpy as np
 import panel as pn
-from bokeh.document import Document
-from bokeh.models import Div, Range1d
-from holoviews.core.util import dimension_sanitizer, range_pad
+from bokeh.models import (
+    ColorBar,
+    ColumnDataSource,
+    Div,
+    HoverTool,
+    Legend,
+    LegendItem,
+    LinearColorMapper,
+    Range1d,
+    Span,
+)
+from bokeh.palettes import Viridis256
+from bokeh.plotting import figure as bokeh_figure
+from holoviews.core.util import compute_edges, dimension_sanitizer, range_pad
 
 from .plots import Layer, Plot
 from .work import attempt
@@ -52,21 +63,22 @@ def _same(old, new) -> bool:
     return np.array_equal(np.asarray(old), np.asarray(new), equal_nan=True)
 
 
-def _setter(subplot, layer: Layer, element: hv.Element):
-    """A function writing a layer of ``layer``'s kind into ``subplot``'s glyph (columns
-    that did not change are not sent), or None when the push does not handle that layer
-    (it is then rendered afresh); ``element`` is the layer as HoloViews drew it."""
-    glyph = subplot.handles.get("glyph")
-    source = subplot.handles.get("source")
-    if layer.kind in LINES:
-        return lambda new: setattr(glyph, "location", new.data)
-    if layer.kind is hv.QuadMesh:
-        return _mesh_setter(subplot, layer, element)
-    if layer.kind not in (hv.Curve, hv.Scatter) or source is None:
-        return None
-    x, y = getattr(glyph, "x", None), getattr(glyph, "y", None)
-    if not (isinstance(x, str) and isinstance(y, str)) or set(source.data) != {x, y}:
-        return None  # columns mapped to colour, size, ... : HoloViews' own update needed
+def _mesh_columns(layer: Layer) -> dict:
+    """A QuadMesh's columns for one ``Quad`` per cell, x-major (HoloViews' cell order and
+    column names: the edges, the value, the cell centres)."""
+    xs, ys, z = (np.asarray(v, float) for v in layer.data)
+    xe, ye = compute_edges(xs), compute_edges(ys)  # midpoints, as HoloViews infers them
+    nx, ny = xs.size, ys.size
+    kx, ky, kz = (dimension_sanitizer(d) for d in layer.dims[:3])
+    return {"left": np.repeat(xe[:-1], ny), "right": np.repeat(xe[1:], ny),
+            kz: z.T.flatten(), "bottom": np.tile(ye[:-1], nx), "top": np.tile(ye[1:], nx),
+            kx: np.repeat(xs, ny), ky: np.tile(ys, nx)}
+
+
+def _columns_pusher(source):
+    """A push of a Curve or Scatter layer's (x, y) into ``source``: the columns that did
+    not change are not sent."""
+    x, y = list(source.data)
 
     def push(new: Layer):
         cols = dict(zip((x, y), new.data, strict=True))
@@ -78,26 +90,21 @@ def _setter(subplot, layer: Layer, element: hv.Element):
     return push
 
 
-def _mesh_setter(subplot, layer: Layer, element: hv.QuadMesh):
-    """A QuadMesh on a rectangular grid (HoloViews draws one ``Quad`` per cell, the values
-    in column ``z``, colours from a framewise colour mapper): a push replaces the values
-    and the mapper's range; the grid is part of the :func:`signature`."""
-    source, mapper = subplot.handles.get("source"), subplot.handles.get("color_mapper")
-    z = dimension_sanitizer(element.vdims[0].name)
-    if (source is None or mapper is None or z not in source.data
-            or type(subplot.handles.get("glyph")).__name__ != "Quad" or subplot.invert_axes
-            # HoloViews' cell order is the transpose of z (y, x) when it keeps z as given
-            or not _same(element.dimension_values(2, flat=False), layer.data[2])):
-        return None
-
+def _mesh_pusher(source, mapper, z: str):
+    """A push of a QuadMesh's values (its grid is part of the :func:`signature`) and of
+    its colour mapper's range (framewise: the finite values' extent)."""
     def push(new: Layer):
         values = np.asarray(new.data[2], float).T.flatten()
         if not _same(source.data[z], values):
             source.data[z] = values
-        finite = values[np.isfinite(values)]
-        if finite.size:
-            mapper.update(low=finite.min(), high=finite.max())
+        _scale(mapper, values)
     return push
+
+
+def _scale(mapper, values) -> None:
+    finite = values[np.isfinite(values)]
+    if finite.size:
+        mapper.update(low=finite.min(), high=finite.max())
 
 
 def _extent(values, log: bool) -> tuple[float, float]:
@@ -105,18 +112,6 @@ def _extent(values, log: bool) -> tuple[float, float]:
     v = np.asarray(values, dtype=float)
     v = v[np.isfinite(v) & (v > 0)] if log else v[np.isfinite(v)]
     return (v.min(), v.max()) if v.size else (np.nan, np.nan)
-
-
-def _axes(plot, subplots) -> tuple[list, list]:
-    """The axes without fixed limits, as (range, axis index, log), and each layer's
-    padding per side on (x, y)."""
-    fig = plot.state
-    axes = [(rng, axis, bool(log)) for axis, (rng, limits, log) in
-            enumerate(((fig.x_range, plot.xlim, plot.logx), (fig.y_range, plot.ylim, plot.logy)))
-            if isinstance(rng, Range1d) and not np.isfinite(limits).all()]
-    pads = [sp.padding if isinstance(sp.padding, tuple) else (sp.padding,) * 2
-            for sp in subplots]
-    return axes, pads
 
 
 def _fit(axes, pads, layers) -> None:
@@ -149,33 +144,141 @@ def text_div(text: str = "", **styles) -> Div:
                styles={"white-space": "pre-wrap", **styles})
 
 
+# HoloViews' defaults, kept so that a live figure looks like an exported one
+PADDING = {"Curve": (0.0, 0.1), "Scatter": (0.1, 0.1), "QuadMesh": (0.0, 0.0)}  # per side
+CYCLE = "#30a2da"  # the colour of a layer that names none
+TOOLS = "pan,wheel_zoom,box_zoom,save,reset"
+FONTS = {"title": "13px", "label": "13px", "ticks": "11px"}
+
+
 @dataclass(frozen=True, eq=False)
 class Drawing:
-    """A plot rendered to a Bokeh figure, with what a push into it needs (see
-    :func:`draw`)."""
+    """A plot drawn as a Bokeh figure, with what a push into it needs (see :func:`draw`):
+    one push per layer, and the free axes as (range, axis index, log) with each layer's
+    padding per side on (x, y)."""
 
     figure: object
-    setters: list | None
+    pushes: list
     signature: tuple
     axes: list
     pads: list
 
 
 def draw(plot: Plot) -> Drawing:
-    """Render ``plot`` with HoloViews to a new Bokeh figure, on the session's document's
-    thread (:meth:`LivePlot.show`). (Drawn in a worker thread on a throwaway document, the
-    figures of tabs opened by ten sessions at once broke a client's session now and then:
-    a message referenced a model the browser did not have; docs/performance.md.)"""
-    overlay = plot.element()
-    drawn = hv.renderer("bokeh").get_plot(overlay, doc=Document())
-    subplots, elements = list(drawn.subplots.values()), list(overlay.values())
-    setters = None
-    if len(subplots) == len(plot.layers):
-        setters = [_setter(*args) for args in zip(subplots, plot.layers, elements,
-                                                  strict=True)]
-    axes, pads = _axes(drawn, subplots)
-    return Drawing(drawn.state, None if setters is None or None in setters else setters,
-                   signature(plot), axes, pads)
+    """Draw ``plot`` as a new Bokeh figure, with HoloViews' look (its tools, fonts, padding,
+    legend and colour bar placement; ``tests/test_app_state.py`` holds the drawn columns,
+    spans, colour range and axis ranges to a HoloViews render of :meth:`Plot.element`).
+    Bokeh directly, not HoloViews: rendering the figures of a tab through HoloViews took
+    70-95 ms per figure on the server's one event loop against about 20 ms, and opening ten
+    sessions at once queued every release behind them (docs/performance.md)."""
+    o = plot.opts
+    limits = [o.get("xlim"), o.get("ylim")]
+    logs = [bool(o.get("logx")), bool(o.get("logy"))]
+    dims = next((layer.dims for layer in plot.layers if layer.dims), ("", ""))
+    responsive = bool(o.get("responsive"))
+    fig = bokeh_figure(
+        title=o.get("title", ""), height=o.get("height", 300), width=o.get("width", 300),
+        sizing_mode="stretch_width" if responsive else "fixed", tools=TOOLS,
+        toolbar_location="right", output_backend="canvas", min_border=10,
+        x_axis_type="log" if logs[0] else "linear", y_axis_type="log" if logs[1] else "linear",
+        x_range=Range1d(*(limits[0] or (0, 1))), y_range=Range1d(*(limits[1] or (0, 1))),
+        x_axis_label=dims[0], y_axis_label=dims[1])
+    fig.title.text_font_size = FONTS["title"]
+    for axis in (*fig.xaxis, *fig.yaxis):
+        axis.axis_label_text_font_size = FONTS["label"]
+        axis.major_label_text_font_size = FONTS["ticks"]
+    for grid in fig.grid:
+        grid.grid_line_color = "#e5e5e5" if o.get("show_grid") else None
+    pushes, items = [], []
+    for layer in plot.layers:
+        push, renderer = _layer(fig, layer)
+        pushes.append(push)
+        if layer.label and layer.kind is not hv.QuadMesh:
+            items.append(LegendItem(label=layer.label, renderers=[renderer]))
+    if items and o.get("show_legend", True):
+        _legend(fig, items, o.get("legend_position"), o.get("legend_opts", {}))
+    axes = [(rng, axis, log) for axis, (rng, lim, log) in
+            enumerate(zip((fig.x_range, fig.y_range), limits, logs, strict=True)) if lim is None]
+    pads = [PADDING.get(layer.kind.__name__, (0.0, 0.0)) for layer in plot.layers]
+    _fit(axes, pads, plot.layers)
+    return Drawing(fig, pushes, signature(plot), axes, pads)
+
+
+def _layer(fig, layer: Layer):
+    """Draw ``layer`` into ``fig``: (its push, its renderer)."""
+    s = dict(layer.style)
+    color = s.get("color", CYCLE)
+    if layer.kind in LINES:
+        span = Span(location=layer.data, line_color=color, line_width=3,
+                    line_dash=s.get("line_dash", "solid"),
+                    dimension="height" if layer.kind is hv.VLine else "width")
+        fig.renderers.append(span)  # drawn in layer order (as HoloViews does)
+        return (lambda new: setattr(span, "location", new.data)), span
+    if layer.kind is hv.QuadMesh:
+        return _mesh(fig, layer, s)
+    if layer.kind not in (hv.Curve, hv.Scatter):
+        raise ValueError(f"cannot draw a {layer.kind.__name__} layer")
+    source = ColumnDataSource(dict(zip(layer.dims[:2], layer.data, strict=True)))
+    x, y = layer.dims[:2]
+    if layer.kind is hv.Curve:
+        renderer = fig.line(x, y, source=source, line_color=color,
+                            line_width=s.get("line_width", 2),
+                            line_dash=s.get("line_dash", "solid"))
+    else:
+        renderer = fig.scatter(x, y, source=source, marker=s.get("marker", "circle"),
+                               size=s.get("size", 5), line_color=color, fill_color=color,
+                               line_width=s.get("line_width", 1))
+    _quiet(renderer)
+    return _columns_pusher(source), renderer
+
+
+def _mesh(fig, layer: Layer, s: dict):
+    """A QuadMesh as one ``Quad`` per cell coloured by a framewise colour mapper, with a
+    colour bar and a hover tool when its style asks for them."""
+    cols = _mesh_columns(layer)
+    z = dimension_sanitizer(layer.dims[2])
+    mapper = LinearColorMapper(palette=Viridis256 if s.get("cmap", "viridis") == "viridis"
+                               else s["cmap"], nan_color="rgba(0, 0, 0, 0)")
+    _scale(mapper, cols[z])
+    source = ColumnDataSource(cols)
+    renderer = fig.quad(left="left", right="right", bottom="bottom", top="top",
+                        source=source, fill_color={"field": z, "transform": mapper},
+                        line_alpha=0)
+    _quiet(renderer)
+    if s.get("colorbar"):
+        fig.add_layout(ColorBar(color_mapper=mapper, title=layer.dims[2]), "right")
+    if "hover" in s.get("tools", ()):
+        kx, ky = (dimension_sanitizer(d) for d in layer.dims[:2])
+        fig.add_tools(HoverTool(renderers=[renderer], tooltips=[
+            (layer.dims[0], f"@{{{kx}}}"), (layer.dims[1], f"@{{{ky}}}"),
+            (layer.dims[2], f"@{{{z}}}")]))
+    return _mesh_pusher(source, mapper, z), renderer
+
+
+def _quiet(renderer) -> None:
+    """HoloViews' unselected and muted glyphs (alpha 0.1 and 0.2)."""
+    renderer.nonselection_glyph = renderer.glyph.clone(line_alpha=0.1)
+    renderer.muted_glyph = renderer.glyph.clone(line_alpha=0.2)
+    if hasattr(renderer.glyph, "fill_alpha"):
+        renderer.nonselection_glyph.fill_alpha = 0.1
+        renderer.muted_glyph.fill_alpha = 0.2
+
+
+def _legend(fig, items: list, position: str | None, opts: dict) -> None:
+    """One legend (click mutes a layer): right of the frame, below it (horizontal) or in
+    its top right corner."""
+    legend = Legend(items=items, click_policy="mute", label_text_font_size=FONTS["label"],
+                    border_line_alpha=0.5, background_fill_alpha=0.95)
+    if position == "right":
+        legend.location = (0, 0)
+        fig.add_layout(legend, "right")
+    elif position == "bottom":
+        legend.update(location=(0, 0), orientation="horizontal")
+        fig.add_layout(legend, "below")
+    else:
+        legend.location = "top_right"
+        fig.add_layout(legend, "center")
+    legend.update(**opts)
 
 
 class LivePlot:
@@ -191,7 +294,7 @@ class LivePlot:
     def _pushes(self, plot: Plot) -> bool:
         """Whether ``plot`` can be pushed into the drawn figure."""
         d = self._drawing
-        return d is not None and d.setters is not None and signature(plot) == d.signature
+        return d is not None and signature(plot) == d.signature
 
     def compute(self) -> Plot | Exception:
         """The current ``plot()``, or the exception it raised."""
@@ -209,7 +312,7 @@ class LivePlot:
             self._drawing = draw(plot)
             self.pane.object = self._drawing.figure
             return
-        for push, layer in zip(self._drawing.setters, plot.layers, strict=True):
+        for push, layer in zip(self._drawing.pushes, plot.layers, strict=True):
             push(layer)
         _fit(self._drawing.axes, self._drawing.pads, plot.layers)
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import urllib.parse
 
-import holoviews as hv
 import panel as pn
 import panel.io.location
 import param
@@ -118,7 +117,6 @@ def create_app() -> None:
 
 def build_page() -> pn.template.FastListTemplate:
     """One session's page (one DashboardState and one work Session per session)."""
-    hv.extension("bokeh")
     state = DashboardState()
     errors = _location(state) if pn.state.curdoc is not None else []
     doc = pn.state.curdoc if pn.state.curdoc and pn.state.curdoc.session_context else None

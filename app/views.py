@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import threading
+from contextlib import nullcontext
 
 import panel as pn
 import param
@@ -106,7 +107,10 @@ class View(pn.viewable.Viewer):
         items, values = result
         if items != self._items:
             return
-        with pn.io.hold():
+        doc = pn.state.curdoc
+        # a first paint attaches new figures: Bokeh then recomputes the document's model
+        # graph once, not once per figure (per figure it took a third of a tab's first paint)
+        with pn.io.hold(), (doc.models.freeze() if doc is not None else nullcontext()):
             for item, value in zip(items, values, strict=True):
                 item.show(value)
 

@@ -9,7 +9,7 @@ import numpy as np
 import panel as pn
 import pytest
 
-from app.live import LivePlot
+from app.live import LivePlot, draw
 from app.plots import Layer, Plot
 from app.state import QUERY, DashboardState
 from app.views import BifurcationView, DragView, HistoryView, MapView, ModesView, _guard
@@ -196,11 +196,15 @@ def test_plots_draw_on_canvas_and_a_redraw_changes_data_not_layout():
     assert not {"sizing_mode", "width", "height"} & set(changed), changed
 
 
+EDGES = ("left", "right", "bottom", "top")
+
+
 def test_a_pushed_redraw_draws_what_holoviews_draws():
-    """A slider redraw pushes new data into the drawn figures (no new Bokeh models): each
-    glyph then holds the columns a fresh HoloViews render of the new plot holds, fixed axes
-    keep their limits, and the other axes hold all the data with at most HoloViews' padding
-    (0.1 of the span per side)."""
+    """The live figures are drawn with Bokeh directly (app.live.draw) and a slider redraw
+    pushes new data into them (no new Bokeh models): each glyph then holds the columns a
+    fresh HoloViews render of the new plot (the exported figure) holds, in the same
+    order, fixed axes keep their limits, and the other axes hold all the data with at
+    most HoloViews' padding (0.1 of the span per side)."""
     from bokeh.models import GlyphRenderer, LinearColorMapper, Span
 
     s = DashboardState()
@@ -221,7 +225,11 @@ def test_a_pushed_redraw_draws_what_holoviews_draws():
                 old, ref = drawn.data_source.data, new.data_source.data
                 assert set(old) == set(ref)
                 for k in ref:
-                    np.testing.assert_array_equal(old[k], ref[k])
+                    if k in EDGES:  # a mesh's cell edges, derived from its centres: equal
+                        # to the rounding of HoloViews' other midpoint arithmetic
+                        np.testing.assert_allclose(old[k], ref[k], rtol=1e-14, atol=1e-17)
+                    else:  # the plot's own arrays, as they are
+                        np.testing.assert_array_equal(old[k], ref[k])
         for drawn, new in zip(figure.select(LinearColorMapper), fresh.select(LinearColorMapper),
                               strict=True):
             assert (drawn.low, drawn.high) == (new.low, new.high)  # the map's colour scale
@@ -314,7 +322,13 @@ def test_a_plot_whose_data_fails_shows_the_error_and_recovers():
     assert isinstance(plot.pane.object, Plot)
 
 
-def test_the_map_legend_covers_no_cell():
+# the two drawings of a plot: live (Bokeh directly) and exported (HoloViews)
+RENDERERS = {"live": lambda plot: draw(plot).figure,
+             "export": lambda plot: hv.render(plot.element())}
+
+
+@pytest.mark.parametrize("render", RENDERERS.values(), ids=RENDERERS.keys())
+def test_the_map_legend_covers_no_cell(render):
     """The parameter map's legend sits below the plot, not over the cells, and its line
     samples show (the resonance lines are white: the legend is dark)."""
     from bokeh.models import Legend
@@ -322,8 +336,7 @@ def test_the_map_legend_covers_no_cell():
     from app import plots
 
     xs, ys = np.linspace(0.2, 1.0, 4), np.linspace(0.01, 0.3, 3)
-    fig = hv.render(plots.parameter_map(xs, ys, np.ones((3, 4)), "note", "t",
-                                       (0.5, 0.05)).element())
+    fig = render(plots.parameter_map(xs, ys, np.ones((3, 4)), "note", "t", (0.5, 0.05)))
     legends = list(fig.select(type=Legend))
     assert legends and all(lg in fig.below for lg in legends)
     assert not any(lg in fig.center for lg in legends)
@@ -331,7 +344,8 @@ def test_the_map_legend_covers_no_cell():
                for lg in legends)
 
 
-def test_an_empty_bifurcation_layer_keeps_its_legend_symbol():
+@pytest.mark.parametrize("render", RENDERERS.values(), ids=RENDERERS.keys())
+def test_an_empty_bifurcation_layer_keeps_its_legend_symbol(render):
     """With no chaotic case, the "chaotic / tumbled" scatters hold one NaN point, drawn
     nowhere, so that Bokeh draws their legend symbol (it draws none for an empty glyph)."""
     from bokeh.models import ColumnDataSource, Legend
@@ -340,7 +354,7 @@ def test_an_empty_bifurcation_layer_keeps_its_legend_symbol():
 
     es = np.linspace(0, 0.01, 3)
     st = np.zeros((3, 4, 4))
-    fig = hv.render(plots.bifurcation({False: (es, st, np.zeros(3, bool))}, 0, 0.005).element())
+    fig = render(plots.bifurcation({False: (es, st, np.zeros(3, bool))}, 0, 0.005))
     items = {item.label["value"]: item for lg in fig.select(type=Legend) for item in lg.items}
     source = items["no drag: chaotic / tumbled"].renderers[0].data_source
     assert isinstance(source, ColumnDataSource)
