@@ -56,7 +56,7 @@ def test_drag_pair_equals_separate_runs():
     off, on = bifurcation_drag_pair(m.params(), es, 5, m)
     assert np.array_equal(off.states, bifurcation(m.params(), es, 5).states)
     assert np.array_equal(on.states, bifurcation(m.params(), es, 5, drag=m).states)
-    assert np.array_equal(on.growth, bifurcation(m.params(), es, 5, drag=m).growth)
+    assert np.array_equal(on.lyapunov, bifurcation(m.params(), es, 5, drag=m).lyapunov)
 
 
 def test_batch_equals_alone():
@@ -67,7 +67,7 @@ def test_batch_equals_alone():
     alone, _ = run_batch(ps[1:2], 30, model="note", nsteps=64)
     assert np.array_equal(batch.states[1], alone.states[0])
     assert np.array_equal(batch.amax[1], alone.amax[0])
-    assert batch.growth[1] == alone.growth[0]
+    assert batch.lyapunov[1] == alone.lyapunov[0]
 
 
 def test_history_of_a_batch_mixing_drag_and_no_drag():
@@ -106,7 +106,7 @@ def test_one_launch_runs_every_group_as_alone():
     for i in (0, 1, 2, 5, len(P) - 6, len(P) - 4, len(P) - 1):
         alone, _ = run_batch(P[i:i + 1], 3, drags=D[i:i + 1])
         assert np.array_equal(batch.states[i], alone.states[0])
-        assert batch.growth[i] == alone.growth[0]
+        assert batch.lyapunov[i] == alone.lyapunov[0]
 
 
 def test_one_thread_of_work_runs_in_the_calling_thread(monkeypatch):
@@ -165,6 +165,72 @@ def test_chaotic_and_tumbling_cases_flagged():
     assert b.chaotic[2] and b.tumbled[2]
     t = bifurcation(p, [0.001, 0.01, 0.1], 100, model="tidal")
     assert t.regular.all()
+
+
+# (model, eps_L, e): regular cases of both models, and chaotic ones of the Note's model
+REGULAR = [("tidal", 0.02, 0.1), ("tidal", 0.05, 0.1), ("note", 0.02, 0.02), ("note", 0.05, 0.04)]
+CHAOTIC = [("note", 0.02, 0.14), ("note", 0.05, 0.14), ("note", 0.02, 0.2)]
+
+
+@pytest.mark.parametrize("model, eps_L, e", REGULAR)
+def test_a_regular_motion_has_bounded_separation_growth_at_any_run_length(model, eps_L, e):
+    """A regular motion's shadow separation stays bounded: its total log growth
+    (lyapunov x orbits) is the same within a factor 2 over 60 and 600 orbits, so its
+    exponent fades as 1 / orbits, and it is flagged regular at both lengths."""
+    p = tm.Params(0.5, eps_L, e)
+    short, _ = run_batch([p], 60, model=model)
+    long, _ = run_batch([p], 600, model=model)
+    assert not short.chaotic[0] and not long.chaotic[0]
+    assert 0.5 < (600 * long.lyapunov[0]) / (60 * short.lyapunov[0]) < 2
+
+
+@pytest.mark.parametrize("model, eps_L, e", CHAOTIC)
+def test_a_chaotic_motion_has_the_same_exponent_at_any_run_length(model, eps_L, e):
+    """The renormalised finite-time Lyapunov exponent of a chaotic motion is the same
+    within a factor 2 over 60 and 600 orbits, and flagged chaotic at both (before, a fixed
+    separation threshold flagged the Note's model at e = 0.1 regular over 60 orbits and
+    chaotic over 600: issue 16)."""
+    p = tm.Params(0.5, eps_L, e)
+    short, _ = run_batch([p], 60, model=model)
+    long, _ = run_batch([p], 600, model=model)
+    assert short.chaotic[0] and long.chaotic[0]
+    assert 0.5 < long.lyapunov[0] / short.lyapunov[0] < 2
+
+
+def test_the_notes_model_at_e_0_1_is_flagged_alike_over_60_and_600_orbits():
+    """The case of issue 16: eps_L = 0.02, e = 0.1 (weakly chaotic, an e-folding in about
+    20 orbits over 600 orbits) is flagged chaotic over both run lengths."""
+    p = tm.Params(0.5, 0.02, 0.1)
+    assert [run_batch([p], n, model="note")[0].chaotic[0] for n in (60, 600)] == [True, True]
+
+
+@pytest.mark.slow
+def test_the_lyapunov_exponent_agrees_with_an_independent_renormalisation():
+    """The exponent of a chaotic case agrees with one from scipy's DOP853 (a shadow
+    renormalised by hand at each perigee) to within a factor 1.25: two integrators follow
+    different chaotic trajectories, whose 60-orbit exponents spread by about 10%."""
+    p = tm.Params(0.5, 0.02, 0.14)
+    y, z, logs = np.zeros(4), np.array([1e-9, 0, 0, 0]), 0.0
+    for _ in range(60):
+        y = tm.strobe(p, 1, model="note", y0=y)[-1]
+        z = tm.strobe(p, 1, model="note", y0=z)[-1]
+        dist = np.linalg.norm(z - y)
+        logs += np.log(dist / 1e-9)
+        z = y + (z - y) * (1e-9 / dist)
+    engine, _ = run_batch([p], 60, model="note")
+    assert 1 / 1.25 < engine.lyapunov[0] / (logs / 60) < 1.25
+
+
+def test_the_renormalised_shadow_leaves_the_cases_alone():
+    """With or without shadow trajectories the cases' perigee states are the same bits
+    (the shadows run beside them, an orbit per kernel call), and a linear model's
+    separation (exactly its homogeneous flow) does not grow on a stable orbit."""
+    p = tm.Params(0.5, 0.05, 0.01)
+    on, _ = run_batch([p], 30, model="tidal")
+    off, _ = run_batch([p], 30, model="tidal", shadow=False)
+    assert np.array_equal(on.states, off.states) and np.array_equal(on.amax, off.amax)
+    lin, _ = run_batch([p], 300, model="note-linear")
+    assert 300 * lin.lyapunov[0] < 6 and not lin.chaotic[0]
 
 
 def test_bifurcation_shape_and_zero_start():
@@ -236,7 +302,7 @@ def test_both_stages_agree():
     general, _ = run_batch([p], 30, model="tidal", drags=[zero], nsteps=64)
     np.testing.assert_allclose(fast.states, general.states, rtol=0, atol=1e-12)
     np.testing.assert_allclose(fast.amax, general.amax, rtol=1e-12)
-    assert fast.growth[0] == pytest.approx(general.growth[0], rel=1e-3)
+    assert fast.lyapunov[0] == pytest.approx(general.lyapunov[0], rel=1e-3)
 
 
 def test_drag_cases_share_one_density_table():

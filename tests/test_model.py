@@ -112,12 +112,13 @@ def test_note_nonlinear_tends_to_printed_linear_eq5():
 
 
 def test_strobe_accuracy_50_orbits(typical):
-    """Default tolerances give perigee states within 1e-8 rad of a tight reference."""
+    """Default tolerances give perigee states, angles [rad] and rates [-], within 1e-8 of
+    a tight reference (the exact model's rates were 1.4e-8 off at ATOL 1e-12: issue 16)."""
     for model in ("note", "tidal", "exact"):
         a = tm.strobe(typical, 50, model=model)
         b = tm.strobe(typical, 50, model=model, rtol=1e-13, atol=1e-15)
         assert a.shape == (51, 4)
-        assert np.max(np.abs(a[:, :2] - b[:, :2])) < 1e-8
+        assert np.max(np.abs(a - b)) < 1e-8
         assert np.all(a[0] == 0)
 
 
@@ -153,6 +154,23 @@ def test_flags_tumbling_and_slack():
     assert big.slack and not big.tumbled and big.tumbled_at is None
     i = np.searchsorted(big.theta, big.slack_at)
     assert min(big.tension1[i], big.tension2[i]) <= 0 < min(big.tension1[0], big.tension2[0])
+
+
+def test_slack_is_checked_densely_whatever_the_outputs():
+    """The slack check samples the tensions at SLACK_SAMPLES_PER_PERIOD points per period
+    of the fastest mode, not at the outputs: with 2 outputs per orbit the slack of the
+    rigid 1.2 rad libration is found where 2000 outputs per orbit find it (to the check's
+    spacing), between the coarse run's first two outputs."""
+    from tethermodel.linear import fastest_mode
+    from tethermodel.simulate import SLACK_SAMPLES_PER_PERIOD
+
+    p = tm.Params(0.5, 0.05, 0.0)
+    fine = tm.simulate(p, 1, model="tidal", y0=(1.2, 1.2, 0, 0), points_per_orbit=2000)
+    coarse = tm.simulate(p, 1, model="tidal", y0=(1.2, 1.2, 0, 0), points_per_orbit=2)
+    assert fine.slack and coarse.slack
+    assert coarse.slack_at < coarse.theta[1]  # between the first two outputs
+    spacing = 2 * np.pi / (SLACK_SAMPLES_PER_PERIOD * fastest_mode(p, "tidal"))
+    assert abs(coarse.slack_at - fine.slack_at) <= spacing
 
 
 def test_integration_failure_is_a_clear_error():

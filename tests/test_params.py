@@ -1,4 +1,5 @@
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -59,6 +60,22 @@ def test_a_chain_reaching_the_centre_at_perigee_is_refused_naming_lam_and_e():
     tm.Params(0.5, 0.05, e=0.5, lam=0.6)  # 0.6 * 1.05 * 1.5 = 0.945: above the centre
     with pytest.raises(ValueError, match=r"lam = 0\.6 with e = 0\.7.*attracting centre"):
         tm.Params(0.5, 0.05, e=0.7, lam=0.6)  # 1.071
+
+
+def test_a_probe_below_the_surface_at_the_notes_scale_is_warned_naming_lam_and_e():
+    """lam alone sets no planet; with the Note's 100 km upper tether at the Earth (p = L1 /
+    lam) lam = 0.015 clears the surface on a circular orbit but at e = 0.5 puts the perigee
+    at 4444 km from the centre and the lower probe 2039 km below the surface: a warning
+    names both. The Note's own case, a lam of another scale (0.05: no circular orbit of
+    the Note's tether clears the surface) and a Mission's parameters (the SI inputs place
+    the probe) are left alone."""
+    with pytest.warns(tm.params.BelowSurfaceWarning, match=r"lam = 0\.015 with e = 0\.5.*below"):
+        tm.Params(0.5, 0.05, e=0.5, lam=0.015)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        tm.Params(0.5, 0.05, e=0.01, lam=95 / 6600)
+        tm.Params(0.5, 0.05, e=0.5, lam=0.05)
+        tm.Mission(length=300e3, perigee_altitude=600e3, e=0.05).params()
 
 
 def test_time_since_perigee_is_keplers():

@@ -10,6 +10,7 @@ least the size of that term, 1e-8 or more for the states drawn here).
 """
 
 import math
+import warnings
 from decimal import Decimal, getcontext
 
 import numpy as np
@@ -27,8 +28,10 @@ N = 1000
 def _cases(rng, n, lam: bool):
     """n random (Params, state, theta): mass and length ratios over the dashboard's range,
     e up to 0.3, angles within +-80 deg and rates within +-2."""
-    ps = [tm.Params(rng.uniform(0.05, 2.0), rng.uniform(0.005, 0.5), rng.uniform(0, 0.3),
-                    lam=rng.uniform(0.001, 0.05) if lam else None) for _ in range(n)]
+    with warnings.catch_warnings():  # states of the equations: no planet, no surface
+        warnings.simplefilter("ignore", tm.params.BelowSurfaceWarning)
+        ps = [tm.Params(rng.uniform(0.05, 2.0), rng.uniform(0.005, 0.5), rng.uniform(0, 0.3),
+                        lam=rng.uniform(0.001, 0.05) if lam else None) for _ in range(n)]
     ys = np.column_stack([rng.uniform(-1.4, 1.4, (n, 2)), rng.uniform(-2, 2, (n, 2))])
     return ps, ys
 

@@ -4,8 +4,9 @@ Fixed-step 8th-order Runge-Kutta on the Dormand-Prince 8(5,3) coefficients (scip
 tables), with a whole number of steps per orbit so that steps land exactly on perigees and
 sin/cos of theta are tabulated once per orbit. The step count comes from the highest
 eigenfrequency of each case (``steps_per_orbit``); accuracy is checked against scipy's
-adaptive DOP853 in the tests. Each case also carries a shadow trajectory started 1e-9 rad
-away, whose growth flags chaotic motion. One kernel integrates a batch with the cases in
+adaptive DOP853 in the tests. Each case also carries a shadow trajectory 1e-9 away,
+brought back to that distance at every perigee; its mean log growth per orbit (a finite-time
+Lyapunov exponent) flags chaotic motion. One kernel integrates a batch with the cases in
 the inner loops; the right-hand side is :mod:`tethermodel.rhs`'s, compiled here (the scipy
 reference, :mod:`tethermodel.eom`, calls the same functions on arrays; tests hold the
 kernels' rates to it pointwise). Cases
@@ -16,7 +17,6 @@ model's gravity calls libm.
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 
@@ -26,15 +26,19 @@ from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from . import rhs
 from .eom import check_model
-from .linear import stiffness
+from .linear import fastest_mode
 from .params import Params, check_orbits, check_type, check_y0
 
 _MODEL_ID = {"note": 0, "tidal": 1, "exact": 2, "note-linear": 3}
 _A = np.ascontiguousarray(_dop.A[:12, :12])
 _B = np.ascontiguousarray(_dop.B)
 _C = np.ascontiguousarray(_dop.C[:12])
-SHADOW = 1e-9  # [rad], initial offset of the shadow trajectory
-CHAOS_GROWTH = 1e5  # growth of the shadow offset that flags a case as chaotic
+SHADOW = 1e-9  # [rad], offset of the shadow trajectory, restored at every perigee
+# the chaos flag: a finite-time Lyapunov exponent [per orbit] above CHAOS_LYAPUNOV (an
+# e-folding in 50 orbits) plus a regular motion's bounded log growth spread over the run
+# (chaos_threshold; docs/engine.md has the measurements behind both)
+CHAOS_LYAPUNOV = 0.02
+REGULAR_LOG_GROWTH = 6.0
 STEP_PHASE = 1.0  # [rad] of the fastest mode per step; tests hold perigee states to 1e-6
 BLOCK = 256  # cases per block of the batch kernel: its stage arrays stay in the core's cache
 # numpy's error model (no zero-division checks) and fused multiply-adds let the loops over
@@ -510,13 +514,6 @@ def _plan(ns, drag, orbits, threads):
     return out
 
 
-@functools.lru_cache(maxsize=1 << 16)
-def _fastest_mode(eps_m: float, eps_L: float, model: str) -> float:
-    """Highest linear eigenfrequency at e = 0 [orbital rate n] (cached: maps repeat cases)."""
-    A = stiffness(Params(eps_m, eps_L), "tidal" if model == "exact" else model)
-    return float(np.sqrt(np.max(np.abs(np.linalg.eigvals(A)))))
-
-
 def steps_per_orbit(p: Params, model: str) -> int:
     """Fixed RK8 steps per orbit for one case: STEP_PHASE rad of the fastest mode per step.
 
@@ -524,7 +521,7 @@ def steps_per_orbit(p: Params, model: str) -> int:
     on an eccentric orbit its true-anomaly rate grows by up to 1/(1 - e). Rounded up to a
     bucket (48, 64, 96, 128, 192, ...) so that a batch runs in few groups.
     """
-    w = _fastest_mode(p.eps_m, p.eps_L, model) / max(1 - p.e, 0.05)
+    w = fastest_mode(p, model) / max(1 - p.e, 0.05)
     need = 2 * math.pi * w / STEP_PHASE
     n = 48
     while n < need:
@@ -547,10 +544,11 @@ class BatchResult:
     tumbled : ndarray of bool, shape (n,)
         |alpha| > pi/2 somewhere (or the run diverged).
     chaotic : ndarray of bool, shape (n,)
-        A shadow trajectory 1e-9 rad away separated by more than CHAOS_GROWTH: the perigee
-        states are not reproducible to plotting accuracy.
-    growth : ndarray, shape (n,)
-        That separation growth factor [-].
+        ``lyapunov`` above :func:`chaos_threshold` of the run's length.
+    lyapunov : ndarray, shape (n,)
+        Finite-time Lyapunov exponent [per orbit]: the mean log growth per orbit of a
+        shadow trajectory's separation, renormalised to SHADOW at every perigee (0 without
+        shadows; NaN for a diverged case).
     steps_per_orbit : ndarray of int, shape (n,)
     """
 
@@ -558,7 +556,7 @@ class BatchResult:
     amax: np.ndarray
     tumbled: np.ndarray
     chaotic: np.ndarray
-    growth: np.ndarray
+    lyapunov: np.ndarray
     steps_per_orbit: np.ndarray
 
     @property
@@ -682,6 +680,9 @@ def run_batch(params_list, orbits: int, *, model: str = "tidal", drags=None, y0=
         ns = np.array([steps_per_orbit(p, model) for p in params_list])
     check_batch(n, orbits, int(ns.max()), drag=bool(np.any(D != 0)), shadow=shadow,
                 history_every=int(history_every))
+    if shadow and history_every and ns[0] % history_every:
+        raise ValueError(f"history_every = {history_every} must divide nsteps = {ns[0]} "
+                         "when shadow trajectories run (they run an orbit at a time)")
     if shadow:  # the shadow trajectories run as extra cases
         Z0 = Y0.copy()
         Z0[:, 0] += SHADOW
@@ -696,8 +697,11 @@ def run_batch(params_list, orbits: int, *, model: str = "tidal", drags=None, y0=
     kernel = _run
     if not plan[1:, :, 1].any():  # one thread's work: run it here
         kernel, plan = _run_serial, plan[:1]
-    runs = kernel(_MODEL_ID[model], P[order], Y0[order], D[order], lnf, orbits, every, hlen,
-                  _A, _B, _C, plan)
+    args = (_MODEL_ID[model], P[order], Y0[order], D[order], lnf)
+    if shadow:
+        runs, lyapunov = _renormalised(kernel, args, plan, n, order, orbits, every, hlen)
+    else:
+        runs, lyapunov = kernel(*args, orbits, every, hlen, _A, _B, _C, plan), np.zeros(n)
     st, hist, amax = (np.empty_like(r) for r in runs)
     for out, r in zip((st, hist, amax), runs, strict=True):
         out[order] = r
@@ -705,9 +709,47 @@ def run_batch(params_list, orbits: int, *, model: str = "tidal", drags=None, y0=
     amax = amax[:n]
     amax[bad] = np.nan
     tumbled = bad | np.any(amax > np.pi / 2, axis=1)
-    growth = np.zeros(n)
-    if shadow:
-        growth = np.max(np.abs(st[n:, -1, :2] - st[:n, -1, :2]), axis=1) / SHADOW
     st, hist = st[:n], hist[:n] if every else None
-    chaotic = growth > CHAOS_GROWTH
-    return BatchResult(st, amax, tumbled, chaotic, growth, ns), hist
+    chaotic = lyapunov > chaos_threshold(orbits)
+    return BatchResult(st, amax, tumbled, chaotic, lyapunov, ns), hist
+
+
+def chaos_threshold(orbits: int) -> float:
+    """The finite-time Lyapunov exponent [per orbit] above which a run of ``orbits`` orbits
+    is flagged chaotic: CHAOS_LYAPUNOV + REGULAR_LOG_GROWTH / orbits (a regular motion's
+    exponent is its bounded log growth over the run, which fades as 1 / orbits)."""
+    return CHAOS_LYAPUNOV + REGULAR_LOG_GROWTH / orbits
+
+
+def _renormalised(kernel, args, plan, n, order, orbits, every, hlen):
+    """Run the sorted batch (cases and their shadows, ``order`` of the stacked arrays) one
+    orbit per kernel call, bringing each shadow back to SHADOW from its case along their
+    separation at every perigee (Benettin's renormalisation). Returns the kernel's outputs
+    over the whole run and each case's finite-time Lyapunov exponent [per orbit]: the mean
+    over the perigees of ln(separation / SHADOW), the separation the Euclidean norm of the
+    state difference (angles [rad], rates [-])."""
+    model, P, Y, D, lnf = args
+    rows = np.argsort(order)  # the sorted position of each stacked case
+    main, twin = rows[:n], rows[n:]
+    st = np.empty((Y.shape[0], orbits + 1, 4))
+    st[:, 0] = Y
+    amax = np.zeros((Y.shape[0], 2))
+    per_orbit = (hlen - 1) // orbits if every else 0
+    hist = np.empty((Y.shape[0], hlen if every else 1, 4))
+    hist[:, 0] = Y
+    logs = np.zeros(n)
+    Y = Y.copy()
+    for o in range(orbits):
+        s, h, a = kernel(model, P, Y, D, lnf, 1, every, per_orbit + 1, _A, _B, _C, plan)
+        st[:, o + 1] = Y = s[:, 1]
+        np.maximum(amax, a, out=amax)
+        if every:
+            hist[:, 1 + o * per_orbit:1 + (o + 1) * per_orbit] = h[:, 1:]
+        d = Y[twin] - Y[main]
+        dist = np.sqrt(np.sum(d * d, axis=1))
+        ok = np.isfinite(dist) & (dist > 0)
+        logs[ok] += np.log(dist[ok] / SHADOW)
+        logs[~ok] = np.nan  # a diverged case (flagged tumbled)
+        Y = Y.copy()
+        Y[twin[ok]] = Y[main[ok]] + d[ok] * (SHADOW / dist[ok])[:, None]
+    return (st, hist, amax), logs / orbits

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,6 +69,21 @@ def modes(params: Params, model: str = "tidal") -> Modes:
     order = np.argsort(w2.real)
     w2, v = w2.real[order], v.real[:, order]
     return Modes(omega=np.sqrt(w2), ratio=v[1] / v[0])
+
+
+def fastest_mode(params: Params, model: str = "tidal") -> float:
+    """Highest linear eigenfrequency at e = 0 [orbital rate n] of the chosen model (the
+    tidal one for ``"exact"``, which needs no lam for it); e is ignored."""
+    check_model(model)
+    check_type("params", params, Params)
+    return _fastest(params.eps_m, params.eps_L, model)
+
+
+@functools.lru_cache(maxsize=1 << 16)
+def _fastest(eps_m: float, eps_L: float, model: str) -> float:
+    """(cached: maps repeat cases)"""
+    A = stiffness(Params(eps_m, eps_L), "tidal" if model == "exact" else model)
+    return float(np.sqrt(np.max(np.abs(np.linalg.eigvals(A)))))
 
 
 def modes_approx(params: Params) -> Modes:

@@ -82,7 +82,7 @@ def bifurcation_drag_pair(params: Params, e_values, orbits: int, drag, *, model:
                        drags=[None] * len(cases) + drags, y0=y0, shadow=flag_chaos)
     n = len(cases)
     parts = [BatchResult(res.states[s], res.amax[s], res.tumbled[s], res.chaotic[s],
-                         res.growth[s], res.steps_per_orbit[s])
+                         res.lyapunov[s], res.steps_per_orbit[s])
              for s in (slice(0, n), slice(n, None))]
     return parts[0], parts[1]
 

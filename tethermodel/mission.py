@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import functools
 import math
+import warnings
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from .atmosphere import TABLE_STEP, Atmosphere, Exponential
 from .drag import Drag
-from .params import Params, check_range
+from .params import R_EARTH, BelowSurfaceWarning, Params, check_range
 
 MU_EARTH = 3.986004418e14  # [m^3/s^2]
-R_EARTH = 6378.137e3  # [m], equatorial
 LOWEST_PROBE_ALTITUDE = 90e3  # [m], bottom of the validity of the drag model
 
 
@@ -127,7 +127,9 @@ class Mission:
 
     def params(self) -> Params:
         """Dimensionless parameters, with lam = L1/p."""
-        return Params(eps_m=self.eps_m, eps_L=self.eps_L, e=self.e, lam=self.L1 / self.p)
+        with warnings.catch_warnings():  # the SI inputs place the probe: no guess of a scale
+            warnings.simplefilter("ignore", BelowSurfaceWarning)
+            return Params(eps_m=self.eps_m, eps_L=self.eps_L, e=self.e, lam=self.L1 / self.p)
 
     def drag(self) -> Drag:
         """Dimensionless drag data; rho_ref is the density at the lower probe's perigee altitude

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,6 +90,12 @@ def check_y0(y0, n: int = 4):
 
 
 RATIO_RANGE = (1e-6, 1e6)  # valid eps_m and eps_L [-]
+NOTE_L1 = 100e3  # [m], the Note's upper tether: the scale of the "below the surface" warning
+R_EARTH = 6378.137e3  # [m], equatorial
+
+
+class BelowSurfaceWarning(UserWarning):
+    """A Params' lam and e that, at the Note's scale, put the lower probe underground."""
 
 
 @dataclass(frozen=True)
@@ -130,6 +137,18 @@ class Params:
                                  f"(lam (1 + eps_L) = {lam * (1 + self.eps_L):g} of p) reaches "
                                  f"the attracting centre (perigee radius p / (1 + e) = "
                                  f"{1 / (1 + self.e):g} p); lower lam or e")
+            # lam alone sets no planet; with the Note's tether at the Earth (p = L1 / lam) a
+            # lam whose circular orbit clears the surface may not at e's perigee
+            def depth(e: float) -> float:  # [m] of the lower probe below the surface
+                return NOTE_L1 * ((1 + self.eps_L) - 1 / (lam * (1 + e))) + R_EARTH
+
+            if depth(self.e) > 0 >= depth(0.0):
+                warnings.warn(
+                    f"lam = {lam:g} with e = {self.e:g}: for the Note's tether (L1 = "
+                    f"{NOTE_L1 / 1e3:g} km) at the Earth, the lower probe is "
+                    f"{depth(self.e) / 1e3:.0f} km below the surface at perigee (p = L1 / lam; "
+                    "on a circular orbit it clears it); lower e, or give SI inputs to "
+                    "tethermodel.Mission", BelowSurfaceWarning, stacklevel=3)
 
     def replace(self, **changes: float | None) -> Params:
         """Return a copy with some fields changed (validated again)."""

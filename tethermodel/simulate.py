@@ -9,10 +9,14 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .eom import accelerations, check_model, dumbbell_acceleration, tensions
+from .linear import fastest_mode
 from .params import Params, check_orbits, check_range, check_type, check_y0
 
+# default tolerances: perigee states (angles [rad] and rates [-]) within 1e-8 of a tight
+# reference over 50 orbits for every model (tested; with ATOL 1e-12 the exact model's rates
+# were 1.4e-8 off, its angles 1.5e-9: issue 16)
 RTOL = 1e-10
-ATOL = 1e-12
+ATOL = 1e-13
 # right-hand-side evaluations per orbit after which an integration counts as stalled:
 # measured needs are 40-7300 (DOP853 at RTOL, e <= 0.1, eps_L >= 0.005, drag at 130 km), and
 # an evaluation takes about 56 us, so a stalled run stops within about 2 s per orbit
@@ -21,6 +25,10 @@ MAX_EVALS_PER_ORBIT = 40_000
 MAX_EVALS = 20_000_000
 MAX_OUTPUT_POINTS = 10_000_000  # output samples of one history (7 arrays of 8 bytes each)
 PROGRESS_EVERY = 500  # evaluations between two calls of a progress callback
+# the slack check's tension samples per period of the fastest mode, whatever the output
+# density (at eps_L = 0.005 omega2 is about 30 n: 200 outputs per orbit gave 7 per period)
+SLACK_SAMPLES_PER_PERIOD = 12
+SLACK_CHUNK = 200_000  # check points whose tensions are computed at once
 
 
 class IntegrationError(RuntimeError):
@@ -49,11 +57,14 @@ class SimResult:
     tension1, tension2 : ndarray
         Tension in the upper and lower segment [m1 L1 mu / p^3].
     slack : bool
-        A tension was <= 0 at an output point: the taut-tether model no longer holds.
+        A tension was <= 0 (checked at SLACK_SAMPLES_PER_PERIOD points per period of the
+        fastest mode, and at the outputs): the taut-tether model no longer holds.
     tumbled : bool
         |alpha1| or |alpha2| exceeded pi/2.
     model : str
     params : Params
+    slack_theta : float or None
+        First checked true anomaly with a tension <= 0 [rad] (see ``slack_at``).
     """
 
     theta: np.ndarray
@@ -67,6 +78,7 @@ class SimResult:
     tumbled: bool
     model: str
     params: Params
+    slack_theta: float | None = None
 
     @property
     def regular(self) -> bool:
@@ -75,9 +87,9 @@ class SimResult:
 
     @property
     def slack_at(self) -> float | None:
-        """First output true anomaly [rad] with a tension <= 0, or None."""
-        bad = np.flatnonzero((self.tension1 <= 0) | (self.tension2 <= 0))
-        return float(self.theta[bad[0]]) if bad.size else None
+        """First true anomaly [rad] found with a tension <= 0 (on the slack check's grid or
+        at an output), or None."""
+        return self.slack_theta
 
     @property
     def tumbled_at(self) -> float | None:
@@ -218,18 +230,41 @@ def simulate(params: Params, orbits: float, *, model: str = "tidal",
         raise ValueError(f"orbits x points_per_orbit = {n - 1} output points, more than "
                          f"{MAX_OUTPUT_POINTS} (about {7 * 8 * n / 1e9:.1f} GB)")
     th = np.linspace(0.0, end, n)
-    y = _solve(rhs(model, params, drag), y0, end, th, rtol, atol, _context(params, drag),
-               progress)
+    # the slack check's grid (SLACK_SAMPLES_PER_PERIOD per period of the fastest mode, its
+    # true-anomaly rate up to 1/(1 - e) of the mean) merged with the outputs
+    per_orbit = SLACK_SAMPLES_PER_PERIOD * fastest_mode(params, model) / max(1 - params.e, 0.05)
+    m = max(int(np.ceil(orbits * per_orbit)), 1) + 1
+    if m > MAX_OUTPUT_POINTS:
+        raise ValueError(f"{orbits:g} orbits need {m} slack-check points for this fast mode, "
+                         f"more than {MAX_OUTPUT_POINTS}: integrate fewer orbits")
+    grid = np.union1d(th, np.linspace(0.0, end, m))
+    y_all = _solve(rhs(model, params, drag), y0, end, grid, rtol, atol,
+                   _context(params, drag), progress)
+    y = y_all[:, np.searchsorted(grid, th)]
     q1, q2, f1, f2 = _forces(drag, params, th, y)
     dd = accelerations(model, params, th, y, q1, q2)
     t1, t2 = tensions(model, params, th, y, dd, (f1, f2))
     if not (np.all(np.isfinite(t1)) and np.all(np.isfinite(t2))):
         raise IntegrationError(f"the tensions are not finite for {params}")
+    slack_at = _first_slack(model, params, drag, grid, y_all)  # the outputs are on the grid
     return SimResult(theta=th, alpha1=y[0], alpha2=y[1], dalpha1=y[2], dalpha2=y[3],
-                     tension1=t1, tension2=t2,
-                     slack=bool(np.any(t1 <= 0) or np.any(t2 <= 0)),
+                     tension1=t1, tension2=t2, slack=slack_at is not None,
                      tumbled=bool(np.any(np.abs(y[:2]) > np.pi / 2)),
-                     model=model, params=params)
+                     model=model, params=params, slack_theta=slack_at)
+
+
+def _first_slack(model: str, params: Params, drag, theta, y) -> float | None:
+    """The first ``theta`` [rad] where a tension of the states ``y`` (4, n) is <= 0, or
+    None (tensions computed SLACK_CHUNK points at a time)."""
+    for lo in range(0, theta.size, SLACK_CHUNK):
+        th, yy = theta[lo:lo + SLACK_CHUNK], y[:, lo:lo + SLACK_CHUNK]
+        q1, q2, f1, f2 = _forces(drag, params, th, yy)
+        dd = accelerations(model, params, th, yy, q1, q2)
+        t1, t2 = tensions(model, params, th, yy, dd, (f1, f2))
+        bad = np.flatnonzero((t1 <= 0) | (t2 <= 0))
+        if bad.size:
+            return float(th[bad[0]])
+    return None
 
 
 def strobe(params: Params, orbits: int, *, model: str = "tidal", y0=(0.0, 0.0, 0.0, 0.0),
