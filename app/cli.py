@@ -311,9 +311,10 @@ def cmd_figure(a) -> None:
 
 
 def cmd_claims(a) -> None:
+    from tethermodel.claims import COLUMNS
+
     rows = tm.claims(_mission(a))
-    keys = ("claim", "note_model", "consistent", "unit", "verdict")
-    _emit(a, rows if a.json else [{k: r.get(k) for k in keys} for r in rows])
+    _emit(a, rows if a.json else [{k: r[k] for k in COLUMNS} for r in rows])
 
 
 def cmd_report(a) -> None:

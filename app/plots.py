@@ -206,6 +206,11 @@ def density(h, rho, alts) -> Plot:
                                  "title": "probe 1 (blue) and probe 2 (red) at perigee"})
 
 
+def cell(text: str) -> str:
+    """Text for a Markdown table cell: its bars (|alpha2|) are escaped, not column breaks."""
+    return str(text).replace("|", "\\|")
+
+
 def modes_table(rows) -> str:
     """Markdown table of :func:`app.compute.modes_rows`."""
     return ("| model | omega1 [n] | omega2 [n] | alpha2/alpha1 mode 1 | mode 2 |\n"
@@ -249,7 +254,7 @@ def feasibility_table(f) -> str:
         f"| {r.probe_altitude:.0f} | {fmt(r.alpha1_steady)} / {fmt(r.alpha2_steady)} | "
         f"{fmt(r.peak1)} / {fmt(r.peak2)} | {fmt(r.altitude2[1])} - {fmt(r.altitude2[2])} | "
         f"{fmt(r.tension1[0])} - {fmt(r.tension1[1])} | {fmt(r.tension2[0])} - "
-        f"{fmt(r.tension2[1])} | {'pass' if r.passed else 'fail: ' + r.reason} |"
+        f"{fmt(r.tension2[1])} | {'pass' if r.passed else 'fail: ' + cell(r.reason)} |"
         for r in f.rows)
     lowest = "none" if f.lowest != f.lowest else f"{f.lowest:.0f} km"
     return (f"Criterion: {f.criterion}. Lowest passing altitude of the lower probe: "

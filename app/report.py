@@ -93,9 +93,13 @@ def save_figure(obj, out: Path) -> tuple[Path, Path]:
 def _claims_table(rows) -> str:
     def f(x):
         return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.4g}"
-    return ("| claim of the Note | Note's model | consistent | verdict |\n|---|---|---|---|\n"
-            + "\n".join(f"| {r['claim']} | {f(r.get('note_model'))} | {f(r.get('consistent'))} "
-                        f"| {r['verdict']} |" for r in rows))
+
+    t = plots.cell
+    return ("| claim of the Note | the Note states | Note's model | consistent | exact gravity "
+            "| unit | verdict |\n|---|---|---|---|---|---|---|\n"
+            + "\n".join(f"| {t(r['claim'])} | {t(r['stated'])} | {f(r['note_model'])} | "
+                        f"{f(r['consistent'])} | {f(r['exact_gravity'])} | {t(r['unit'])} | "
+                        f"{t(r['verdict'])} |" for r in rows))
 
 
 def report(inputs: Inputs = DEFAULT) -> pn.Column:
