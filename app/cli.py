@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import json
 import math
 import sys
@@ -82,6 +83,10 @@ def _common(p: argparse.ArgumentParser) -> None:
     g.add_argument("--probe-altitude", type=float, default=d.probe_altitude,
                    help=f"lower probe perigee altitude [km] ({d.probe_altitude}); tether "
                         "100 km")
+    s = p.add_argument_group("mission (SI; tethermodel.Mission's defaults unless given)")
+    for opt, (_, unit, help_) in MISSION_OPTIONS.items():
+        s.add_argument(opt, type=str if opt == "--date" else float, default=None,
+                       help=f"{help_}{' [' + unit + ']' if unit else ''}")
     g.add_argument("--json", action="store_true", help="machine-readable output")
     g.add_argument("--progress", action="store_true",
                    help="progress bar on stderr even when it is not a terminal")
@@ -109,8 +114,70 @@ def _inputs(a) -> Inputs:
     return inputs
 
 
+# option -> (Mission field or NRLMSIS field, unit, help); the space weather only with
+# --atmosphere nrlmsis. Each value is taken in the unit shown and converted to SI here.
+MISSION_OPTIONS = {
+    "--m1": ("m1", "kg", "upper probe mass (200)"),
+    "--orbiter-mass": ("M", "kg", "orbiter mass (90000)"),
+    "--tether-length": ("length", "km", "total tether length L1 + L2 (100)"),
+    "--tether-diameter": ("tether_diameter", "mm", "tether diameter (1)"),
+    "--cd-tether": ("cd_tether", "", "tether drag coefficient (2.2)"),
+    "--cd-probe": ("cd_probe", "", "probe drag coefficient (2.2)"),
+    "--area1": ("area1", "m^2", "upper probe frontal area (0.5; the lower's scales as "
+                "eps_m^(2/3))"),
+    "--f107": ("f107", "sfu", "NRLMSIS daily F10.7 (150)"),
+    "--f107a": ("f107a", "sfu", "NRLMSIS 81-day mean F10.7 (150)"),
+    "--ap": ("ap", "", "NRLMSIS daily Ap (4)"),
+    "--date": ("date", "", "NRLMSIS UTC date and time, ISO 8601 (2020-03-20T12:00)"),
+}
+SI = {"km": 1e3, "mm": 1e-3}
+SPACE_WEATHER = ("--f107", "--f107a", "--ap", "--date")
+DRAG_OPTIONS = ("--tether-diameter", "--cd-tether", "--cd-probe", "--area1", *SPACE_WEATHER)
+
+
+def _given(a) -> dict:
+    """The mission options given: option -> value in SI."""
+    out = {}
+    for opt, (_, unit, _) in MISSION_OPTIONS.items():
+        v = getattr(a, opt[2:].replace("-", "_"))
+        if v is not None:
+            out[opt] = v if opt == "--date" else v * SI.get(unit, 1.0)
+    return out
+
+
 def _mission(a) -> tm.Mission:
-    return _inputs(a).mission()
+    """The Mission of the command line: the dashboard's inputs with the mission options
+    given (validated: a bad value raises ValueError naming it)."""
+    inputs = _inputs(a)
+    given = _given(a)
+    if not a.drag and (ignored := [o for o in DRAG_OPTIONS if o in given]):
+        raise CliError(f"{ignored[0]} does not apply with --no-drag: it sets the drag")
+    weather = {MISSION_OPTIONS[o][0]: given.pop(o) for o in SPACE_WEATHER if o in given}
+    m = inputs.mission()
+    fields = {MISSION_OPTIONS[o][0]: v for o, v in given.items()}
+    if "length" in fields:  # the lower probe stays at --probe-altitude
+        fields["perigee_altitude"] = inputs.probe_altitude * 1e3 + fields["length"]
+    if weather:
+        if a.atmosphere != "nrlmsis":
+            raise CliError(f"--{next(iter(weather)).replace('_', '-')} applies to "
+                           "--atmosphere nrlmsis only")
+        fields["atmosphere"] = _named(lambda: ATMOSPHERES["nrlmsis"](**weather), a)
+    return _named(lambda: dataclasses.replace(m, **fields), a) if fields else m
+
+
+def _named(build, a):
+    """``build()``, its ValueError about a field restated for the option the user set (in
+    the option's unit)."""
+    try:
+        return build()
+    except ValueError as exc:
+        for opt, (name, unit, _) in MISSION_OPTIONS.items():
+            if str(exc).startswith(name + " "):
+                value = getattr(a, opt[2:].replace("-", "_"))
+                raise CliError(f"{opt} {value:g}{' ' + unit if unit else ''} is out of range "
+                               f"({exc}, in SI)" if opt != "--date" else
+                               f"--date {value!r}: {exc}") from None
+        raise
 
 
 def _params(a) -> tm.Params:
@@ -178,11 +245,16 @@ def _out_first(a) -> None:
 def cmd_simulate(a) -> None:
     _out_first(a)
     m = _mission(a)
+    y0 = np.array([a.alpha1_0, a.alpha2_0, a.dalpha1_0, a.dalpha2_0]) / DEG
+    if a.start == "steady":
+        if not a.drag:
+            raise CliError("--start steady needs drag: the equilibrium is the drag's")
+        s = tm.steady_pitch(m, _nonlinear(a))
+        y0[:2] += (s.alpha1, s.alpha2)
     b, update = orbit_bar(a, "simulate", a.orbits)
     with b:
         r = tm.simulate(m.params(), a.orbits, model=a.model, drag=m.drag() if a.drag else None,
-                        points_per_orbit=a.points_per_orbit,
-                        y0=(a.alpha1_0 / DEG, a.alpha2_0 / DEG, 0.0, 0.0), progress=update)
+                        points_per_orbit=a.points_per_orbit, y0=tuple(y0), progress=update)
     minutes = m.time_since_perigee(r.theta) / 60
     unit = m.tension_unit
     # SI where a person reads: minutes (Kepler) beside the anomaly, deg, N; rates d/dtheta
@@ -342,8 +414,16 @@ def parser() -> Parser:
     p = add("simulate", cmd_simulate, "time history (CSV): angles, rates, tensions")
     p.add_argument("--orbits", type=float, default=10)
     p.add_argument("--points-per-orbit", type=int, default=100)
-    p.add_argument("--alpha1-0", type=float, default=0.0, help="alpha1(0) [deg]")
-    p.add_argument("--alpha2-0", type=float, default=0.0, help="alpha2(0) [deg]")
+    p.add_argument("--start", choices=("rest", "steady"), default="rest",
+                   help="released at rest, or at the drag equilibrium of a circular orbit at "
+                        "this perigee (tethermodel.steady_pitch), as a slow deployment would")
+    p.add_argument("--alpha1-0", type=float, default=0.0,
+                   help="alpha1(0) [deg] (with --start steady: added to the equilibrium)")
+    p.add_argument("--alpha2-0", type=float, default=0.0, help="alpha2(0) [deg] (likewise)")
+    p.add_argument("--dalpha1-0", type=float, default=0.0,
+                   help="initial rate d alpha1 / d theta [deg per rad of true anomaly]")
+    p.add_argument("--dalpha2-0", type=float, default=0.0,
+                   help="initial rate d alpha2 / d theta [deg per rad of true anomaly]")
     p.add_argument("--out", help="CSV/JSON file (default stdout)")
     p = add("strobe", cmd_strobe, "states at every perigee passage")
     p.add_argument("--orbits", type=int, default=50)
@@ -388,15 +468,23 @@ def parser() -> Parser:
 
 
 # options of the common group that a command would ignore, and why: refused, not ignored
+MASSES = ("--m1", "--orbiter-mass")
+VIEWS_ONLY = (tuple(MISSION_OPTIONS), "the figures and the report draw the dashboard's "
+              "mission (app.inputs.Inputs); the mission options apply to the model commands")
 NOT_APPLICABLE = {
-    "modes": (("--model", "--drag", "--no-drag", "--atmosphere", "-H"),
+    "modes": (("--model", "--drag", "--no-drag", "--atmosphere", "-H", *MASSES, *DRAG_OPTIONS),
               "it gives every model at e = 0 without drag"),
-    "steady": (("--model", "--drag", "--no-drag", "-e"),
+    "steady": (("--model", "--drag", "--no-drag", "-e", "--orbiter-mass"),
                "it gives every model with drag on a circular orbit"),
-    "claims": (("--model", "--drag", "--no-drag"),
+    "claims": (("--model", "--drag", "--no-drag", "--orbiter-mass"),
                "it checks each claim with the models and drag the claim is about"),
     "budget": (("--drag", "--no-drag", "-e"), "it is the drag on a circular orbit"),
-    "feasibility": (("--drag", "--no-drag"), "its runs are with drag"),
+    "feasibility": (("--drag", "--no-drag", "--orbiter-mass"),
+                    "its runs are with drag (the orbiter's mass enters the budget only)"),
+    **{cmd: (("--orbiter-mass",), "the orbiter's mass enters the drag budget only")
+       for cmd in ("simulate", "strobe", "bifurcation", "map")},
+    "figure": VIEWS_ONLY,
+    "report": VIEWS_ONLY,
 }
 
 

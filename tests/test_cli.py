@@ -273,3 +273,87 @@ def test_an_option_a_command_would_ignore_is_refused(args, opt):
     why = NOT_APPLICABLE[args[0]][1] if opt in NOT_APPLICABLE[args[0]][0] else (
         "it needs one of note, tidal, exact")
     assert err.strip() == f"tethermodel: error: {opt} does not apply to '{args[0]}': {why}"
+
+
+def _m(*args) -> tm.Mission:
+    """The Mission the command line builds for ``steady`` and these options."""
+    from app.cli import _mission, parser
+
+    return _mission(parser().parse_args(["steady", *args]))
+
+
+def test_mission_options_reach_the_mission_in_si():
+    m = _m("--m1", "300", "--tether-length", "120", "--tether-diameter", "2", "--cd-tether",
+           "2.0", "--cd-probe", "1.8", "--area1", "0.7", "--probe-altitude", "125")
+    assert (m.m1, m.length, m.tether_diameter, m.cd_tether, m.cd_probe, m.area1) == (
+        300.0, 120e3, 2e-3, 2.0, 1.8, 0.7)
+    assert m.perigee_altitude == 125e3 + 120e3  # the lower probe stays where it was asked
+    w = _m("--atmosphere", "nrlmsis", "--f107", "250", "--f107a", "200", "--ap", "30",
+           "--date", "2024-05-11T00:00").atmosphere
+    assert (w.f107, w.f107a, w.ap, w.date) == (250.0, 200.0, 30.0, "2024-05-11T00:00")
+    assert _m() == DEFAULT.mission()  # no option: the dashboard's mission
+
+
+def _budget(*args) -> dict:
+    code, out, err = run("budget", "--json", *args)
+    assert code == 0, err
+    return json.loads(out)[0]
+
+
+def test_the_budget_follows_the_mission_options():
+    """Delta-v is force / orbiter mass (exactly twice for half the mass); the tether's drag
+    is proportional to its diameter and the probes' to their area: twice, less the density
+    drop where the steadier tilt lifts the tether (L1 (1 - cos alpha) is about 0.3 km more
+    at 5 deg than at 2.5 deg: a few % at H = 10 km)."""
+    base = _budget()
+    half = _budget("--orbiter-mass", "45000")
+    assert half["delta_v_per_day_m_per_s"] == pytest.approx(2 * base["delta_v_per_day_m_per_s"],
+                                                            rel=1e-12)
+    thick = _budget("--tether-diameter", "2")
+    assert 1.9 < thick["force_tether_N"] / base["force_tether_N"] < 2
+    big = _budget("--area1", "1.0")
+    assert 1.9 < big["force_probes_N"] / base["force_probes_N"] < 2
+
+
+def test_a_stronger_sun_tilts_the_tether_more():
+    """F10.7 heats and lifts the thermosphere: at 130 km the density, and with it the steady
+    pitch, grows with solar activity (NRLMSIS 2.1; by about 20% from F10.7 = 70 to 250 at
+    this altitude, more higher up)."""
+    def alpha1(f107):
+        code, out, err = run("steady", "--json", "--atmosphere", "nrlmsis", "--f107", f107,
+                             "--f107a", f107)
+        assert code == 0, err
+        return next(r for r in json.loads(out) if r["model"] == "tidal")["alpha1_deg"]
+
+    low, mid, high = alpha1("70"), alpha1("150"), alpha1("250")
+    assert low < mid < high and high > 1.1 * low
+
+
+def test_a_run_started_steady_on_a_circular_orbit_stays_there(capsys):
+    """--start steady releases the probes at the drag equilibrium: on a circular orbit
+    they stay at it (to the integrator's accuracy), the initial rates as given."""
+    assert main(["simulate", "--start", "steady", "-e", "0", "--orbits", "1",
+                 "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    s = tm.steady_pitch(DEFAULT.replace(e=0.0).mission(), DEFAULT.model)
+    for r in rows:
+        assert abs(r["alpha1_deg"] - s.alpha1 * 180 / np.pi) < 1e-6
+        assert abs(r["alpha2_deg"] - s.alpha2 * 180 / np.pi) < 1e-6
+    assert main(["simulate", "--orbits", "0.1", "--dalpha1-0", "5.7", "--json"]) == 0
+    first = json.loads(capsys.readouterr().out)[0]
+    assert first["dalpha1_dtheta"] == pytest.approx(5.7 / (180 / np.pi), rel=1e-15)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["steady", "--f107", "250"], "--f107 applies to --atmosphere nrlmsis only"),
+    (["simulate", "--no-drag", "--cd-tether", "1"], "--cd-tether does not apply with --no-drag"),
+    (["simulate", "--orbiter-mass", "1e4"], "--orbiter-mass does not apply to 'simulate'"),
+    (["report", "--m1", "300", "--out", "x"], "--m1 does not apply to 'report'"),
+    (["modes", "--tether-diameter", "2"], "--tether-diameter does not apply to 'modes'"),
+    (["simulate", "--start", "steady", "--no-drag"], "--start steady needs drag"),
+    (["steady", "--tether-diameter", "-1"], "--tether-diameter -1 mm is out of range"),
+    (["steady", "--atmosphere", "nrlmsis", "--date", "soon"], "--date 'soon'"),
+])
+def test_a_mission_option_that_cannot_apply_is_refused(args, message):
+    code, out, err = run(*args)
+    assert code == 2 and out == "" and message in err and "Traceback" not in err

@@ -125,6 +125,13 @@ class NRLMSIS(Atmosphere):
         check_range("ap", self.ap, 0.0, 400.0, lo_open=False, hi_open=False)
         check_range("lat", self.lat, -90.0, 90.0, lo_open=False, hi_open=False)
         check_range("lon", self.lon, -180.0, 360.0, lo_open=False, hi_open=False)
+        try:  # the date pymsis will read, refused here naming it
+            when = np.datetime64(self.date) if isinstance(self.date, str) else None
+        except ValueError:
+            when = None
+        if when is None or not np.datetime64("1950-01-01") <= when <= np.datetime64("2100-01-01"):
+            raise ValueError(f"date must be an ISO 8601 UTC date and time between 1950 and "
+                             f"2100 (e.g. 2020-03-20T12:00), got {str(self.date)[:40]!r}")
 
     def density(self, h) -> np.ndarray:
         """Total mass density [kg/m^3] at altitude h [m]."""
