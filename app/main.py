@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import asyncio
+import html
+import io
 import urllib.parse
 
 import panel as pn
@@ -105,6 +108,28 @@ def busy_spinner() -> pn.indicators.LoadingSpinner:
         stylesheets=[":host(.loader.spin) div::after { animation-delay: 0.5s; }"])
 
 
+def _report_download(state: DashboardState, session: Session):
+    """The report button's callback: the report (seconds of work) is built on a worker
+    thread as a refinement (one thread at most, after every slider's first stage), never
+    on the event loop that serves every session; the session's spinner turns meanwhile."""
+    async def build() -> io.BytesIO:
+        done = asyncio.get_running_loop().create_future()
+        inputs = state.inputs()
+
+        def apply(result) -> None:
+            if result is not None and not done.done():  # (the first stage is a no-op)
+                done.set_result(result)
+
+        session.run("report", (lambda: None, lambda: report_bytes(inputs)), apply)
+        result = await done
+        if isinstance(result, Exception):  # as text, inside the file the user asked for
+            message = html.escape(f"The report could not be built: {result}")
+            return io.BytesIO(f"<!DOCTYPE html><p>{message}</p>".encode())
+        return result
+
+    return build
+
+
 def create_app() -> None:
     """Build one session's page (one DashboardState and one work Session per session) into
     Panel's current document; the document's model graph is computed once at the end
@@ -137,7 +162,7 @@ def build_page() -> pn.template.FastListTemplate:
                                 label="Time histories (CSV)", button_type="primary"),
         pn.widgets.FileDownload(callback=bif.csv, filename="perigee_samples.csv",
                                 label="Perigee samples (CSV)", button_type="primary"),
-        pn.widgets.FileDownload(callback=lambda: report_bytes(state.inputs()),
+        pn.widgets.FileDownload(callback=_report_download(state, session),
                                 filename="tether_review_report.html",
                                 label="Review report (HTML)", button_type="success"))
     tabs = pn.Tabs(*((v.title, v) for v in views), dynamic=True, sizing_mode="stretch_width")

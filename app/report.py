@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as dt
+import functools
 import io
 import math
 from importlib.metadata import version
@@ -150,7 +151,13 @@ def save_report(out_dir: Path, inputs: Inputs = DEFAULT) -> Path:
 
 
 def report_bytes(inputs: Inputs) -> io.BytesIO:
-    """The report HTML in memory (the dashboard's download button)."""
+    """The report HTML in memory (the dashboard's download button; the last few are kept,
+    so a second click on the same inputs costs nothing)."""
+    return io.BytesIO(_report_html(inputs))
+
+
+@functools.lru_cache(maxsize=4)
+def _report_html(inputs: Inputs) -> bytes:
     buf = io.StringIO()
     report(inputs).save(buf, resources="inline", title="tethermodel design review")
-    return io.BytesIO(buf.getvalue().encode())
+    return buf.getvalue().encode()

@@ -254,3 +254,23 @@ def test_busy_indicator_spins_while_the_bifurcation_recomputes(server_url, brows
     _wait_change(page, before)
     page.wait_for_function(f"() => !({BUSY})()", timeout=30_000)
     page.close()
+
+
+def test_the_report_builds_off_the_loop_and_downloads(server_url, browser, tmp_path):
+    """The report button's work (seconds: every figure, the feasibility sweeps, the claims)
+    runs on a worker thread: while page A's report builds, page B's slider release is
+    redrawn, and A then receives the whole report as a file."""
+    a = _open(browser, server_url + "/?eps_m=0.37")  # inputs no earlier report used
+    b = _open(browser, server_url + "/")
+    before = b.evaluate(FINGERPRINT)
+    with a.expect_download(timeout=120_000) as download:
+        a.get_by_text("Review report (HTML)").click()
+        nudge_slider(b)
+        _wait_change(b, before)
+        assert not download.is_done()  # B was redrawn while A's report was still building
+    path = tmp_path / "report.html"
+    download.value.save_as(path)
+    text = path.read_text()
+    assert "Where the Note" in text and "Feasibility" in text and len(text) > 100_000
+    a.close()
+    b.close()
