@@ -7,6 +7,7 @@ import csv
 import dataclasses
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -371,6 +372,35 @@ def cmd_feasibility(a) -> None:
           file=sys.stderr)
 
 
+def cmd_uncertainty(a) -> None:
+    from tethermodel.uncertainty import METRICS, monte_carlo
+
+    mc = monte_carlo(_mission(a), _nonlinear(a), samples=a.samples, orbits=a.orbits,
+                     density_sigma=a.density_sigma, cd_sigma=a.cd_sigma,
+                     diameter_sigma=a.diameter_sigma, angle_sigma_deg=a.angle_sigma,
+                     rate_sigma_deg=a.rate_sigma, start=a.start, seed=a.seed,
+                     max_pitch_deg=a.max_pitch, min_tension_fraction=a.min_tension_fraction)
+    rows = [{"quantity": what, "unit": unit, **dict(zip(("p5", "p50", "p95"),
+                                                         mc.envelope(name), strict=True))}
+            for name, (unit, what) in METRICS.items()]
+    _emit(a, rows)
+    print(f"tethermodel: {mc.pass_fraction:.1%} of {mc.samples} samples pass "
+          f"({mc.criterion})", file=sys.stderr)
+
+
+def cmd_sensitivity(a) -> None:
+    from tethermodel.uncertainty import sensitivities
+
+    s = sensitivities(_mission(a), _nonlinear(a))
+    _emit(a, [{"with_respect_to": name, "dalpha1_dln_deg": getattr(s, name)[0],
+               "dalpha2_dln_deg": getattr(s, name)[1]}
+              for name in ("density", "cd_tether", "cd_probe", "tether_diameter",
+                           "scale_height")])
+    print(f"tethermodel: at the steady pitch alpha1 = {s.alpha1:.3f} deg, alpha2 = "
+          f"{s.alpha2:.3f} deg ({s.model} model); a 10% rise moves alpha by a tenth of the "
+          "numbers", file=sys.stderr)
+
+
 def cmd_figure(a) -> None:
     from .report import figure, save_figure
 
@@ -449,6 +479,27 @@ def parser() -> Parser:
     p.add_argument("--top", type=float, default=150.0, help="sweep from [km] (150)")
     p.add_argument("--bottom", type=float, default=100.0, help="sweep to [km] (100)")
     p.add_argument("--step", type=float, default=2.0, help="sweep step [km] (2)")
+    p = add("uncertainty", cmd_uncertainty, "Monte Carlo over air density, drag "
+            "coefficients, tether diameter and release: 5/50/95% envelopes (SI)")
+    p.add_argument("--samples", type=int, default=200)
+    p.add_argument("--orbits", type=int, default=20)
+    p.add_argument("--density-sigma", type=float, default=0.3,
+                   help="std of ln(density factor) (0.3)")
+    p.add_argument("--cd-sigma", type=float, default=0.1,
+                   help="std of ln(drag coefficient factor), each coefficient (0.1)")
+    p.add_argument("--diameter-sigma", type=float, default=0.05,
+                   help="std of ln(tether diameter factor) (0.05)")
+    p.add_argument("--angle-sigma", type=float, default=1.0,
+                   help="std of each release angle's offset [deg] (1)")
+    p.add_argument("--rate-sigma", type=float, default=1.0,
+                   help="std of each release rate's offset [deg per rad of true anomaly] (1)")
+    p.add_argument("--start", choices=("steady", "rest"), default="steady")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--max-pitch", type=float, default=20.0, help="largest |alpha| [deg] (20)")
+    p.add_argument("--min-tension-fraction", type=float, default=0.2,
+                   help="smallest tension as a fraction of the steady one (0.2)")
+    add("sensitivity", cmd_sensitivity, "d alpha / d ln x of the steady pitch for density, "
+        "drag coefficients, tether diameter and scale height [deg]")
     p = add("budget", cmd_budget, "the orbiter's drag budget at the steady pitch (SI)")
     p.add_argument("--isp", type=float, default=300.0, help="specific impulse [s] (300)")
     p.add_argument("--floor-altitude", type=float, default=90.0,
@@ -481,6 +532,10 @@ NOT_APPLICABLE = {
     "budget": (("--drag", "--no-drag", "-e"), "it is the drag on a circular orbit"),
     "feasibility": (("--drag", "--no-drag", "--orbiter-mass"),
                     "its runs are with drag (the orbiter's mass enters the budget only)"),
+    "uncertainty": (("--drag", "--no-drag", "--orbiter-mass"),
+                    "its runs are with drag (the orbiter's mass enters the budget only)"),
+    "sensitivity": (("--drag", "--no-drag", "-e", "--orbiter-mass"),
+                    "it is the steady pitch with drag on a circular orbit"),
     **{cmd: (("--orbiter-mass",), "the orbiter's mass enters the drag budget only")
        for cmd in ("simulate", "strobe", "bifurcation", "map")},
     "figure": VIEWS_ONLY,
@@ -514,6 +569,9 @@ def main(argv: list[str] | None = None) -> int:
     except (CliError, OutputError, ValueError, TypeError) as exc:
         print(f"tethermodel: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader left (`| head`): no traceback, and none at exit
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     return 0
 
 

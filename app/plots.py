@@ -261,3 +261,30 @@ def feasibility_table(f) -> str:
             f"**{lowest}**.\n\n| lower probe [km] | steady alpha1 / alpha2 [deg] | peak "
             "alpha1 / alpha2 [deg] | lower probe min - max [km] | T1 min - max [N] | "
             "T2 min - max [N] | verdict |\n|---|---|---|---|---|---|---|\n" + rows)
+
+
+def uncertainty_table(s, mc) -> str:
+    """Markdown tables of the steady pitch's sensitivities (:func:`tethermodel.uncertainty.
+    sensitivities`) and a Monte Carlo's envelopes (:func:`~tethermodel.uncertainty.
+    monte_carlo`)."""
+    from tethermodel.uncertainty import METRICS
+
+    def fmt(x):
+        return "-" if x != x else f"{x:.3g}"
+
+    names = {"density": "density", "cd_tether": "C_D tether", "cd_probe": "C_D probes",
+             "tether_diameter": "tether diameter", "scale_height": "scale height H (density "
+             "at the lower probe fixed)"}
+    sens = "\n".join(f"| {label} | {fmt(getattr(s, k)[0])} | {fmt(getattr(s, k)[1])} |"
+                      for k, label in names.items())
+    env = "\n".join(f"| {cell(what)} | {unit} | "
+                     + " | ".join(fmt(x) for x in mc.envelope(name)) + " |"
+                     for name, (unit, what) in METRICS.items())
+    return (f"Sensitivities of the steady pitch (alpha1 = {s.alpha1:.2f} deg, alpha2 = "
+            f"{s.alpha2:.2f} deg, {s.model} model): d alpha / d ln x, so that a 10% rise of x "
+            "moves alpha by a tenth of the number.\n\n| x | d alpha1 / d ln x [deg] | "
+            "d alpha2 / d ln x [deg] |\n|---|---|---|\n" + sens
+            + f"\n\nMonte Carlo of {mc.samples} runs (density, drag coefficients and tether "
+            "diameter log-normal, release angles and rates normal; "
+            f"{cell(mc.criterion)}): **{mc.pass_fraction:.0%} pass**.\n\n| quantity | unit | "
+            "5% | 50% | 95% |\n|---|---|---|---|---|\n" + env)

@@ -14,11 +14,13 @@ import holoviews as hv
 import panel as pn
 
 import tethermodel as tm
+from tethermodel.uncertainty import monte_carlo, sensitivities
 
 from . import compute, plots
 from .files import atomic, output_dir
 from .inputs import DEFAULT, Inputs
 
+REPORT_SAMPLES = 100  # Monte Carlo runs in the report (about 2.5 s)
 CHROMIUM_FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
                   "--disable-component-update", "--disable-sync", "--no-first-run"]
 
@@ -138,6 +140,8 @@ def report(inputs: Inputs = DEFAULT) -> pn.Column:
                                   + plots.drag_table(summary)))
     items.append(pn.pane.Markdown("## Feasibility\n\n" + plots.feasibility_table(
         tm.feasibility(m, inputs.model))))
+    items.append(pn.pane.Markdown("## Uncertainty\n\n" + plots.uncertainty_table(
+        sensitivities(m, inputs.model), monte_carlo(m, inputs.model, samples=REPORT_SAMPLES))))
     items.append(pn.pane.Markdown("## Where the Note's claims hold\n\n" + _claims_table(rows)))
     return pn.Column(*items, width=1000)
 

@@ -190,7 +190,7 @@ def test_report_has_every_section(tmp_path):
     html = (tmp_path / "rep" / "report.html").read_text()
     for section in ("Parameters", "Mission", "Eigen-analysis", "Fig. 1 (note model)",
                     "Fig. 1 (tidal model)", "Fig. 2 (note model)", "Fig. 2 (tidal model)",
-                    "Steady drag pitch", "Feasibility", "Where the Note"):
+                    "Steady drag pitch", "Feasibility", "Uncertainty", "Where the Note"):
         assert section in html, section
     assert "<script src=\"http" not in html  # self-contained: inline resources
 
@@ -357,3 +357,18 @@ def test_a_run_started_steady_on_a_circular_orbit_stays_there(capsys):
 def test_a_mission_option_that_cannot_apply_is_refused(args, message):
     code, out, err = run(*args)
     assert code == 2 and out == "" and message in err and "Traceback" not in err
+
+
+def test_uncertainty_and_sensitivity_commands_equal_the_api(capsys):
+    from tethermodel.uncertainty import METRICS
+
+    assert main(["uncertainty", "--samples", "5", "--seed", "3", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    mc = tm.monte_carlo(DEFAULT.mission(), samples=5, seed=3)
+    assert [r["quantity"] for r in rows] == [w for _, w in METRICS.values()]
+    assert [r["p50"] for r in rows] == [mc.envelope(k)[1] for k in METRICS]
+    assert main(["sensitivity", "--json"]) == 0
+    rows = {r["with_respect_to"]: r for r in json.loads(capsys.readouterr().out)}
+    s = tm.sensitivities(DEFAULT.mission())
+    assert rows["density"]["dalpha1_dln_deg"] == s.density[0]
+    assert rows["scale_height"]["dalpha2_dln_deg"] == s.scale_height[1]

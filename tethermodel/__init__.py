@@ -15,10 +15,12 @@ from .mission import Mission
 from .params import Params
 from .simulate import IntegrationError, SimResult, dumbbell, simulate, strobe
 from .steady import lowest_probe_altitude, steady_pitch, steady_pitch_small, steady_ratio
+from .uncertainty import MonteCarlo, Sensitivities, monte_carlo, sensitivities
 
-__all__ = ["APPROXIMATIONS", "MODELS", "DragBudget", "Feasibility", "IntegrationError",
-           "Mission", "Modes", "Params", "SimResult", "approximation", "approximation_error",
-           "bifurcation", "claims", "drag_budget", "dumbbell", "feasibility", "history",
-           "lowest_probe_altitude", "modes", "modes_approx", "parameter_map", "ratio_eq11",
-           "resonance_eps_L", "simulate", "steady_pitch", "steady_pitch_small", "steady_ratio",
-           "strobe"]
+__all__ = ["APPROXIMATIONS", "DragBudget", "Feasibility", "IntegrationError", "MODELS", "Mission",
+           "Modes", "MonteCarlo", "Params", "Sensitivities", "SimResult",
+           "approximation", "approximation_error", "bifurcation", "claims",
+           "drag_budget", "dumbbell", "feasibility", "history", "lowest_probe_altitude",
+           "modes", "modes_approx", "monte_carlo", "parameter_map", "ratio_eq11",
+           "resonance_eps_L", "sensitivities", "simulate", "steady_pitch",
+           "steady_pitch_small", "steady_ratio", "strobe"]

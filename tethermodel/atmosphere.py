@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -142,6 +142,39 @@ class NRLMSIS(Atmosphere):
                                np.clip(h, 0.0, 1000e3).ravel() / 1e3, f107s=[self.f107],
                                f107as=[self.f107a], aps=[[self.ap] * 7], version=2.1)
         return np.asarray(out, dtype=float)[..., 0].reshape(h.shape)
+
+
+@dataclass(frozen=True)
+class Scaled(Atmosphere):
+    """Another atmosphere's density times ``factor`` (a density uncertainty: space weather,
+    model error; :mod:`tethermodel.uncertainty`).
+
+    Parameters
+    ----------
+    base : Atmosphere
+    factor : float
+        Density factor [-], in (0, 1000].
+    """
+
+    base: Atmosphere = field(default_factory=lambda: Exponential())
+    factor: float = 1.0
+    name = "scaled"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.base, Atmosphere):
+            raise TypeError(f"base must be an Atmosphere, got {type(self.base).__name__}")
+        check_range("factor", self.factor, 0.0, 1e3, hi_open=False)
+
+    def density(self, h) -> np.ndarray:
+        """The base's density times the factor [kg/m^3] at altitude h [m]."""
+        return self.factor * self.base.density(h)
+
+    def table(self) -> tuple[np.ndarray, np.ndarray]:
+        """The base's table shifted by ln(factor) (the base's density is not recomputed)."""
+        h, lnrho = self.base.table()
+        out = lnrho + np.log(self.factor)
+        out.flags.writeable = False
+        return h, out
 
 
 @functools.lru_cache(maxsize=64)

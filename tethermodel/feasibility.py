@@ -85,8 +85,9 @@ class Feasibility:
 
 
 def _run(mission: Mission, model: str, orbits: int, start: str, max_pitch: float,
-         min_fraction: float) -> Altitude:
-    """One altitude: the run from the start and its verdict."""
+         min_fraction: float, offset=(0.0, 0.0, 0.0, 0.0)) -> Altitude:
+    """One altitude: the run from the start (plus ``offset`` [rad, rad, -, -]) and its
+    verdict."""
     h0 = mission.probe_perigee_altitude / 1e3
     nan3 = (math.nan,) * 3
     try:
@@ -105,7 +106,7 @@ def _run(mission: Mission, model: str, orbits: int, start: str, max_pitch: float
     t_steady = np.array(tensions(model, pc, 0.0, ys, accelerations(model, pc, 0.0, ys, *q[:2]),
                                  q[2:]), dtype=float) * c.tension_unit
     ppo = max(100, math.ceil(SAMPLES_PER_PERIOD * max(modes(p, model).omega)))
-    y0 = (s1, s2, 0.0, 0.0) if start == "steady" else (0.0, 0.0, 0.0, 0.0)
+    y0 = np.asarray(offset, float) + ((s1, s2, 0.0, 0.0) if start == "steady" else 0.0)
     theta, y = history(p, orbits, points_per_orbit=ppo, model=model, drag=d, y0=y0)
     y = y.T
     r = mission.p / (1 + mission.e * np.cos(theta))
