@@ -401,6 +401,80 @@ def cmd_sensitivity(a) -> None:
           "numbers", file=sys.stderr)
 
 
+# a study's grid on the command line, in the units a person reads (the API's in SI)
+STUDY_UNITS = {"probe_altitude": ("km", 1e3), "H": ("km", 1e3), "length": ("km", 1e3),
+               "tether_diameter": ("mm", 1e-3), "alpha1_0": ("deg", 1 / DEG),
+               "alpha2_0": ("deg", 1 / DEG), "dalpha1_0": ("deg/rad", 1 / DEG),
+               "dalpha2_0": ("deg/rad", 1 / DEG)}
+
+
+def _grid_option(text: str) -> tuple[str, np.ndarray]:
+    """NAME=a,b,c or NAME=start:stop:count (evenly spaced, both ends in) as (name, SI
+    values)."""
+    from tethermodel.studies import GRID
+
+    name, sep, spec = text.partition("=")
+    if not sep or name not in GRID:
+        raise CliError(f"--grid takes NAME=a,b,c or NAME=start:stop:count with NAME one of "
+                       f"{', '.join(GRID)}; got {text[:60]!r}")
+    try:
+        if ":" in spec:
+            lo, hi, count = spec.split(":")
+            if not count.isdigit() or not 1 <= int(count) <= 100_000:
+                raise ValueError
+            values = np.linspace(float(lo), float(hi), int(count))
+        else:
+            values = np.array([float(v) for v in spec.split(",")])
+    except ValueError:
+        raise CliError(f"--grid {name}: values must be numbers a,b,c or start:stop:count "
+                       f"(count 1-100000), got {spec[:60]!r}") from None
+    return name, values * STUDY_UNITS.get(name, ("", 1.0))[1]
+
+
+def cmd_study(a) -> None:
+    from tethermodel.studies import OUTPUTS
+
+    if not a.grid:
+        raise CliError("study needs at least one --grid NAME=...")
+    grid = dict(_grid_option(g) for g in a.grid)
+    if len(grid) != len(a.grid):
+        raise CliError("--grid names a parameter twice")
+    if a.out:
+        output_dir = Path(a.out)
+        if output_dir.exists() and not output_dir.is_dir():
+            raise CliError(f"--out {a.out}: exists and is not a directory (a Zarr store)")
+    client = None
+    if a.scheduler:
+        from dask.distributed import Client
+
+        client = Client(a.scheduler, timeout=30)
+    b = bar(a, "study", 1, "chunks")
+    try:
+        with b:
+            def update(done: int, total: int) -> None:
+                b.total = total
+                b.update(done - b.n)
+
+            ds = tm.study(grid, a.orbits, model=a.model, drag=a.drag, mission=_mission(a),
+                          client=client, store=a.out, seed=a.seed, progress=update)
+    finally:
+        if client is not None:
+            client.close()
+    if a.out:
+        print(f"tethermodel: {ds.peak1.size} cases in {a.out} (Zarr)", file=sys.stderr)
+        return
+    flat = ds[list(OUTPUTS)].to_dataframe().reset_index()
+    names = {n: f"{n}_{STUDY_UNITS[n][0].replace('/', '_per_')}" if n in STUDY_UNITS else n
+             for n in grid}
+    rows = []
+    for r in flat.to_dict("records"):
+        row = {names[n]: r[n] / STUDY_UNITS.get(n, ("", 1.0))[1] for n in grid}
+        row.update({f"{k}_{u}".replace("/", "_per_") if u != "-" else k: r[k]
+                    for k, (u, _) in OUTPUTS.items()})
+        rows.append(row)
+    _emit(a, rows)
+
+
 def cmd_figure(a) -> None:
     from .report import figure, save_figure
 
@@ -498,6 +572,18 @@ def parser() -> Parser:
     p.add_argument("--max-pitch", type=float, default=20.0, help="largest |alpha| [deg] (20)")
     p.add_argument("--min-tension-fraction", type=float, default=0.2,
                    help="smallest tension as a fraction of the steady one (0.2)")
+    p = add("study", cmd_study, "a parameter sweep or Monte Carlo on the engine, in process "
+            "or on a Dask cluster; stored in Zarr with --out (resumable)")
+    p.add_argument("--grid", action="append", default=[],
+                   help="NAME=a,b,c or NAME=start:stop:count, repeatable; probe_altitude, H, "
+                        "length [km], tether_diameter [mm], alpha*_0 [deg], dalpha*_0 [deg "
+                        "per rad], sample (Monte Carlo indices), others as tethermodel.Mission")
+    p.add_argument("--orbits", type=int, default=60)
+    p.add_argument("--seed", type=int, default=0, help="seed of the sample draws (0)")
+    p.add_argument("--out", help="Zarr store (a directory): written chunk by chunk, resumed "
+                                 "when run again")
+    p.add_argument("--scheduler", help="a Dask scheduler, tcp://HOST:8786 (default: this "
+                                       "process)")
     add("sensitivity", cmd_sensitivity, "d alpha / d ln x of the steady pitch for density, "
         "drag coefficients, tether diameter and scale height [deg]")
     p = add("budget", cmd_budget, "the orbiter's drag budget at the steady pitch (SI)")
@@ -534,6 +620,7 @@ NOT_APPLICABLE = {
                     "its runs are with drag (the orbiter's mass enters the budget only)"),
     "uncertainty": (("--drag", "--no-drag", "--orbiter-mass"),
                     "its runs are with drag (the orbiter's mass enters the budget only)"),
+    "study": (("--orbiter-mass",), "the orbiter's mass enters the drag budget only"),
     "sensitivity": (("--drag", "--no-drag", "-e", "--orbiter-mass"),
                     "it is the steady pitch with drag on a circular orbit"),
     **{cmd: (("--orbiter-mass",), "the orbiter's mass enters the drag budget only")

@@ -372,3 +372,22 @@ def test_uncertainty_and_sensitivity_commands_equal_the_api(capsys):
     s = tm.sensitivities(DEFAULT.mission())
     assert rows["density"]["dalpha1_dln_deg"] == s.density[0]
     assert rows["scale_height"]["dalpha2_dln_deg"] == s.scale_height[1]
+
+
+def test_study_command_equals_the_api_in_cli_units(capsys, tmp_path):
+    """--grid values are in the units a person reads (km here) and the CSV's columns name
+    them; with --out the study goes to a Zarr store that a second run resumes untouched."""
+    assert main(["study", "--grid", "eps_m=0.3,0.6", "--grid", "probe_altitude=130:140:2",
+                 "--orbits", "8", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    ds = tm.study({"eps_m": [0.3, 0.6], "probe_altitude": [130e3, 140e3]}, 8,
+                  mission=DEFAULT.mission())
+    assert [r["probe_altitude_km"] for r in rows] == [130.0, 140.0, 130.0, 140.0]
+    assert [r["peak1_deg"] for r in rows] == list(ds.peak1.values.ravel())
+    store = tmp_path / "s.zarr"
+    for _ in range(2):
+        assert main(["study", "--grid", "sample=0:3:4", "--orbits", "5", "--out",
+                     str(store)]) == 0
+    assert (store / "done").exists()
+    code, _, err = run("study", "--grid", "e=0:0.1:x")
+    assert code == 2 and "--grid e" in err

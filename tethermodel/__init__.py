@@ -15,6 +15,7 @@ from .mission import Mission
 from .params import Params
 from .simulate import IntegrationError, SimResult, dumbbell, simulate, strobe
 from .steady import lowest_probe_altitude, steady_pitch, steady_pitch_small, steady_ratio
+from .studies import study
 from .uncertainty import MonteCarlo, Sensitivities, monte_carlo, sensitivities
 
 __all__ = ["APPROXIMATIONS", "DragBudget", "Feasibility", "IntegrationError", "MODELS", "Mission",
@@ -23,4 +24,4 @@ __all__ = ["APPROXIMATIONS", "DragBudget", "Feasibility", "IntegrationError", "M
            "drag_budget", "dumbbell", "feasibility", "history", "lowest_probe_altitude",
            "modes", "modes_approx", "monte_carlo", "parameter_map", "ratio_eq11",
            "resonance_eps_L", "sensitivities", "simulate", "steady_pitch",
-           "steady_pitch_small", "steady_ratio", "strobe"]
+           "steady_pitch_small", "steady_ratio", "strobe", "study"]

@@ -1,0 +1,122 @@
+"""Studies on the engine, in process and on a Dask cluster, stored in Zarr (issue 18)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import tethermodel as tm
+from tethermodel.engine import run_batch, steps_per_orbit
+from tethermodel.studies import OUTPUTS
+
+GRID = {"eps_m": [0.3, 0.6], "eps_L": [0.02, 0.05], "e": [0.0, 0.006],
+        "probe_altitude": [130e3, 140e3]}
+ORBITS = 12
+
+
+@pytest.fixture(scope="module")
+def local():
+    return tm.study(GRID, ORBITS, states=True)
+
+
+def test_a_4d_study_equals_its_cases_run_one_by_one(local):
+    """Each case built here from the Mission and run alone through the engine gives the
+    study's bits."""
+    for h in GRID["probe_altitude"]:
+        cases = [(a, b, c) for a in GRID["eps_m"] for b in GRID["eps_L"] for c in GRID["e"]]
+        missions = {k: tm.Mission(eps_m=k[0], eps_L=k[1], e=k[2]).with_probe_altitude(h)
+                    for k in cases}
+        for k, m in missions.items():
+            res, _ = run_batch([m.params()], ORBITS, drags=[m.drag()], history_every=1,
+                               nsteps=steps_per_orbit(m.params(), "tidal"))
+            at = local.sel(eps_m=k[0], eps_L=k[1], e=k[2], probe_altitude=h)
+            assert float(at.peak1) == res.amax[0, 0] * (180 / np.pi)
+            assert float(at.peak2) == res.amax[0, 1] * (180 / np.pi)
+            assert float(at.lyapunov) == res.lyapunov[0]
+            assert np.array_equal(at.states.values, res.states[0])
+
+
+def test_the_dataset_carries_units_and_the_spec(local):
+    assert local.peak1.dims == tuple(GRID)
+    assert local.probe_altitude.attrs["units"] == "m" and local.peak1.attrs["units"] == "deg"
+    assert local.tension1_max.attrs["units"] == "N"
+    assert set(OUTPUTS) <= set(local.data_vars) and "states" in local
+    assert '"orbits": 12' in local.attrs["spec"]
+    # tensions of the consistent model hang near their steady values on these orbits
+    assert float(local.tension1_min.min()) > 0 and not local.slack.any()
+
+
+def test_a_monte_carlo_study_is_reproducible_from_its_seed():
+    """A sample's draws depend on the seed and its index only: the same seed gives the same
+    study, another seed another one, and sample 3 alone equals sample 3 among six."""
+    six = tm.study({"sample": range(6)}, 6, seed=11)
+    again = tm.study({"sample": range(6)}, 6, seed=11)
+    other = tm.study({"sample": range(6)}, 6, seed=12)
+    alone = tm.study({"sample": [3]}, 6, seed=11)
+    assert six.identical(again)
+    assert not np.array_equal(six.peak1.values, other.peak1.values)
+    assert float(alone.peak1[0]) == float(six.peak1.sel(sample=3))
+
+
+def test_an_interrupted_study_resumes_computing_only_its_missing_chunks(tmp_path):
+    """A stored study whose last chunks never finished (their done flags unset) computes
+    those chunks only, and ends with the uninterrupted study's results; a store of another
+    study is refused."""
+    import zarr
+
+    grid = {"eps_m": np.linspace(0.2, 1.0, 12), "e": np.linspace(0, 0.01, 12)}
+    full = tm.study(grid, 30)
+    store = tmp_path / "s.zarr"
+    calls = []
+    tm.study(grid, 30, store=store, chunk=40, progress=lambda done, n: calls.append((done, n)))
+    chunks = calls[-1][1]
+    assert chunks == 4  # 144 cases, 40 a chunk
+    group = zarr.open_group(str(store), mode="a")
+    group["done"][chunks - 1] = False  # as if killed before the last chunk was written
+    group["peak1"][-1] = np.nan
+    calls.clear()
+    resumed = tm.study(grid, 30, store=store, chunk=40,
+                       progress=lambda done, n: calls.append((done, n)))
+    assert calls[0] == (chunks - 1, chunks) and len(calls) == 2  # one chunk computed
+    assert resumed.identical(full.assign_attrs(resumed.attrs))
+    with pytest.raises(ValueError, match="holds another study"):
+        tm.study(grid, 31, store=store, chunk=40)
+
+
+@pytest.mark.parametrize("grid, name", [
+    ({"eps_q": [1]}, "grid parameter"), ({"eps_m": []}, "eps_m"), ({"e": [0.1, 0.1]}, "repeats"),
+    ({"sample": [0.5]}, "sample"), ({"eps_m": [float("nan")]}, "eps_m"),
+    ({"eps_m": [5e6]}, "eps_m"), ({}, "grid"),
+])
+def test_bad_grids_are_refused_naming_the_parameter(grid, name):
+    with pytest.raises((ValueError, TypeError), match=name):
+        tm.study(grid, 5)
+
+
+@pytest.mark.slow
+def test_a_cluster_study_is_the_local_one_bit_for_bit_even_when_a_worker_dies(local):
+    """On a LocalCluster of two worker processes the study gives the in-process bits; a
+    worker killed while the chunks run is restarted by its nanny, Dask reruns its tasks,
+    and the result is still the same."""
+    import os
+    import signal
+
+    from dask.distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        on_cluster = tm.study(GRID, ORBITS, states=True, client=client)
+        assert on_cluster.identical(local)
+        killed = []
+
+        pids = client.run(os.getpid)  # worker address -> its process
+
+        def kill_one(done, n):
+            if done == 1 and not killed:  # after the first chunk: kill a worker's process
+                victim = sorted(pids)[0]
+                killed.append(victim)
+                os.kill(pids[victim], signal.SIGKILL)
+
+        grid = {"eps_m": np.linspace(0.2, 1.0, 16), "e": np.linspace(0, 0.01, 12)}
+        again = tm.study(grid, 30, client=client, chunk=16, progress=kill_one)
+        assert killed and again.identical(tm.study(grid, 30))

@@ -1,0 +1,422 @@
+"""Studies (:func:`study`): parameter sweeps and Monte Carlo over many cases on the engine,
+in process or on a Dask cluster, stored chunk by chunk in Zarr (docs/studies.md).
+
+A study is a grid: parameter name -> values (:data:`GRID`). Its cases are the grid's
+product, laid out in one flat order whose outermost dimensions are those that change the
+density table (the scale height, the lower probe's altitude), and cut into chunks of one
+fixed length: a chunk is one task (in process, or a Dask task) and one Zarr chunk of every
+stored array. A chunk runs the cases that share a density table and a step count as one
+engine batch (:func:`tethermodel.engine.run_batch`); a case's bits depend on nothing else,
+so neither on the chunk length nor on where the chunk runs: the in-process and the
+cluster studies are the same bits (tested).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from importlib.metadata import version
+from pathlib import Path
+
+import numpy as np
+
+from .atmosphere import Exponential
+from .engine import _CASE_COST, STEP_PHASE, run_batch, steps_per_orbit
+from .eom import accelerations, check_model, tensions
+from .mission import Mission
+from .params import check_orbits, check_range, check_type
+
+DEG = 180 / math.pi
+# grid parameter -> unit (SI at the edge; the angles of the release in rad, its rates per
+# rad of true anomaly; "sample": a Monte Carlo sample index, its draws seeded)
+GRID = {"eps_m": "-", "eps_L": "-", "e": "-", "m1": "kg", "length": "m",
+        "tether_diameter": "m", "cd_tether": "-", "cd_probe": "-", "area1": "m^2",
+        "H": "m", "probe_altitude": "m", "alpha1_0": "rad", "alpha2_0": "rad",
+        "dalpha1_0": "-", "dalpha2_0": "-", "sample": "-"}
+TABLE_DIMS = ("H", "probe_altitude")  # they change the density table: outermost
+START = ("alpha1_0", "alpha2_0", "dalpha1_0", "dalpha2_0")
+# per case: name -> (unit, meaning)
+OUTPUTS = {"peak1": ("deg", "max |alpha1|"), "peak2": ("deg", "max |alpha2|"),
+           "tension1_min": ("N", "min T1"), "tension1_max": ("N", "max T1"),
+           "tension2_min": ("N", "min T2"), "tension2_max": ("N", "max T2"),
+           "lyapunov": ("1/orbit", "finite-time Lyapunov exponent"),
+           "tumbled": ("-", "|alpha| > 90 deg or diverged"),
+           "slack": ("-", "a tension <= 0 at an engine step"),
+           "chaotic": ("-", "lyapunov above the chaos threshold")}
+FLAGS = ("tumbled", "slack", "chaotic")
+# the Monte Carlo draws of a "sample" (as tethermodel.monte_carlo's): log-normal factors on
+# the density, both drag coefficients and the tether diameter, normal release offsets
+SIGMAS = {"density": 0.3, "cd": 0.1, "diameter": 0.05, "angle_deg": 1.0, "rate_deg": 1.0}
+CHUNK_SECONDS = 1.0  # a chunk's estimated work on one core (Dask: 0.2-2 s per task)
+HISTORY_BYTES = 512 * 2**20  # a chunk's step-by-step states, from which its tensions come
+MAX_CASES = 10_000_000
+
+
+@dataclass(frozen=True)
+class Spec:
+    """What a study computes (hashable, picklable: every task gets it)."""
+
+    grid: tuple[tuple[str, tuple[float, ...]], ...]
+    orbits: int
+    model: str
+    drag: bool
+    mission: Mission
+    seed: int
+    sigmas: tuple[tuple[str, float], ...]
+    states: bool
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The grid's dimensions in the user's order."""
+        return tuple(n for n, _ in self.grid)
+
+    @property
+    def order(self) -> tuple[str, ...]:
+        """The dimensions in the flat order of the cases: the table ones outermost."""
+        return (tuple(n for n in self.names if n in TABLE_DIMS)
+                + tuple(n for n in self.names if n not in TABLE_DIMS))
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """The grid's shape in the flat order."""
+        values = dict(self.grid)
+        return tuple(len(values[n]) for n in self.order)
+
+    @property
+    def cases(self) -> int:
+        return int(np.prod(self.shape))
+
+    def case(self, flat: int) -> tuple[Mission, np.ndarray, float]:
+        """The mission, release state and drag factors of case ``flat``."""
+        values = dict(self.grid)
+        index = np.unravel_index(flat, self.shape)
+        chosen = {n: values[n][i] for n, i in zip(self.order, index, strict=True)}
+        m = self.mission
+        fields = {k: v for k, v in chosen.items() if k in GRID and k not in (
+            *START, *TABLE_DIMS, "sample")}
+        if "H" in chosen:
+            atm = m.atmosphere
+            if not isinstance(atm, Exponential):
+                raise ValueError("a study over H needs the exponential atmosphere")
+            fields["atmosphere"] = dataclasses.replace(atm, H=chosen["H"])
+        if fields:
+            m = dataclasses.replace(m, **fields)
+        if "probe_altitude" in chosen:
+            m = m.with_probe_altitude(chosen["probe_altitude"])
+        y0 = np.array([chosen.get(k, 0.0) for k in START])
+        factors = np.ones(3)  # density, C_D tether, C_D probes (x diameter on the tether)
+        if "sample" in chosen:
+            s = dict(self.sigmas)
+            rng = np.random.default_rng([self.seed, int(chosen["sample"])])
+            z = rng.standard_normal(8)
+            factors = np.exp([s["density"] * z[0], s["cd"] * z[1], s["cd"] * z[2]])
+            factors[1] *= math.exp(s["diameter"] * z[3])
+            y0 = y0 + np.r_[z[4:6] * s["angle_deg"], z[6:8] * s["rate_deg"]] / DEG
+        return m, y0, factors
+
+    def table_key(self, flat: int) -> tuple:
+        """The density table's key of case ``flat`` (cases of one key share a batch)."""
+        values = dict(self.grid)
+        index = np.unravel_index(flat, self.shape)
+        return tuple(values[n][i] for n, i in zip(self.order, index, strict=True)
+                     if n in TABLE_DIMS)
+
+    def chunk(self) -> int:
+        """Cases per chunk: CHUNK_SECONDS of the engine's cost model for the costliest
+        case (steps per orbit of the fastest eps_L), between 16 and 4096."""
+        values = dict(self.grid)
+        m, _, _ = self.case(0)
+        eps_L = min(values.get("eps_L", (m.eps_L,)))
+        e = max(values.get("e", (m.e,)))
+        p = dataclasses.replace(m, eps_L=eps_L, e=e).params()
+        steps = steps_per_orbit(p, self.model)
+        per_case = 2 * self.orbits * steps * _CASE_COST[int(self.drag)] * 1e-9  # with shadow
+        per_case *= 2 if self.model == "exact" else 1
+        k = min(4096, max(16, CHUNK_SECONDS / per_case))
+        # the chunk's histories (for the tensions) within HISTORY_BYTES
+        return int(max(1, min(k, HISTORY_BYTES // (32 * (self.orbits * steps + 1)))))
+
+    def to_json(self) -> str:
+        """The spec as JSON (stored with the study; a resumed study must match it)."""
+        return json.dumps({"grid": [[n, list(v)] for n, v in self.grid],
+                           "orbits": self.orbits, "model": self.model, "drag": self.drag,
+                           "mission": repr(self.mission), "seed": self.seed,
+                           "sigmas": dict(self.sigmas), "states": self.states})
+
+
+def run_chunk(spec: Spec, lo: int, hi: int) -> dict:
+    """Cases ``lo``..``hi`` of the flat order: {output: array (hi - lo,)} (and "states"
+    (hi - lo, orbits + 1, 4) when asked for). A pure function of its arguments."""
+    n = hi - lo
+    out = {name: np.full(n, np.nan) for name in OUTPUTS if name not in FLAGS}
+    out.update({name: np.zeros(n, dtype=bool) for name in FLAGS})
+    if spec.states:
+        out["states"] = np.full((n, spec.orbits + 1, 4), np.nan)
+    built = [spec.case(i) for i in range(lo, hi)]
+    params = [b[0].params() for b in built]
+    # one batch per density table and step count: a case runs on its own steps whatever
+    # its batch mates (its bits do not depend on them: tests/test_engine.py)
+    groups: dict = {}
+    for k in range(n):
+        key = (spec.table_key(lo + k), steps_per_orbit(params[k], spec.model))
+        groups.setdefault(key, []).append(k)
+    for (_, nsteps), rows in groups.items():
+        _batch(spec, [built[k] for k in rows], [params[k] for k in rows], nsteps, rows, out)
+    return out
+
+
+def _task(spec: Spec, lo: int, hi: int) -> dict:
+    """:func:`run_chunk` as a Dask task: on one core (the cluster's parallelism is its
+    tasks; a worker per core, ``dask worker --nthreads 1``). Several numba threads per task
+    made the idle OpenMP threads of one worker spin between the per-orbit kernel calls and
+    slow the other workers' tasks 2.5-fold (docs/performance.md)."""
+    import numba
+
+    numba.set_num_threads(1)
+    return run_chunk(spec, lo, hi)
+
+
+def _batch(spec: Spec, built: list, params: list, nsteps: int, rows: list[int],
+           out: dict) -> None:
+    """One engine batch of cases sharing a density table and a step count, written into
+    ``out[rows]``."""
+    missions = [b[0] for b in built]
+    drags = None
+    if spec.drag:
+        drags = []
+        for m, (_, _, f) in zip(missions, built, strict=True):
+            d = m.drag()
+            drags.append(dataclasses.replace(d, bt=d.bt * f[0] * f[1], bp=d.bp * f[0] * f[2]))
+    y0 = np.array([b[1] for b in built])
+    res, hist = run_batch(params, spec.orbits, model=spec.model, drags=drags, y0=y0,
+                          history_every=1, nsteps=nsteps)
+    theta = 2 * np.pi * np.arange(hist.shape[1]) / nsteps
+    for k, row in enumerate(rows):
+        out["peak1"][row], out["peak2"][row] = res.amax[k] * DEG
+        out["lyapunov"][row] = res.lyapunov[k]
+        out["tumbled"][row], out["chaotic"][row] = res.tumbled[k], res.chaotic[k]
+        if spec.states:
+            out["states"][row] = res.states[k]
+        y = hist[k].T
+        if not np.all(np.isfinite(y)):
+            continue
+        p = params[k]
+        q1 = q2 = f1 = f2 = 0.0
+        if drags is not None:
+            q1, q2, f1, f2 = drags[k].forces(p, theta, y)
+        t1, t2 = (np.asarray(t, float) * missions[k].tension_unit for t in tensions(
+            spec.model, p, theta, y, accelerations(spec.model, p, theta, y, q1, q2), (f1, f2)))
+        out["tension1_min"][row], out["tension1_max"][row] = t1.min(), t1.max()
+        out["tension2_min"][row], out["tension2_max"][row] = t2.min(), t2.max()
+        out["slack"][row] = bool(min(t1.min(), t2.min()) <= 0)
+
+
+def _spec(grid: dict, orbits: int, model: str, drag: bool, mission: Mission | None,
+          seed: int, sigmas: dict | None, states: bool) -> Spec:
+    """A validated Spec (every name, value and size checked before any work)."""
+    if not isinstance(grid, dict) or not grid:
+        raise ValueError("grid must be a non-empty dict: parameter name -> values")
+    check_model(model)
+    orbits = check_orbits(orbits)
+    if mission is None:
+        mission = Mission()
+    check_type("mission", mission, Mission)
+    entries = []
+    for name, values in grid.items():
+        if name not in GRID:
+            raise ValueError(f"grid parameter must be one of {', '.join(GRID)}, got {name!r}")
+        v = np.atleast_1d(np.asarray(values, dtype=float))
+        if v.ndim != 1 or v.size == 0 or not np.all(np.isfinite(v)):
+            raise ValueError(f"grid[{name!r}] must be a non-empty list of finite numbers")
+        if np.unique(v).size != v.size:
+            raise ValueError(f"grid[{name!r}] repeats a value")
+        if name == "sample" and not np.all((v >= 0) & (v == np.round(v))):
+            raise ValueError("grid['sample'] must be whole numbers >= 0 (sample indices)")
+        entries.append((name, tuple(float(x) for x in v)))
+    s = dict(SIGMAS)
+    for k, x in (sigmas or {}).items():
+        if k not in SIGMAS:
+            raise ValueError(f"sigmas keys must be of {', '.join(SIGMAS)}, got {k!r}")
+        s[k] = check_range(f"sigmas[{k!r}]", x, 0.0, 45.0, lo_open=False, hi_open=False)
+    seed = int(check_range("seed", seed, 0, 2**63, lo_open=False))
+    spec = Spec(tuple(entries), orbits, model, bool(drag), mission, seed,
+                tuple(sorted(s.items())), bool(states))
+    if spec.cases > MAX_CASES:
+        raise ValueError(f"the grid has {spec.cases} cases; at most {MAX_CASES} per study")
+    values = dict(spec.grid)
+    # each dimension's ends, the others at both their ends together (2 d + 2 cases)
+    ends = [tuple(0 for _ in spec.shape), tuple(s - 1 for s in spec.shape)]
+    ends += [tuple((s - 1) * (i == j) for j, s in enumerate(spec.shape))
+             for i in range(len(spec.shape))]
+    ends += [tuple((s - 1) * (i != j) for j, s in enumerate(spec.shape))
+             for i in range(len(spec.shape))]
+    for corner in ends:
+        flat = int(np.ravel_multi_index(corner, spec.shape))
+        try:  # every corner of the grid builds (a bad value is named with its case)
+            spec.case(flat)[0].params()
+        except (ValueError, TypeError) as exc:
+            case = ", ".join(f"{n} = {values[n][i]:g}" for n, i in zip(spec.order, corner,
+                                                                         strict=True))
+            raise ValueError(f"the grid's case {case}: {exc}") from None
+    return spec
+
+
+def study(grid: dict, orbits: int, *, model: str = "tidal", drag: bool = True,
+          mission: Mission | None = None, client=None, store: str | Path | None = None,
+          seed: int = 0, sigmas: dict | None = None, states: bool = False,
+          chunk: int | None = None, progress: Callable[[int, int], None] | None = None):
+    """Run every case of ``grid`` for ``orbits`` orbits and gather the results.
+
+    Parameters
+    ----------
+    grid : dict
+        Parameter name (:data:`GRID`: fields of the Mission, ``H`` and ``probe_altitude``
+        [m], the release ``alpha1_0`` ... [rad, -], ``sample``) -> values.
+    orbits : int
+    model : {"note", "tidal", "exact", "note-linear"}
+    drag : bool
+    mission : Mission, optional
+        The values of everything not on the grid (default ``Mission()``).
+    client : dask.distributed.Client, optional
+        Run the chunks as Dask tasks on its cluster (default: in this process).
+    store : path, optional
+        A Zarr store: each chunk is written when it finishes, and a study already there
+        (the same spec) resumes, computing only its missing chunks.
+    seed : int
+        Seed of the ``sample`` draws (each sample's draws depend on it and its index only).
+    sigmas : dict, optional
+        Spreads of the draws (:data:`SIGMAS`: the logarithms' standard deviations of the
+        density, drag-coefficient and diameter factors; release angles [deg] and rates [deg
+        per rad of true anomaly]).
+    states : bool
+        Keep every case's perigee states too.
+    chunk : int, optional
+        Cases per chunk (a task, a Zarr chunk); default: about CHUNK_SECONDS of work by the
+        engine's cost model (within HISTORY_BYTES of step-by-step states).
+    progress : callable, optional
+        Called with (chunks done, chunks) as chunks finish.
+
+    Returns
+    -------
+    xarray.Dataset
+        One dimension per grid parameter (units in ``attrs``), the :data:`OUTPUTS` per
+        case (and ``states``), the spec in ``attrs``.
+    """
+    spec = _spec(grid, orbits, model, drag, mission, seed, sigmas, states)
+    k = spec.chunk() if chunk is None else int(check_range("chunk", chunk, 1, spec.chunk() * 64,
+                                                           lo_open=False, hi_open=False))
+    bounds = [(lo, min(lo + k, spec.cases)) for lo in range(0, spec.cases, k)]
+    sink = _Store(store, spec, k, len(bounds)) if store is not None else _Memory(spec)
+    todo = [i for i in range(len(bounds)) if not sink.done(i)]
+    done = len(bounds) - len(todo)
+    if progress is not None:
+        progress(done, len(bounds))
+    if client is None:
+        for i in todo:
+            sink.write(i, *bounds[i], run_chunk(spec, *bounds[i]))
+            done += 1
+            if progress is not None:
+                progress(done, len(bounds))
+    else:
+        from dask.distributed import as_completed
+
+        futures = {client.submit(_task, spec, *bounds[i], pure=False, key=f"chunk-{i}-"
+                                 f"{hash(spec) & 0xffffffff:08x}"): i for i in todo}
+        for future in as_completed(futures):
+            i = futures[future]
+            sink.write(i, *bounds[i], future.result())
+            done += 1
+            if progress is not None:
+                progress(done, len(bounds))
+    return _dataset(spec, sink.read())
+
+
+class _Memory:
+    """Results kept in memory (no store)."""
+
+    def __init__(self, spec: Spec):
+        self.data = _empty(spec)
+
+    def done(self, i: int) -> bool:
+        return False
+
+    def write(self, i: int, lo: int, hi: int, result: dict) -> None:
+        for name, v in result.items():
+            self.data[name][lo:hi] = v
+
+    def read(self) -> dict:
+        return self.data
+
+
+def _empty(spec: Spec) -> dict:
+    n = spec.cases
+    out = {name: np.full(n, np.nan) for name in OUTPUTS if name not in FLAGS}
+    out.update({name: np.zeros(n, dtype=bool) for name in FLAGS})
+    if spec.states:
+        out["states"] = np.full((n, spec.orbits + 1, 4), np.nan)
+    return out
+
+
+class _Store:
+    """Results in a Zarr store: one array per output over the flat case order, chunked as
+    the tasks are, and a ``done`` flag per chunk written after its data (a study killed
+    between the two recomputes that chunk)."""
+
+    def __init__(self, path, spec: Spec, k: int, chunks: int):
+        import zarr
+
+        self.group = zarr.open_group(str(path), mode="a")
+        meta = {"spec": spec.to_json(), "chunk": k, "tethermodel": version("tethermodel"),
+                "integrator": f"fixed-step RK8 (DOP853 tables), {STEP_PHASE} rad of the "
+                              "fastest mode per step, tensions at every step"}
+        if "spec" in self.group.attrs:
+            if self.group.attrs["spec"] != meta["spec"] or self.group.attrs["chunk"] != k:
+                raise ValueError(f"{path} holds another study (its grid, model, orbits or "
+                                 "mission differ): choose another store")
+        else:
+            for name, v in _empty(spec).items():
+                self.group.create_array(name, shape=v.shape, dtype=v.dtype,
+                                        chunks=(k, *v.shape[1:]),
+                                        fill_value=False if v.dtype == bool else np.nan)
+            self.group.create_array("done", shape=(chunks,), dtype=bool, chunks=(1,),
+                                    fill_value=False)
+            self.group.attrs.update(meta)
+        self._done = np.asarray(self.group["done"][:])
+
+    def done(self, i: int) -> bool:
+        return bool(self._done[i])
+
+    def write(self, i: int, lo: int, hi: int, result: dict) -> None:
+        for name, v in result.items():
+            self.group[name][lo:hi] = v
+        self.group["done"][i] = True
+        self._done[i] = True
+
+    def read(self) -> dict:
+        return {name: np.asarray(self.group[name][:]) for name in self.group.array_keys()
+                if name != "done"}
+
+
+def _dataset(spec: Spec, data: dict):
+    """The results as an xarray Dataset in the user's dimension order."""
+    import xarray as xr
+
+    values = dict(spec.grid)
+    perm = [spec.order.index(n) for n in spec.names]
+    coords = {n: xr.Variable(n, np.asarray(values[n]), attrs={"units": GRID[n]})
+              for n in spec.names}
+    variables = {}
+    for name, (unit, meaning) in OUTPUTS.items():
+        v = data[name].reshape(spec.shape).transpose(perm)
+        variables[name] = xr.Variable(spec.names, v, attrs={"units": unit,
+                                                            "long_name": meaning})
+    if spec.states:
+        v = data["states"].reshape(*spec.shape, spec.orbits + 1, 4)
+        v = v.transpose(*perm, len(perm), len(perm) + 1)
+        variables["states"] = xr.Variable((*spec.names, "perigee", "state"), v, attrs={
+            "units": "rad, rad, -, -", "long_name": "alpha1, alpha2, alpha1', alpha2' at "
+                                                   "each perigee"})
+    return xr.Dataset(variables, coords=coords, attrs={"spec": spec.to_json()})
