@@ -115,13 +115,45 @@ def bifurcation(inputs: Inputs, *, coarse: bool = False):
     return _bifurcation(key, emax, BIFURCATION_E, True)
 
 
-@functools.lru_cache(maxsize=64)
-def _bifurcation(inputs: Inputs, emax: float, n_e: int, flag_chaos: bool):
+class Cluster:
+    """Where the heavy results (Fig. 1, the parameter map) are computed: here, or on a Dask
+    cluster (``tether-dashboard --scheduler``). A remote result is waited for in the work
+    thread that asked (:mod:`app.work`), never on the event loop, and then cached here like a
+    local one; the bits are the same (each runs on one core, tests/test_studies.py)."""
+
+    client = None  # a dask.distributed.Client, or None: compute in this process
+
+
+def _offloaded(fn):
+    """``fn`` computed where :class:`Cluster` says (``fn`` must be a module-level function
+    of hashable arguments: the cluster's workers import this module, not Panel)."""
+    @functools.wraps(fn)
+    def run(*args):
+        client = Cluster.client
+        if client is None:
+            return fn(*args)
+        return client.submit(_on_one_core, fn, *args, pure=False).result()
+    return run
+
+
+def _on_one_core(fn, *args):
+    """A cluster task: ``fn(*args)`` on one numba thread (a worker per core)."""
+    import numba
+
+    numba.set_num_threads(1)
+    return fn(*args)
+
+
+def _bifurcation_computed(inputs: Inputs, emax: float, n_e: int, flag_chaos: bool):
+    """Fig. 1's data (see :func:`bifurcation`)."""
     es = np.linspace(0.0, emax, n_e)
     m = inputs.mission()  # (e = 0: each case's e is set by the batch)
     off, on = bifurcation_drag_pair(m.params(), es, inputs.strobe_orbits, m,
                                     model=inputs.model, flag_chaos=flag_chaos)
     return {False: (es, off.states, ~off.regular), True: (es, on.states, ~on.regular)}
+
+
+_bifurcation = functools.lru_cache(maxsize=64)(_offloaded(_bifurcation_computed))
 
 
 MAP_ORBITS = 40  # orbits from rest over which the parameter map takes its maxima
@@ -141,8 +173,8 @@ def parameter_map(inputs: Inputs, *, coarse: bool = False, n: int = MAP_N,
     return _parameter_map(key, MAP_COARSE_STRIDE if coarse else 1, n, orbits)
 
 
-@functools.lru_cache(maxsize=32)
-def _parameter_map(inputs: Inputs, stride: int, n: int, orbits: int):
+def _parameter_map_computed(inputs: Inputs, stride: int, n: int, orbits: int):
+    """Fig. 2's data (see :func:`parameter_map`)."""
     xs, ys = np.linspace(0.2, 1.0, n), np.linspace(0.01, 0.3, n)
     m = inputs.replace(eps_m=0.5, eps_L=0.05).mission()
     # the map shows peaks and tumbling only: no shadow trajectories (half the work)
@@ -155,6 +187,9 @@ def _parameter_map(inputs: Inputs, stride: int, n: int, orbits: int):
         amax, tumbled = (np.repeat(np.repeat(a, stride, 0), stride, 1)[:n, :n]
                          for a in (amax, tumbled))
     return xs, ys, amax, tumbled
+
+
+_parameter_map = functools.lru_cache(maxsize=32)(_offloaded(_parameter_map_computed))
 
 
 def drag_summary(inputs: Inputs):

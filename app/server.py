@@ -100,6 +100,9 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
                     metavar="HOST[:PORT]",
                     help="a browser origin allowed to connect besides the address served "
                          "(a reverse proxy, a team host name); repeatable")
+    ap.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                    help="a Dask scheduler: Fig. 1 and the parameter map are computed on its "
+                         "cluster (default: in this process)")
     args = ap.parse_args(argv)
     if not 1 <= args.port <= 65535:
         ap.error(f"--port must be in [1, 65535], got {args.port}")
@@ -148,6 +151,16 @@ def main(argv: list[str] | None = None) -> None:
     """Parse options, warm the kernels and serve ``/`` (with ``/liveness`` and
     ``/sessions``) until stopped."""
     args = parse(argv)
+    if args.scheduler:
+        from dask.distributed import Client
+
+        from .compute import Cluster
+
+        try:
+            Cluster.client = Client(args.scheduler, timeout=10)
+        except OSError as exc:
+            raise SystemExit(f"tether-dashboard: no Dask scheduler at {args.scheduler}: "
+                             f"{exc}") from None
     warm()
     server = pn.serve({"/": create_app}, **server_options(args))
     if install_handlers(server) != 2:

@@ -97,7 +97,7 @@ def test_bad_grids_are_refused_naming_the_parameter(grid, name):
 def test_a_cluster_study_is_the_local_one_bit_for_bit_even_when_a_worker_dies(local):
     """On a LocalCluster of two worker processes the study gives the in-process bits; a
     worker killed while the chunks run is restarted by its nanny, Dask reruns its tasks,
-    and the result is still the same."""
+    and the result is still the same; the dashboard's offloaded views too."""
     import os
     import signal
 
@@ -120,3 +120,30 @@ def test_a_cluster_study_is_the_local_one_bit_for_bit_even_when_a_worker_dies(lo
         grid = {"eps_m": np.linspace(0.2, 1.0, 16), "e": np.linspace(0, 0.01, 12)}
         again = tm.study(grid, 30, client=client, chunk=16, progress=kill_one)
         assert killed and again.identical(tm.study(grid, 30))
+        _dashboard_offload_is_local(client)
+
+
+def _dashboard_offload_is_local(client):
+    """tether-dashboard --scheduler: Fig. 1's and the map's data computed on the cluster
+    are the local data, bit for bit."""
+    from app import compute
+    from app.inputs import DEFAULT
+
+    inputs = DEFAULT.replace(eps_m=0.71, e=0.013, strobe_orbits=15)  # in no cache yet
+    compute.Cluster.client = client
+    try:
+        remote_fig1 = compute.bifurcation(inputs)
+        remote_map = compute.parameter_map(inputs, coarse=True)
+    finally:
+        compute.Cluster.client = None
+    key = inputs.only(*compute.BIFURCATION).replace(e=0.0, models=(inputs.model,))
+    local_fig1 = compute._bifurcation_computed(key, compute.e_max(inputs.e),
+                                               compute.BIFURCATION_E, True)
+    for drag in (False, True):
+        for a, b in zip(remote_fig1[drag], local_fig1[drag], strict=True):
+            assert np.array_equal(a, b, equal_nan=True)
+    local_map = compute._parameter_map_computed(
+        inputs.only(*compute.MAP).replace(models=(inputs.model,)),
+        compute.MAP_COARSE_STRIDE, compute.MAP_N, compute.MAP_ORBITS)
+    for a, b in zip(remote_map, local_map, strict=True):
+        assert np.array_equal(a, b, equal_nan=True)
