@@ -98,6 +98,16 @@ def _location(state: DashboardState) -> list[str]:
     return errors
 
 
+# the page's fonts: the system's (the template's default font comes from Google's servers,
+# which an air-gapped review room cannot reach: a browser test counts external requests)
+SYSTEM_FONTS = "system-ui, -apple-system, 'Segoe UI', Roboto, 'Helvetica Neue', Arial, sans-serif"
+# Panel's Fast design without that web font: a subclass of the same name, as Panel derives
+# the paths of a design's own files from its class name
+OFFLINE_FAST = type("Fast", (pn.theme.Fast,), {
+    "_resources": {k: v for k, v in pn.theme.Fast._resources.items() if k != "font"},
+    "__doc__": "Panel's Fast design without its web font (Open Sans from Google's servers)."})
+
+
 def busy_spinner() -> pn.indicators.LoadingSpinner:
     """The header's spinner, on while this session computes (Panel's own busy indicator
     follows the whole process: every page's spinner turned whenever anyone worked). It
@@ -173,7 +183,8 @@ def build_page() -> pn.template.FastListTemplate:
 
     tabs.param.watch(show, "active")
     main, rest = controls(state)
-    return pn.template.FastListTemplate(
+    page = pn.template.FastListTemplate(
         title="Dual-probe tether dynamics: the Note and consistent physics",
         sidebar=[alert, main, rest], main=[downloads, tabs], sidebar_width=360,
-        header=[spinner], busy_indicator=None)
+        header=[spinner], busy_indicator=None, font=SYSTEM_FONTS, design=OFFLINE_FAST)
+    return page

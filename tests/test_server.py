@@ -274,3 +274,24 @@ def test_the_report_builds_off_the_loop_and_downloads(server_url, browser, tmp_p
     assert "Where the Note" in text and "Feasibility" in text and len(text) > 100_000
     a.close()
     b.close()
+
+
+def test_the_page_needs_nothing_outside_the_server(server_url, browser):
+    """Every script, style and font comes from the dashboard itself (an air-gapped review
+    room reaches nothing else): no request leaves the server while the page opens and
+    every tab is shown."""
+    page = browser.new_page()
+    requests = []
+    page.on("request", lambda r: requests.append(r.url))
+    page.goto(server_url + "/")
+    page.locator(".bk-Figure, .bk-Canvas, canvas").first.wait_for(timeout=60_000)
+    from app.views import VIEWS
+
+    for view in VIEWS[1:]:
+        page.get_by_text(view.title, exact=True).first.click()
+        page.wait_for_timeout(1500)
+    host = server_url.split("//")[1].split("/")[0]
+    outside = [u for u in requests if not u.startswith(("data:", "blob:"))
+               and u.split("//")[1].split("/")[0] != host]
+    assert requests and not outside, outside
+    page.close()
