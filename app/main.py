@@ -14,6 +14,7 @@ import param
 from .live import text_div
 from .report import report_bytes
 from .state import QUERY, DashboardState
+from .studyview import Studies, StudyView
 from .views import VIEWS, BifurcationView, HistoryView
 from .work import Session
 
@@ -176,6 +177,8 @@ def build_page() -> pn.template.FastListTemplate:
                                 filename="tether_review_report.html",
                                 label="Review report (HTML)", button_type="success"))
     tabs = pn.Tabs(*((v.title, v) for v in views), dynamic=True, sizing_mode="stretch_width")
+    if Studies.directory is not None:  # tether-dashboard --studies DIR
+        tabs.append((StudyView.title, StudyView(session=session)))
 
     def show(event) -> None:
         for i, view in enumerate(views):

@@ -15,6 +15,7 @@ import secrets
 import socket
 import sys
 import urllib.parse
+from pathlib import Path
 
 import panel as pn
 import tornado.web
@@ -103,7 +104,12 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                     help="a Dask scheduler: Fig. 1 and the parameter map are computed on its "
                          "cluster (default: in this process)")
+    ap.add_argument("--studies", metavar="DIR", type=Path,
+                    help="a directory of stored studies (Zarr, tethermodel study --out): a "
+                         "Study view browses them")
     args = ap.parse_args(argv)
+    if args.studies is not None and not args.studies.is_dir():
+        ap.error(f"--studies must be a directory, got {str(args.studies)[:200]!r}")
     if not 1 <= args.port <= 65535:
         ap.error(f"--port must be in [1, 65535], got {args.port}")
     return args
@@ -151,6 +157,10 @@ def main(argv: list[str] | None = None) -> None:
     """Parse options, warm the kernels and serve ``/`` (with ``/liveness`` and
     ``/sessions``) until stopped."""
     args = parse(argv)
+    if args.studies is not None:
+        from .studyview import Studies
+
+        Studies.directory = args.studies.resolve()
     if args.scheduler:
         from dask.distributed import Client
 

@@ -5,6 +5,7 @@ import urllib.request
 
 import pytest
 
+import tethermodel as tm
 from app.server import parse
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
@@ -295,3 +296,23 @@ def test_the_page_needs_nothing_outside_the_server(server_url, browser):
                and u.split("//")[1].split("/")[0] != host]
     assert requests and not outside, outside
     page.close()
+
+
+def test_the_study_view_in_the_browser(browser, tmp_path):
+    """tether-dashboard --studies DIR: the Study tab maps a stored study, and a click on a
+    cell draws that case's time history below it."""
+    from tests.serving import running_server
+
+    tm.study({"eps_m": [0.3, 0.6, 0.9], "e": [0.0, 0.01]}, 5, store=tmp_path / "s.zarr")
+    with running_server("--studies", str(tmp_path)) as url:
+        page = _open(browser, url + "/")
+        page.get_by_text("Study", exact=True).first.click()
+        deadline = time.time() + 30
+        while page.locator(".bk-Canvas").count() != 1:  # the map: the shown tab's figure
+            assert time.time() < deadline, "the study's map was not drawn"
+            page.wait_for_timeout(200)
+        page.wait_for_timeout(500)
+        box = page.locator(".bk-Canvas").first.bounding_box()
+        page.mouse.click(box["x"] + box["width"] * 0.5, box["y"] + box["height"] * 0.5)
+        page.get_by_text("eps_m = 0.6").first.wait_for(timeout=30_000)
+        page.close()

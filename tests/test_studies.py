@@ -147,3 +147,39 @@ def _dashboard_offload_is_local(client):
         compute.MAP_COARSE_STRIDE, compute.MAP_N, compute.MAP_ORBITS)
     for a, b in zip(remote_map, local_map, strict=True):
         assert np.array_equal(a, b, equal_nan=True)
+
+
+def test_the_study_view_maps_a_stored_study_and_opens_a_clicked_case(tmp_path):
+    """tether-dashboard --studies DIR: the view lists the stores there, maps the chosen
+    result over two dimensions at the other dimensions' chosen values (the stored numbers),
+    and a click on a cell shows that case's time history, whose peak is the study's to the
+    history's sampling (100 points per orbit: within 1%)."""
+    from types import SimpleNamespace
+
+    from bokeh.models import ColumnDataSource
+
+    from app import studyview
+
+    grid = {"eps_m": [0.3, 0.6, 0.9], "e": [0.0, 0.005, 0.01], "probe_altitude": [130e3, 140e3]}
+    stored = tm.study(grid, 10, store=tmp_path / "a.zarr")
+    (tmp_path / "not-a-study").mkdir()
+    studyview.Studies.directory = tmp_path
+    try:
+        view = studyview.StudyView()
+        assert view.param.store.objects == ["a.zarr"]
+        assert (view.x, view.y) == ("eps_m", "e")
+        view._move("probe_altitude", 1)
+        fig = view._map.object
+        source = next(m for m in fig.select(type=ColumnDataSource) if "left" in m.data)
+        z = next(v for k, v in source.data.items() if k.startswith("peak2"))
+        expected = stored.peak2.isel(probe_altitude=1).transpose("e", "eps_m").values
+        assert np.array_equal(np.asarray(z), expected.T.flatten())
+        view._tapped(SimpleNamespace(x=0.61, y=0.0049))  # nearest: eps_m 0.6, e 0.005
+        label = view._history.objects[0].object.text
+        assert "eps_m = 0.6" in label and "e = 0.005" in label and "140000 m" in label
+        curve = next(m for m in view._history.objects[2].object.select(type=ColumnDataSource))
+        peak = np.max(np.abs(curve.data["alpha2 [deg]"]))
+        study_peak = float(stored.peak2.sel(eps_m=0.6, e=0.005, probe_altitude=140e3))
+        assert peak == pytest.approx(study_peak, rel=0.01)
+    finally:
+        studyview.Studies.directory = None

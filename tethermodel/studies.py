@@ -23,7 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .atmosphere import Exponential
+from .atmosphere import ATMOSPHERES, Atmosphere, Exponential, Scaled
+from .drag import Drag
 from .engine import _CASE_COST, STEP_PHASE, run_batch, steps_per_orbit
 from .eom import accelerations, check_model, tensions
 from .mission import Mission
@@ -143,8 +144,49 @@ class Spec:
         """The spec as JSON (stored with the study; a resumed study must match it)."""
         return json.dumps({"grid": [[n, list(v)] for n, v in self.grid],
                            "orbits": self.orbits, "model": self.model, "drag": self.drag,
-                           "mission": repr(self.mission), "seed": self.seed,
+                           "mission": _mission_json(self.mission), "seed": self.seed,
                            "sigmas": dict(self.sigmas), "states": self.states})
+
+    @classmethod
+    def from_json(cls, text: str) -> Spec:
+        """The spec stored with a study (validated as :func:`study` validates its
+        arguments; ValueError when it is not one)."""
+        try:
+            d = json.loads(text)
+            mission = _mission_from(d["mission"])
+            return _spec(dict(d["grid"]), d["orbits"], d["model"], d["drag"], mission,
+                         d["seed"], d["sigmas"], d["states"])
+        except (KeyError, TypeError, AttributeError, json.JSONDecodeError) as exc:
+            raise ValueError(f"not a study's spec ({type(exc).__name__})") from None
+
+
+def _mission_json(m: Mission) -> dict:
+    """A Mission as JSON: its fields, the atmosphere as its kind and fields."""
+    fields = {f.name: getattr(m, f.name) for f in dataclasses.fields(m)}
+    fields["atmosphere"] = _atmosphere_json(m.atmosphere)
+    return fields
+
+
+def _atmosphere_json(a) -> dict:
+    out = {"kind": a.name}
+    for f in dataclasses.fields(a):
+        v = getattr(a, f.name)
+        out[f.name] = _atmosphere_json(v) if isinstance(v, Atmosphere) else v
+    return out
+
+
+def _atmosphere_from(d: dict):
+    kinds = {**ATMOSPHERES, Scaled.name: Scaled}
+    d = dict(d)
+    kind = kinds.get(d.pop("kind", None))
+    if kind is None:
+        raise ValueError("not a study's spec (an unknown atmosphere)")
+    return kind(**{k: _atmosphere_from(v) if isinstance(v, dict) else v for k, v in d.items()})
+
+
+def _mission_from(d: dict) -> Mission:
+    d = dict(d)
+    return Mission(**{**d, "atmosphere": _atmosphere_from(d["atmosphere"])})
 
 
 def run_chunk(spec: Spec, lo: int, hi: int) -> dict:
@@ -184,12 +226,8 @@ def _batch(spec: Spec, built: list, params: list, nsteps: int, rows: list[int],
     """One engine batch of cases sharing a density table and a step count, written into
     ``out[rows]``."""
     missions = [b[0] for b in built]
-    drags = None
-    if spec.drag:
-        drags = []
-        for m, (_, _, f) in zip(missions, built, strict=True):
-            d = m.drag()
-            drags.append(dataclasses.replace(d, bt=d.bt * f[0] * f[1], bp=d.bp * f[0] * f[2]))
+    drags = [case_drag(m, f) for m, (_, _, f) in zip(missions, built, strict=True)] \
+        if spec.drag else None
     y0 = np.array([b[1] for b in built])
     res, hist = run_batch(params, spec.orbits, model=spec.model, drags=drags, y0=y0,
                           history_every=1, nsteps=nsteps)
@@ -212,6 +250,15 @@ def _batch(spec: Spec, built: list, params: list, nsteps: int, rows: list[int],
         out["tension1_min"][row], out["tension1_max"][row] = t1.min(), t1.max()
         out["tension2_min"][row], out["tension2_max"][row] = t2.min(), t2.max()
         out["slack"][row] = bool(min(t1.min(), t2.min()) <= 0)
+
+
+def case_drag(mission: Mission, factors) -> Drag:
+    """The drag of a case: the mission's, its tether and probe coefficients scaled by the
+    case's (density, C_D tether x diameter, C_D probes) factors (every force is
+    proportional to them, so the density table is shared)."""
+    d = mission.drag()
+    f = factors
+    return dataclasses.replace(d, bt=d.bt * f[0] * f[1], bp=d.bp * f[0] * f[2])
 
 
 def _spec(grid: dict, orbits: int, model: str, drag: bool, mission: Mission | None,
