@@ -207,8 +207,10 @@ def test_the_notes_model_at_e_0_1_is_flagged_alike_over_60_and_600_orbits():
 @pytest.mark.slow
 def test_the_lyapunov_exponent_agrees_with_an_independent_renormalisation():
     """The exponent of a chaotic case agrees with one from scipy's DOP853 (a shadow
-    renormalised by hand at each perigee) to within a factor 1.25: two integrators follow
-    different chaotic trajectories, whose 60-orbit exponents spread by about 10%."""
+    renormalised by hand at each perigee) within the finite-time spread of the exponent: two
+    integrators follow different chaotic trajectories, and 60-orbit exponents of one case
+    differ by up to 30% between trajectories (the engine's own over 60 and 600 orbits: 0.87
+    and 1.13; scipy's 0.95 at ATOL 1e-12 and 1.15 at 1e-13). Tested to a factor 1.5."""
     p = tm.Params(0.5, 0.02, 0.14)
     y, z, logs = np.zeros(4), np.array([1e-9, 0, 0, 0]), 0.0
     for _ in range(60):
@@ -218,7 +220,7 @@ def test_the_lyapunov_exponent_agrees_with_an_independent_renormalisation():
         logs += np.log(dist / 1e-9)
         z = y + (z - y) * (1e-9 / dist)
     engine, _ = run_batch([p], 60, model="note")
-    assert 1 / 1.25 < engine.lyapunov[0] / (logs / 60) < 1.25
+    assert 1 / 1.5 < engine.lyapunov[0] / (logs / 60) < 1.5
 
 
 def test_the_renormalised_shadow_leaves_the_cases_alone():
