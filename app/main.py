@@ -123,14 +123,20 @@ def _report_download(state: DashboardState, session: Session):
     """The report button's callback: the report (seconds of work) is built on a worker
     thread as a refinement (one thread at most, after every slider's first stage), never
     on the event loop that serves every session; the session's spinner turns meanwhile."""
+    waiting: list = []  # the clicks still waiting (a newer click's build serves them all)
+
+    def apply(result) -> None:
+        if result is None:  # (the first stage is a no-op)
+            return
+        for future in waiting:
+            if not future.done():
+                future.set_result(result)
+        waiting.clear()
+
     async def build() -> io.BytesIO:
         done = asyncio.get_running_loop().create_future()
+        waiting.append(done)
         inputs = state.inputs()
-
-        def apply(result) -> None:
-            if result is not None and not done.done():  # (the first stage is a no-op)
-                done.set_result(result)
-
         session.run("report", (lambda: None, lambda: report_bytes(inputs)), apply)
         result = await done
         if isinstance(result, Exception):  # as text, inside the file the user asked for

@@ -57,7 +57,13 @@ def load(name: str):
     if Studies.directory is None or name not in stores(Studies.directory):
         raise ValueError("no such study")
     path = Studies.directory / name
-    return _load(str(path), max(p.stat().st_mtime for p in path.rglob("*")))
+    # a chunk written adds a file to done/c: that directory's time tells a grown study
+    stamps = [p.stat().st_mtime for p in (path / "zarr.json", path / "done" / "c")
+              if p.exists()]
+    try:
+        return _load(str(path), max(stamps))
+    except (KeyError, OSError) as exc:  # (ValueError: not a study's spec, as it is)
+        raise ValueError(f"{name} is not a readable study ({type(exc).__name__})") from None
 
 
 class StudyView(pn.viewable.Viewer):
@@ -81,12 +87,19 @@ class StudyView(pn.viewable.Viewer):
         self._history = pn.Column(sizing_mode="stretch_width")
         self._sliders = pn.Column()
         if names:
-            self.store = names[0]
+            chosen = self.store if self.store in names else names[0]
+            with param.parameterized.discard_events(self):
+                self.store = chosen
             self._choose_store()
 
     @param.depends("store", watch=True)
     def _choose_store(self) -> None:
-        spec, _ = load(self.store)
+        try:
+            spec, _ = load(self.store)
+        except ValueError as exc:  # shown as text; the page goes on
+            self._map.object, self._sliders.objects = None, []
+            self._text.object.text = f"Could not open this study: {exc}"
+            return
         dims = [n for n, v in spec.grid if len(v) > 1]
         self.param.x.objects = self.param.y.objects = dims
         self._at = {n: 0 for n, _ in spec.grid}
@@ -110,7 +123,10 @@ class StudyView(pn.viewable.Viewer):
             self._text.object.text = str(exc)
 
     def _build_sliders(self) -> None:
-        spec, _ = load(self.store)
+        try:
+            spec, _ = load(self.store)
+        except ValueError:
+            return
         sliders = []
         for name, values in spec.grid:
             if name in (self.x, self.y) or len(values) < 2:

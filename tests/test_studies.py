@@ -183,3 +183,24 @@ def test_the_study_view_maps_a_stored_study_and_opens_a_clicked_case(tmp_path):
         assert peak == pytest.approx(study_peak, rel=0.01)
     finally:
         studyview.Studies.directory = None
+
+
+def test_a_store_that_is_not_a_study_is_named_not_raised(tmp_path):
+    """A store whose spec is not a study's (edited, truncated, another tool's) is listed
+    and refused with a message in the view; the view, and the page, go on."""
+    import zarr
+
+    from app import studyview
+
+    tm.study({"eps_m": [0.3, 0.6], "e": [0.0, 0.01]}, 3, store=tmp_path / "good.zarr")
+    bad = zarr.open_group(str(tmp_path / "bad.zarr"), mode="w")
+    bad.attrs["spec"] = '{"grid": [["eps_m", [1]]], "mission": {"atmosphere": {"kind": "x"}}}'
+    studyview.Studies.directory = tmp_path
+    try:
+        view = studyview.StudyView(store="bad.zarr")
+        assert "Could not open this study" in view._text.object.text
+        assert view._map.object is None
+        view.store = "good.zarr"
+        assert view._map.object is not None and view._text.object.text == ""
+    finally:
+        studyview.Studies.directory = None
