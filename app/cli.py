@@ -408,6 +408,9 @@ STUDY_UNITS = {"probe_altitude": ("km", 1e3), "H": ("km", 1e3), "length": ("km",
                "dalpha2_0": ("deg/rad", 1 / DEG)}
 
 
+MAX_PRINTED_CASES = 100_000  # a study printed as CSV or JSON (larger ones go to a store)
+
+
 def _grid_option(text: str) -> tuple[str, np.ndarray]:
     """NAME=a,b,c or NAME=start:stop:count (evenly spaced, both ends in) as (name, SI
     values)."""
@@ -439,6 +442,10 @@ def cmd_study(a) -> None:
     grid = dict(_grid_option(g) for g in a.grid)
     if len(grid) != len(a.grid):
         raise CliError("--grid names a parameter twice")
+    cases = math.prod(len(v) for v in grid.values())
+    if not a.out and cases > MAX_PRINTED_CASES:
+        raise CliError(f"the grid has {cases} cases; more than {MAX_PRINTED_CASES} go to a "
+                       "store: give --out DIR.zarr")
     if a.out:
         output_dir = Path(a.out)
         if output_dir.exists() and not output_dir.is_dir():
