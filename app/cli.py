@@ -489,8 +489,8 @@ def cmd_figure(a) -> None:
     inputs = _inputs(a)  # validated before any work
     out = Path(a.out)
     check_file(out.with_suffix(".html"))
-    html, png = save_figure(figure(a.name, inputs), out)
-    _emit(a, [{"html": str(html), "png": str(png)}])
+    html, png, svg = save_figure(figure(a.name, inputs), out)
+    _emit(a, [{"html": str(html), "png": str(png), "svg": str(svg)}])
 
 
 def cmd_claims(a) -> None:
@@ -600,7 +600,8 @@ def parser() -> Parser:
     p = add("figure", cmd_figure, "write a dashboard figure as HTML and PNG")
     p.add_argument("name", help="a view of the dashboard that exports a figure "
                                 "(app.views.FIGURES: fig1, fig2, modes, history)")
-    p.add_argument("--out", required=True, help="file name; .html and .png are written")
+    p.add_argument("--out", required=True, help="file name; .html (interactive), .png (2x, "
+                                                "no toolbar) and .svg are written")
     p.add_argument("--orbits", type=int, default=DEFAULT.orbits,
                    help="orbits of the history figure")
     p.add_argument("--strobe-orbits", type=int, default=DEFAULT.strobe_orbits,

@@ -72,25 +72,46 @@ def _static(obj):
     return obj.map(fix, [hv.Overlay])
 
 
-def save_figure(obj, out: Path) -> tuple[Path, Path]:
-    """Write ``obj`` as standalone HTML and as PNG (Bokeh export through Debian's chromium
-    and chromium-driver). Returns (html, png)."""
-    from bokeh.io import export_png
+PNG_SCALE = 2  # print resolution of the exported PNG: twice the figure's pixels
+
+
+def printable(obj, backend: str = "canvas"):
+    """``obj`` (a HoloViews layout) rendered for a file: no toolbar, drawn on ``backend``
+    ("canvas" for PNG, "svg" for SVG)."""
+    from bokeh.models import Plot
+
+    rendered = hv.render(obj, backend="bokeh")
+    for model in rendered.select({"type": Plot}):
+        model.toolbar_location = None
+        model.output_backend = backend
+    if hasattr(rendered, "toolbar_location"):  # a grid's shared toolbar
+        rendered.toolbar_location = None
+    return rendered
+
+
+def save_figure(obj, out: Path) -> tuple[Path, Path, Path]:
+    """Write ``obj`` as standalone HTML (interactive), as PNG at PNG_SCALE times its pixels
+    and as SVG, both without the toolbar (Bokeh export through Debian's chromium and
+    chromium-driver). Returns (html, png, svg)."""
+    from bokeh.io import export_png, export_svg
     from bokeh.io.webdriver import create_chromium_webdriver
 
     out = Path(out)
-    html, png = out.with_suffix(".html"), out.with_suffix(".png")
+    html, png, svg = (out.with_suffix(s) for s in (".html", ".png", ".svg"))
     obj = _static(obj)
-    # both files appear together or not at all (app.files.atomic)
-    with atomic(html) as html_tmp, atomic(png) as png_tmp:
+    # the files appear together or not at all (app.files.atomic)
+    with atomic(html) as html_tmp, atomic(png) as png_tmp, atomic(svg) as svg_tmp:
         hv.save(obj, html_tmp, backend="bokeh", resources="inline")
-        driver = create_chromium_webdriver(extra_options=CHROMIUM_FLAGS)
+        # (Bokeh scales a PNG by the browser's device pixel ratio)
+        driver = create_chromium_webdriver(
+            extra_options=[*CHROMIUM_FLAGS, f"--force-device-scale-factor={PNG_SCALE}"])
         try:
-            export_png(hv.render(obj, backend="bokeh"), filename=str(png_tmp),
+            export_png(printable(obj), filename=str(png_tmp), scale_factor=PNG_SCALE,
                        webdriver=driver)
+            export_svg(printable(obj, "svg"), filename=str(svg_tmp), webdriver=driver)
         finally:
             driver.quit()
-    return html, png
+    return html, png, svg
 
 
 def _claims_table(rows) -> str:

@@ -175,6 +175,19 @@ def test_figure_files(tmp_path, name, text):
     with Image.open(files["png"]) as im:
         im.load()
         assert im.size[0] > 500 and im.getextrema() != ((255, 255),) * len(im.getbands())
+        png_size = im.size
+    svg = Path(files["svg"]).read_text()
+    assert svg.lstrip().startswith("<svg") and "<path" in svg
+    # the PNG at print resolution: twice the pixels of the same layout drawn at scale 1
+    from app.inputs import DEFAULT
+    from app.report import PNG_SCALE, _static, figure, printable
+
+    layout = printable(_static(figure(name, DEFAULT.replace(orbits=2))))
+    from bokeh.models import Plot
+
+    assert all(p.toolbar_location is None for p in layout.select({"type": Plot}))
+    assert getattr(layout, "toolbar_location", None) is None
+    assert PNG_SCALE == 2 and png_size[0] >= 2 * 600
 
 
 def test_claims_match_api(capsys):
