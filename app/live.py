@@ -27,6 +27,7 @@ from bokeh.models import (
     ColorBar,
     ColumnDataSource,
     Div,
+    FixedTicker,
     HoverTool,
     Legend,
     LegendItem,
@@ -189,6 +190,9 @@ def draw(plot: Plot) -> Drawing:
         axis.major_label_text_font_size = FONTS["ticks"]
     for grid in fig.grid:
         grid.grid_line_color = "#e5e5e5" if o.get("show_grid") else None
+    for axis, ticks in ((fig.xaxis, o.get("xticks")), (fig.yaxis, o.get("yticks"))):
+        if ticks:
+            axis.ticker = FixedTicker(ticks=list(ticks))
     pushes, items = [], []
     for layer in plot.layers:
         push, renderer = _layer(fig, layer)

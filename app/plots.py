@@ -91,6 +91,12 @@ def history(curves: dict, j: int) -> Plot:
 
 
 CHAIN = ("along-track [L1]", "radial [L1]")
+# the tidal model drawn wider, so that it shows beside the exact one where they coincide
+WIDTHS = {"tidal": 4}
+# the log axes' labelled ticks: the design region of eps_L, and omega around sqrt(3) and
+# up to the fast modes, with omega = 1 (the orbital rate, the resonance) drawn as a line
+EPS_L_TICKS = [0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5]
+OMEGA_TICKS = [1, 1.5, 2, 3, 5, 10, 20]
 
 
 def mode_chain(rows, j: int) -> Plot:
@@ -104,13 +110,14 @@ def mode_chain(rows, j: int) -> Plot:
         L2 = 0.25  # lower link drawn at 0.25 L1: not to scale
         x = [0, -np.sin(a1), -np.sin(a1) - L2 * np.sin(a2)]
         y = [0, -np.cos(a1), -np.cos(a1) - L2 * np.cos(a2)]
-        layers.append(_xy(hv.Curve, x, y, CHAIN, r[0], color=COLORS[r[0]]))
+        layers.append(_xy(hv.Curve, x, y, CHAIN, r[0], color=COLORS[r[0]],
+                          line_width=WIDTHS.get(r[0], 2)))
         nodes.append((x, y))
     # the bodies of every model as one glyph (one per model cost 30 ms more per redraw)
     layers.append(_xy(hv.Scatter, np.concatenate([n[0] for n in nodes]),
                       np.concatenate([n[1] for n in nodes]), CHAIN, color="black", size=6))
     return Plot(tuple(layers), {"title": f"mode {j + 1} (L2 not to scale)", "height": 300,
-                                "width": 260, "show_legend": j == 1, "xlim": (-0.45, 0.45),
+                                "width": 300, "show_legend": j == 1, "xlim": (-0.45, 0.45),
                                 "ylim": (-1.3, 0.05)})
 
 
@@ -121,13 +128,16 @@ def omegas(grid, curves: dict, eps_L: float, rows) -> Plot:
         dash = "dashed" if name.startswith("Note") else "solid"
         # both branches as one line, broken by a NaN: one glyph per model
         layers.append(_xy(hv.Curve, np.r_[grid, np.nan, grid], np.r_[w1, np.nan, w2],
-                          ("eps_L", "omega [n]"), name, color=COLORS[name], line_dash=dash))
+                          ("eps_L", "omega [n]"), name, color=COLORS[name], line_dash=dash,
+                          line_width=WIDTHS.get(name, 2)))
     now = np.array([r[k] for r in rows[:3] for k in (1, 2)])
     layers.append(_xy(hv.Scatter, np.full(now.size, eps_L), now, ("eps_L", "omega [n]"),
                       "current", color="black", size=8))
+    layers.append(Layer(hv.HLine, 1.0, style={"color": "gray", "line_dash": "dotted"}))
     return Plot(tuple(layers), {"logx": True, "logy": True, "height": 300, "responsive": True,
                                 "show_grid": True, "legend_position": "right",
-                                "framewise": True})
+                                "framewise": True, "xticks": EPS_L_TICKS,
+                                "yticks": OMEGA_TICKS})
 
 
 def _points(x, y) -> tuple:

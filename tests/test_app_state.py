@@ -375,3 +375,21 @@ def test_a_result_is_cached_on_the_inputs_it_reads():
                                coarse=True) is first
     assert compute.bifurcation(a.replace(models=("note",)), coarse=True) is not first
     assert compute.drag_summary(DEFAULT.replace(e=0.05)) is compute.drag_summary(DEFAULT)
+
+
+@pytest.mark.parametrize("render", RENDERERS.values(), ids=RENDERERS.keys())
+def test_eigenmode_plots_read_at_the_design_values(render):
+    """The omega-eps_L plot labels the design region's eps_L and the omegas around sqrt(3)
+    (explicit log ticks) and draws omega = 1."""
+    from bokeh.models import FixedTicker, Span
+
+    from app import compute, plots
+    from app.inputs import DEFAULT
+
+    rows = compute.modes_rows(DEFAULT)
+    grid, curves = compute.omega_curves(DEFAULT)
+    fig = render(plots.omegas(grid, curves, DEFAULT.eps_L, rows))
+    assert isinstance(fig.xaxis[0].ticker, FixedTicker)
+    assert list(fig.xaxis[0].ticker.ticks) == plots.EPS_L_TICKS
+    assert list(fig.yaxis[0].ticker.ticks) == plots.OMEGA_TICKS
+    assert [s.location for s in fig.renderers if isinstance(s, Span)] == [1.0]
