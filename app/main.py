@@ -53,7 +53,9 @@ def controls(state: DashboardState) -> tuple[pn.viewable.Viewable, pn.viewable.V
             throttled[n] = {"type": FloatSlider, "throttled": True}
             if p.step is not None and p.step < 0.01:  # steps of 0.005, 0.001: three decimals
                 throttled[n]["format"] = "0.000"
-    throttled["models"] = pn.widgets.CheckButtonGroup
+    # the chosen models filled, the others outlined: their state shows at a glance
+    throttled["models"] = {"type": pn.widgets.CheckButtonGroup, "button_type": "primary",
+                           "button_style": "outline"}
     throttled["overlays"] = pn.widgets.CheckBoxGroup
     main = pn.Param(state.param, parameters=list(ALWAYS), widgets=throttled, show_name=False,
                     sizing_mode="stretch_width")

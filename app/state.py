@@ -28,26 +28,41 @@ class DashboardState(param.Parameterized):
     same name and default, with the control's bounds and label."""
 
     eps_m = param.Number(D.eps_m, bounds=(0.05, 2.0), step=0.01, label="mass ratio eps_m",
-                         doc="Probe mass ratio m2/m1 [-]")
+                         doc="eps_m = m2/m1: lower probe mass over upper probe mass [-], "
+                             "0.05-2 (the Note: 0.2-1)")
     eps_L = param.Number(D.eps_L, bounds=(0.005, 0.5), step=0.005, label="length ratio eps_L",
-                         doc="Length ratio L2/L1 [-]")
+                         doc="eps_L = L2/L1: lower tether over upper tether [-], 0.005-0.5 "
+                             "(total 100 km)")
     e = param.Number(D.e, bounds=(0.0, 0.1), step=0.001, label="eccentricity e",
-                     doc="Orbiter eccentricity [-]")
+                     doc="e: the orbiter's orbital eccentricity [-], 0-0.1 (the Note: < 0.01)")
     H = param.Number(D.H, bounds=(3.0, 30.0), step=0.5, label="scale height H [km]",
-                     doc="Scale height of the exponential atmosphere [km]")
+                     doc="H: scale height of the exponential atmosphere [km], 3-30 (the "
+                         "density at 130 km stays USSA 1976's)")
     models = param.ListSelector(default=list(D.models), objects=list(NONLINEAR),
-                                doc="Nonlinear models drawn side by side")
-    drag = param.Boolean(D.drag, doc="Atmospheric drag on tether and probes")
-    atmosphere = param.Selector(default=D.atmosphere, objects=list(ATMOSPHERES))
+                                doc="Nonlinear models drawn side by side (the first for Fig. 1 "
+                                    "and Fig. 2): tidal = consistent gravity gradient, exact = "
+                                    "inverse-square gravity, note = the Note's Eqs. (3)-(4)")
+    drag = param.Boolean(D.drag, doc="Atmospheric drag on the tether and both probes")
+    atmosphere = param.Selector(default=D.atmosphere, objects=list(ATMOSPHERES),
+                                doc="Density model: exponential (H above), USSA 1976, or "
+                                    "NRLMSIS 2.1 (moderate space weather)")
     probe_altitude = param.Number(D.probe_altitude, bounds=(90.0, 200.0), step=1.0,
-                                  label="lower probe perigee altitude [km]")
-    orbits = param.Integer(D.orbits, bounds=(1, 50), label="orbits shown")
+                                  label="lower probe perigee altitude [km]",
+                                  doc="h2: the lower probe's altitude at perigee [km], 90-200 "
+                                      "(the orbiter 100 km above it)")
+    orbits = param.Integer(D.orbits, bounds=(1, 50), label="orbits shown",
+                           doc="Orbits of the time histories [-], 1-50")
     overlays = param.ListSelector(default=list(D.overlays), objects=list(OVERLAYS),
-                                  doc="Linear Eq. (5) and analytic approximations")
-    alpha1_0 = param.Number(D.alpha1_0, bounds=(-30.0, 30.0), step=0.5, label="alpha1(0) [deg]")
-    alpha2_0 = param.Number(D.alpha2_0, bounds=(-30.0, 30.0), step=0.5, label="alpha2(0) [deg]")
+                                  doc="Linear Eq. (5) and analytic approximations drawn over "
+                                      "the time histories (without drag)")
+    alpha1_0 = param.Number(D.alpha1_0, bounds=(-30.0, 30.0), step=0.5, label="alpha1(0) [deg]",
+                            doc="alpha1(0): the upper link's pitch at release [deg], -30 to 30")
+    alpha2_0 = param.Number(D.alpha2_0, bounds=(-30.0, 30.0), step=0.5, label="alpha2(0) [deg]",
+                            doc="alpha2(0): the lower link's pitch at release [deg], -30 to 30")
     strobe_orbits = param.Integer(D.strobe_orbits, bounds=(10, 300),
-                                  label="perigee passes (Fig. 1)")
+                                  label="perigee passes (Fig. 1)",
+                                  doc="Perigee passages sampled per eccentricity in Fig. 1 "
+                                      "[-], 10-300")
 
     def __init__(self, **params):
         super().__init__(**params)

@@ -393,3 +393,17 @@ def test_eigenmode_plots_read_at_the_design_values(render):
     assert list(fig.xaxis[0].ticker.ticks) == plots.EPS_L_TICKS
     assert list(fig.yaxis[0].ticker.ticks) == plots.OMEGA_TICKS
     assert [s.location for s in fig.renderers if isinstance(s, Span)] == [1.0]
+
+
+def test_every_control_has_its_meaning_and_range_written_down():
+    """Each control's parameter doc (Panel's tooltip where its widget shows one: the
+    selects and toggles; its sliders show none) names what it is, and a numeric one its
+    range as the slider's bounds give it."""
+    s = DashboardState()
+    for name, p in s.param.objects().items():
+        if name == "name":
+            continue
+        assert p.doc and len(p.doc) > 15, name
+        bounds = getattr(p, "bounds", None)
+        if bounds is not None:
+            assert f"{bounds[0]:g}" in p.doc and f"{bounds[1]:g}" in p.doc, name
