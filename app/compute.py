@@ -10,6 +10,7 @@ import numpy as np
 import tethermodel as tm
 from tethermodel.asymptotics import approximation, approximation_error
 from tethermodel.maps import bifurcation_drag_pair
+from tethermodel.studies import on_one_core
 
 from .inputs import NONLINEAR, PHYSICS, Inputs
 
@@ -132,16 +133,8 @@ def _offloaded(fn):
         client = Cluster.client
         if client is None:
             return fn(*args)
-        return client.submit(_on_one_core, fn, *args, pure=False).result()
+        return client.submit(on_one_core, fn, *args, pure=False).result()
     return run
-
-
-def _on_one_core(fn, *args):
-    """A cluster task: ``fn(*args)`` on one numba thread (a worker per core)."""
-    import numba
-
-    numba.set_num_threads(1)
-    return fn(*args)
 
 
 def _bifurcation_computed(inputs: Inputs, emax: float, n_e: int, flag_chaos: bool):

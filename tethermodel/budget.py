@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .drag import phi1, phi2
-from .eom import accelerations, tensions
+from .eom import tensions_along
 from .mission import LOWEST_PROBE_ALTITUDE, MU_EARTH, R_EARTH, Mission
 from .params import check_range, check_type
 from .steady import steady_pitch
@@ -93,8 +93,7 @@ def _forces(mission: Mission, model: str) -> tuple[float, float, float, float, f
     probes = q * m.cd_probe * m.area1 * (rho1 + m.eps_m ** (2 / 3) * rho2)  # A2 = A1 eps^(2/3)
     p, d = m.params(), m.drag()
     y = np.array([a1, a2, 0.0, 0.0])
-    q1, q2, f1, f2 = d.forces(p, 0.0, y)
-    t1, _ = tensions(model, p, 0.0, y, accelerations(model, p, 0.0, y, q1, q2), (f1, f2))
+    t1, _ = tensions_along(model, p, 0.0, y, d)
     return a1, a2, tether, probes, float(t1) * m.tension_unit * math.sin(a1) + shear * c1
 
 

@@ -182,3 +182,13 @@ def dumbbell_acceleration(e: float, theta, y, q=0.0):
     """
     k = 1 + e * np.cos(theta)
     return (2 * e * np.sin(theta) * (y[1] + 1) - 1.5 * np.sin(2 * y[0]) + q) / k
+
+
+def tensions_along(model: str, p: Params, theta, y, drag=None):
+    """Tensions (T1, T2) [m1 L1 mu / p^3] of the states ``y`` at ``theta``, the drag's
+    generalised and probe forces included (``drag``: anything with the
+    :meth:`tethermodel.drag.Drag.forces` method, or None for none)."""
+    if drag is None:
+        return tensions(model, p, theta, y, accelerations(model, p, theta, y))
+    q1, q2, f1, f2 = drag.forces(p, theta, y)
+    return tensions(model, p, theta, y, accelerations(model, p, theta, y, q1, q2), (f1, f2))

@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .eom import NONLINEAR_MODELS, accelerations, tensions
+from .eom import NONLINEAR_MODELS, tensions_along
 from .linear import modes
 from .maps import history
 from .mission import LOWEST_PROBE_ALTITUDE, R_EARTH, Mission
@@ -102,9 +102,7 @@ def _run(mission: Mission, model: str, orbits: int, start: str, max_pitch: float
     c = replace(mission, e=0.0)
     pc, dc = c.params(), c.drag()
     ys = np.array([s1, s2, 0.0, 0.0])
-    q = dc.forces(pc, 0.0, ys)
-    t_steady = np.array(tensions(model, pc, 0.0, ys, accelerations(model, pc, 0.0, ys, *q[:2]),
-                                 q[2:]), dtype=float) * c.tension_unit
+    t_steady = np.array(tensions_along(model, pc, 0.0, ys, dc), dtype=float) * c.tension_unit
     ppo = max(100, math.ceil(SAMPLES_PER_PERIOD * max(modes(p, model).omega)))
     y0 = np.asarray(offset, float) + ((s1, s2, 0.0, 0.0) if start == "steady" else 0.0)
     theta, y = history(p, orbits, points_per_orbit=ppo, model=model, drag=d, y0=y0)
@@ -117,9 +115,8 @@ def _run(mission: Mission, model: str, orbits: int, start: str, max_pitch: float
     h2s = h1s - mission.L2 * math.cos(s2)
     finite = bool(np.all(np.isfinite(y)))
     if finite:
-        q1, q2, f1, f2 = d.forces(p, theta, y)
-        t1, t2 = (np.asarray(t, dtype=float) * mission.tension_unit for t in tensions(
-            model, p, theta, y, accelerations(model, p, theta, y, q1, q2), (f1, f2)))
+        t1, t2 = (np.asarray(t, dtype=float) * mission.tension_unit
+                  for t in tensions_along(model, p, theta, y, d))
     else:
         t1 = t2 = np.full(theta.shape, np.nan)
     peak = np.max(np.abs(y[:2]), axis=1) * DEG

@@ -8,7 +8,7 @@ from typing import Protocol
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .eom import accelerations, check_model, dumbbell_acceleration, tensions
+from .eom import accelerations, check_model, dumbbell_acceleration, tensions_along
 from .linear import fastest_mode
 from .params import Params, check_orbits, check_range, check_type, check_y0
 
@@ -241,9 +241,7 @@ def simulate(params: Params, orbits: float, *, model: str = "tidal",
     y_all = _solve(rhs(model, params, drag), y0, end, grid, rtol, atol,
                    _context(params, drag), progress)
     y = y_all[:, np.searchsorted(grid, th)]
-    q1, q2, f1, f2 = _forces(drag, params, th, y)
-    dd = accelerations(model, params, th, y, q1, q2)
-    t1, t2 = tensions(model, params, th, y, dd, (f1, f2))
+    t1, t2 = tensions_along(model, params, th, y, drag)
     if not (np.all(np.isfinite(t1)) and np.all(np.isfinite(t2))):
         raise IntegrationError(f"the tensions are not finite for {params}")
     slack_at = _first_slack(model, params, drag, grid, y_all)  # the outputs are on the grid
@@ -258,9 +256,7 @@ def _first_slack(model: str, params: Params, drag, theta, y) -> float | None:
     None (tensions computed SLACK_CHUNK points at a time)."""
     for lo in range(0, theta.size, SLACK_CHUNK):
         th, yy = theta[lo:lo + SLACK_CHUNK], y[:, lo:lo + SLACK_CHUNK]
-        q1, q2, f1, f2 = _forces(drag, params, th, yy)
-        dd = accelerations(model, params, th, yy, q1, q2)
-        t1, t2 = tensions(model, params, th, yy, dd, (f1, f2))
+        t1, t2 = tensions_along(model, params, th, yy, drag)
         bad = np.flatnonzero((t1 <= 0) | (t2 <= 0))
         if bad.size:
             return float(th[bad[0]])

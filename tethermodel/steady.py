@@ -9,7 +9,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.optimize import root
 
-from .eom import NONLINEAR_MODELS, accelerations, tensions
+from .eom import NONLINEAR_MODELS, accelerations, tensions_along
 from .maps import history
 from .mission import LOWEST_PROBE_ALTITUDE, Mission
 from .params import check_range, check_type
@@ -142,8 +142,7 @@ def is_bounded(mission: Mission, orbits: int = 20, model: str = "tidal") -> bool
     y = y.T
     if not np.all(np.isfinite(y)) or np.max(np.abs(y[:2])) > np.pi / 2:
         return False
-    q1, q2, f1, f2 = d.forces(p, theta, y)
-    t1, t2 = tensions(model, p, theta, y, accelerations(model, p, theta, y, q1, q2), (f1, f2))
+    t1, t2 = tensions_along(model, p, theta, y, d)
     return bool(np.all(t1 > 0) and np.all(t2 > 0))
 
 

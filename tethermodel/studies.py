@@ -26,7 +26,7 @@ import numpy as np
 from .atmosphere import ATMOSPHERES, Atmosphere, Exponential, Scaled
 from .drag import Drag
 from .engine import _CASE_COST, STEP_PHASE, run_batch, steps_per_orbit
-from .eom import accelerations, check_model, tensions
+from .eom import check_model, tensions_along
 from .mission import Mission
 from .params import check_orbits, check_range, check_type
 
@@ -90,8 +90,9 @@ class Spec:
     def cases(self) -> int:
         return int(np.prod(self.shape))
 
-    def case(self, flat: int) -> tuple[Mission, np.ndarray, float]:
-        """The mission, release state and drag factors of case ``flat``."""
+    def case(self, flat: int) -> tuple[Mission, np.ndarray, np.ndarray]:
+        """The mission, release state (4,) and drag factors (density, C_D tether x
+        diameter, C_D probes) of case ``flat``."""
         values = dict(self.grid)
         index = np.unravel_index(flat, self.shape)
         chosen = {n: values[n][i] for n, i in zip(self.order, index, strict=True)}
@@ -193,10 +194,7 @@ def run_chunk(spec: Spec, lo: int, hi: int) -> dict:
     """Cases ``lo``..``hi`` of the flat order: {output: array (hi - lo,)} (and "states"
     (hi - lo, orbits + 1, 4) when asked for). A pure function of its arguments."""
     n = hi - lo
-    out = {name: np.full(n, np.nan) for name in OUTPUTS if name not in FLAGS}
-    out.update({name: np.zeros(n, dtype=bool) for name in FLAGS})
-    if spec.states:
-        out["states"] = np.full((n, spec.orbits + 1, 4), np.nan)
+    out = _empty(spec, n)
     built = [spec.case(i) for i in range(lo, hi)]
     params = [b[0].params() for b in built]
     # one batch per density table and step count: a case runs on its own steps whatever
@@ -210,15 +208,15 @@ def run_chunk(spec: Spec, lo: int, hi: int) -> dict:
     return out
 
 
-def _task(spec: Spec, lo: int, hi: int) -> dict:
-    """:func:`run_chunk` as a Dask task: on one core (the cluster's parallelism is its
+def on_one_core(fn, *args):
+    """``fn(*args)`` as a Dask task: on one numba thread (the cluster's parallelism is its
     tasks; a worker per core, ``dask worker --nthreads 1``). Several numba threads per task
     made the idle OpenMP threads of one worker spin between the per-orbit kernel calls and
     slow the other workers' tasks 2.5-fold (docs/performance.md)."""
     import numba
 
     numba.set_num_threads(1)
-    return run_chunk(spec, lo, hi)
+    return fn(*args)
 
 
 def _batch(spec: Spec, built: list, params: list, nsteps: int, rows: list[int],
@@ -241,12 +239,8 @@ def _batch(spec: Spec, built: list, params: list, nsteps: int, rows: list[int],
         y = hist[k].T
         if not np.all(np.isfinite(y)):
             continue
-        p = params[k]
-        q1 = q2 = f1 = f2 = 0.0
-        if drags is not None:
-            q1, q2, f1, f2 = drags[k].forces(p, theta, y)
-        t1, t2 = (np.asarray(t, float) * missions[k].tension_unit for t in tensions(
-            spec.model, p, theta, y, accelerations(spec.model, p, theta, y, q1, q2), (f1, f2)))
+        t1, t2 = (np.asarray(t, float) * missions[k].tension_unit for t in tensions_along(
+            spec.model, params[k], theta, y, drags[k] if drags is not None else None))
         out["tension1_min"][row], out["tension1_max"][row] = t1.min(), t1.max()
         out["tension2_min"][row], out["tension2_max"][row] = t2.min(), t2.max()
         out["slack"][row] = bool(min(t1.min(), t2.min()) <= 0)
@@ -370,8 +364,9 @@ def study(grid: dict, orbits: int, *, model: str = "tidal", drag: bool = True,
     else:
         from dask.distributed import as_completed
 
-        futures = {client.submit(_task, spec, *bounds[i], pure=False, key=f"chunk-{i}-"
-                                 f"{hash(spec) & 0xffffffff:08x}"): i for i in todo}
+        tag = f"{hash(spec) & 0xffffffff:08x}"
+        futures = {client.submit(on_one_core, run_chunk, spec, *bounds[i], pure=False,
+                                 key=f"chunk-{i}-{tag}"): i for i in todo}
         for future in as_completed(futures):
             i = futures[future]
             sink.write(i, *bounds[i], future.result())
@@ -385,7 +380,7 @@ class _Memory:
     """Results kept in memory (no store)."""
 
     def __init__(self, spec: Spec):
-        self.data = _empty(spec)
+        self.data = _empty(spec, spec.cases)
 
     def done(self, i: int) -> bool:
         return False
@@ -398,8 +393,8 @@ class _Memory:
         return self.data
 
 
-def _empty(spec: Spec) -> dict:
-    n = spec.cases
+def _empty(spec: Spec, n: int) -> dict:
+    """Unfilled results of ``n`` cases (NaN numbers, False flags)."""
     out = {name: np.full(n, np.nan) for name in OUTPUTS if name not in FLAGS}
     out.update({name: np.zeros(n, dtype=bool) for name in FLAGS})
     if spec.states:
@@ -424,7 +419,7 @@ class _Store:
                 raise ValueError(f"{path} holds another study (its grid, model, orbits or "
                                  "mission differ): choose another store")
         else:
-            for name, v in _empty(spec).items():
+            for name, v in _empty(spec, spec.cases).items():
                 self.group.create_array(name, shape=v.shape, dtype=v.dtype,
                                         chunks=(k, *v.shape[1:]),
                                         fill_value=False if v.dtype == bool else np.nan)
