@@ -126,12 +126,23 @@ MISSION_OPTIONS = {
     "--cd-probe": ("cd_probe", "", "probe drag coefficient (2.2)"),
     "--area1": ("area1", "m^2", "upper probe frontal area (0.5; the lower's scales as "
                 "eps_m^(2/3))"),
+    "--tether-density": ("tether_density", "kg/m^3", "tether material density, simulate "
+                         "--model lumped only (970, polyethylene fibre)"),
+    "--youngs-modulus": ("youngs_modulus", "GPa", "tether axial modulus, --model lumped only "
+                         "(110)"),
+    "--damping-ratio": ("damping_ratio", "", "tether Kelvin-Voigt damping as the probes' "
+                        "bounce damping ratio, --model lumped only (0.05)"),
+    "--inclination": ("inclination", "deg", "orbit inclination, for --rotating-air with "
+                      "--model lumped only (0)"),
     "--f107": ("f107", "sfu", "NRLMSIS daily F10.7 (150)"),
     "--f107a": ("f107a", "sfu", "NRLMSIS 81-day mean F10.7 (150)"),
     "--ap": ("ap", "", "NRLMSIS daily Ap (4)"),
     "--date": ("date", "", "NRLMSIS UTC date and time, ISO 8601 (2020-03-20T12:00)"),
 }
-SI = {"km": 1e3, "mm": 1e-3}
+SI = {"km": 1e3, "mm": 1e-3, "GPa": 1e9, "deg": math.pi / 180}
+# options only the lumped-mass model reads (simulate --model lumped); refused elsewhere
+LUMPED_OPTIONS = ("--tether-density", "--youngs-modulus", "--damping-ratio", "--inclination",
+                  "--beads", "--rotating-air", "--beta1-0", "--beta2-0", "--steps-per-orbit")
 SPACE_WEATHER = ("--f107", "--f107a", "--ap", "--date")
 DRAG_OPTIONS = ("--tether-diameter", "--cd-tether", "--cd-probe", "--area1", *SPACE_WEATHER)
 
@@ -246,6 +257,9 @@ def _out_first(a) -> None:
 def cmd_simulate(a) -> None:
     _out_first(a)
     m = _mission(a)
+    if a.model == "lumped":
+        _simulate_lumped(a, m)
+        return
     y0 = np.array([a.alpha1_0, a.alpha2_0, a.dalpha1_0, a.dalpha2_0]) / DEG
     if a.start == "steady":
         if not a.drag:
@@ -269,6 +283,42 @@ def cmd_simulate(a) -> None:
     if r.slack or r.tumbled:
         print(f"tethermodel: warning: slack tether at theta = {r.slack_at}, tumbled at theta = "
               f"{r.tumbled_at}", file=sys.stderr)
+
+
+def _simulate_lumped(a, m: tm.Mission) -> None:
+    """``simulate --model lumped``: the lumped-mass chain's history (tethermodel.lumped), SI."""
+    from tethermodel import lumped
+
+    angles = (a.alpha1_0, a.alpha2_0, a.dalpha1_0, a.dalpha2_0)
+    if a.start == "steady" and (any(angles) or a.beta1_0 or a.beta2_0):
+        raise CliError("--start steady with --model lumped starts at the equilibrium itself: "
+                       "the initial angles apply to --start rest")
+    start = "steady" if a.start == "steady" else ("rigid" if any(angles) else "rest")
+    if start == "steady" and not a.drag:
+        raise CliError("--start steady needs drag: the equilibrium is the drag's")
+    ppo = a.points_per_orbit
+    spo = a.steps_per_orbit or ppo * max(1, -(-lumped.STEPS_PER_ORBIT // ppo))
+    r = lumped.simulate(m, a.orbits, beads=a.beads, start=start,
+                        y0=tuple(np.array(angles) / DEG) if start == "rigid" else (0, 0, 0, 0),
+                        beta0=(a.beta1_0 / DEG, a.beta2_0 / DEG), drag=a.drag,
+                        rotating_air=a.rotating_air, steps_per_orbit=spo, points_per_orbit=ppo)
+    period = 2 * math.pi / m.orbital_rate
+    rows = []
+    for i in range(r.t.size):
+        row = {"time_min": r.t[i] / 60, "orbits": r.t[i] / period, "theta_rad": r.theta[i],
+               "alpha1_deg": r.alpha1[i] * DEG, "alpha2_deg": r.alpha2[i] * DEG,
+               "beta1_deg": r.beta1[i] * DEG, "beta2_deg": r.beta2[i] * DEG,
+               "stretch1_m": r.stretch1[i], "stretch2_m": r.stretch2[i],
+               "tension1_N": r.tension1[i], "tension2_N": r.tension2[i],
+               "bow1_deg": r.bow1[i] * DEG, "bow2_deg": r.bow2[i] * DEG,
+               "altitude1_km": r.altitude1[i], "altitude2_km": r.altitude2[i],
+               "slack": int(np.any(r.slack_elements[i]))}
+        row.update({f"tension_segment{j + 1}_N": v for j, v in enumerate(r.tension[i])})
+        rows.append(row)
+    _emit(a, rows, a.out)
+    if r.slack or r.tumbled:
+        print(f"tethermodel: warning: slack segment at t = {r.slack_time} s, tumbled: "
+              f"{r.tumbled}", file=sys.stderr)
 
 
 def cmd_strobe(a) -> None:
@@ -536,6 +586,21 @@ def parser() -> Parser:
     p.add_argument("--dalpha2-0", type=float, default=0.0,
                    help="initial rate d alpha2 / d theta [deg per rad of true anomaly]")
     p.add_argument("--out", help="CSV/JSON file (default stdout)")
+    lumped_group = p.add_argument_group(
+        "lumped-mass model (--model lumped: tethermodel.lumped, docs/lumped.md)")
+    lumped_group.add_argument("--beads", type=int, default=10,
+                              help="interior beads per link (10)")
+    lumped_group.add_argument("--rotating-air", action="store_true",
+                              help="the air rotates with the Earth (see --inclination)")
+    lumped_group.add_argument("--beta1-0", type=float, default=0.0,
+                              help="initial out-of-plane angle of link 1 [deg] (0)")
+    lumped_group.add_argument("--beta2-0", type=float, default=0.0,
+                              help="initial out-of-plane angle of link 2 [deg] (0)")
+    lumped_group.add_argument("--steps-per-orbit", type=int, default=None,
+                              help="time steps per orbit (default about "
+                                   "tethermodel.lumped.STEPS_PER_ORBIT, a multiple of "
+                                   "--points-per-orbit)")
+    next(act for act in p._actions if act.dest == "model").choices = (*tm.MODELS, "lumped")
     p = add("strobe", cmd_strobe, "states at every perigee passage")
     p.add_argument("--orbits", type=int, default=50)
     p.add_argument("--out")
@@ -638,15 +703,18 @@ NOT_APPLICABLE = {
 }
 
 
-def _refuse_inapplicable(cmd: str, argv: list[str]) -> None:
+def _refuse_inapplicable(cmd: str, argv: list[str], model: str = "") -> None:
     """Refuse an option that ``cmd`` would ignore (given as ``--opt``, ``--opt=v`` or, for
-    the one-letter options, ``-ev``)."""
+    the one-letter options, ``-ev``), the lumped model's options outside
+    ``simulate --model lumped`` included."""
     options, why = NOT_APPLICABLE.get(cmd, ((), ""))
+    lumped_only = () if (cmd, model) == ("simulate", "lumped") else LUMPED_OPTIONS
     for token in argv:
-        for opt in options:
+        for opt in (*options, *lumped_only):
             if token == opt or token.startswith(opt + "=") or (
                     len(opt) == 2 and token.startswith(opt) and not token.startswith("--")):
-                raise CliError(f"{opt} does not apply to '{cmd}': {why}")
+                reason = why if opt in options else "it applies to simulate --model lumped only"
+                raise CliError(f"{opt} does not apply to '{cmd}': {reason}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -654,7 +722,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
         args = parser().parse_args(argv)
-        _refuse_inapplicable(args.cmd, argv)
+        _refuse_inapplicable(args.cmd, argv, getattr(args, "model", ""))
         args.func(args)
     except tm.IntegrationError as exc:  # name what the user set that makes it stiff
         print(f"tethermodel: error: {exc} (-e {args.e:g}"

@@ -12,7 +12,7 @@ from tethermodel.asymptotics import approximation, approximation_error
 from tethermodel.maps import bifurcation_drag_pair
 from tethermodel.studies import on_one_core
 
-from .inputs import NONLINEAR, PHYSICS, Inputs
+from .inputs import NONLINEAR, PHYSICS, TETHER, Inputs
 
 DEG = 180 / np.pi
 # the inputs each result reads (its cache key; a view redraws when one of them changes)
@@ -22,6 +22,7 @@ BIFURCATION = ("eps_m", "eps_L", "e", "H", "atmosphere", "probe_altitude", "stro
                "models")  # (e sets the diagram's e range)
 MAP = ("e", "H", "atmosphere", "probe_altitude", "drag", "models")
 DRAG = ("eps_m", "eps_L", "H", "atmosphere", "probe_altitude")
+LUMPED = HISTORY + TETHER + ("models",)  # the lumped tether beside the chosen rigid models
 
 
 def history(inputs: Inputs, model: str):
@@ -212,3 +213,33 @@ def _drag_summary(inputs: Inputs):
     except ValueError:  # no steady pitch: no budget
         budget = None
     return h / 1e3, rho, alts, tuple(rows), ratios, H_local, budget
+
+
+def lumped(inputs: Inputs):
+    """The lumped-mass tether's run (:func:`tethermodel.lumped.simulate`) from the history's
+    start (rest, or the rigid release angles alpha1(0), alpha2(0)) with the initial roll."""
+    return _lumped(inputs.only(*HISTORY, *TETHER))
+
+
+@functools.lru_cache(maxsize=8)
+def _lumped(inputs: Inputs):
+    m = inputs.mission()
+    y0 = (inputs.alpha1_0 / DEG, inputs.alpha2_0 / DEG, 0.0, 0.0)
+    rigid = any(y0)
+    return tm.lumped.simulate(m, inputs.orbits, beads=inputs.beads,
+                              start="rigid" if rigid else "rest",
+                              y0=y0 if rigid else (0.0, 0.0, 0.0, 0.0),
+                              beta0=(inputs.beta0 / DEG,) * 2, drag=inputs.drag,
+                              rotating_air=inputs.rotating_air)
+
+
+def lumped_modes(inputs: Inputs):
+    """(lumped ChainModes, the rigid exact omega1, omega2) at e = 0."""
+    return _lumped_modes(inputs.only("eps_m", "eps_L", "probe_altitude", "tether_density",
+                                     "youngs_modulus", "beads"))
+
+
+@functools.lru_cache(maxsize=16)
+def _lumped_modes(inputs: Inputs):
+    m = inputs.mission()
+    return tm.lumped.modes(m, inputs.beads), tuple(tm.modes(m.params(), "exact").omega)

@@ -11,6 +11,7 @@ the state's parameter of the same name.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import tethermodel as tm
@@ -51,6 +52,20 @@ class Inputs:
         Initial pitch angles [deg].
     strobe_orbits : int
         Perigee passes of the bifurcation diagram (Fig. 1) [-].
+    tether_density : float
+        Tether material density [kg/m^3] (the lumped-mass tether only).
+    youngs_modulus : float
+        Tether axial modulus [GPa] (lumped).
+    damping_ratio : float
+        Tether Kelvin-Voigt damping as the probes' bounce damping ratio [-] (lumped).
+    beads : int
+        Interior beads per link [-] (lumped).
+    inclination : float
+        Orbit inclination [deg] (lumped, with rotating_air).
+    rotating_air : bool
+        The air rotates with the Earth (lumped).
+    beta0 : float
+        Initial out-of-plane angle (roll) of both links [deg] (lumped).
     """
 
     eps_m: float = 0.5
@@ -66,6 +81,13 @@ class Inputs:
     alpha1_0: float = 0.0
     alpha2_0: float = 0.0
     strobe_orbits: int = 60
+    tether_density: float = 970.0
+    youngs_modulus: float = 110.0
+    damping_ratio: float = 0.05
+    beads: int = 10
+    inclination: float = 0.0
+    rotating_air: bool = False
+    beta0: float = 0.0
 
     def __post_init__(self):
         if self.atmosphere not in ATMOSPHERES:
@@ -91,7 +113,10 @@ class Inputs:
         atm = kind(H=self.H * 1e3) if self.atmosphere == "exponential" else kind()
         return tm.Mission(eps_m=self.eps_m, eps_L=self.eps_L, e=self.e,
                           perigee_altitude=self.probe_altitude * 1e3 + TETHER_LENGTH,
-                          atmosphere=atm)
+                          atmosphere=atm, tether_density=self.tether_density,
+                          youngs_modulus=self.youngs_modulus * 1e9,
+                          damping_ratio=self.damping_ratio,
+                          inclination=math.radians(self.inclination))
 
     def params(self) -> tm.Params:
         """Dimensionless parameters (with lam) of these inputs."""
@@ -111,3 +136,6 @@ class Inputs:
 DEFAULT = Inputs()  # every front end's defaults
 FIELDS = tuple(f.name for f in dataclasses.fields(Inputs))
 PHYSICS = ("eps_m", "eps_L", "e", "H", "atmosphere", "probe_altitude")  # the Mission's fields
+# the tether material and the lumped model's own controls (the rigid models ignore them)
+TETHER = ("tether_density", "youngs_modulus", "damping_ratio", "beads", "inclination",
+          "rotating_air", "beta0")

@@ -21,6 +21,8 @@ from .work import Session
 ALWAYS = ("eps_m", "eps_L", "e", "H")
 REST = ("models", "drag", "atmosphere", "probe_altitude", "orbits", "overlays", "alpha1_0",
         "alpha2_0", "strobe_orbits")
+LUMPED = ("tether_density", "youngs_modulus", "damping_ratio", "beads", "inclination",
+          "rotating_air", "beta0")  # the "Beyond the Note" tab's own controls
 
 
 class FloatSlider(pn.widgets.FloatSlider):
@@ -61,7 +63,11 @@ def controls(state: DashboardState) -> tuple[pn.viewable.Viewable, pn.viewable.V
                     sizing_mode="stretch_width")
     rest = pn.Param(state.param, parameters=list(REST), widgets=throttled, show_name=False,
                     sizing_mode="stretch_width")
-    return main, pn.Card(rest, title="More controls", collapsed=False)
+    lumped = pn.Param(state.param, parameters=list(LUMPED), widgets=throttled,
+                      show_name=False, sizing_mode="stretch_width")
+    return main, pn.Column(pn.Card(rest, title="More controls", collapsed=False),
+                           pn.Card(lumped, title="Tether material and 3-D (Beyond the Note)",
+                                   collapsed=True), sizing_mode="stretch_width")
 
 
 class QueryLocation(pn.io.location.Location):

@@ -28,7 +28,10 @@ hv.renderer("bokeh").webgl = False
 
 COLORS = {"note": "#d62728", "tidal": "#1f77b4", "exact": "#2ca02c", "eq5": "#9467bd",
           "eq12": "#8c564b", "eq13": "#e377c2", "eq13-D12": "#7f7f7f", "corrected": "#ff7f0e",
-          "Note (8)": "#000000"}
+          "Note (8)": "#000000", "lumped": "#17becf"}
+# the lumped tether's mode kinds (tethermodel.lumped.ChainModes.kind)
+KIND_COLORS = {"pendulum": "#1f77b4", "roll": "#d62728", "string": "#7f7f7f",
+               "axial": "#2ca02c"}
 LABELS = {"eq5": "Eq. (5) numerics", "eq12": "Eq. (12)", "eq13": "Eq. (13) printed",
           "eq13-D12": "Eq. (13) D12 fix", "corrected": "corrected O(e, eps_L)"}
 ANGLES = {1: "alpha1 [deg]", 2: "alpha2 [deg]", 3: "alpha1 - alpha2 [deg]"}
@@ -298,3 +301,58 @@ def uncertainty_table(s, mc) -> str:
             "diameter log-normal, release angles and rates normal; "
             f"{cell(mc.criterion)}): **{mc.pass_fraction:.0%} pass**.\n\n| quantity | unit | "
             "5% | 50% | 95% |\n|---|---|---|---|---|\n" + env)
+
+
+def series(x, ys: dict, xlabel: str, ylabel: str, title: str = "") -> Plot:
+    """Curves ys {label: (y, colour)} over x."""
+    layers = tuple(_xy(hv.Curve, x, y, (xlabel, ylabel), name, color=color)
+                   for name, (y, color) in ys.items())
+    return Plot(layers, {"height": 220, "responsive": True, "legend_position": "right",
+                         "show_grid": True, "framewise": True, "title": title})
+
+
+def chain(across: np.ndarray, radial: np.ndarray, probes, xlabel: str) -> Plot:
+    """The lumped chain at one instant: radial [km] against an offset [m] (along-track or
+    cross-track), the probes marked; the axes are not to the same scale (a 100 km tether
+    swings by metres to kilometres)."""
+    dims = (xlabel, "radial from the orbiter [km]")
+    layers = (_xy(hv.Curve, across, radial, dims, "tether", color="#555555"),
+              _xy(hv.Scatter, across[list(probes)], radial[list(probes)], dims, "probes",
+                  color="#d62728", size=8))
+    span = max(float(np.max(np.abs(across))), 1.0) * 1.2
+    return Plot(layers, {"height": 320, "width": 260, "show_grid": True,
+                         "xlim": (-span, span), "show_legend": False,
+                         "ylim": (float(np.min(radial)) * 1.05, 2.0)})
+
+
+def ladder(omega, kind, rigid) -> Plot:
+    """The lumped chain's frequencies by mode number, coloured by kind, with the rigid exact
+    omega1, omega2 as lines (what the rigid models keep)."""
+    n = np.arange(1, len(omega) + 1)
+    dims = ("mode number", "omega [n]")
+    layers = [_xy(hv.Scatter, *_points(n[kind == k], omega[kind == k]), dims, k,
+                  color=c, size=6) for k, c in KIND_COLORS.items()]
+    layers += [Layer(hv.HLine, float(w), style={"color": COLORS["exact"],
+                                                 "line_dash": "dashed"}) for w in rigid]
+    return Plot(tuple(layers), {"logy": True, "height": 300, "responsive": True,
+                                "show_grid": True, "legend_position": "right",
+                                "framewise": True, "yticks": OMEGA_TICKS + [50, 100, 1e3, 1e4,
+                                                                           1e5],
+                                "title": "lumped tether modes (dashed: rigid exact model)"})
+
+
+def lumped_table(r, modes) -> str:
+    """Markdown summary of a lumped run: stretch, tensions, bow, slack, the slowest modes."""
+    def kinds(k: str) -> str:
+        return ", ".join(f"{w:.3g}" for w in modes.omega[modes.kind == k][:3])
+
+    rows = [("static stretch now [m]", f"{r.stretch1[-1] + r.stretch2[-1]:.1f}"),
+            ("top tension, min / max [N]", f"{r.tension1.min():.1f} / {r.tension1.max():.1f}"),
+            ("bow at probe 1, max [deg]", f"{np.degrees(r.bow1.max()):.2f}"),
+            ("peak roll |beta1|, |beta2| [deg]",
+             f"{np.degrees(np.abs(r.beta1).max()):.3f}, {np.degrees(np.abs(r.beta2).max()):.3f}"),
+            ("slack segment", "yes" if r.slack else "no"),
+            ("pendulum modes [n]", kinds("pendulum")), ("roll modes [n]", kinds("roll")),
+            ("axial (bounce) modes [n]", kinds("axial"))]
+    return ("| lumped tether | value |\n|---|---|\n"
+            + "\n".join(f"| {cell(a)} | {cell(b)} |" for a, b in rows))

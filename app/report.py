@@ -120,10 +120,10 @@ def _claims_table(rows) -> str:
 
     t = plots.cell
     return ("| claim of the Note | the Note states | Note's model | consistent | exact gravity "
-            "| unit | verdict |\n|---|---|---|---|---|---|---|\n"
+            "| lumped tether | unit | verdict |\n|---|---|---|---|---|---|---|---|\n"
             + "\n".join(f"| {t(r['claim'])} | {t(r['stated'])} | {f(r['note_model'])} | "
-                        f"{f(r['consistent'])} | {f(r['exact_gravity'])} | {t(r['unit'])} | "
-                        f"{t(r['verdict'])} |" for r in rows))
+                        f"{f(r['consistent'])} | {f(r['exact_gravity'])} | {f(r['lumped'])} | "
+                        f"{t(r['unit'])} | {t(r['verdict'])} |" for r in rows))
 
 
 def report(inputs: Inputs = DEFAULT) -> pn.Column:

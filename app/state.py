@@ -64,6 +64,32 @@ class DashboardState(param.Parameterized):
                                   doc="Perigee passages sampled per eccentricity in Fig. 1 "
                                       "[-], 10-300")
 
+    tether_density = param.Number(D.tether_density, bounds=(500.0, 2000.0), step=10.0,
+                                  label="tether density [kg/m^3]",
+                                  doc="rho_t: tether material density [kg/m^3], 500-2000 "
+                                      "(970 polyethylene fibre, 1440 aramid); the lumped "
+                                      "tether only")
+    youngs_modulus = param.Number(D.youngs_modulus, bounds=(1.0, 300.0), step=1.0,
+                                  label="tether modulus E [GPa]",
+                                  doc="E: tether axial modulus [GPa], 1-300 (fibres 100-120, "
+                                      "a braid lower); the lumped tether only")
+    damping_ratio = param.Number(D.damping_ratio, bounds=(0.0, 0.5), step=0.01,
+                                 label="tether damping ratio",
+                                 doc="zeta: Kelvin-Voigt damping as the probes' bounce "
+                                     "damping ratio [-], 0-0.5; the lumped tether only")
+    beads = param.Integer(D.beads, bounds=(2, 30), label="beads per link",
+                          doc="N: interior beads per link of the lumped tether [-], 2-30")
+    inclination = param.Number(D.inclination, bounds=(0.0, 180.0), step=0.5,
+                               label="inclination i [deg]",
+                               doc="i: orbit inclination [deg], 0-180; sets the cross-track "
+                                   "wind of rotating air (lumped tether)")
+    rotating_air = param.Boolean(D.rotating_air,
+                                 doc="The air rotates with the Earth (lumped tether): a "
+                                     "cross-track wind omega_E r sin(i) cos(u)")
+    beta0 = param.Number(D.beta0, bounds=(-10.0, 10.0), step=0.1, label="initial roll [deg]",
+                         doc="beta(0): both links' out-of-plane angle at release [deg], -10 "
+                             "to 10 (lumped tether)")
+
     def __init__(self, **params):
         super().__init__(**params)
         LIVE_STATES.add(self)

@@ -11,6 +11,7 @@ import io
 import threading
 from contextlib import nullcontext
 
+import numpy as np
 import panel as pn
 import param
 
@@ -325,6 +326,102 @@ class DragView(View):
                          sizing_mode="stretch_width")
 
 
+class LumpedView(View):
+    """Beyond the Note: the lumped-mass tether (mass, elasticity, 3-D, rotating air;
+    :mod:`tethermodel.lumped`) beside the chosen rigid models, its chain animated by a
+    time player, and its frequency ladder."""
+
+    structure = ("models",)
+    data = compute.LUMPED
+    title = "Beyond the Note"
+    FRAMES = 200  # positions of the time player
+
+    def run(self):
+        return compute.lumped(self.state.inputs())
+
+    def _orbits(self, r):
+        return r.theta / (2 * np.pi)
+
+    def angle(self, j: int):
+        inputs = self.state.inputs()
+        r = self.run()
+        curves = {m: compute.history(inputs, m) for m in inputs.models}
+        curves["lumped"] = (self._orbits(r), r.alpha1 * compute.DEG, r.alpha2 * compute.DEG)
+        return plots.history(curves, j)
+
+    def roll(self):
+        r = self.run()
+        return plots.series(self._orbits(r), {
+            "beta1": (r.beta1 * compute.DEG, plots.COLORS["lumped"]),
+            "beta2": (r.beta2 * compute.DEG, plots.COLORS["note"])},
+            "orbits", "beta, out of plane [deg]")
+
+    def stretch(self):
+        r = self.run()
+        return plots.series(self._orbits(r), {"link 1": (r.stretch1, plots.COLORS["lumped"]),
+                                              "link 2": (r.stretch2, plots.COLORS["note"])},
+                            "orbits", "stretch [m]")
+
+    def tension(self):
+        r = self.run()
+        return plots.series(self._orbits(r), {
+            "top of link 1": (r.tension1, plots.COLORS["lumped"]),
+            "top of link 2": (r.tension2, plots.COLORS["note"])}, "orbits", "tension [N]")
+
+    def along(self):
+        r = self.run()
+        ch = r.chain
+        depth = (np.cumsum(ch.rest) - ch.rest / 2) * ch.length_unit / 1e3
+        return plots.series(depth, {"least": (r.tension.min(axis=0), plots.COLORS["note"]),
+                                    "greatest": (r.tension.max(axis=0),
+                                                 plots.COLORS["lumped"])},
+                            "segment midpoint below the orbiter [km]", "tension [N]",
+                            "tension along the tether over the run")
+
+    def _frame(self, r) -> int:
+        return round(self.player.value / self.FRAMES * (len(r.t) - 1))
+
+    def chain(self, axis: int):
+        r = self.run()
+        P = r.positions[self._frame(r)]
+        probes = [q + 1 for q in r.chain.probes]  # (the orbiter is row 0)
+        label = {1: "along-track [m] (in the orbit plane)", 2: "cross-track [m] (across it)"}
+        return plots.chain(P[:, axis], P[:, 0] / 1e3, probes, label[axis])
+
+    def ladder(self):
+        md, rigid = compute.lumped_modes(self.state.inputs())
+        return plots.ladder(md.omega, md.kind, rigid)
+
+    def table(self) -> str:
+        return plots.lumped_table(self.run(), compute.lumped_modes(self.state.inputs())[0])
+
+    def caption(self) -> str:
+        r = self.run()
+        i = self._frame(r)
+        return (f"Chain at t = {r.t[i] / 60:.1f} min (orbit {r.theta[i] / (2 * np.pi):.2f}); "
+                "the axes are not to the same scale.")
+
+    def _animate(self, *_) -> None:
+        for item in self._frames:
+            item.show(item.compute())
+
+    def build(self):
+        self.player = pn.widgets.Player(start=0, end=self.FRAMES, value=self.FRAMES,
+                                        interval=150, loop_policy="loop", width=360,
+                                        label="time (the chain drawn below)")
+        start = len(self._items)
+        chains = pn.Row(self.live(lambda: self.chain(1), "fixed"),
+                        self.live(lambda: self.chain(2), "fixed"))
+        caption = self.live_text(self.caption)
+        self._frames = self._items[start:]
+        self.player.param.watch(self._animate, "value")
+        return pn.Column(
+            self.live_text(self.table), self.live(lambda: self.angle(1)),
+            self.live(lambda: self.angle(2)), self.live(self.roll), self.live(self.stretch),
+            self.live(self.tension), self.live(self.along), self.player, caption, chains,
+            self.live(self.ladder), sizing_mode="stretch_width")
+
+
 # the tabs, in order; the exported figures are those of the views that name one
-VIEWS = (HistoryView, ModesView, BifurcationView, MapView, DragView)
+VIEWS = (HistoryView, ModesView, BifurcationView, MapView, DragView, LumpedView)
 FIGURES = {cls.figure: cls for cls in VIEWS if cls.figure}

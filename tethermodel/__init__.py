@@ -4,6 +4,7 @@ Implements the Engineering Note "Dynamics of a Dual-Probe Tethered System" and a
 consistent model beside it; see docs/model.md.
 """
 
+from . import lumped
 from .asymptotics import APPROXIMATIONS, approximation, approximation_error, ratio_eq11
 from .budget import DragBudget, drag_budget
 from .claims import claims
@@ -21,7 +22,7 @@ from .uncertainty import MonteCarlo, Sensitivities, monte_carlo, sensitivities
 __all__ = ["APPROXIMATIONS", "DragBudget", "Feasibility", "IntegrationError", "MODELS", "Mission",
            "Modes", "MonteCarlo", "Params", "Sensitivities", "SimResult",
            "approximation", "approximation_error", "bifurcation", "claims",
-           "drag_budget", "dumbbell", "feasibility", "history", "lowest_probe_altitude",
+           "drag_budget", "dumbbell", "feasibility", "history", "lowest_probe_altitude", "lumped",
            "modes", "modes_approx", "monte_carlo", "parameter_map", "ratio_eq11",
            "resonance_eps_L", "sensitivities", "simulate", "steady_pitch",
            "steady_pitch_small", "steady_ratio", "strobe", "study"]

@@ -14,6 +14,7 @@ import numpy as np
 
 from .feasibility import Feasibility, feasibility
 from .linear import modes, resonance_eps_L
+from .lumped import RELEASE_E, RIGID_ERROR, release
 from .maps import bifurcation, bifurcation_drag_pair, parameter_map
 from .mission import Mission
 from .params import check_type
@@ -21,7 +22,8 @@ from .steady import steady_pitch
 
 DEG = 180 / math.pi
 MODELS = ("note", "tidal", "exact")  # the number columns: the Note's model, consistent, exact
-COLUMNS = ("claim", "stated", "note_model", "consistent", "exact_gravity", "unit", "verdict")
+COLUMNS = ("claim", "stated", "note_model", "consistent", "exact_gravity", "lumped", "unit",
+           "verdict")
 # the runs behind the amplitude claims: from rest, over this many orbits
 TREND_ORBITS = 40
 SMALL_E = (0.001, 0.005, 0.01)  # "small eccentricities" (the Note: e < 0.01)
@@ -32,10 +34,12 @@ TREND_BAND = 0.05  # a Fig. 2 trend: an amplitude change of more than 5% either 
 
 
 def _row(claim: str, stated: str, values: dict, unit: str, verdict: str, **extra) -> dict:
-    """A claims row: ``values`` {model: number} in the columns of MODELS."""
-    cols = dict(zip(MODELS, ("note_model", "consistent", "exact_gravity"), strict=True))
+    """A claims row: ``values`` {model: number} in the columns of MODELS and "lumped"
+    (the lumped-mass tether, :mod:`tethermodel.lumped`)."""
+    cols = dict(zip((*MODELS, "lumped"), ("note_model", "consistent", "exact_gravity",
+                                          "lumped"), strict=True))
     row = {"claim": claim, "stated": stated, "unit": unit, "verdict": verdict, **extra}
-    row.update({cols[k]: float(values.get(k, math.nan)) for k in MODELS})
+    row.update({cols[k]: float(values.get(k, math.nan)) for k in cols})
     return {k: row[k] for k in COLUMNS} | extra
 
 
@@ -138,7 +142,65 @@ def claims(mission: Mission, *, feasibility_orbits: int = 20) -> list[dict]:
     out.append(_row("drag makes the lower probe pitch more than the upper one",
                     "alpha2 > alpha1", ratio, "steady alpha2/alpha1 [-]",
                     _holds({k: ratio[k] > 1 for k in MODELS})))
+    out.extend(released_rows(m))
     return out
+
+
+def released_rows(m: Mission) -> list[dict]:
+    """The Note's "releasing these assumptions has small effects for small librations and
+    tethers of suitable stiffness" (Sec. II) decided by the lumped-mass tether
+    (:func:`tethermodel.lumped.release`): the rigid tidal and exact numbers beside the
+    lumped model's, and a verdict row."""
+    r = release(m)
+    rows = []
+    e = f"e = {RELEASE_E:g}, from rest, {r.orbits} orbits"
+    for name, peaks in ((f"no drag, {e}", r.peak_free),
+                        (f"drag, lower probe at {m.probe_perigee_altitude / 1e3:g} km, {e}",
+                         r.peak_drag)):
+        for j in range(2):
+            err = max(abs(peaks["lumped"][j] / peaks[k][j] - 1) for k in ("tidal", "exact"))
+            rows.append(_row(f"massless inelastic tether: peak |alpha{j + 1}| ({name})",
+                             "small effect", {k: v[j] for k, v in peaks.items()}, "deg",
+                             f"the rigid models are off by up to {err:.0%}"))
+    for j in range(2):
+        err = max(abs(r.steady["lumped"][j] / r.steady[k][j] - 1) for k in ("tidal", "exact"))
+        rows.append(_row(f"massless inelastic tether: steady drag pitch alpha{j + 1} "
+                         "(circular orbit)", "small effect",
+                         {k: v[j] for k, v in r.steady.items()}, "deg",
+                         f"the rigid models are off by up to {err:.0%}"))
+    rows.append(_row("inelastic tether: static stretch (hanging, no drag)", "inelastic",
+                     {"tidal": 0.0, "exact": 0.0, "lumped": r.stretch}, "m",
+                     f"{r.stretch:.0f} m of {m.length / 1e3:g} km"))
+    rows.append(_row("inelastic tether: bounce period (slowest axial mode)", "none",
+                     {"lumped": r.bounce_period}, "s",
+                     f"{r.bounce_period:.0f} s, "
+                     f"{m.orbital_rate * r.bounce_period / (2 * math.pi):.3f} of an orbit"))
+    rows.append(_row("massless straight tether: bow angle at probe 1 (steady drag)",
+                     "straight", {"tidal": 0.0, "exact": 0.0, "lumped": r.bow}, "deg",
+                     f"{r.bow:.2f} deg against a steady pitch of {r.steady['lumped'][0]:.2f} "
+                     "deg"))
+    for i, roll in r.roll.items():
+        rows.append(_row(f"planar motion: roll forced by air rotating with the Earth, "
+                         f"inclination {i:g} deg", "in plane",
+                         {"tidal": 0.0, "exact": 0.0, "lumped": roll}, "peak |beta| [deg]",
+                         "no roll" if roll == 0 else f"{roll:.2f} deg out of the plane"))
+    E = r.critical_modulus
+    rows.append(_row(f"tethers of suitable stiffness: the modulus below which the rigid "
+                     f"models' peaks are off by more than {RIGID_ERROR:.0%} (no drag)",
+                     "suitable stiffness", {"lumped": E / 1e9}, "GPa",
+                     "stiff enough at every modulus" if E == 0 else
+                     "not at any modulus" if math.isnan(E) else
+                     f"E above {E / 1e9:.2g} GPa (the mission's {m.youngs_modulus / 1e9:g} GPa)"))
+    worst = max(abs(x["lumped"][j] / x[k][j] - 1) for x in (r.peak_free, r.peak_drag, r.steady)
+                for j in range(2) for k in ("tidal", "exact"))
+    holds = worst <= RIGID_ERROR and m.youngs_modulus > E
+    rows.append(_row("releasing the assumptions has small effects for small librations and "
+                     "tethers of suitable stiffness (Sec. II)", "small effects",
+                     {"lumped": worst}, "largest relative change of a peak or steady angle [-]",
+                     ("holds" if holds else "does not hold")
+                     + f": the lumped model changes the rigid models' angles by up to "
+                       f"{worst:.0%} (threshold {RIGID_ERROR:.0%})"))
+    return rows
 
 
 def _trend_rows(m: Mission, p) -> list[dict]:

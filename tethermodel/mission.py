@@ -46,6 +46,20 @@ class Mission:
         Frontal area of probe 1 [m^2], in (0, 100]; A2 = A1 eps_m^(2/3).
     atmosphere : Atmosphere
         Density model; default the Note's exponential air with H = 10 km.
+    tether_density : float
+        Tether material density [kg/m^3], in (0, 20000]; default 970, ultra-high-molecular-
+        weight polyethylene fibre (Spectra, Dyneema: 970-980 kg/m^3, BEYOND Sec. 3). Used only
+        by the lumped-mass model (:mod:`tethermodel.lumped`); the rigid models are massless.
+    youngs_modulus : float
+        Tether axial modulus E [Pa], in [1e8, 1e12]; default 110 GPa (the same fibres:
+        manufacturers give about 100-120 GPa; a braid is softer, BEYOND Sec. 3).
+    damping_ratio : float
+        Kelvin-Voigt internal damping [-], in [0, 1], as the damping ratio of the probes'
+        bounce on link 1 (docs/lumped.md Sec. 2); default 0.05, an assumption (fibre loss
+        factors are of order 1e-2 to 1e-1).
+    inclination : float
+        Orbit inclination i [rad], in [0, pi]; default 0. Sets the cross-track wind of air
+        rotating with the Earth (BEYOND Sec. 5) when the lumped model asks for it.
     """
 
     m1: float = 200.0
@@ -60,6 +74,10 @@ class Mission:
     cd_probe: float = 2.2
     area1: float = 0.5
     atmosphere: Atmosphere = field(default_factory=Exponential)
+    tether_density: float = 970.0
+    youngs_modulus: float = 110e9
+    damping_ratio: float = 0.05
+    inclination: float = 0.0
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -77,6 +95,14 @@ class Mission:
         s(self, "cd_tether", check_range("cd_tether", self.cd_tether, 0.0, 10.0, hi_open=False))
         s(self, "cd_probe", check_range("cd_probe", self.cd_probe, 0.0, 10.0, hi_open=False))
         s(self, "area1", check_range("area1", self.area1, 0.0, 100.0, hi_open=False))
+        s(self, "tether_density", check_range("tether_density", self.tether_density, 0.0,
+                                              2e4, hi_open=False))
+        s(self, "youngs_modulus", check_range("youngs_modulus", self.youngs_modulus, 1e8,
+                                              1e12, lo_open=False, hi_open=False))
+        s(self, "damping_ratio", check_range("damping_ratio", self.damping_ratio, 0.0, 1.0,
+                                             lo_open=False, hi_open=False))
+        s(self, "inclination", check_range("inclination", self.inclination, 0.0, math.pi,
+                                           lo_open=False, hi_open=False))
         if not isinstance(self.atmosphere, Atmosphere):
             raise ValueError(f"atmosphere must be an Atmosphere, got {self.atmosphere!r}")
 

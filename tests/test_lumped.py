@@ -1,0 +1,283 @@
+"""The lumped-mass tether (tethermodel/lumped.py, docs/lumped.md): limits, invariants and
+independent re-derivations (issue 17)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.interpolate import CubicSpline
+from scipy.optimize import brentq
+
+import tethermodel as tm
+from tethermodel import lumped
+from tethermodel.mission import MU_EARTH
+from tethermodel.params import R_EARTH
+
+MISSION = tm.Mission()
+
+
+def _segment_lengths(X):
+    return np.linalg.norm(np.diff(np.vstack([np.zeros(3), X]), axis=0), axis=1)
+
+
+def _frequency(theta, signal):
+    """Mean angular frequency [per radian of true anomaly] from the first and last upward
+    zero crossings (linear interpolation between outputs)."""
+    s = signal - np.mean(signal)
+    i = np.flatnonzero((s[:-1] < 0) & (s[1:] >= 0))
+    t = theta[i] - s[i] * (theta[i + 1] - theta[i]) / (s[i + 1] - s[i])
+    return 2 * math.pi * (len(t) - 1) / (t[-1] - t[0])
+
+
+def test_mission_material_fields_validated():
+    with pytest.raises(ValueError, match="youngs_modulus"):
+        tm.Mission(youngs_modulus=1e3)
+    with pytest.raises(ValueError, match="tether_density"):
+        tm.Mission(tether_density=-1.0)
+    with pytest.raises(ValueError, match="damping_ratio"):
+        tm.Mission(damping_ratio=2.0)
+    with pytest.raises(ValueError, match="inclination"):
+        tm.Mission(inclination=4.0)
+
+
+def test_tether_mass_is_the_material_times_the_volume():
+    # the chain's bodies carry the probes and the whole tether but the orbiter's half segment
+    ch = lumped.chain(MISSION)
+    tether = MISSION.tether_density * math.pi * MISSION.tether_diameter**2 / 4 * MISSION.length
+    top_half = tether * ch.rest[0] * ch.length_unit / MISSION.length / 2
+    total = ch.mass.sum() * ch.mass_unit
+    assert total == pytest.approx(MISSION.m1 * (1 + MISSION.eps_m) + tether - top_half,
+                                  rel=1e-12)
+    assert 70 < tether < 80  # BEYOND Sec. 3: about 76 kg of polyethylene fibre
+
+
+def _continuous_hanging(m: tm.Mission):
+    """Depth of the lower probe and the top tension of a continuous massive elastic tether at
+    rest on the circular orbit (BEYOND Sec. 3), by shooting from the bottom with scipy:
+    dT/dsigma = -lambda g(s), ds/dsigma = 1 + T/EA over the material coordinate sigma, with
+    exact gravity g(s) = mu/(r0 - s)^2 - n^2 (r0 - s) and the probes' weights as jumps."""
+    r0 = R_EARTH + m.perigee_altitude
+    n2 = MU_EARTH / r0**3
+    area = math.pi * m.tether_diameter**2 / 4
+    lam, ea = m.tether_density * area, m.youngs_modulus * area
+
+    def g(s):
+        return MU_EARTH / (r0 - s) ** 2 - n2 * (r0 - s)
+
+    def rhs(_, y):
+        s, T = y
+        return [-(1 + T / ea), lam * g(s)]  # integrating upward: sigma decreasing
+
+    def shoot(bottom):
+        y = [bottom, m.m1 * m.eps_m * g(bottom)]
+        y = solve_ivp(rhs, (0, m.L2), y, rtol=1e-12, atol=1e-9).y[:, -1]
+        y[1] += m.m1 * g(y[0])
+        return solve_ivp(rhs, (0, m.L1), y, rtol=1e-12, atol=1e-9).y[:, -1]
+
+    bottom = brentq(lambda b: shoot(b)[0], m.length, m.length * 1.01, xtol=1e-9)
+    return bottom, shoot(bottom)[1]
+
+
+def test_static_hanging_tension_and_stretch_match_the_continuous_integral():
+    """BEYOND Sec. 3 within 0.1 %: the lumping is a trapezoid rule of the weight integral."""
+    m = dataclasses.replace(MISSION, tether_density=1440.0)  # the heavier (aramid) tether
+    ch = lumped.chain(m, drag=False)
+    X = lumped.steady_state(ch)
+    seg = _segment_lengths(X)
+    top = ch.stiffness[0] * (seg[0] - ch.rest[0]) * ch.force_unit
+    stretch = (seg.sum() - ch.rest.sum()) * ch.length_unit
+    bottom, top_ref = _continuous_hanging(m)
+    assert top == pytest.approx(top_ref, rel=1e-3)
+    assert stretch == pytest.approx(bottom - m.length, rel=1e-3)
+    assert 140 < top < 170  # BEYOND Sec. 3: about 125 N massless plus 20-30 N for the tether
+    assert np.all(np.abs(X[:, 1:]) < 1e-12)  # hanging straight down
+
+
+def test_steady_start_stays_at_the_equilibrium_on_a_circular_orbit():
+    r = lumped.simulate(MISSION, 1, start="steady", points_per_orbit=20)
+    for a in (r.alpha1, r.alpha2, r.stretch1, r.tension1):
+        assert np.ptp(a) <= 1e-9 * max(1.0, np.abs(a).max())
+
+
+def test_jacobi_integral_is_conserved_without_drag_and_damping():
+    """e = 0, no drag, no damping, a 3-D start: relative drift below 1e-9 over 10 orbits."""
+    m = dataclasses.replace(MISSION, damping_ratio=0.0)
+    r = lumped.simulate(m, 10, start="rigid", y0=(0.05, 0.08, 0.0, 0.0),
+                        beta0=(0.02, -0.03), dbeta0=(0.0, 0.01), drag=False)
+    J = lumped.jacobi(r)
+    assert np.max(np.abs(J - J[0])) < 1e-9 * abs(J[0])
+    # the libration does move energy around: the test can fail
+    assert np.ptp(r.alpha2) > 0.1 and np.ptp(r.beta2) > 0.03
+
+
+def test_rigid_limit_matches_the_exact_model():
+    """A very light, very stiff tether from a planar rigid state at e = 0.01: the chord
+    angles follow the rigid exact model within 1e-3 rad over 10 orbits, closer as EA grows."""
+    m = dataclasses.replace(MISSION, e=0.01, tether_density=0.01, damping_ratio=0.0)
+    y0 = (0.02, 0.03, 0.0, 0.0)
+    ref = tm.simulate(m.params(), 10, model="exact", y0=y0, points_per_orbit=4000)
+    errors = []
+    for E in (1e11, 1e12):
+        r = lumped.simulate(dataclasses.replace(m, youngs_modulus=E), 10, start="rigid",
+                            y0=y0, drag=False, steps_per_orbit=8000)
+        err = max(np.max(np.abs(r.alpha1 - CubicSpline(ref.theta, ref.alpha1)(r.theta))),
+                  np.max(np.abs(r.alpha2 - CubicSpline(ref.theta, ref.alpha2)(r.theta))))
+        errors.append(err)
+    assert errors[1] < 1e-3
+    assert errors[1] < errors[0] / 3  # the elastic error falls like 1/EA
+
+
+def _single_link(beads=4):
+    """One probe (100 kg) on a 10 km light, stiff link at 300 km, no drag."""
+    return lumped.build((10e3,), (100.0,), (0.5,), beads=beads, tether_density=1.0,
+                        youngs_modulus=1e12, perigee_radius=R_EARTH + 300e3)
+
+
+def test_single_link_librates_at_sqrt3_in_plane_and_2_out_of_plane():
+    """Hill's equations (BEYOND Sec. 1): omega_in = sqrt(3) n, omega_out = 2 n, within 0.5 %
+    (the exact gravity of a 10 km link shifts both by about 1e-3)."""
+    ch = _single_link()
+    lengths = _segment_lengths(lumped.steady_state(ch))
+    X0, V0 = lumped.straight(ch, (0.01, 0.0), (0.01,), (0.0,), lengths)
+    r = lumped.integrate(ch, 10, X0, V0)
+    assert _frequency(r.theta, r.alpha1) == pytest.approx(math.sqrt(3), rel=5e-3)
+    assert _frequency(r.theta, r.beta1) == pytest.approx(2.0, rel=5e-3)
+    assert np.all(np.isnan(r.alpha2))
+
+
+def test_linear_modes_converge_to_the_rigid_exact_model():
+    """The two slowest in-plane (pendulum) modes tend to the rigid exact omega1, omega2 as EA
+    grows and the tether's mass shrinks; the roll modes sit near omega^2 + 1 (BEYOND Sec. 1)."""
+    rigid = tm.modes(dataclasses.replace(MISSION, e=0.0).params(), "exact").omega
+    errors = []
+    for E, rho in ((1e10, 97.0), (1e11, 9.7), (1e12, 0.97)):
+        md = lumped.modes(dataclasses.replace(MISSION, youngs_modulus=E, tether_density=rho))
+        pend = md.omega[md.kind == "pendulum"]
+        errors.append(np.max(np.abs(pend / rigid - 1)))
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[2] < 5e-4
+    roll = md.omega[md.kind == "roll"]
+    assert roll[0] == pytest.approx(2.0, rel=0.02)  # 2 n plus O(L/r) of exact gravity
+    assert roll[1] ** 2 == pytest.approx(pend[1] ** 2 + 1, rel=0.02)
+
+
+def test_modes_of_the_massive_tether_show_the_bounce_and_string_modes():
+    md = lumped.modes(MISSION)
+    axial = md.omega[md.kind == "axial"]
+    n = MISSION.orbital_rate
+    # the probes bouncing on link 1: omega_b^2 ~ EA / (L1 (m1 + m2)) + O(n^2) (BEYOND Sec. 2)
+    ea = MISSION.youngs_modulus * math.pi * MISSION.tether_diameter**2 / 4
+    wb = math.sqrt(ea / (MISSION.L1 * MISSION.m1 * (1 + MISSION.eps_m))) / n
+    assert axial[0] == pytest.approx(wb, rel=0.15)  # the tether's own mass lowers it
+    assert axial[0] < wb
+    assert np.sum(md.kind == "pendulum") == 2 and np.sum(md.kind == "roll") == 2
+    assert np.sum(md.kind == "string") > 10
+
+
+def test_bead_convergence():
+    """Peak angles change by less than 1 % between the default beads and twice as many."""
+    m = dataclasses.replace(MISSION, e=0.005)
+    peaks = []
+    for n in (lumped.BEADS, 2 * lumped.BEADS):
+        r = lumped.simulate(m, 10, beads=n, drag=False)
+        peaks.append((np.abs(r.alpha1).max(), np.abs(r.alpha2).max()))
+    assert np.allclose(peaks[0], peaks[1], rtol=1e-2)
+
+
+def test_rotating_air_forces_roll_at_the_orbital_frequency():
+    """Inclination 0: the air's rotation stays in the plane, no roll at all. 90 deg: the
+    cross-track wind -omega_E r cos(u) forces roll at n (BEYOND Sec. 5) with the amplitude of
+    a quasi-static tilt alpha_steady (omega_E r / V) raised by 4 / (4 - 1) (roll at 2 n)."""
+    out = {}
+    for i in (0.0, math.pi / 2):
+        m = dataclasses.replace(MISSION, inclination=i)
+        out[i] = lumped.simulate(m, 10, start="steady", rotating_air=True)
+    assert np.max(np.abs(out[0.0].beta1)) == 0 and np.max(np.abs(out[0.0].beta2)) == 0
+    r = out[math.pi / 2]
+    steady = lumped.simulate(MISSION, 0.01, start="steady", points_per_orbit=1,
+                             steps_per_orbit=100)
+    V = math.sqrt(MU_EARTH / (R_EARTH + MISSION.perigee_altitude))
+    ratio = lumped.OMEGA_EARTH * (R_EARTH + MISSION.perigee_altitude) / V
+    expected = steady.alpha1[0] * ratio * 4 / 3
+    c1 = 2 * abs(np.mean(r.beta1 * np.exp(-1j * r.theta)))
+    assert c1 == pytest.approx(expected, rel=0.5)
+    spectrum = {w: 2 * abs(np.mean(r.beta1 * np.exp(-1j * w * r.theta))) for w in (0.5, 3.0)}
+    assert all(c1 > 3 * v for v in spectrum.values())
+
+
+def test_bad_arguments_are_refused():
+    with pytest.raises(ValueError, match="beads"):
+        lumped.simulate(MISSION, 1, beads=0)
+    with pytest.raises(ValueError, match="beads"):
+        lumped.simulate(MISSION, 1, beads=2.5)
+    with pytest.raises(ValueError, match="start"):
+        lumped.simulate(MISSION, 1, start="nowhere")
+    with pytest.raises(ValueError, match="y0"):
+        lumped.simulate(MISSION, 1, y0=(0.1, 0, 0, 0))
+    with pytest.raises(ValueError, match="beta0"):
+        lumped.simulate(MISSION, 1, start="steady", beta0=(0.1, 0.0))
+    with pytest.raises(ValueError, match="multiple"):
+        lumped.simulate(MISSION, 1, steps_per_orbit=1000, points_per_orbit=300)
+    with pytest.raises(ValueError, match="bounds"):
+        lumped.simulate(MISSION, 1000, beads=100, steps_per_orbit=100_000)
+    with pytest.raises(TypeError):
+        lumped.simulate("mission", 1)
+
+
+def test_cli_simulate_lumped_equals_api(capsys):
+    import csv
+    import io
+
+    from app.cli import main
+    from app.inputs import DEFAULT
+
+    assert main(["simulate", "--model", "lumped", "--orbits", "0.5", "--no-drag",
+                 "--points-per-orbit", "20", "--beta1-0", "0.5"]) == 0
+    rows = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
+    r = lumped.simulate(DEFAULT.mission(), 0.5, drag=False, points_per_orbit=20,
+                        beta0=(math.radians(0.5), 0.0))
+    assert len(rows) == r.t.size
+    np.testing.assert_allclose([float(x["alpha2_deg"]) for x in rows], np.degrees(r.alpha2),
+                               rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose([float(x["beta1_deg"]) for x in rows], np.degrees(r.beta1),
+                               rtol=1e-12)
+    assert {"stretch1_m", "tension_segment22_N", "bow2_deg", "altitude2_km"} <= set(rows[0])
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["simulate", "--beads", "3"], "--model lumped only"),
+    (["map", "--youngs-modulus", "50"], "simulate --model lumped only"),
+    (["simulate", "--model", "lumped", "--youngs-modulus", "0.01"], "GPa is out of range"),
+    (["simulate", "--model", "lumped", "--start", "steady", "--beta1-0", "1"], "equilibrium"),
+])
+def test_cli_lumped_options_refused_where_they_do_not_apply(argv, words, capsys):
+    from app.cli import main
+
+    assert main(argv) == 2
+    assert words in capsys.readouterr().err
+
+
+def test_dashboard_view_draws_the_lumped_tether_beside_each_chosen_model():
+    from app import live
+    from app.state import DashboardState
+    from app.views import LumpedView
+
+    view = LumpedView(state=DashboardState(models=["exact", "note"], orbits=2))
+    view.build()
+    labels = {layer.label for layer in view.angle(2).layers}
+    assert {"exact", "note", "lumped"} <= labels
+    for item in view._items:
+        plot = item.compute()
+        assert not isinstance(plot, Exception), plot
+        if hasattr(plot, "layers"):
+            live.draw(plot)
+            assert all(np.isfinite(layer.data[1]).any() for layer in plot.layers
+                       if isinstance(layer.data, tuple))
+    before = view.chain(1).layers[0].data
+    view.player.value = 0  # the player moves the chain to the release
+    after = view.chain(1).layers[0].data
+    assert np.all(after[0] == 0) and not np.all(before[0] == 0)

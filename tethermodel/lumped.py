@@ -1,0 +1,1078 @@
+"""A lumped-mass tether in 3-D: mass, elasticity, slack, drag and rotating air (docs/lumped.md).
+
+The Note's idealisations released (issue 17): each link is split into ``beads`` point masses
+joined by elastic segments that carry no compression; the orbiter follows its Kepler orbit;
+every body feels exact inverse-square gravity, and (optionally) drag from the same atmosphere
+tables as the rigid models, in a wind that may include the air rotating with the Earth.
+
+Inside, everything is dimensionless (docs/lumped.md Sec. 1): lengths in L1, time in
+tau = sqrt(p^3 / mu), masses in m1, in the orbiter's rotating frame (x radial up, y
+along-track, z along the orbit normal). :func:`simulate` converts to SI at the edge.
+
+Integrator (docs/lumped.md Sec. 4): the trapezoidal rule for second-order systems
+(Newmark's average acceleration), implicit, A-stable and time-symmetric, solved by Newton's
+method with the block-tridiagonal tangent of the chain (3 x 3 blocks, one per body). The
+segments' axial modes are 10^3-10^5 times faster than the orbit; an explicit method would be
+held to their period, this one steps at a fixed fraction of the orbit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numba
+import numpy as np
+
+from .engine import _JIT, _density, _table_row
+from .mission import MU_EARTH, Mission
+from .params import R_EARTH, check_range, check_type, check_y0
+from .simulate import IntegrationError
+
+OMEGA_EARTH = 7.2921159e-5  # [rad/s], the Earth's sidereal rotation rate (BEYOND Sec. 5)
+BEADS = 10  # default interior beads per link
+MAX_BEADS = 100
+STEPS_PER_ORBIT = 2000  # default time steps per orbit (docs/lumped.md Sec. 4: error order 2)
+POINTS_PER_ORBIT = 200  # default output points per orbit
+NEWTON_TOL = 1e-10  # [L1], the last position correction of a converged step (the one after
+# it, measured: below 1e-13; Newton converges quadratically there)
+NEWTON_ITERATIONS = 30
+MAX_SUBSTEPS = 256  # a step whose Newton iteration fails is retried in up to this many parts
+STATIC_TOL = 1e-9  # largest residual force of a static equilibrium / its top tension
+MAX_STEPS = 50_000_000  # steps of one run at most (a few minutes)
+MAX_OUTPUT_VALUES = 50_000_000  # stored floats of one run at most (400 MB)
+STARTS = ("rest", "rigid", "steady")
+
+
+@dataclass(frozen=True, eq=False)
+class Chain:
+    """A discretised tether: bodies 0..nb-1 from the top, segment j joins body j - 1 (the
+    orbiter for j = 0) to body j. Dimensionless (module docstring).
+
+    Attributes
+    ----------
+    mass : ndarray (nb,)
+        Body masses [m1]: probes plus half of each adjoining segment's tether.
+    rest : ndarray (nb,)
+        Unstretched segment lengths [L1].
+    stiffness, damping : ndarray (nb,)
+        Segment EA / rest [m1 / tau^2] and Kelvin-Voigt eta A / rest [m1 / tau].
+    cd_tether : ndarray (nb,)
+        Segment drag coefficient C_Dt d rho_ref L1^2 / (2 m1) [-] (0: no drag).
+    cd_probe : ndarray (nb,)
+        Body drag coefficient C_Dp A rho_ref L1 / (2 m1) [-], non-zero at the probes only.
+    probes : tuple of int
+        Body indices of the probes, from the top.
+    orbit : ndarray (11,)
+        e, mean motion [1/tau], lam = L1/p, R_E/L1, Earth rate [1/tau], sin i, cos i,
+        rotating air (0/1), drag (0/1), density table start [L1], 1 / table step [1/L1].
+    lnf : ndarray
+        ln(rho / rho_ref) on the table (:meth:`tethermodel.Mission.drag`).
+    length_unit, time_unit, mass_unit : float
+        L1 [m], tau [s], m1 [kg].
+    """
+
+    mass: np.ndarray
+    rest: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+    cd_tether: np.ndarray
+    cd_probe: np.ndarray
+    probes: tuple
+    orbit: np.ndarray
+    lnf: np.ndarray
+    length_unit: float
+    time_unit: float
+    mass_unit: float
+
+    @property
+    def bodies(self) -> int:
+        """Number of bodies (beads and probes) [-]."""
+        return self.mass.size
+
+    @property
+    def force_unit(self) -> float:
+        """m1 L1 / tau^2 [N]."""
+        return self.mass_unit * self.length_unit / self.time_unit**2
+
+    def links(self) -> list[slice]:
+        """Segment indices of each link (link j ends at probe j)."""
+        starts = (0, *(q + 1 for q in self.probes[:-1]))
+        return [slice(s, q + 1) for s, q in zip(starts, self.probes, strict=True)]
+
+
+def build(lengths, masses, areas, *, beads: int = BEADS, diameter: float = 1e-3,
+          tether_density: float = 970.0, youngs_modulus: float = 110e9,
+          damping_ratio: float = 0.0, perigee_radius: float = R_EARTH + 230e3, e: float = 0.0,
+          inclination: float = 0.0, rotating_air: bool = False, drag=None,
+          rho_ref: float = 0.0, cd_tether: float = 2.2, cd_probe: float = 2.2) -> Chain:
+    """A chain of links hanging from the orbiter (SI in, dimensionless out).
+
+    Parameters
+    ----------
+    lengths, masses, areas : sequences of float
+        Per link from the top: unstretched length [m], the probe at its lower end [kg] and
+        its frontal area [m^2].
+    beads : int
+        Interior beads per link, in [1, MAX_BEADS].
+    diameter, tether_density, youngs_modulus : float
+        [m], [kg/m^3], [Pa].
+    damping_ratio : float
+        Kelvin-Voigt damping as the ratio of the bounce of all probes on link 1 [-]
+        (docs/lumped.md Sec. 2).
+    perigee_radius : float
+        Orbiter perigee radius [m].
+    e, inclination : float
+        Orbit eccentricity [-] and inclination [rad].
+    rotating_air : bool
+        The air co-rotates with the Earth (BEYOND Sec. 5).
+    drag : tethermodel.drag.Drag or None
+        Density table (from :meth:`Mission.drag`); None: no drag.
+    rho_ref : float
+        The density the table is relative to [kg/m^3].
+    cd_tether, cd_probe : float
+        Drag coefficients [-].
+    """
+    beads = _check_beads(beads)
+    L1 = float(lengths[0])
+    p = perigee_radius * (1 + e)
+    tau = math.sqrt(p**3 / MU_EARTH)
+    m1 = float(masses[0])
+    area = math.pi * diameter**2 / 4
+    lam_t = tether_density * area  # [kg/m]
+    rest, mass, cdt, cdp, probes = [], [], [], [], []
+    for L, m_probe in zip(lengths, masses, strict=True):
+        seg = L / (beads + 1)
+        for _ in range(beads + 1):
+            rest.append(seg)
+            mass.append(lam_t * seg / 2)  # this body's share of the segment above it
+            if len(mass) > 1:
+                mass[-2] += lam_t * seg / 2  # ... and the body above's share
+            cdt.append(cd_tether * diameter * L1**2 / (2 * m1))
+            cdp.append(0.0)
+        mass[-1] += m_probe
+        probes.append(len(mass) - 1)
+    for q, a in zip(probes, areas, strict=True):
+        cdp[q] = cd_probe * a * L1 / (2 * m1)
+    rest_si = np.array(rest)
+    ea = youngs_modulus * area
+    wb = math.sqrt(ea / (lengths[0] * sum(masses)))  # bounce on link 1 [rad/s]
+    eta_a = 2 * damping_ratio * ea / wb  # eta A [N s]
+    if drag is None:
+        rho_ref, h0, idh, lnf, on = 0.0, 0.0, 0.0, np.zeros(2), 0.0
+    else:
+        # a writable copy: numba compiles read-only arrays separately
+        h0, idh, lnf, on = drag.h0, 1 / drag.dh, np.array(drag.lnf, dtype=float), 1.0
+    nbar = (1 - e * e) ** 1.5
+    orbit = np.array([e, nbar, L1 / p, R_EARTH / L1, OMEGA_EARTH * tau,
+                      math.sin(inclination), math.cos(inclination), float(rotating_air), on,
+                      h0, idh])
+    return Chain(mass=np.array(mass) / m1, rest=rest_si / L1,
+                 stiffness=ea / rest_si * tau**2 / m1, damping=eta_a / rest_si * tau / m1,
+                 cd_tether=np.array(cdt) * rho_ref, cd_probe=np.array(cdp) * rho_ref,
+                 probes=tuple(probes), orbit=orbit, lnf=lnf, length_unit=L1, time_unit=tau,
+                 mass_unit=m1)
+
+
+def chain(mission: Mission, beads: int = BEADS, *, drag: bool = True,
+          rotating_air: bool = False) -> Chain:
+    """The lumped chain of a mission (its two links, probes, tether and air)."""
+    check_type("mission", mission, Mission)
+    return build((mission.L1, mission.L2), (mission.m1, mission.m1 * mission.eps_m),
+                 (mission.area1, mission.area1 * mission.eps_m ** (2 / 3)), beads=beads,
+                 diameter=mission.tether_diameter, tether_density=mission.tether_density,
+                 youngs_modulus=mission.youngs_modulus, damping_ratio=mission.damping_ratio,
+                 perigee_radius=R_EARTH + mission.perigee_altitude, e=mission.e,
+                 inclination=mission.inclination, rotating_air=rotating_air,
+                 drag=mission.drag() if drag else None,
+                 rho_ref=float(mission.atmosphere.density(mission.probe_perigee_altitude)),
+                 cd_tether=mission.cd_tether,
+                 cd_probe=mission.cd_probe)
+
+
+def _check_beads(beads) -> int:
+    n = int(check_range("beads", beads, 1, MAX_BEADS, lo_open=False, hi_open=False))
+    if n != beads:
+        raise ValueError(f"beads must be an integer in [1, {MAX_BEADS}], got {beads!r}")
+    return n
+
+
+# ---------------------------------------------------------------- kernels (dimensionless)
+
+@numba.njit(**_JIT)
+def _anomaly(t, e, nbar):
+    """True anomaly [rad] at time t [tau] from perigee: Kepler's equation by Newton."""
+    M = nbar * t
+    k = math.floor((M + math.pi) / (2 * math.pi))
+    M -= 2 * math.pi * k
+    E = M + e * math.sin(M)
+    for _ in range(50):
+        dE = (E - e * math.sin(E) - M) / (1 - e * math.cos(E))
+        E -= dE
+        if abs(dE) < 1e-15:
+            break
+    th = 2 * math.atan2(math.sqrt(1 + e) * math.sin(E / 2), math.sqrt(1 - e) * math.cos(E / 2))
+    return th + 2 * math.pi * k
+
+
+@numba.njit(**_JIT)
+def _frame(t, orbit):
+    """theta, theta-dot, theta-ddot [1/tau, 1/tau^2] and the orbiter radius R0 [L1]:
+    theta-dot = k^2 sqrt(mu/p^3), d/dt k^2 = -2 e sin(theta) k^3 (lumped.md Sec. 1)."""
+    e, lam = orbit[0], orbit[2]
+    th = _anomaly(t, e, orbit[1])
+    k = 1 + e * math.cos(th)
+    return th, k * k, -2 * e * math.sin(th) * k**3, 1 / (lam * k)
+
+
+@numba.njit(**_JIT)
+def _accelerations(t, X, V, mass, rest, ks, cs, cdt, cdp, orbit, lnf, A, T):
+    """Accelerations A [L1/tau^2] of every body and segment tensions T [m1 L1/tau^2] at
+    time t [tau], positions X [L1] and velocities V [L1/tau] in the rotating frame
+    (lumped.md Sec. 1-3). Returns theta."""
+    th, w, wd, R0 = _frame(t, orbit)
+    nb = mass.size
+    mu = 1 / orbit[2] ** 3  # mu in L1^3 / tau^2 (mu / p^3 = 1)
+    g0 = mu / R0**3
+    for j in range(nb):  # gravity difference and frame terms (lumped.md Sec. 1)
+        x, y, z = X[j, 0], X[j, 1], X[j, 2]
+        q = (2 * R0 * x + x * x + y * y + z * z) / (R0 * R0)
+        f = math.exp(-1.5 * math.log1p(q))  # (R0 / |r|)^3
+        fm1 = math.expm1(-1.5 * math.log1p(q))
+        A[j, 0] = -g0 * (x * f + R0 * fm1) + w * w * x + 2 * w * V[j, 1] + wd * y
+        A[j, 1] = -g0 * y * f + w * w * y - 2 * w * V[j, 0] - wd * x
+        A[j, 2] = -g0 * z * f
+    F = np.zeros((nb, 3))  # forces of segments and drag [m1 L1/tau^2]
+    for j in range(nb):  # segments: tension only, no compression (lumped.md Sec. 2)
+        ax = ay = az = 0.0
+        bx, by, bz = V[j, 0], V[j, 1], V[j, 2]
+        if j > 0:
+            ax, ay, az = X[j - 1, 0], X[j - 1, 1], X[j - 1, 2]
+            bx, by, bz = V[j, 0] - V[j - 1, 0], V[j, 1] - V[j - 1, 1], V[j, 2] - V[j - 1, 2]
+        dx, dy, dz = X[j, 0] - ax, X[j, 1] - ay, X[j, 2] - az
+        ln = math.sqrt(dx * dx + dy * dy + dz * dz)
+        ux, uy, uz = dx / ln, dy / ln, dz / ln
+        tn = 0.0
+        if ln > rest[j]:
+            tn = max(ks[j] * (ln - rest[j]) + cs[j] * (ux * bx + uy * by + uz * bz), 0.0)
+        T[j] = tn
+        F[j, 0] -= tn * ux
+        F[j, 1] -= tn * uy
+        F[j, 2] -= tn * uz
+        if j > 0:
+            F[j - 1, 0] += tn * ux
+            F[j - 1, 1] += tn * uy
+            F[j - 1, 2] += tn * uz
+    if orbit[8] > 0:
+        _drag(th, w, R0, X, V, rest, cdt, cdp, orbit, lnf, F)
+    for j in range(nb):
+        for i in range(3):
+            A[j, i] += F[j, i] / mass[j]
+    return th
+
+
+@numba.njit(**_JIT)
+def _wind(th, w, R0, x, y, z, vx, vy, vz, orbit):
+    """Relative wind [L1/tau]: the body's inertial velocity minus the air's, in the rotating
+    frame (lumped.md Sec. 3, BEYOND Sec. 5)."""
+    e, lam = orbit[0], orbit[2]
+    rdot = e * math.sin(th) / lam  # sqrt(mu/p) e sin(theta) in L1/tau
+    wx = rdot + vx - w * y
+    wy = R0 * w + vy + w * x
+    wz = vz
+    if orbit[7] > 0:  # air rotating with the Earth: omega_E Z x r, Z = (s_i sin u, s_i cos u, c_i)
+        we, si, ci = orbit[4], orbit[5], orbit[6]
+        Zx, Zy, Zz = si * math.sin(th), si * math.cos(th), ci
+        rx = R0 + x
+        wx -= we * (Zy * z - Zz * y)
+        wy -= we * (Zz * rx - Zx * z)
+        wz -= we * (Zx * y - Zy * rx)
+    return wx, wy, wz
+
+
+@numba.njit(**_JIT)
+def _rho(R0, x, y, z, orbit, lnf):
+    """Density over the reference density [-] at a point [L1] of the rotating frame."""
+    h = math.sqrt((R0 + x) ** 2 + y * y + z * z) - orbit[3]
+    xt = (h - orbit[9]) * orbit[10]
+    i = _table_row(xt, lnf.size)
+    return _density(xt, lnf[i], lnf[i + 1], orbit[10], lnf.size)[0]
+
+
+@numba.njit(**_JIT)
+def _drag(th, w, R0, X, V, rest, cdt, cdp, orbit, lnf, F):
+    """Adds drag forces [m1 L1/tau^2] to F: on every segment at its midpoint, cross-flow
+    -cd f l |w_n| w_n, half to each end (the orbiter's half is its own); on the probes
+    -cd f |w| w (lumped.md Sec. 3)."""
+    nb = X.shape[0]
+    for j in range(nb):
+        ax = ay = az = avx = avy = avz = 0.0
+        if j > 0:
+            ax, ay, az = X[j - 1, 0], X[j - 1, 1], X[j - 1, 2]
+            avx, avy, avz = V[j - 1, 0], V[j - 1, 1], V[j - 1, 2]
+        mx, my, mz = (X[j, 0] + ax) / 2, (X[j, 1] + ay) / 2, (X[j, 2] + az) / 2
+        f = _rho(R0, mx, my, mz, orbit, lnf)
+        if f > 0 and cdt[j] > 0:
+            wx, wy, wz = _wind(th, w, R0, mx, my, mz, (V[j, 0] + avx) / 2, (V[j, 1] + avy) / 2,
+                               (V[j, 2] + avz) / 2, orbit)
+            dx, dy, dz = X[j, 0] - ax, X[j, 1] - ay, X[j, 2] - az
+            ln = math.sqrt(dx * dx + dy * dy + dz * dz)
+            ux, uy, uz = dx / ln, dy / ln, dz / ln
+            wu = wx * ux + wy * uy + wz * uz
+            nx, ny, nz = wx - wu * ux, wy - wu * uy, wz - wu * uz
+            c = -cdt[j] * f * ln * math.sqrt(nx * nx + ny * ny + nz * nz) / 2
+            F[j, 0] += c * nx
+            F[j, 1] += c * ny
+            F[j, 2] += c * nz
+            if j > 0:
+                F[j - 1, 0] += c * nx
+                F[j - 1, 1] += c * ny
+                F[j - 1, 2] += c * nz
+        if cdp[j] > 0:
+            x, y, z = X[j, 0], X[j, 1], X[j, 2]
+            fp = _rho(R0, x, y, z, orbit, lnf)
+            wx, wy, wz = _wind(th, w, R0, x, y, z, V[j, 0], V[j, 1], V[j, 2], orbit)
+            c = -cdp[j] * fp * math.sqrt(wx * wx + wy * wy + wz * wz)
+            F[j, 0] += c * wx
+            F[j, 1] += c * wy
+            F[j, 2] += c * wz
+
+
+@numba.njit(**_JIT)
+def _tangent(t, X, V, mass, rest, ks, cs, orbit, Kd, Ko, Cd, Co):
+    """Block-tridiagonal derivatives of the forces m A: Kd[j] = d F_j / d X_j, Ko[j] =
+    d F_j / d X_{j-1} (= d F_{j-1} / d X_j), Cd, Co the same for the velocities
+    (lumped.md Sec. 4). Gravity, frame and elastic terms exact; drag and the damping's
+    dependence on direction left out (a simplified Newton)."""
+    th, w, wd, R0 = _frame(t, orbit)
+    nb = mass.size
+    g0 = 1 / (orbit[2] ** 3 * R0**3)
+    for j in range(nb):
+        x, y, z = X[j, 0], X[j, 1], X[j, 2]
+        r2 = (R0 + x) ** 2 + y * y + z * z
+        r = math.sqrt(r2)
+        gr = g0 * (R0 / r) ** 3
+        u = ((R0 + x) / r, y / r, z / r)
+        m = mass[j]
+        for a in range(3):
+            for b in range(3):
+                Kd[j, a, b] = m * gr * (3 * u[a] * u[b] - (1.0 if a == b else 0.0))
+                Cd[j, a, b] = 0.0
+                Ko[j, a, b] = 0.0
+                Co[j, a, b] = 0.0
+        Kd[j, 0, 0] += m * w * w
+        Kd[j, 1, 1] += m * w * w
+        Kd[j, 0, 1] += m * wd
+        Kd[j, 1, 0] -= m * wd
+        Cd[j, 0, 1] += 2 * m * w
+        Cd[j, 1, 0] -= 2 * m * w
+    for j in range(nb):
+        ax = ay = az = 0.0
+        bx, by, bz = V[j, 0], V[j, 1], V[j, 2]
+        if j > 0:
+            ax, ay, az = X[j - 1, 0], X[j - 1, 1], X[j - 1, 2]
+            bx, by, bz = V[j, 0] - V[j - 1, 0], V[j, 1] - V[j - 1, 1], V[j, 2] - V[j - 1, 2]
+        d = (X[j, 0] - ax, X[j, 1] - ay, X[j, 2] - az)
+        ln = math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
+        if ln <= rest[j]:
+            continue
+        u = (d[0] / ln, d[1] / ln, d[2] / ln)
+        tn = max(ks[j] * (ln - rest[j]) + cs[j] * (u[0] * bx + u[1] * by + u[2] * bz), 0.0)
+        for a in range(3):
+            for b in range(3):
+                uu = u[a] * u[b]
+                k = ks[j] * uu + tn / ln * ((1.0 if a == b else 0.0) - uu)
+                c = cs[j] * uu
+                Kd[j, a, b] -= k
+                Cd[j, a, b] -= c
+                Ko[j, a, b] = k
+                Co[j, a, b] = c
+                if j > 0:
+                    Kd[j - 1, a, b] -= k
+                    Cd[j - 1, a, b] -= c
+    return th
+
+
+@numba.njit(**_JIT)
+def _inv3(M, out):
+    """out = M^-1 for a 3 x 3 matrix (cofactors)."""
+    a, b, c = M[0, 0], M[0, 1], M[0, 2]
+    d, e, f = M[1, 0], M[1, 1], M[1, 2]
+    g, h, i = M[2, 0], M[2, 1], M[2, 2]
+    A, B, C = e * i - f * h, f * g - d * i, d * h - e * g
+    r = 1 / (a * A + b * B + c * C)
+    out[0, 0], out[0, 1], out[0, 2] = A * r, (c * h - b * i) * r, (b * f - c * e) * r
+    out[1, 0], out[1, 1], out[1, 2] = B * r, (a * i - c * g) * r, (c * d - a * f) * r
+    out[2, 0], out[2, 1], out[2, 2] = C * r, (b * g - a * h) * r, (a * e - b * d) * r
+
+
+@numba.njit(inline="always", **_JIT)
+def _mul3(A, B, out):
+    """out = A B for 3 x 3 matrices."""
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+
+
+@numba.njit(**_JIT)
+def _solve(D, O, R, out):
+    """Solves the block-tridiagonal system O_j x_{j-1} + D_j x_j + O_{j+1}^T x_{j+1} = R_j
+    (blocks 3 x 3; D and R are overwritten) by block elimination (the Thomas algorithm):
+    D'_j = D_j - O_j D'_{j-1}^-1 O_j^T, and back substitution."""
+    nb = D.shape[0]
+    inv = np.empty((nb, 3, 3))
+    W = np.empty((3, 3))
+    _inv3(D[0], inv[0])
+    for j in range(1, nb):
+        _mul3(O[j], inv[j - 1], W)  # O_j D'_{j-1}^-1
+        for a in range(3):
+            for b in range(3):
+                D[j, a, b] -= W[a, 0] * O[j, b, 0] + W[a, 1] * O[j, b, 1] + W[a, 2] * O[j, b, 2]
+            R[j, a] -= W[a, 0] * R[j - 1, 0] + W[a, 1] * R[j - 1, 1] + W[a, 2] * R[j - 1, 2]
+        _inv3(D[j], inv[j])
+    for a in range(3):
+        out[nb - 1, a] = (inv[nb - 1, a, 0] * R[nb - 1, 0] + inv[nb - 1, a, 1] * R[nb - 1, 1]
+                          + inv[nb - 1, a, 2] * R[nb - 1, 2])
+    for j in range(nb - 2, -1, -1):
+        r0, r1, r2 = R[j, 0], R[j, 1], R[j, 2]
+        for b in range(3):  # r - O_{j+1}^T x_{j+1}
+            r0 -= O[j + 1, b, 0] * out[j + 1, b]
+            r1 -= O[j + 1, b, 1] * out[j + 1, b]
+            r2 -= O[j + 1, b, 2] * out[j + 1, b]
+        for a in range(3):
+            out[j, a] = inv[j, a, 0] * r0 + inv[j, a, 1] * r1 + inv[j, a, 2] * r2
+
+
+@numba.njit(**_JIT)
+def _step(t, h, X, V, A, T, mass, rest, ks, cs, cdt, cdp, orbit, lnf, W):
+    """One step of the trapezoidal rule (Newmark beta = 1/4, gamma = 1/2) from time t [tau]
+    over h [tau]: Newton's method on x_{n+1} with v_{n+1} = 2 (x_{n+1} - x_n)/h - v_n and
+    the matrix M - h^2/4 dF/dx - h/2 dF/dv (lumped.md Sec. 4). X, V, A, T advance in place
+    when it converges; returns the Newton iterations it took (0: it did not converge).
+    W: work arrays (7, nb, 3, 3)."""
+    nb = mass.size
+    Kd, Ko, Cd, Co = W[0], W[1], W[2], W[3]
+    R, dX, Xn = W[4, :, 0], W[4, :, 1], W[4, :, 2]
+    Vn, base, Xt = W[5, :, 0], W[5, :, 1], W[5, :, 2]
+    At, Tt = W[6, :, 0], W[6, :, 1, 0]
+    Xn[:] = X
+    Vn[:] = V
+    hh = h * h / 4
+    for j in range(nb):
+        for i in range(3):
+            base[j, i] = X[j, i] + h * V[j, i] + hh * A[j, i]
+            Xt[j, i] = X[j, i] + h * V[j, i] + 2 * hh * A[j, i]  # predictor
+    for it in range(NEWTON_ITERATIONS):
+        for j in range(nb):
+            for i in range(3):
+                V[j, i] = 2 / h * (Xt[j, i] - Xn[j, i]) - Vn[j, i]
+        _accelerations(t + h, Xt, V, mass, rest, ks, cs, cdt, cdp, orbit, lnf, At, Tt)
+        if it > 0 and np.max(np.abs(dX)) < NEWTON_TOL:
+            X[:] = Xt
+            A[:] = At
+            T[:] = Tt
+            return it
+        for j in range(nb):
+            for i in range(3):
+                R[j, i] = -mass[j] * (Xt[j, i] - base[j, i] - hh * At[j, i])
+        _tangent(t + h, Xt, V, mass, rest, ks, cs, orbit, Kd, Ko, Cd, Co)
+        for j in range(nb):
+            for a in range(3):
+                for b in range(3):
+                    Kd[j, a, b] = ((mass[j] if a == b else 0.0) - hh * Kd[j, a, b]
+                                   - h / 2 * Cd[j, a, b])
+                    Ko[j, a, b] = -hh * Ko[j, a, b] - h / 2 * Co[j, a, b]
+        _solve(Kd, Ko, R, dX)
+        for j in range(nb):
+            for i in range(3):
+                Xt[j, i] += dX[j, i]
+        if not np.all(np.isfinite(Xt)):
+            break
+    X[:] = Xn
+    V[:] = Vn
+    return 0
+
+
+@numba.njit(**_JIT)
+def _run(X0, V0, h, nsteps, stride, mass, rest, ks, cs, cdt, cdp, orbit, lnf):
+    """The trapezoidal rule from t = 0 with steps h [tau]; a step whose Newton iteration does
+    not converge (a segment going slack or taut inside it) is retried as 2, 4, ... 256
+    substeps. Returns (X, V, T every ``stride`` steps, status: 0 ok, 1 failed at the last
+    output, the first time [tau] a segment was slack or -1, counts: Newton iterations and
+    retried steps)."""
+    nb = mass.size
+    nout = nsteps // stride + 1
+    Xs = np.empty((nout, nb, 3))
+    Vs = np.empty((nout, nb, 3))
+    Ts = np.empty((nout, nb))
+    X, V = X0.copy(), V0.copy()
+    A = np.empty((nb, 3))
+    T = np.empty(nb)
+    W = np.empty((7, nb, 3, 3))
+    _accelerations(0.0, X, V, mass, rest, ks, cs, cdt, cdp, orbit, lnf, A, T)
+    Xs[0], Vs[0], Ts[0] = X, V, T
+    X1, V1, A1, T1 = X.copy(), V.copy(), A.copy(), T.copy()
+    slack_t = -1.0
+    counts = np.zeros(2, dtype=np.int64)
+    for n in range(nsteps):
+        t = n * h
+        sub = 1
+        X1[:], V1[:], A1[:], T1[:] = X, V, A, T
+        while True:
+            ok = True
+            for k in range(sub):
+                its = _step(t + k * h / sub, h / sub, X, V, A, T, mass, rest, ks, cs, cdt,
+                            cdp, orbit, lnf, W)
+                counts[0] += its
+                if not its:
+                    ok = False
+                    break
+                if slack_t < 0 and np.min(T) <= 0:
+                    slack_t = t + (k + 1) * h / sub
+            if ok:
+                break
+            X[:], V[:], A[:], T[:] = X1, V1, A1, T1
+            counts[1] += 1
+            sub *= 2
+            if sub > MAX_SUBSTEPS:
+                i = n // stride + 1
+                return Xs[:i], Vs[:i], Ts[:i], 1, slack_t, counts
+        if (n + 1) % stride == 0:
+            i = (n + 1) // stride
+            Xs[i], Vs[i], Ts[i] = X, V, T
+    return Xs, Vs, Ts, 0, slack_t, counts
+
+
+@numba.njit(**_JIT)
+def _statics(X, mass, rest, ks, cs, cdt, cdp, orbit, lnf, iterations):
+    """Static equilibrium in the rotating frame of a circular orbit (V = 0: the drag of the
+    frame's own wind) by Newton's method on the force balance with the tangent of _tangent,
+    halving a step that does not lower the residual. Returns (X, largest residual force)."""
+    nb = mass.size
+    V = np.zeros((nb, 3))
+    A = np.empty((nb, 3))
+    T = np.empty(nb)
+    Kd, Ko = np.empty((nb, 3, 3)), np.empty((nb, 3, 3))
+    Cd, Co = np.empty((nb, 3, 3)), np.empty((nb, 3, 3))
+    R = np.empty((nb, 3))
+    dX = np.empty((nb, 3))
+    res = _residual(X, V, mass, rest, ks, cs, cdt, cdp, orbit, lnf, A, T, R)
+    for _ in range(iterations):
+        if res < 1e-15:
+            break
+        _tangent(0.0, X, V, mass, rest, ks, cs, orbit, Kd, Ko, Cd, Co)
+        _solve(Kd, Ko, R, dX)  # K dX = -F
+        step = 1.0
+        Y = X + dX
+        r = _residual(Y, V, mass, rest, ks, cs, cdt, cdp, orbit, lnf, A, T, R)
+        while r >= res and step > 1e-12:
+            step /= 2
+            Y = X + step * dX
+            r = _residual(Y, V, mass, rest, ks, cs, cdt, cdp, orbit, lnf, A, T, R)
+        X, res = Y, r
+    return X, res
+
+
+@numba.njit(**_JIT)
+def _residual(X, V, mass, rest, ks, cs, cdt, cdp, orbit, lnf, A, T, R):
+    """R = -m A, the negative net force on every body at rest [m1 L1/tau^2]; returns its
+    largest component."""
+    _accelerations(0.0, X, V, mass, rest, ks, cs, cdt, cdp, orbit, lnf, A, T)
+    for j in range(mass.size):
+        for i in range(3):
+            R[j, i] = -mass[j] * A[j, i]
+    return np.max(np.abs(R))
+
+
+# ---------------------------------------------------------------- public API (SI edge)
+
+@dataclass(frozen=True)
+class LumpedResult:
+    """A lumped-mass time history (issue 17). Angles as the rigid models: alpha_j from the
+    local vertical in the orbit plane, positive when the lower end trails; beta_j out of the
+    plane, positive toward the orbit normal (docs/lumped.md Sec. 5).
+
+    Attributes
+    ----------
+    t : ndarray
+        Time since perigee [s].
+    theta : ndarray
+        Orbiter true anomaly [rad].
+    alpha1, alpha2, beta1, beta2 : ndarray
+        In-plane and out-of-plane chord angles of link 1 (orbiter to probe 1) and link 2 [rad].
+    stretch1, stretch2 : ndarray
+        Length along each link minus its unstretched length [m].
+    tension : ndarray (n, segments)
+        Tension of every segment, from the top [N].
+    tension1, tension2 : ndarray
+        Tension at the top of each link [N].
+    bow1, bow2 : ndarray
+        Angle between the tether at probe j and link j's chord [rad].
+    altitude1, altitude2 : ndarray
+        Probe altitudes [km].
+    positions, velocities : ndarray (n, bodies, 3)
+        Every body in the rotating frame (x up, y along-track, z orbit normal) [m], [m/s].
+    slack : bool
+        A segment was slack (tension 0) at some step.
+    slack_time : float or None
+        First time a segment was slack [s].
+    tumbled : bool
+        |alpha1| or |alpha2| exceeded pi/2.
+    chain : Chain
+    newton : (float, int)
+        Mean Newton iterations per step, and the steps retried in substeps.
+    """
+
+    t: np.ndarray
+    theta: np.ndarray
+    alpha1: np.ndarray
+    alpha2: np.ndarray
+    beta1: np.ndarray
+    beta2: np.ndarray
+    stretch1: np.ndarray
+    stretch2: np.ndarray
+    tension: np.ndarray
+    tension1: np.ndarray
+    tension2: np.ndarray
+    bow1: np.ndarray
+    bow2: np.ndarray
+    altitude1: np.ndarray
+    altitude2: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    slack: bool
+    slack_time: float | None
+    tumbled: bool
+    chain: Chain
+    newton: tuple
+
+    @property
+    def slack_elements(self) -> np.ndarray:
+        """Segments with zero tension at each output (n, segments) [bool]."""
+        return self.tension <= 0
+
+
+def _direction(alpha, beta):
+    """Unit vector down a chord at angles alpha, beta (lumped.md Sec. 5)."""
+    cb = math.cos(beta)
+    return np.array([-cb * math.cos(alpha), -cb * math.sin(alpha), math.sin(beta)])
+
+
+def straight(ch: Chain, y0=(0.0, 0.0, 0.0, 0.0), beta0=(0.0, 0.0), dbeta0=(0.0, 0.0),
+             lengths=None):
+    """Positions [L1] and velocities [L1/tau] of a chain straight along chords at angles
+    alpha, beta with rates d/dtheta (the rigid models' state at perigee), with segment
+    ``lengths`` [L1] (default unstretched)."""
+    _, w, _, _ = _frame(0.0, ch.orbit)
+    X = np.empty((ch.bodies, 3))
+    V = np.empty((ch.bodies, 3))
+    top, vtop = np.zeros(3), np.zeros(3)
+    n = len(ch.probes)
+    for j, seg in enumerate(ch.links()):
+        a, b = y0[j], beta0[j]
+        u = _direction(a, b)
+        du = (np.array([math.cos(b) * math.sin(a), -math.cos(b) * math.cos(a), 0.0]) * y0[n + j]
+              + np.array([math.sin(b) * math.cos(a), math.sin(b) * math.sin(a), math.cos(b)])
+              * dbeta0[j]) * w
+        s = np.cumsum((ch.rest if lengths is None else lengths)[seg])
+        X[seg] = top + s[:, None] * u
+        V[seg] = vtop + s[:, None] * du
+        top, vtop = X[seg][-1], V[seg][-1]
+    return X, V
+
+
+def steady_state(ch: Chain):
+    """The static equilibrium of a chain on a circular orbit (theta-dot = n), drag
+    included when the chain has it, by Newton relaxation of the force balance from the
+    gravity-gradient estimate (lumped.md Sec. 6). Returns positions [L1].
+
+    Raises
+    ------
+    IntegrationError
+        No equilibrium was found (a residual force above STATIC_TOL times the top tension).
+    """
+    if ch.orbit[0] != 0:
+        raise ValueError("steady_state needs a chain on a circular orbit (e = 0)")
+    circ = ch
+    # first guess: hanging straight, each segment stretched by the tidal weight below it
+    X, _ = straight(circ)
+    depth = -X[:, 0]
+    load = np.cumsum((3 * circ.mass * depth)[::-1])[::-1]  # 3 n^2 m s of all below
+    stretch = np.cumsum(load / circ.stiffness)
+    X[:, 0] -= stretch
+    X, res = _statics(X, circ.mass, circ.rest, circ.stiffness, circ.damping, circ.cd_tether,
+                      circ.cd_probe, circ.orbit, circ.lnf, 200)
+    top = ch.stiffness[0] * (np.linalg.norm(X[0]) - ch.rest[0])  # top tension
+    if not res < STATIC_TOL * top:  # rounding leaves about stiffness x 1e-16 L1
+        raise IntegrationError(f"no static equilibrium found (residual force {res:.3g} of "
+                               f"the top tension {top:.3g})")
+    return X
+
+
+def simulate(mission: Mission, orbits: float, *, beads: int = BEADS, start: str = "rest",
+             y0=(0.0, 0.0, 0.0, 0.0), beta0=(0.0, 0.0), dbeta0=(0.0, 0.0), drag: bool = True,
+             rotating_air: bool = False, steps_per_orbit: int = STEPS_PER_ORBIT,
+             points_per_orbit: int = POINTS_PER_ORBIT) -> LumpedResult:
+    """Integrate the lumped-mass chain of a mission from perigee (issue 17).
+
+    Parameters
+    ----------
+    mission : Mission
+        Includes the tether material (density, modulus, damping) and the inclination.
+    orbits : float
+        Orbits to run [-], in (0, 1000].
+    beads : int
+        Interior beads per link, in [1, 100].
+    start : {"rest", "rigid", "steady"}
+        "rest": hanging along the local vertical at rest in the rotating frame, each
+        segment stretched as in the static equilibrium without drag (the rigid models'
+        zero state); "rigid": straight along the chords of the rigid state ``y0``
+        [alpha1, alpha2, alpha1', alpha2'] [rad, rad, -, -], segments stretched the same;
+        "steady": the static drag equilibrium (:func:`steady_state`), at rest. Equilibria
+        are those of the circular orbit at the perigee radius.
+    beta0, dbeta0 : pairs of float
+        Out-of-plane chord angles [rad] and their rates d beta/d theta [-] at the start
+        ("rest" and "rigid" only).
+    drag : bool
+        Drag on tether and probes from the mission's atmosphere.
+    rotating_air : bool
+        The air co-rotates with the Earth at the mission's inclination (BEYOND Sec. 5);
+        the argument of perigee is 0 (perigee at the ascending node).
+    steps_per_orbit, points_per_orbit : int
+        Integration steps and output points per orbit; steps must be a multiple of points.
+
+    Returns
+    -------
+    LumpedResult
+
+    Raises
+    ------
+    ValueError
+        Invalid arguments (TypeError: a mission of the wrong type).
+    IntegrationError
+        Newton's method failed in a step, or the state stopped being finite.
+    """
+    check_type("mission", mission, Mission)
+    orbits = check_range("orbits", orbits, 0.0, 1000.0, hi_open=False)
+    if start not in STARTS:
+        raise ValueError(f"start must be one of {', '.join(STARTS)}, got {start!r}")
+    y0 = check_y0(y0)
+    beta = np.array([check_range(name, v, None, None) for name, v in zip(
+        ("beta0[0]", "beta0[1]", "dbeta0[0]", "dbeta0[1]"), (*_pair("beta0", beta0),
+                                                             *_pair("dbeta0", dbeta0)),
+        strict=True)])
+    if start == "steady" and np.any(beta != 0):
+        raise ValueError("beta0 and dbeta0 apply to start='rest' or 'rigid' only")
+    if start != "rigid" and np.any(y0 != 0):
+        raise ValueError("y0 applies to start='rigid' only")
+    spo = int(check_range("steps_per_orbit", steps_per_orbit, 10, 1e6, lo_open=False,
+                          hi_open=False))
+    ppo = int(check_range("points_per_orbit", points_per_orbit, 1, spo, lo_open=False,
+                          hi_open=False))
+    if spo != steps_per_orbit or ppo != points_per_orbit or spo % ppo:
+        raise ValueError(f"steps_per_orbit ({steps_per_orbit!r}) must be a whole multiple of "
+                         f"points_per_orbit ({points_per_orbit!r})")
+    ch = chain(mission, beads, drag=drag, rotating_air=rotating_air)
+    circular = replace(mission, e=0.0)  # equilibria at the perigee radius, as steady_pitch's
+    if start == "steady":
+        X0, V0 = steady_state(chain(circular, beads, drag=drag, rotating_air=rotating_air)), \
+            np.zeros((ch.bodies, 3))
+    else:  # straight chords, each segment stretched as in the hanging equilibrium
+        hanging = steady_state(chain(circular, beads, drag=False))
+        lengths = np.linalg.norm(np.diff(np.vstack([np.zeros(3), hanging]), axis=0), axis=1)
+        X0, V0 = straight(ch, y0 if start == "rigid" else np.zeros(4), beta[:2], beta[2:],
+                          lengths)
+    return integrate(ch, orbits, X0, V0, steps_per_orbit=spo, points_per_orbit=ppo)
+
+
+def integrate(ch: Chain, orbits: float, X0, V0, *, steps_per_orbit: int = STEPS_PER_ORBIT,
+              points_per_orbit: int = POINTS_PER_ORBIT) -> LumpedResult:
+    """Integrate any chain (:func:`build`) from perigee, from positions X0 [L1] and
+    velocities V0 [L1/tau] in the rotating frame (:func:`simulate` for a mission).
+
+    Raises
+    ------
+    ValueError
+        The run is beyond one run's bounds (MAX_STEPS, MAX_OUTPUT_VALUES).
+    IntegrationError
+        Newton's method failed in a step even in MAX_SUBSTEPS parts.
+    """
+    spo, ppo = steps_per_orbit, points_per_orbit
+    nsteps = int(round(orbits * spo))
+    if nsteps > MAX_STEPS or (nsteps // (spo // ppo) + 1) * ch.bodies * 7 > MAX_OUTPUT_VALUES:
+        raise ValueError(f"{orbits:g} orbits at {spo} steps and {ppo} points per orbit with "
+                         f"{ch.bodies} bodies is beyond one run's bounds; use fewer")
+    period = 2 * math.pi / ch.orbit[1]  # [tau]
+    Xs, Vs, Ts, status, slack_t, counts = _run(np.ascontiguousarray(X0, dtype=float),
+                                       np.ascontiguousarray(V0, dtype=float), period / spo,
+                                       nsteps, spo // ppo, ch.mass, ch.rest, ch.stiffness,
+                                       ch.damping, ch.cd_tether, ch.cd_probe, ch.orbit, ch.lnf)
+    if status:
+        raise IntegrationError(f"the lumped model's Newton iteration failed near orbit "
+                               f"{(len(Xs) - 1) / ppo:.2f}; raise steps_per_orbit")
+    return _result(ch, Xs, Vs, Ts, period / spo * (spo // ppo), slack_t,
+                   (counts[0] / max(nsteps, 1), int(counts[1])))
+
+
+def _pair(name: str, value) -> tuple:
+    """``value`` as a pair, or ValueError naming ``name``."""
+    try:
+        a, b = value
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a pair of numbers [rad] or [-]") from None
+    return a, b
+
+
+def _result(ch: Chain, Xs, Vs, Ts, dt, slack_t, newton) -> LumpedResult:
+    """SI outputs of a run (lumped.md Sec. 5)."""
+    L, tau = ch.length_unit, ch.time_unit
+    t = np.arange(len(Xs)) * dt
+    theta = np.array([_anomaly(ti, ch.orbit[0], ch.orbit[1]) for ti in t])
+    R0 = 1 / (ch.orbit[2] * (1 + ch.orbit[0] * np.cos(theta)))
+    q1, q2 = ch.probes[0], ch.probes[-1]
+    tops = np.zeros((len(Xs), 3))
+    d1, d2 = Xs[:, q1] - tops, Xs[:, q2] - Xs[:, q1]
+    if len(ch.probes) == 1:  # a single link: no link 2
+        d2 = np.full_like(d1, np.nan)
+
+    def angles(d):
+        return np.arctan2(-d[:, 1], -d[:, 0]), np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1]))
+
+    def bow(chord, last):
+        c = np.sum(chord * last, axis=1) / (np.linalg.norm(chord, axis=1)
+                                            * np.linalg.norm(last, axis=1))
+        return np.arccos(np.clip(c, -1.0, 1.0))
+
+    a1, b1 = angles(d1)
+    a2, b2 = angles(d2)
+    full = np.concatenate([tops[:, None], Xs], axis=1)
+    seglen = np.linalg.norm(np.diff(full, axis=1), axis=2)
+    l1, l2 = (ch.links() * 2)[:2]
+
+    def altitude(j):
+        r = np.sqrt((R0 + Xs[:, j, 0]) ** 2 + Xs[:, j, 1] ** 2 + Xs[:, j, 2] ** 2)
+        return (r - ch.orbit[3]) * L / 1e3
+
+    T = Ts * ch.force_unit
+    return LumpedResult(
+        t=t * tau, theta=theta, alpha1=a1, alpha2=a2, beta1=b1, beta2=b2,
+        stretch1=(seglen[:, l1].sum(axis=1) - ch.rest[l1].sum()) * L,
+        stretch2=(seglen[:, l2].sum(axis=1) - ch.rest[l2].sum()) * L,
+        tension=T, tension1=T[:, l1.start], tension2=T[:, l2.start],
+        bow1=bow(d1, full[:, q1 + 1] - full[:, q1]), bow2=bow(d2, full[:, q2 + 1] - full[:, q2]),
+        altitude1=altitude(q1), altitude2=altitude(q2), positions=full * L,
+        velocities=np.concatenate([np.zeros((len(Xs), 1, 3)), Vs], axis=1) * L / tau,
+        slack=slack_t >= 0, slack_time=float(slack_t * tau) if slack_t >= 0 else None,
+        tumbled=bool(np.any(np.abs(a1) > np.pi / 2) or np.any(np.abs(a2) > np.pi / 2)),
+        chain=ch, newton=newton)
+
+
+def jacobi(result: LumpedResult) -> np.ndarray:
+    """The Jacobi integral of a circular orbit without drag at every output [J]: kinetic
+    energy in the rotating frame, the bodies' gravity and centrifugal potential about the
+    Earth (constants of the orbiter removed, lumped.md Sec. 7) and the elastic energy.
+    Conserved when e = 0 and there is no drag and no damping."""
+    ch = result.chain
+    L, tau = ch.length_unit, ch.time_unit
+    X = result.positions[:, 1:] / L
+    V = result.velocities[:, 1:] / (L / tau)
+    R0 = 1 / ch.orbit[2]
+    mu = 1 / ch.orbit[2] ** 3
+    x, y, z = X[..., 0], X[..., 1], X[..., 2]
+    q = (2 * R0 * x + x * x + y * y + z * z) / R0**2
+    # -mu/|r| + mu/R0 - mu x/R0^2 - (x^2 + y^2)/2 (n = 1), without cancelling digits
+    phi = -mu / R0 * (np.expm1(-0.5 * np.log1p(q)) + x / R0) - (x * x + y * y) / 2
+    kin = 0.5 * np.sum(V**2, axis=2)
+    full = np.concatenate([np.zeros((len(X), 1, 3)), X], axis=1)
+    ext = np.maximum(np.linalg.norm(np.diff(full, axis=1), axis=2) - ch.rest, 0.0)
+    elastic = 0.5 * ch.stiffness * ext**2
+    J = np.sum(ch.mass * (kin + phi), axis=1) + np.sum(elastic, axis=1)
+    return J * ch.mass_unit * L**2 / tau**2
+
+
+@dataclass(frozen=True)
+class ChainModes:
+    """Small oscillations of the lumped chain about its hanging equilibrium on a circular
+    orbit, without drag or damping (lumped.md Sec. 8).
+
+    Attributes
+    ----------
+    omega : ndarray
+        Frequencies, ascending [orbital rate n].
+    kind : ndarray of str
+        "pendulum" (the two slowest in-plane lateral modes: what the rigid models keep),
+        "roll" (the two slowest out-of-plane ones), "string" (other lateral modes) or
+        "axial" (stretching, mostly along the tether).
+    out_of_plane, axial : ndarray
+        Fraction of each mode's kinetic energy across the orbit plane and along the
+        tether [-].
+    shapes : ndarray (modes, bodies, 3)
+        Displacement shapes (real part, normalised to a largest component of 1) [-].
+    """
+
+    omega: np.ndarray
+    kind: np.ndarray
+    out_of_plane: np.ndarray
+    axial: np.ndarray
+    shapes: np.ndarray
+
+
+def modes(mission: Mission, beads: int = BEADS) -> ChainModes:
+    """Eigenmodes of the linearised lumped model at e = 0 (the mission's perigee radius):
+    M x'' = K x + G x' with K and the gyroscopic G exact at the static equilibrium
+    (lumped.md Sec. 8), solved as a first-order eigenproblem with scipy.
+
+    Returns
+    -------
+    ChainModes
+    """
+    import scipy.linalg
+
+    check_type("mission", mission, Mission)
+    ch = chain(replace(mission, e=0.0, damping_ratio=0.0), beads, drag=False)
+    X = steady_state(ch)
+    nb = ch.bodies
+    V = np.zeros((nb, 3))
+    Kd, Ko = np.empty((nb, 3, 3)), np.empty((nb, 3, 3))
+    Cd, Co = np.empty((nb, 3, 3)), np.empty((nb, 3, 3))
+    _tangent(0.0, X, V, ch.mass, ch.rest, ch.stiffness, ch.damping, ch.orbit, Kd, Ko, Cd, Co)
+    n = 3 * nb
+    K, G = np.zeros((n, n)), np.zeros((n, n))
+    for j in range(nb):
+        K[3 * j:3 * j + 3, 3 * j:3 * j + 3] = Kd[j]
+        G[3 * j:3 * j + 3, 3 * j:3 * j + 3] = Cd[j]
+        if j:
+            K[3 * j:3 * j + 3, 3 * j - 3:3 * j] = Ko[j]
+            K[3 * j - 3:3 * j, 3 * j:3 * j + 3] = Ko[j].T
+    minv = np.repeat(1 / ch.mass, 3)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [minv[:, None] * K, minv[:, None] * G]])
+    lam, vec = scipy.linalg.eig(A)
+    keep = lam.imag > 1e-9
+    omega, shapes = lam.imag[keep], vec[:n, keep].T.reshape(-1, nb, 3)
+    order = np.argsort(omega)
+    omega, shapes = omega[order], shapes[order]
+    full = np.vstack([np.zeros(3), X])
+    u = np.diff(full, axis=0)
+    u /= np.linalg.norm(u, axis=1)[:, None]  # tether direction above each body
+    energy = ch.mass[None, :, None] * np.abs(shapes) ** 2
+    total = energy.sum(axis=(1, 2))
+    out = energy[:, :, 2].sum(axis=1) / total
+    along = (ch.mass[None] * np.abs(np.einsum("mbi,bi->mb", shapes, u)) ** 2).sum(axis=1) / total
+    kind = np.where(out > 0.5, "roll", np.where(along > 0.5, "axial", "pendulum")).astype(object)
+    for name in ("pendulum", "roll"):
+        idx = np.flatnonzero(kind == name)
+        kind[idx[2:]] = "string"
+    real = shapes.real if np.all(np.isfinite(shapes)) else shapes
+    big = np.abs(real).reshape(len(omega), -1).max(axis=1)
+    return ChainModes(omega=omega, kind=kind.astype(str), out_of_plane=out, axial=along,
+                      shapes=real / np.where(big > 0, big, 1)[:, None, None])
+
+
+ROLL_INCLINATIONS = (0.0, 28.5, 51.6, 90.0)  # [deg], equatorial, Cape Canaveral, ISS, polar
+RIGID_ERROR = 0.10  # the rigid models' error that the stiffness search looks for
+RELEASE_E = 0.005  # the eccentricity of the issue-17 comparison (the Note's small e)
+STIFFNESS_RANGE = (1e8, 1e12)  # [Pa], the search's bracket (Mission's range of E)
+
+
+@dataclass(frozen=True)
+class Release:
+    """The Note's idealisations released, for one mission (docs/lumped.md Sec. 9): each
+    quantity as {"tidal", "exact", "lumped"} (rigid models: massless, inelastic, planar).
+
+    Attributes
+    ----------
+    peak_free, peak_drag : dict of (float, float)
+        Peak |alpha1|, |alpha2| from rest over ``orbits`` at e = RELEASE_E, without drag and
+        with the mission's drag [deg].
+    steady : dict of (float, float)
+        Steady drag pitch alpha1, alpha2 on the circular orbit [deg].
+    stretch : float
+        Static stretch of the whole tether, hanging without drag [m].
+    bounce_period : float
+        Period of the slowest axial mode [s].
+    bow : float
+        Bow angle at probe 1 in the steady drag state [deg].
+    roll : dict
+        Inclination [deg] -> peak |beta| over both links with rotating air, from the steady
+        state with that air [deg].
+    critical_modulus : float
+        The modulus E below which the rigid exact model's peak angles without drag are off by
+        more than RIGID_ERROR [Pa] (NaN: off by more at every E of STIFFNESS_RANGE; 0: never).
+    orbits : int
+    """
+
+    peak_free: dict
+    peak_drag: dict
+    steady: dict
+    stretch: float
+    bounce_period: float
+    bow: float
+    roll: dict
+    critical_modulus: float
+    orbits: int
+
+
+def _peaks(r) -> tuple[float, float]:
+    return float(np.max(np.abs(r.alpha1))) * 180 / math.pi, \
+        float(np.max(np.abs(r.alpha2))) * 180 / math.pi
+
+
+def release(mission: Mission, orbits: int = 10, beads: int = BEADS) -> Release:
+    """The lumped model beside the rigid tidal and exact models (issue 17 item 5).
+
+    Parameters
+    ----------
+    mission : Mission
+        Its eccentricity is replaced by RELEASE_E for the peaks and by 0 for the equilibria.
+    orbits : int
+        Orbits of each run [-].
+    beads : int
+        Interior beads per link [-].
+    """
+    from .simulate import simulate as rigid_simulate
+    from .steady import steady_pitch
+
+    check_type("mission", mission, Mission)
+    m = replace(mission, e=RELEASE_E)
+    rigid = ("tidal", "exact")
+    peak_free, peak_drag = {}, {}
+    for k in rigid:
+        peak_free[k] = _peaks(rigid_simulate(m.params(), orbits, model=k))
+        peak_drag[k] = _peaks(rigid_simulate(m.params(), orbits, model=k, drag=m.drag()))
+    peak_free["lumped"] = _peaks(simulate(m, orbits, beads=beads, drag=False))
+    peak_drag["lumped"] = _peaks(simulate(m, orbits, beads=beads))
+    steady = {k: tuple(float(a) * 180 / math.pi for a in steady_pitch(mission, k))
+              for k in rigid}
+    circ = replace(mission, e=0.0)
+    s = simulate(circ, 0.01, beads=beads, start="steady", steps_per_orbit=100,
+                 points_per_orbit=1)
+    steady["lumped"] = (float(s.alpha1[0]) * 180 / math.pi, float(s.alpha2[0]) * 180 / math.pi)
+    hanging = simulate(circ, 0.01, beads=beads, drag=False, steps_per_orbit=100,
+                       points_per_orbit=1)
+    md = modes(mission, beads)
+    roll = {}
+    for i in ROLL_INCLINATIONS:
+        r = simulate(replace(circ, inclination=math.radians(i)), orbits, beads=beads,
+                     start="steady", rotating_air=True)
+        roll[i] = float(max(np.max(np.abs(r.beta1)), np.max(np.abs(r.beta2)))) * 180 / math.pi
+
+    def error(E: float) -> float:
+        p = _peaks(simulate(replace(m, youngs_modulus=E), orbits, beads=beads, drag=False))
+        return max(abs(p[j] / peak_free["exact"][j] - 1) for j in range(2)) - RIGID_ERROR
+
+    lo, hi = STIFFNESS_RANGE
+    if error(hi) > 0:
+        critical = math.nan
+    elif error(lo) <= 0:
+        critical = 0.0
+    else:
+        for _ in range(8):  # bisection in log E: within a factor 10^(4/256) ~ 1.04
+            mid = math.sqrt(lo * hi)
+            lo, hi = (mid, hi) if error(mid) > 0 else (lo, mid)
+        critical = math.sqrt(lo * hi)
+    return Release(peak_free=peak_free, peak_drag=peak_drag, steady=steady,
+                   stretch=float(hanging.stretch1[0] + hanging.stretch2[0]),
+                   bounce_period=float(2 * math.pi / (md.omega[md.kind == "axial"][0]
+                                                      * circ.orbital_rate)),
+                   bow=float(s.bow1[0]) * 180 / math.pi, roll=roll, critical_modulus=critical,
+                   orbits=orbits)
