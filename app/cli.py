@@ -140,7 +140,8 @@ MISSION_OPTIONS = {
     "--date": ("date", "", "NRLMSIS UTC date and time, ISO 8601 (2020-03-20T12:00)"),
 }
 SI = {"km": 1e3, "mm": 1e-3, "GPa": 1e9, "deg": math.pi / 180}
-# options only the lumped-mass model reads (simulate --model lumped); refused elsewhere
+# options only the lumped-mass model reads (simulate or study --model lumped); refused
+# elsewhere
 LUMPED_OPTIONS = ("--tether-density", "--youngs-modulus", "--damping-ratio", "--inclination",
                   "--beads", "--rotating-air", "--beta1-0", "--beta2-0", "--steps-per-orbit")
 SPACE_WEATHER = ("--f107", "--f107a", "--ap", "--date")
@@ -656,6 +657,7 @@ def parser() -> Parser:
                                  "when run again")
     p.add_argument("--scheduler", help="a Dask scheduler, tcp://HOST:8786 (default: this "
                                        "process)")
+    next(act for act in p._actions if act.dest == "model").choices = (*tm.MODELS, "lumped")
     add("sensitivity", cmd_sensitivity, "d alpha / d ln x of the steady pitch for density, "
         "drag coefficients, tether diameter and scale height [deg]")
     p = add("budget", cmd_budget, "the orbiter's drag budget at the steady pitch (SI)")
@@ -708,12 +710,12 @@ def _refuse_inapplicable(cmd: str, argv: list[str], model: str = "") -> None:
     the one-letter options, ``-ev``), the lumped model's options outside
     ``simulate --model lumped`` included."""
     options, why = NOT_APPLICABLE.get(cmd, ((), ""))
-    lumped_only = () if (cmd, model) == ("simulate", "lumped") else LUMPED_OPTIONS
+    lumped_only = () if model == "lumped" else LUMPED_OPTIONS
     for token in argv:
         for opt in (*options, *lumped_only):
             if token == opt or token.startswith(opt + "=") or (
                     len(opt) == 2 and token.startswith(opt) and not token.startswith("--")):
-                reason = why if opt in options else "it applies to simulate --model lumped only"
+                reason = why if opt in options else "it applies to --model lumped only"
                 raise CliError(f"{opt} does not apply to '{cmd}': {reason}")
 
 

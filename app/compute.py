@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import numpy as np
@@ -118,7 +119,8 @@ def bifurcation(inputs: Inputs, *, coarse: bool = False):
 
 
 class Cluster:
-    """Where the heavy results (Fig. 1, the parameter map) are computed: here, or on a Dask
+    """Where the heavy results (Fig. 1, the parameter map, the lumped tether's run, a
+    study case's history) are computed: here, or on a Dask
     cluster (``tether-dashboard --scheduler``). A remote result is waited for in the work
     thread that asked (:mod:`app.work`), never on the event loop, and then cached here like a
     local one; the bits are the same (each runs on one core, tests/test_studies.py)."""
@@ -221,8 +223,8 @@ def lumped(inputs: Inputs):
     return _lumped(inputs.only(*HISTORY, *TETHER))
 
 
-@functools.lru_cache(maxsize=8)
-def _lumped(inputs: Inputs):
+def _lumped_computed(inputs: Inputs):
+    """The lumped run of :func:`lumped` (on the cluster when there is one)."""
     m = inputs.mission()
     y0 = (inputs.alpha1_0 / DEG, inputs.alpha2_0 / DEG, 0.0, 0.0)
     rigid = any(y0)
@@ -231,6 +233,9 @@ def _lumped(inputs: Inputs):
                               y0=y0 if rigid else (0.0, 0.0, 0.0, 0.0),
                               beta0=(inputs.beta0 / DEG,) * 2, drag=inputs.drag,
                               rotating_air=inputs.rotating_air)
+
+
+_lumped = functools.lru_cache(maxsize=8)(_offloaded(_lumped_computed))
 
 
 def lumped_modes(inputs: Inputs):
@@ -243,3 +248,73 @@ def lumped_modes(inputs: Inputs):
 def _lumped_modes(inputs: Inputs):
     m = inputs.mission()
     return tm.lumped.modes(m, inputs.beads), tuple(tm.modes(m.params(), "exact").omega)
+
+
+def _study_case_computed(spec, flat: int):
+    """(orbits, alpha1 [deg], alpha2 [deg]) of case ``flat`` of a study, run as the study
+    ran it (the engine's history, or the lumped tether's run)."""
+    from tethermodel.studies import LUMPED, case_drag, lumped_mission
+
+    mission, y0, f = spec.case(flat)
+    if spec.model == LUMPED:
+        r = tm.lumped.simulate(lumped_mission(mission, f), spec.orbits, drag=spec.drag,
+                               start="rigid" if np.any(y0) else "rest", y0=tuple(y0))
+        return r.theta / (2 * np.pi), r.alpha1 * DEG, r.alpha2 * DEG
+    drag = case_drag(mission, f) if spec.drag else None
+    th, y = tm.history(mission.params(), spec.orbits, points_per_orbit=100, model=spec.model,
+                       drag=drag, y0=tuple(y0))
+    return th / (2 * np.pi), y[:, 0] * DEG, y[:, 1] * DEG
+
+
+study_case = _offloaded(_study_case_computed)
+
+
+CARD = PHYSICS + ("models", "drag")  # the mission card's inputs
+
+
+def mission_card(inputs: Inputs, *, full: bool = True) -> tuple:
+    """The mission in SI (the card beside the sliders): (label, value, unit) rows. The
+    steady tensions, the orbiter's drag and its delta-v are those of the first chosen model
+    at the steady pitch on the circular orbit at this perigee (with drag; hanging straight
+    without); ``full`` adds the feasibility verdict (an altitude sweep, seconds)."""
+    return _mission_card(inputs.only(*CARD), full)
+
+
+@functools.lru_cache(maxsize=64)
+def _mission_card(inputs: Inputs, full: bool) -> tuple:
+    m = inputs.mission()
+    model = inputs.model
+    circ = dataclasses.replace(m, e=0.0)
+    a = (0.0, 0.0)
+    drag = circ.drag() if inputs.drag else None
+    if drag is not None:
+        try:
+            a = tuple(tm.steady_pitch(circ, model))
+        except ValueError:
+            a = (np.nan, np.nan)
+    t1, t2 = (float(np.asarray(t)) * circ.tension_unit for t in tm.eom.tensions_along(
+        model, circ.params(), 0.0, np.array([a[0], a[1], 0.0, 0.0]), drag))
+    rows = [("L1, L2", f"{m.L1 / 1e3:.2f}, {m.L2 / 1e3:.2f}", "km"),
+            ("m1, m2", f"{m.m1:g}, {m.m1 * m.eps_m:g}", "kg"),
+            ("orbiter perigee altitude", f"{m.perigee_altitude / 1e3:.1f}", "km"),
+            ("probe 1, probe 2 perigee altitude (hanging)",
+             f"{(m.perigee_altitude - m.L1) / 1e3:.1f}, {m.probe_perigee_altitude / 1e3:.1f}",
+             "km"),
+            ("orbital period", f"{2 * np.pi / m.orbital_rate / 60:.1f}", "min"),
+            (f"steady pitch alpha1, alpha2 ({model})", f"{a[0] * DEG:.2f}, {a[1] * DEG:.2f}",
+             "deg"),
+            ("steady tensions T1, T2", f"{t1:.1f}, {t2:.1f}", "N")]
+    if inputs.drag:
+        b = tm.drag_budget(m, model)
+        rows += [("orbiter's drag (tether + probes)", f"{b.force:.2f}", "N"),
+                 ("delta-v to hold the orbit", f"{b.delta_v_per_day:.2f}", "m/s per day")]
+    if full and inputs.drag:
+        f = tm.feasibility(m, model)
+        here = m.probe_perigee_altitude / 1e3
+        verdict = ("feasible" if np.isfinite(f.lowest) and here >= f.lowest - 1e-9 else
+                   "not feasible")
+        rows += [("lowest feasible lower-probe perigee", f"{f.lowest:.0f}", "km"),
+                 ("feasibility here", f"{verdict} ({f.criterion})", "")]
+    elif not full and inputs.drag:
+        rows += [("feasibility here", "computing...", "")]
+    return tuple(rows)

@@ -15,7 +15,7 @@ from .live import text_div
 from .report import report_bytes
 from .state import QUERY, DashboardState
 from .studyview import Studies, StudyView
-from .views import VIEWS, BifurcationView, HistoryView
+from .views import VIEWS, BifurcationView, HistoryView, MissionCard
 from .work import Session
 
 ALWAYS = ("eps_m", "eps_L", "e", "H")
@@ -68,6 +68,25 @@ def controls(state: DashboardState) -> tuple[pn.viewable.Viewable, pn.viewable.V
     return main, pn.Column(pn.Card(rest, title="More controls", collapsed=False),
                            pn.Card(lumped, title="Tether material and 3-D (Beyond the Note)",
                                    collapsed=True), sizing_mode="stretch_width")
+
+
+ABOUT = """\
+The Engineering Note "Dynamics of a Dual-Probe Tethered System" (two atmospheric probes on a
+100 km tether below an orbiter) reproduced beside consistent physics: the Note's model, the
+consistent (tidal) and the exact gravity gradient, drag from the exponential, USSA 1976 or
+NRLMSIS air, and a lumped-mass 3-D tether that releases the Note's idealisations (tab
+"Beyond the Note").
+
+The printed Note has errors in its equations (D1-D16), each fixed and established by a
+derivation or a test: [the errata table](errata) (docs/model.md Sec. 7). Every view states
+its model; a link of this page (its URL) reopens the same view.
+"""
+
+
+def about() -> pn.Card:
+    """The About pane: the Note, what is beside it, and the errata."""
+    return pn.Card(pn.pane.Markdown(ABOUT, sizing_mode="stretch_width"), title="About",
+                   collapsed=True, sizing_mode="stretch_width")
 
 
 class QueryLocation(pn.io.location.Location):
@@ -202,6 +221,7 @@ def build_page() -> pn.template.FastListTemplate:
     main, rest = controls(state)
     page = pn.template.FastListTemplate(
         title="Dual-probe tether dynamics: the Note and consistent physics",
-        sidebar=[alert, main, rest], main=[downloads, tabs], sidebar_width=360,
+        sidebar=[alert, main, MissionCard(state=state, session=session), rest, about()],
+        main=[downloads, tabs], sidebar_width=360,
         header=[spinner], busy_indicator=None, font=SYSTEM_FONTS, design=OFFLINE_FAST)
     return page

@@ -356,3 +356,9 @@ def lumped_table(r, modes) -> str:
             ("axial (bounce) modes [n]", kinds("axial"))]
     return ("| lumped tether | value |\n|---|---|\n"
             + "\n".join(f"| {cell(a)} | {cell(b)} |" for a, b in rows))
+
+
+def mission_card(rows) -> str:
+    """Markdown of the mission card's (label, value, unit) rows."""
+    return ("| mission (SI) | value | unit |\n|---|---|---|\n"
+            + "\n".join(f"| {cell(a)} | {cell(b)} | {cell(c)} |" for a, b, c in rows))

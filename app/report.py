@@ -56,6 +56,11 @@ def _title(name: str, inputs: Inputs, plot) -> str:
         tumbled = int(compute.parameter_map(inputs)[3].sum())
         return (f"Fig. 2, {inputs.model} model, e = {inputs.e:g}, {drag} drag, {tumbled} "
                 "tumbled cells blank")
+    if name == "lumped":
+        return (f"lumped tether ({inputs.beads} beads per link, E = {inputs.youngs_modulus:g} "
+                f"GPa, {inputs.tether_density:g} kg/m^3) beside {', '.join(inputs.models)}: "
+                f"eps_m = {inputs.eps_m:g}, eps_L = {inputs.eps_L:g}, e = {inputs.e:g}, "
+                f"{drag} drag")
     if name == "history":
         return (f"eps_m = {inputs.eps_m:g}, eps_L = {inputs.eps_L:g}, e = {inputs.e:g}, "
                 f"{drag} drag")
@@ -129,7 +134,7 @@ def _claims_table(rows) -> str:
 def report(inputs: Inputs = DEFAULT) -> pn.Column:
     """The review report as a Panel layout (sections: parameters, mission, eigen-analysis,
     Fig. 1 and Fig. 2 for the Note's and the consistent model, steady drag pitch,
-    feasibility, claims)."""
+    feasibility, uncertainty, the lumped-mass tether, claims)."""
     m = inputs.mission()
     p = m.params()
     rows = tm.claims(m)
@@ -163,6 +168,12 @@ def report(inputs: Inputs = DEFAULT) -> pn.Column:
         tm.feasibility(m, inputs.model))))
     items.append(pn.pane.Markdown("## Uncertainty\n\n" + plots.uncertainty_table(
         sensitivities(m, inputs.model), monte_carlo(m, inputs.model, samples=REPORT_SAMPLES))))
+    items.append(pn.pane.Markdown(
+        "## Beyond the Note: a lumped-mass tether\n\nThe tether with its mass, elasticity "
+        "and slack, in 3-D, drag on every element (docs/lumped.md); the claims table below "
+        "sets its numbers beside the rigid models'.\n\n"
+        + plots.lumped_table(compute.lumped(inputs), compute.lumped_modes(inputs)[0])))
+    items.append(pn.pane.HoloViews(_static(figure("lumped", inputs))))
     items.append(pn.pane.Markdown("## Where the Note's claims hold\n\n" + _claims_table(rows)))
     return pn.Column(*items, width=1000)
 

@@ -46,6 +46,28 @@ class SessionsHandler(tornado.web.RequestHandler):
         self.write({"states": len(LIVE_STATES)})
 
 
+ERRATA = Path(__file__).resolve().parents[1] / "docs" / "model.md"  # its Sec. 7
+
+
+def errata_text() -> str:
+    """The errata table of the printed Note (docs/model.md Sec. 7) as plain text."""
+    try:
+        text = ERRATA.read_text(encoding="utf-8")
+    except OSError:
+        return "The errata table (docs/model.md Sec. 7) is not installed with this server.\n"
+    start = text.find("## 7.")
+    end = text.find("\n## ", start + 1)
+    return text[start:end if end > 0 else None].strip() + "\n"
+
+
+class ErrataHandler(tornado.web.RequestHandler):
+    """``/errata``: the errata of the printed Note as plain text (the About pane links it)."""
+
+    def get(self) -> None:
+        self.set_header("Content-Type", "text/plain; charset=utf-8")
+        self.write(errata_text())
+
+
 class PageHandler(DocHandler):
     """Panel's page handler, except that a request naming a session id is redirected to
     the same URL without it: a link opens a new session with the same view, never a live
@@ -134,7 +156,7 @@ def server_options(args: argparse.Namespace) -> dict:
                 liveness=True, title="tethermodel", verbose=False,
                 websocket_origin=origins(args.address, args.port,
                                          args.allow_websocket_origin),
-                extra_patterns=[(r"/sessions", SessionsHandler)],
+                extra_patterns=[(r"/sessions", SessionsHandler), (r"/errata", ErrataHandler)],
                 check_unused_sessions_milliseconds=SESSION_CLEANUP_MS,
                 unused_session_lifetime_milliseconds=SESSION_CLEANUP_MS,
                 sign_sessions=True, secret_key=secret, generate_session_ids=True,

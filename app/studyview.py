@@ -17,14 +17,13 @@ import panel as pn
 import param
 from bokeh.events import Tap
 
-import tethermodel as tm
-from tethermodel.studies import FLAGS, GRID, OUTPUTS, Spec, _dataset, case_drag
+from tethermodel.studies import FLAGS, GRID, OUTPUTS, Spec, _dataset
 
 from . import plots
+from .compute import study_case
 from .live import draw, text_div
 from .work import Session
 
-DEG = 180 / np.pi
 VARIABLES = tuple(n for n in OUTPUTS if n not in FLAGS)
 
 
@@ -196,12 +195,9 @@ class StudyView(pn.viewable.Viewer):
 
 def case_history(spec: Spec, index: dict):
     """(label, {model: (orbits, alpha1 [deg], alpha2 [deg])}) of the case at ``index``
-    (dimension -> position) of a study, run on the engine as the study ran it."""
+    (dimension -> position) of a study, run as the study ran it (on the cluster when the
+    dashboard has one: :func:`app.compute.study_case`)."""
     values = dict(spec.grid)
     flat = int(np.ravel_multi_index([index[n] for n in spec.order], spec.shape))
-    mission, y0, f = spec.case(flat)
-    drag = case_drag(mission, f) if spec.drag else None
-    th, y = tm.history(mission.params(), spec.orbits, points_per_orbit=100, model=spec.model,
-                       drag=drag, y0=tuple(y0))
     label = ", ".join(f"{n} = {values[n][index[n]]:g} {GRID[n]}" for n in spec.names)
-    return label, {spec.model: (th / (2 * np.pi), y[:, 0] * DEG, y[:, 1] * DEG)}
+    return label, {spec.model: study_case(spec, flat)}

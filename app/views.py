@@ -326,6 +326,20 @@ class DragView(View):
                          sizing_mode="stretch_width")
 
 
+class MissionCard(View):
+    """The mission in SI beside the sliders: lengths, masses, altitudes, period, steady
+    tensions, the orbiter's drag budget, and (refined) the feasibility verdict."""
+
+    data = compute.CARD
+    refines = True
+
+    def card(self) -> str:
+        return plots.mission_card(compute.mission_card(self.state.inputs(), full=not coarse()))
+
+    def build(self):
+        return pn.Column(self.live_text(self.card), sizing_mode="stretch_width")
+
+
 class LumpedView(View):
     """Beyond the Note: the lumped-mass tether (mass, elasticity, 3-D, rotating air;
     :mod:`tethermodel.lumped`) beside the chosen rigid models, its chain animated by a
@@ -334,6 +348,7 @@ class LumpedView(View):
     structure = ("models",)
     data = compute.LUMPED
     title = "Beyond the Note"
+    figure = "lumped"
     FRAMES = 200  # positions of the time player
 
     def run(self):
@@ -400,6 +415,10 @@ class LumpedView(View):
         i = self._frame(r)
         return (f"Chain at t = {r.t[i] / 60:.1f} min (orbit {r.theta[i] / (2 * np.pi):.2f}); "
                 "the axes are not to the same scale.")
+
+    def figures(self) -> list:
+        return [self.angle(1), self.angle(2), self.roll(), self.stretch(), self.tension(),
+                self.along()]
 
     def _animate(self, *_) -> None:
         for item in self._frames:

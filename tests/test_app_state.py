@@ -407,3 +407,28 @@ def test_every_control_has_its_meaning_and_range_written_down():
         bounds = getattr(p, "bounds", None)
         if bounds is not None:
             assert f"{bounds[0]:g}" in p.doc and f"{bounds[1]:g}" in p.doc, name
+
+
+def test_mission_card_in_si_matches_textbook_values():
+    """The card beside the sliders: hanging straight without drag, the tidal tensions are the
+    textbook gravity-gradient ones, T2 = 3 n^2 m2 (L1 + L2), T1 = 3 n^2 m1 L1 + T2; the period
+    is 2 pi / n; with drag the verdict follows the feasibility sweep's lowest altitude."""
+    import tethermodel as tm
+    from app import compute
+    from app.inputs import DEFAULT
+
+    inputs = DEFAULT.replace(drag=False, models=("tidal",))
+    rows = {label: value for label, value, _ in compute.mission_card(inputs)}
+    m = inputs.mission()
+    n2 = 3.986004418e14 / (6378.137e3 + m.perigee_altitude) ** 3  # the circular orbit
+    t2 = 3 * n2 * m.m1 * m.eps_m * m.length
+    t1 = 3 * n2 * m.m1 * m.L1 + t2
+    got = [float(x) for x in rows["steady tensions T1, T2"].split(",")]
+    assert got == pytest.approx([t1, t2], abs=0.06)  # printed to 0.1 N
+    assert float(rows["orbital period"]) == pytest.approx(2 * np.pi / m.orbital_rate / 60,
+                                                          abs=0.06)
+    assert "feasibility here" not in rows  # (no drag: no verdict)
+    full = {label: value for label, value, _ in compute.mission_card(DEFAULT)}
+    f = tm.feasibility(DEFAULT.mission(), DEFAULT.model)
+    feasible = DEFAULT.probe_altitude >= f.lowest
+    assert full["feasibility here"].startswith("feasible" if feasible else "not feasible")

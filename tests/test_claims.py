@@ -90,3 +90,22 @@ def test_the_low_altitude_ratio_comes_from_the_feasibility_sweep(rows):
     r = _row(rows, "the ratio alpha2/alpha1 becomes larger")[0]
     assert r["consistent"] == pytest.approx(low.peak2 / low.peak1, rel=1e-12)
     assert f"{low.peak2 / low.peak1:.2f}" in r["verdict"]
+
+
+def test_released_assumptions_rows_follow_from_their_numbers(rows):
+    """Issue 17 item 5: the lumped tether beside the rigid models, and a verdict computed
+    from the rows' own columns."""
+    changes = []
+    for r in _row(rows, "massless inelastic tether:"):
+        assert all(math.isfinite(r[k]) for k in ("consistent", "exact_gravity", "lumped"))
+        assert math.isnan(r["note_model"])
+        changes += [abs(r["lumped"] / r[k] - 1) for k in ("consistent", "exact_gravity")]
+    assert len(changes) == 12  # peaks without and with drag, steady pitch: both angles
+    verdict = _row(rows, "releasing the assumptions has small effects")[0]
+    assert verdict["lumped"] == pytest.approx(max(changes), rel=1e-12)
+    assert verdict["verdict"].startswith("holds" if max(changes) <= 0.1 else "does not hold")
+    roll = {r["claim"]: r["lumped"] for r in _row(rows, "planar motion: roll")}
+    assert roll[next(k for k in roll if k.endswith("inclination 0 deg"))] == 0
+    assert all(v > 0 for k, v in roll.items() if not k.endswith("inclination 0 deg"))
+    stretch = _row(rows, "inelastic tether: static stretch")[0]["lumped"]
+    assert 100 < stretch < 250  # BEYOND Sec. 3: 150-200 m under about 125 N (plus the tether)

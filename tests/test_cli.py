@@ -160,7 +160,8 @@ def test_a_failed_write_leaves_no_partial_file(tmp_path):
 
 
 @pytest.mark.parametrize("name, text", [("fig1", "alpha1 at perigee"), ("fig2", "max |alpha2|"),
-                                        ("modes", "omega [n]"), ("history", "alpha2 [deg]")])
+                                        ("modes", "omega [n]"), ("history", "alpha2 [deg]"),
+                                        ("lumped", "beta, out of plane [deg]")])
 def test_figure_files(tmp_path, name, text):
     code, out, err = run("figure", name, "--out", str(tmp_path / name), "--json",
                          "--orbits", "2")
@@ -203,7 +204,8 @@ def test_report_has_every_section(tmp_path):
     html = (tmp_path / "rep" / "report.html").read_text()
     for section in ("Parameters", "Mission", "Eigen-analysis", "Fig. 1 (note model)",
                     "Fig. 1 (tidal model)", "Fig. 2 (note model)", "Fig. 2 (tidal model)",
-                    "Steady drag pitch", "Feasibility", "Uncertainty", "Where the Note"):
+                    "Steady drag pitch", "Feasibility", "Uncertainty", "Beyond the Note",
+                    "Where the Note"):
         assert section in html, section
     assert "<script src=\"http" not in html  # self-contained: inline resources
 

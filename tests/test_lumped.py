@@ -103,13 +103,28 @@ def test_steady_start_stays_at_the_equilibrium_on_a_circular_orbit():
         assert np.ptp(a) <= 1e-9 * max(1.0, np.abs(a).max())
 
 
+def test_rigid_start_has_the_rigid_state():
+    """The chords' angles and rates d alpha/d theta at the start are the rigid state's."""
+    y0 = (0.01, 0.02, 0.1, -0.2)
+    r = lumped.simulate(dataclasses.replace(MISSION, e=0.01), 0.01, start="rigid", y0=y0,
+                        steps_per_orbit=100, points_per_orbit=1)
+    got = (r.alpha1[0], r.alpha2[0], r.dalpha1[0], r.dalpha2[0])
+    np.testing.assert_allclose(got, y0, rtol=1e-12, atol=1e-15)
+
+
 def test_jacobi_integral_is_conserved_without_drag_and_damping():
-    """e = 0, no drag, no damping, a 3-D start: relative drift below 1e-9 over 10 orbits."""
+    """e = 0, no drag, no damping, a 3-D start: the relative drift stays below 1e-9 over 10
+    orbits at 4000 steps per orbit, and falls as h^2 (second order) from 2000 steps."""
     m = dataclasses.replace(MISSION, damping_ratio=0.0)
-    r = lumped.simulate(m, 10, start="rigid", y0=(0.05, 0.08, 0.0, 0.0),
-                        beta0=(0.02, -0.03), dbeta0=(0.0, 0.01), drag=False)
-    J = lumped.jacobi(r)
-    assert np.max(np.abs(J - J[0])) < 1e-9 * abs(J[0])
+    drift = {}
+    for spo in (2000, 4000):
+        r = lumped.simulate(m, 10, start="rigid", y0=(0.05, 0.08, 0.0, 0.0),
+                            beta0=(0.02, -0.03), dbeta0=(0.0, 0.01), drag=False,
+                            steps_per_orbit=spo)
+        J = lumped.jacobi(r)
+        drift[spo] = np.max(np.abs(J - J[0])) / abs(J[0])
+    assert drift[4000] < 1e-9
+    assert 3 < drift[2000] / drift[4000] < 5
     # the libration does move energy around: the test can fail
     assert np.ptp(r.alpha2) > 0.1 and np.ptp(r.beta2) > 0.03
 
@@ -250,7 +265,7 @@ def test_cli_simulate_lumped_equals_api(capsys):
 
 @pytest.mark.parametrize("argv, words", [
     (["simulate", "--beads", "3"], "--model lumped only"),
-    (["map", "--youngs-modulus", "50"], "simulate --model lumped only"),
+    (["map", "--youngs-modulus", "50"], "--model lumped only"),
     (["simulate", "--model", "lumped", "--youngs-modulus", "0.01"], "GPa is out of range"),
     (["simulate", "--model", "lumped", "--start", "steady", "--beta1-0", "1"], "equilibrium"),
 ])

@@ -39,6 +39,11 @@ def test_root_and_liveness(server_url):
         assert r.status == 200
     with urllib.request.urlopen(server_url + "/", timeout=60) as r:
         assert r.status == 200 and b"bokeh" in r.read().lower()
+    # the About pane's link: the printed Note's errata as plain text
+    with urllib.request.urlopen(server_url + "/errata", timeout=10) as r:
+        text = r.read().decode()
+        assert r.headers["Content-Type"].startswith("text/plain")
+        assert "D1" in text and "D16" in text and "Eq. (1)" in text
 
 
 def test_cli_options():

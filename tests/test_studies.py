@@ -204,3 +204,25 @@ def test_a_store_that_is_not_a_study_is_named_not_raised(tmp_path):
         assert view._map.object is not None and view._text.object.text == ""
     finally:
         studyview.Studies.directory = None
+
+
+def test_a_lumped_study_equals_its_cases_run_one_by_one():
+    """model="lumped": each case is tethermodel.lumped.simulate of the case's mission (the
+    sample's drag factors on its drag coefficients, its release as a rigid start); the
+    lumped model has no chaos indicator."""
+    from tethermodel import lumped
+    from tethermodel.studies import _spec, lumped_mission
+
+    grid = {"eps_m": [0.5, 1.0], "sample": [0, 1]}
+    ds = tm.study(grid, 1, model="lumped", states=True)
+    spec = _spec(grid, 1, "lumped", True, None, 0, None, True)
+    for flat in range(spec.cases):
+        m, y0, f = spec.case(flat)
+        r = lumped.simulate(lumped_mission(m, f), 1, start="rigid", y0=tuple(y0))
+        i, j = np.unravel_index(flat, spec.shape)
+        at = ds.isel(eps_m=i, sample=j)
+        assert float(at.peak2) == np.max(np.abs(r.alpha2)) * (180 / np.pi)
+        assert float(at.tension1_min) == r.tension1.min()
+        assert np.array_equal(at.states.values[-1], [r.alpha1[-1], r.alpha2[-1],
+                                                       r.dalpha1[-1], r.dalpha2[-1]])
+        assert np.isnan(float(at.lyapunov)) and not bool(at.chaotic)

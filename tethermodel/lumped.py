@@ -600,6 +600,8 @@ class LumpedResult:
         Orbiter true anomaly [rad].
     alpha1, alpha2, beta1, beta2 : ndarray
         In-plane and out-of-plane chord angles of link 1 (orbiter to probe 1) and link 2 [rad].
+    dalpha1, dalpha2 : ndarray
+        d alpha_j / d theta of the chords [-] (as the rigid models' rates).
     stretch1, stretch2 : ndarray
         Length along each link minus its unstretched length [m].
     tension : ndarray (n, segments)
@@ -627,6 +629,8 @@ class LumpedResult:
     theta: np.ndarray
     alpha1: np.ndarray
     alpha2: np.ndarray
+    dalpha1: np.ndarray
+    dalpha2: np.ndarray
     beta1: np.ndarray
     beta2: np.ndarray
     stretch1: np.ndarray
@@ -845,6 +849,14 @@ def _result(ch: Chain, Xs, Vs, Ts, dt, slack_t, newton) -> LumpedResult:
 
     a1, b1 = angles(d1)
     a2, b2 = angles(d2)
+    w = (1 + ch.orbit[0] * np.cos(theta)) ** 2  # theta-dot [1/tau]
+    full_v = np.concatenate([tops[:, None], Vs], axis=1)
+
+    def rate(d, v):  # d alpha/d theta of a chord d with velocity v (rotating frame)
+        return (d[:, 0] * v[:, 1] - d[:, 1] * v[:, 0]) / (d[:, 0] ** 2 + d[:, 1] ** 2) / w
+
+    r1 = rate(d1, full_v[:, q1 + 1])
+    r2 = rate(d2, full_v[:, q2 + 1] - full_v[:, q1 + 1])
     full = np.concatenate([tops[:, None], Xs], axis=1)
     seglen = np.linalg.norm(np.diff(full, axis=1), axis=2)
     l1, l2 = (ch.links() * 2)[:2]
@@ -855,7 +867,8 @@ def _result(ch: Chain, Xs, Vs, Ts, dt, slack_t, newton) -> LumpedResult:
 
     T = Ts * ch.force_unit
     return LumpedResult(
-        t=t * tau, theta=theta, alpha1=a1, alpha2=a2, beta1=b1, beta2=b2,
+        t=t * tau, theta=theta, alpha1=a1, alpha2=a2, dalpha1=r1, dalpha2=r2, beta1=b1,
+        beta2=b2,
         stretch1=(seglen[:, l1].sum(axis=1) - ch.rest[l1].sum()) * L,
         stretch2=(seglen[:, l2].sum(axis=1) - ch.rest[l2].sum()) * L,
         tension=T, tension1=T[:, l1.start], tension2=T[:, l2.start],
@@ -971,7 +984,9 @@ def modes(mission: Mission, beads: int = BEADS) -> ChainModes:
 ROLL_INCLINATIONS = (0.0, 28.5, 51.6, 90.0)  # [deg], equatorial, Cape Canaveral, ISS, polar
 RIGID_ERROR = 0.10  # the rigid models' error that the stiffness search looks for
 RELEASE_E = 0.005  # the eccentricity of the issue-17 comparison (the Note's small e)
-STIFFNESS_RANGE = (1e8, 1e12)  # [Pa], the search's bracket (Mission's range of E)
+# [Pa], the search's bracket: at 1 GPa the default tether stretches 16 km (at 0.1 GPa it
+# would stretch more than its length: no hanging equilibrium)
+STIFFNESS_RANGE = (1e9, 1e12)
 
 
 @dataclass(frozen=True)
@@ -1057,7 +1072,10 @@ def release(mission: Mission, orbits: int = 10, beads: int = BEADS) -> Release:
         roll[i] = float(max(np.max(np.abs(r.beta1)), np.max(np.abs(r.beta2)))) * 180 / math.pi
 
     def error(E: float) -> float:
-        p = _peaks(simulate(replace(m, youngs_modulus=E), orbits, beads=beads, drag=False))
+        try:
+            p = _peaks(simulate(replace(m, youngs_modulus=E), orbits, beads=beads, drag=False))
+        except IntegrationError:  # too soft to hang (or to integrate): far from rigid
+            return math.inf
         return max(abs(p[j] / peak_free["exact"][j] - 1) for j in range(2)) - RIGID_ERROR
 
     lo, hi = STIFFNESS_RANGE

@@ -23,12 +23,14 @@ from pathlib import Path
 
 import numpy as np
 
+from . import lumped
 from .atmosphere import ATMOSPHERES, Atmosphere, Exponential, Scaled
 from .drag import Drag
 from .engine import _CASE_COST, STEP_PHASE, run_batch, steps_per_orbit
 from .eom import check_model, tensions_along
 from .mission import Mission
 from .params import check_orbits, check_range, check_type
+from .simulate import IntegrationError
 
 DEG = 180 / math.pi
 # grid parameter -> unit (SI at the edge; the angles of the release in rad, its rates per
@@ -54,6 +56,7 @@ SIGMAS = {"density": 0.3, "cd": 0.1, "diameter": 0.05, "angle_deg": 1.0, "rate_d
 CHUNK_SECONDS = 1.0  # a chunk's estimated work on one core (Dask: 0.2-2 s per task)
 HISTORY_BYTES = 512 * 2**20  # a chunk's step-by-step states, from which its tensions come
 MAX_CASES = 10_000_000
+LUMPED = "lumped"  # the lumped-mass tether (tethermodel.lumped), case by case
 
 
 @dataclass(frozen=True)
@@ -134,6 +137,9 @@ class Spec:
         eps_L = min(values.get("eps_L", (m.eps_L,)))
         e = max(values.get("e", (m.e,)))
         p = dataclasses.replace(m, eps_L=eps_L, e=e).params()
+        if self.model == LUMPED:  # measured: about 25 us per step with drag, 12 without
+            per_case = self.orbits * lumped.STEPS_PER_ORBIT * (25e-6 if self.drag else 12e-6)
+            return int(max(1, min(64, CHUNK_SECONDS / per_case)))
         steps = steps_per_orbit(p, self.model)
         per_case = 2 * self.orbits * steps * _CASE_COST[int(self.drag)] * 1e-9  # with shadow
         per_case *= 2 if self.model == "exact" else 1
@@ -196,6 +202,10 @@ def run_chunk(spec: Spec, lo: int, hi: int) -> dict:
     n = hi - lo
     out = _empty(spec, n)
     built = [spec.case(i) for i in range(lo, hi)]
+    if spec.model == LUMPED:
+        for k, (m, y0, f) in enumerate(built):
+            _lumped_case(spec, m, y0, f, k, out)
+        return out
     params = [b[0].params() for b in built]
     # one batch per density table and step count: a case runs on its own steps whatever
     # its batch mates (its bits do not depend on them: tests/test_engine.py)
@@ -246,6 +256,36 @@ def _batch(spec: Spec, built: list, params: list, nsteps: int, rows: list[int],
         out["slack"][row] = bool(min(t1.min(), t2.min()) <= 0)
 
 
+def lumped_mission(mission: Mission, factors) -> Mission:
+    """A case's mission for the lumped tether: the drag factors (density, C_D tether x
+    diameter, C_D probes) scale its drag coefficients, as :func:`case_drag` scales the rigid
+    models' (the diameter's draw moves the drag only, not the tether's mass or stiffness)."""
+    f = factors
+    return dataclasses.replace(mission, cd_tether=mission.cd_tether * f[0] * f[1],
+                               cd_probe=mission.cd_probe * f[0] * f[2])
+
+
+def _lumped_case(spec: Spec, m: Mission, y0, factors, row: int, out: dict) -> None:
+    """One case of a study of the lumped tether (:func:`tethermodel.lumped.simulate` from
+    rest or the case's rigid state, POINTS outputs per orbit) into ``out[row]``; it has no
+    chaos indicator (lyapunov NaN, chaotic False); a run that fails counts as tumbled."""
+    try:
+        r = lumped.simulate(lumped_mission(m, factors), spec.orbits, drag=spec.drag,
+                            start="rigid" if np.any(y0) else "rest", y0=tuple(y0))
+    except IntegrationError:
+        out["tumbled"][row] = True
+        return
+    out["peak1"][row] = np.max(np.abs(r.alpha1)) * DEG
+    out["peak2"][row] = np.max(np.abs(r.alpha2)) * DEG
+    for j, t in ((1, r.tension1), (2, r.tension2)):
+        out[f"tension{j}_min"][row], out[f"tension{j}_max"][row] = t.min(), t.max()
+    out["tumbled"][row], out["slack"][row] = r.tumbled, r.slack
+    if spec.states:  # the outputs at each perigee
+        every = lumped.POINTS_PER_ORBIT
+        out["states"][row] = np.column_stack([r.alpha1, r.alpha2, r.dalpha1,
+                                              r.dalpha2])[::every]
+
+
 def case_drag(mission: Mission, factors) -> Drag:
     """The drag of a case: the mission's, its tether and probe coefficients scaled by the
     case's (density, C_D tether x diameter, C_D probes) factors (every force is
@@ -260,7 +300,8 @@ def _spec(grid: dict, orbits: int, model: str, drag: bool, mission: Mission | No
     """A validated Spec (every name, value and size checked before any work)."""
     if not isinstance(grid, dict) or not grid:
         raise ValueError("grid must be a non-empty dict: parameter name -> values")
-    check_model(model)
+    if model != LUMPED:
+        check_model(model)
     orbits = check_orbits(orbits)
     if mission is None:
         mission = Mission()
@@ -317,7 +358,8 @@ def study(grid: dict, orbits: int, *, model: str = "tidal", drag: bool = True,
         Parameter name (:data:`GRID`: fields of the Mission, ``H`` and ``probe_altitude``
         [m], the release ``alpha1_0`` ... [rad, -], ``sample``) -> values.
     orbits : int
-    model : {"note", "tidal", "exact", "note-linear"}
+    model : {"note", "tidal", "exact", "note-linear", "lumped"}
+        "lumped": the lumped-mass tether, case by case (no chaos indicator: lyapunov NaN).
     drag : bool
     mission : Mission, optional
         The values of everything not on the grid (default ``Mission()``).
@@ -412,8 +454,10 @@ class _Store:
 
         self.group = zarr.open_group(str(path), mode="a")
         meta = {"spec": spec.to_json(), "chunk": k, "tethermodel": version("tethermodel"),
-                "integrator": f"fixed-step RK8 (DOP853 tables), {STEP_PHASE} rad of the "
-                              "fastest mode per step, tensions at every step"}
+                "integrator": (f"trapezoidal rule, {lumped.STEPS_PER_ORBIT} steps per orbit "
+                               "(docs/lumped.md)" if spec.model == LUMPED else
+                               f"fixed-step RK8 (DOP853 tables), {STEP_PHASE} rad of the "
+                               "fastest mode per step, tensions at every step")}
         if "spec" in self.group.attrs:
             if self.group.attrs["spec"] != meta["spec"] or self.group.attrs["chunk"] != k:
                 raise ValueError(f"{path} holds another study (its grid, model, orbits or "
