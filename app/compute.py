@@ -104,7 +104,8 @@ BIFURCATION_ORBITS_COARSE = 20
 
 def bifurcation(inputs: Inputs, *, coarse: bool = False):
     """{drag: (e values in [0, e_max(e)], perigee states, tumbled | chaotic flags)} for drag
-    False and True (the Note's Fig. 1) of the first chosen model, in one engine batch; the
+    False and True (the Note's Fig. 1) of the first chosen model (Fig. 1 asks for each model
+    with ``inputs.replace(models=(model,))``), in one engine batch; the
     ``coarse`` first stage (BIFURCATION_E_COARSE e values, at most
     BIFURCATION_ORBITS_COARSE perigees, no shadow trajectories: a tenth of the work) flags
     only tumbling."""
@@ -116,6 +117,22 @@ def bifurcation(inputs: Inputs, *, coarse: bool = False):
                                                           BIFURCATION_ORBITS_COARSE)),
                             emax, BIFURCATION_E_COARSE, False)
     return _bifurcation(key, emax, BIFURCATION_E, True)
+
+
+def phase(inputs: Inputs, model: str, *, coarse: bool = False):
+    """{drag: perigee states (passes + 1, 4)} at the current e of ``model``, with and without
+    drag (the phase portrait beside Fig. 1); ``coarse``: BIFURCATION_ORBITS_COARSE passes."""
+    key = inputs.only(*BIFURCATION).replace(models=(model,))
+    if coarse:
+        key = key.replace(strobe_orbits=min(inputs.strobe_orbits, BIFURCATION_ORBITS_COARSE))
+    return _phase(key)
+
+
+def _phase_computed(inputs: Inputs):
+    m = inputs.mission()
+    off, on = bifurcation_drag_pair(m.params(), [inputs.e], inputs.strobe_orbits, m,
+                                    model=inputs.model, flag_chaos=False)
+    return {False: off.states[0], True: on.states[0]}
 
 
 class Cluster:
@@ -150,6 +167,7 @@ def _bifurcation_computed(inputs: Inputs, emax: float, n_e: int, flag_chaos: boo
 
 
 _bifurcation = functools.lru_cache(maxsize=64)(_offloaded(_bifurcation_computed))
+_phase = functools.lru_cache(maxsize=64)(_offloaded(_phase_computed))
 
 
 MAP_ORBITS = 40  # orbits from rest over which the parameter map takes its maxima
@@ -160,8 +178,9 @@ MAP_COARSE_STRIDE = 4
 
 def parameter_map(inputs: Inputs, *, coarse: bool = False, n: int = MAP_N,
                   orbits: int = MAP_ORBITS):
-    """Max |alpha2| [deg] over an n x n grid of (eps_m, eps_L) for the Note's Fig. 2 (the
-    first chosen model, the other inputs as given), and the tumbled cells. The ``coarse``
+    """(eps_m grid, eps_L grid, max |alpha1|, max |alpha2| [deg], tumbled cells) over an
+    n x n grid of (eps_m, eps_L) for the Note's Fig. 2 (the first chosen model, the other
+    inputs as given: Fig. 2 asks for both drag settings). The ``coarse``
     first stage computes every MAP_COARSE_STRIDE-th point of each axis, each standing for
     the cells up to the next one (a coarse map on the same grid, so that the dashboard
     pushes only new values)."""
@@ -177,12 +196,12 @@ def _parameter_map_computed(inputs: Inputs, stride: int, n: int, orbits: int):
     res = tm.parameter_map(m.params(), ("eps_m", xs[::stride]), ("eps_L", ys[::stride]),
                            orbits, model=inputs.model, drag=m if inputs.drag else None,
                            flag_chaos=False)
-    amax = np.where(res["tumbled"], np.nan, res["amax2"] * DEG)
     tumbled = res["tumbled"]
+    amax1, amax2 = (np.where(tumbled, np.nan, res[k] * DEG) for k in ("amax1", "amax2"))
     if stride > 1:
-        amax, tumbled = (np.repeat(np.repeat(a, stride, 0), stride, 1)[:n, :n]
-                         for a in (amax, tumbled))
-    return xs, ys, amax, tumbled
+        amax1, amax2, tumbled = (np.repeat(np.repeat(a, stride, 0), stride, 1)[:n, :n]
+                                 for a in (amax1, amax2, tumbled))
+    return xs, ys, amax1, amax2, tumbled
 
 
 _parameter_map = functools.lru_cache(maxsize=32)(_offloaded(_parameter_map_computed))

@@ -32,6 +32,7 @@ from bokeh.models import (
     Legend,
     LegendItem,
     LinearColorMapper,
+    LogColorMapper,
     Range1d,
     Span,
 )
@@ -93,12 +94,14 @@ def _columns_pusher(source):
 
 def _mesh_pusher(source, mapper, z: str):
     """A push of a QuadMesh's values (its grid is part of the :func:`signature`) and of
-    its colour mapper's range (framewise: the finite values' extent)."""
+    its colour mapper's range (framewise: the finite values' extent; ``mapper`` None for a
+    fixed range)."""
     def push(new: Layer):
         values = np.asarray(new.data[2], float).T.flatten()
         if not _same(source.data[z], values):
             source.data[z] = values
-        _scale(mapper, values)
+        if mapper is not None:
+            _scale(mapper, values)
     return push
 
 
@@ -213,8 +216,8 @@ def _layer(fig, layer: Layer):
     s = dict(layer.style)
     color = s.get("color", CYCLE)
     if layer.kind in LINES:
-        span = Span(location=layer.data, line_color=color, line_width=3,
-                    line_dash=s.get("line_dash", "solid"),
+        span = Span(location=layer.data, line_color=color, line_width=s.get("line_width", 3),
+                    line_alpha=s.get("alpha", 1.0), line_dash=s.get("line_dash", "solid"),
                     dimension="height" if layer.kind is hv.VLine else "width")
         fig.renderers.append(span)  # drawn in layer order (as HoloViews does)
         return (lambda new: setattr(span, "location", new.data)), span
@@ -231,6 +234,7 @@ def _layer(fig, layer: Layer):
     else:
         renderer = fig.scatter(x, y, source=source, marker=s.get("marker", "circle"),
                                size=s.get("size", 5), line_color=color, fill_color=color,
+                               fill_alpha=s.get("fill_alpha", 1.0),
                                line_width=s.get("line_width", 1))
     _quiet(renderer)
     return _columns_pusher(source), renderer
@@ -241,9 +245,14 @@ def _mesh(fig, layer: Layer, s: dict):
     colour bar and a hover tool when its style asks for them."""
     cols = _mesh_columns(layer)
     z = dimension_sanitizer(layer.dims[2])
-    mapper = LinearColorMapper(palette=Viridis256 if s.get("cmap", "viridis") == "viridis"
-                               else s["cmap"], nan_color="rgba(0, 0, 0, 0)")
-    _scale(mapper, cols[z])
+    kind = LogColorMapper if s.get("logz") else LinearColorMapper
+    mapper = kind(palette=Viridis256 if s.get("cmap", "viridis") == "viridis" else s["cmap"],
+                  nan_color="rgba(0, 0, 0, 0)")
+    fixed = s.get("clim")
+    if fixed:  # one colour scale for every redraw (HoloViews' clim)
+        mapper.update(low=fixed[0], high=fixed[1])
+    else:
+        _scale(mapper, cols[z])
     source = ColumnDataSource(cols)
     renderer = fig.quad(left="left", right="right", bottom="bottom", top="top",
                         source=source, fill_color={"field": z, "transform": mapper},
@@ -256,7 +265,7 @@ def _mesh(fig, layer: Layer, s: dict):
         fig.add_tools(HoverTool(renderers=[renderer], tooltips=[
             (layer.dims[0], f"@{{{kx}}}"), (layer.dims[1], f"@{{{ky}}}"),
             (layer.dims[2], f"@{{{z}}}")]))
-    return _mesh_pusher(source, mapper, z), renderer
+    return _mesh_pusher(source, None if fixed else mapper, z), renderer
 
 
 def _quiet(renderer) -> None:

@@ -9,6 +9,7 @@ import numpy as np
 import panel as pn
 import pytest
 
+import tethermodel as tm
 from app.live import LivePlot, draw
 from app.plots import Layer, Plot
 from app.state import QUERY, DashboardState
@@ -205,12 +206,12 @@ def test_a_pushed_redraw_draws_what_holoviews_draws():
     fresh HoloViews render of the new plot (the exported figure) holds, in the same
     order, fixed axes keep their limits, and the other axes hold all the data with at
     most HoloViews' padding (0.1 of the span per side)."""
-    from bokeh.models import GlyphRenderer, LinearColorMapper, Span
+    from bokeh.models import ContinuousColorMapper, GlyphRenderer, Span
 
     s = DashboardState()
     doc, views = _all_views(s)
     plots = [plot for view in views for plot in _plots(view)]
-    assert len(plots) == 10
+    assert len(plots) == 17  # histories 3, modes 3, Fig. 1 2 x 3, Fig. 2 4, drag 1
     figures = [p.pane.object for p in plots]
     models = {m.id for m in doc.models}
     s.param.update(eps_m=0.62, eps_L=0.09, e=0.013, H=11.0)
@@ -230,8 +231,9 @@ def test_a_pushed_redraw_draws_what_holoviews_draws():
                         np.testing.assert_allclose(old[k], ref[k], rtol=1e-14, atol=1e-17)
                     else:  # the plot's own arrays, as they are
                         np.testing.assert_array_equal(old[k], ref[k])
-        for drawn, new in zip(figure.select(LinearColorMapper), fresh.select(LinearColorMapper),
-                              strict=True):
+        for drawn, new in zip(figure.select(ContinuousColorMapper),
+                              fresh.select(ContinuousColorMapper), strict=True):
+            assert type(drawn) is type(new)
             assert (drawn.low, drawn.high) == (new.low, new.high)  # the map's colour scale
             mappers += 1
         spans = [m.location for m in figure.renderers if isinstance(m, Span)]
@@ -260,7 +262,7 @@ def test_a_pushed_redraw_draws_what_holoviews_draws():
             # HoloViews' own fit of the same data agrees to within that padding
             assert abs(f(rng.start) - f(ref.start)) <= 0.1 * span + 1e-12
             assert abs(f(rng.end) - f(ref.end)) <= 0.1 * span + 1e-12
-    assert mappers == 1
+    assert mappers == 4
 
 
 def test_a_push_builds_no_holoviews_element(monkeypatch):
@@ -345,22 +347,25 @@ def test_the_map_legend_covers_no_cell(render):
 
 
 @pytest.mark.parametrize("render", RENDERERS.values(), ids=RENDERERS.keys())
-def test_an_empty_bifurcation_layer_keeps_its_legend_symbol(render):
-    """With no chaotic case, the "chaotic / tumbled" scatters hold one NaN point, drawn
-    nowhere, so that Bokeh draws their legend symbol (it draws none for an empty glyph)."""
-    from bokeh.models import ColumnDataSource, Legend
+def test_fig1_legend_lists_only_what_is_drawn(render):
+    """Fig. 1's legend (issue 19): the chaotic / tumbled entries only when some samples are,
+    and no drag drawn over with drag (rings over dots: neither hides the other)."""
+    from bokeh.models import Legend
 
     from app import plots
 
     es = np.linspace(0, 0.01, 3)
     st = np.zeros((3, 4, 4))
-    fig = render(plots.bifurcation({False: (es, st, np.zeros(3, bool))}, 0, 0.005))
-    items = {item.label["value"]: item for lg in fig.select(type=Legend) for item in lg.items}
-    source = items["no drag: chaotic / tumbled"].renderers[0].data_source
-    assert isinstance(source, ColumnDataSource)
-    assert all(len(v) == 1 and np.isnan(v[0]) for v in source.data.values())
-    regular = items["no drag"].renderers[0].data_source.data
-    assert all(len(v) == 12 for v in regular.values())  # 3 e x 4 perigees, no NaN added
+    calm = {False: (es, st, np.zeros(3, bool)), True: (es, st + 0.01, np.zeros(3, bool))}
+    fig = render(plots.bifurcation(calm, 0, 0.005))
+    labels = [item.label["value"] for lg in fig.select(type=Legend) for item in lg.items]
+    assert labels == ["with drag", "no drag"]
+    wild = {**calm, True: (es, st + 0.01, np.array([False, True, False]))}
+    fig = render(plots.bifurcation(wild, 0, 0.005))
+    labels = [item.label["value"] for lg in fig.select(type=Legend) for item in lg.items]
+    assert labels == ["with drag", "with drag: chaotic / tumbled", "no drag"]
+    assert not any(item.label["value"].startswith("no drag:") for lg in fig.select(type=Legend)
+                   for item in lg.items)
 
 
 def test_a_result_is_cached_on_the_inputs_it_reads():
@@ -413,7 +418,6 @@ def test_mission_card_in_si_matches_textbook_values():
     """The card beside the sliders: hanging straight without drag, the tidal tensions are the
     textbook gravity-gradient ones, T2 = 3 n^2 m2 (L1 + L2), T1 = 3 n^2 m1 L1 + T2; the period
     is 2 pi / n; with drag the verdict follows the feasibility sweep's lowest altitude."""
-    import tethermodel as tm
     from app import compute
     from app.inputs import DEFAULT
 
@@ -432,3 +436,21 @@ def test_mission_card_in_si_matches_textbook_values():
     f = tm.feasibility(DEFAULT.mission(), DEFAULT.model)
     feasible = DEFAULT.probe_altitude >= f.lowest
     assert full["feasibility here"].startswith("feasible" if feasible else "not feasible")
+
+
+def test_fig1_draws_every_chosen_model_and_its_phase_portrait():
+    """Issue 19 item 1: a column per chosen model (alpha1, alpha2 vs e, the phase portrait
+    at the current e), each holding that model's samples, one legend in all."""
+    s = DashboardState(models=["exact", "tidal", "note"], strobe_orbits=10)
+    view = BifurcationView(state=s)
+    view._build()
+    titles = [item.compute().opts["title"] for item in view._items]
+    for model in ("exact", "tidal", "note"):
+        assert any(t.startswith(f"Fig. 1, {model} model") for t in titles)
+        assert any(t.startswith(f"{model}: perigee states at e = ") for t in titles)
+    assert "10 perigees" in titles[0]
+    legends = [item.compute().opts.get("show_legend", True) for item in view._items]
+    assert sum(legends) == 1
+    ref = tm.bifurcation(s.inputs().mission().params(), [s.e], 10, model="note")
+    portrait = view.phase("note").layers[1].data  # no drag, drawn over with drag
+    assert np.allclose(portrait[0], ref.states[0, :, 1] * 180 / np.pi)
