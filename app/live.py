@@ -48,10 +48,10 @@ LINES = (hv.VLine, hv.HLine)
 
 def signature(plot: Plot) -> tuple:
     """What a push keeps: each layer's type, dimensions, label, style (and a mesh's grid),
-    and the frame options."""
+    and the frame options but the title (a push sets it: titles carry the parameters)."""
     return (tuple((layer.kind.__name__, layer.dims, layer.label, repr(sorted(layer.style.items())),
                    _grid(layer)) for layer in plot.layers),
-            repr(sorted(plot.opts.items())))
+            repr(sorted((k, v) for k, v in plot.opts.items() if k != "title")))
 
 
 def _grid(layer: Layer) -> bytes:
@@ -199,9 +199,11 @@ def draw(plot: Plot) -> Drawing:
     pushes, items = [], []
     for layer in plot.layers:
         push, renderer = _layer(fig, layer)
-        pushes.append(push)
         if layer.label and layer.kind is not hv.QuadMesh:
-            items.append(LegendItem(label=layer.label, renderers=[renderer]))
+            item = LegendItem(label=layer.label, renderers=[renderer], visible=layer.drawn)
+            items.append(item)
+            push = _listed(push, item)
+        pushes.append(push)
     if items and o.get("show_legend", True):
         _legend(fig, items, o.get("legend_position"), o.get("legend_opts", {}))
     axes = [(rng, axis, log) for axis, (rng, lim, log) in
@@ -209,6 +211,15 @@ def draw(plot: Plot) -> Drawing:
     pads = [PADDING.get(layer.kind.__name__, (0.0, 0.0)) for layer in plot.layers]
     _fit(axes, pads, plot.layers)
     return Drawing(fig, pushes, signature(plot), axes, pads)
+
+
+def _listed(push, item):
+    """``push`` that also lists the layer in the legend only while it draws something."""
+    def listed(new: Layer):
+        push(new)
+        if item.visible != new.drawn:
+            item.visible = new.drawn
+    return listed
 
 
 def _layer(fig, layer: Layer):
@@ -327,6 +338,9 @@ class LivePlot:
             return
         for push, layer in zip(self._drawing.pushes, plot.layers, strict=True):
             push(layer)
+        title = self._drawing.figure.title
+        if title.text != plot.opts.get("title", ""):
+            title.text = plot.opts.get("title", "")
         _fit(self._drawing.axes, self._drawing.pads, plot.layers)
 
     def redraw(self) -> None:

@@ -51,14 +51,22 @@ class Layer:
     label: str = ""
     style: dict = field(default_factory=dict)
 
+    @property
+    def drawn(self) -> bool:
+        """Whether the layer draws anything (a Curve or Scatter of only NaN points does not;
+        it keeps its place so that a redraw pushes, and the legend leaves it out)."""
+        if self.kind not in (hv.Curve, hv.Scatter):
+            return True
+        return bool(np.any(np.isfinite(np.asarray(self.data[1], dtype=float))))
+
     def element(self) -> hv.Element:
-        """The HoloViews element."""
+        """The HoloViews element (a layer without data has no legend entry)."""
         if self.kind in (hv.VLine, hv.HLine):
             el = self.kind(self.data)
         else:
             k = 2 if self.kind is hv.QuadMesh else 1
             el = self.kind(self.data, list(self.dims[:k]), list(self.dims[k:]),
-                           label=self.label)
+                           label=self.label if self.drawn else "")
         return el.opts(**self.style) if self.style else el
 
 
@@ -144,8 +152,8 @@ def omegas(grid, curves: dict, eps_L: float, rows) -> Plot:
 
 
 def _points(x, y) -> tuple:
-    """(x, y), or one NaN point when there are none: Bokeh draws no legend symbol for an
-    empty glyph, and a NaN point is drawn nowhere else."""
+    """(x, y), or one NaN point when there are none (a layer that draws nothing keeps its
+    glyph, and the legend leaves it out: :attr:`Layer.drawn`)."""
     return (x, y) if len(x) else (np.array([np.nan]), np.array([np.nan]))
 
 
@@ -167,10 +175,10 @@ def bifurcation(data: dict, j: int, e: float | None, title: str = "",
         style = ({"color": "#d62728", "size": 2} if drag else
                  {"color": "#1f77b4", "size": 4, "fill_alpha": 0.0})
         layers.append(_xy(hv.Scatter, *_points(ee[ok], yy[ok]), dims, name, **style))
-        if irr.any():
-            layers.append(_xy(hv.Scatter, ee[irr], yy[irr], dims,
-                              f"{name}: chaotic / tumbled",
-                              color="#aaaaaa" if drag else "#555555", marker="x", size=3))
+        # (always a layer, so that a redraw pushes; listed only when it holds samples)
+        layers.append(_xy(hv.Scatter, *_points(ee[irr], yy[irr]), dims,
+                          f"{name}: chaotic / tumbled", color="#aaaaaa" if drag else "#555555",
+                          marker="x", size=3))
     if e is not None:
         layers.append(Layer(hv.VLine, float(e), style={"color": "black", "line_dash": "dotted",
                                                         "line_width": 1, "alpha": 0.6}))
@@ -222,11 +230,12 @@ def parameter_map(xs, ys, amax, model: str, title: str,
                            "logz": True, "clim": MAP_CLIM})]
     if model == "note":
         layers.extend(_resonance_curves())
-    if tumbled is not None and np.any(tumbled):
+    if tumbled is not None:  # (listed only when some cell tumbled)
         gx, gy = np.meshgrid(np.asarray(xs, float), np.asarray(ys, float))
         t = np.asarray(tumbled, bool)
-        layers.append(_xy(hv.Scatter, gx[t], gy[t], MAP, "tumbled (|alpha| > 90 deg)",
-                          color="#ff00ff", marker="square_x", size=9))
+        layers.append(_xy(hv.Scatter, *_points(gx[t], gy[t]), MAP,
+                          "tumbled (|alpha| > 90 deg)", color="#ff00ff", marker="square_x",
+                          size=9))
     if current is not None:
         layers.append(_xy(hv.Scatter, [current[0]], [current[1]], MAP, "current",
                           color="red", size=16, marker="x", line_width=3))

@@ -255,7 +255,7 @@ class BifurcationView(View):
                 f"{s.probe_altitude:g} km")
 
     def angle(self, model: str, j: int):
-        first = model == self.state.inputs().model
+        first = model == self.state.inputs().model and j == 0  # one legend for all panels
         return plots.bifurcation(self.computed(model), j, self.state.e,
                                  self._title(model) if j == 0 else "", legend=first)
 
@@ -273,11 +273,12 @@ class BifurcationView(View):
                 + [self.phase(m) for m in models])
 
     def build(self):
-        return pn.Row(*(pn.Column(self.live(lambda m=m: self.angle(m, 0)),
-                                  self.live(lambda m=m: self.angle(m, 1)),
-                                  self.live(lambda m=m: self.phase(m)),
-                                  sizing_mode="stretch_width")
-                        for m in self.state.inputs().models), sizing_mode="stretch_width")
+        return pn.Column(pn.Row(*(pn.Column(self.live(lambda m=m: self.angle(m, 0)),
+                                            self.live(lambda m=m: self.angle(m, 1)),
+                                            self.live(lambda m=m: self.phase(m)),
+                                            sizing_mode="stretch_width")
+                                  for m in self.state.inputs().models),
+                                sizing_mode="stretch_width"), sizing_mode="stretch_width")
 
     def csv(self) -> io.StringIO:
         """Perigee samples of every chosen model as CSV."""

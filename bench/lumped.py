@@ -5,7 +5,8 @@ at 51.6 deg inclination, an initial roll), with drag, from rest:
 - ``tethermodel.lumped.simulate`` warm (the trapezoidal rule, Newton with the chain's
   block-tridiagonal tangent; docs/lumped.md Sec. 4), at 1000, 2000 and 4000 steps per orbit;
 - scipy's Radau (implicit, L-stable, order 5) on the same right-hand side (the numba
-  accelerations), tolerances 1e-10, as the reference; its time and evaluations;
+  accelerations), tolerances 1e-10, over the first REF_ORBITS orbit as the reference; its
+  time and evaluations (10 orbits did not finish within 15 minutes);
 - scipy's DOP853 (explicit) for 0.02 orbit: its steps per orbit extrapolated, held to the
   stability of the fastest axial mode (the linearised chain's top frequency);
 and prints the time ratios and the error of each run against the reference.
@@ -29,6 +30,7 @@ import tethermodel as tm  # noqa: E402
 from tethermodel import lumped  # noqa: E402
 
 ORBITS = 10
+REF_ORBITS = 1  # the scipy reference's span (Radau takes minutes per orbit here)
 MISSION = tm.Mission(inclination=math.radians(51.6))
 KW = {"beads": 10, "beta0": (0.01, 0.01), "rotating_air": True}
 
@@ -71,6 +73,9 @@ def main() -> None:
             r = lumped.simulate(MISSION, ORBITS, steps_per_orbit=spo, **KW)
             best = min(best, time.perf_counter() - t)
         runs[spo] = (best, r)
+        print(f"lumped.simulate, {spo} steps per orbit: {best:.3f} s (best of 3), "
+              f"{r.newton[0]:.2f} Newton solves per step, {r.newton[1]} steps retried",
+              flush=True)
     r = runs[lumped.STEPS_PER_ORBIT][1]
     ch = r.chain
     nb = ch.bodies
@@ -79,9 +84,10 @@ def main() -> None:
                          (r.velocities[0, 1:] / (L / tau)).ravel()])
     period = 2 * math.pi / ch.orbit[1]
     f, calls = rhs(ch)
-    t_eval = r.t / tau
+    n_ref = int(REF_ORBITS * len(r.t) / ORBITS) + 1
+    t_eval = r.t[:n_ref] / tau
     t = time.perf_counter()
-    ref = solve_ivp(f, (0, ORBITS * period), y0, method="Radau", t_eval=t_eval, rtol=1e-10,
+    ref = solve_ivp(f, (0, t_eval[-1]), y0, method="Radau", t_eval=t_eval, rtol=1e-10,
                     atol=1e-12)
     t_ref = time.perf_counter() - t
     a_ref = angles(ch, ref.y.T)
@@ -93,16 +99,19 @@ def main() -> None:
     md = lumped.modes(MISSION, KW["beads"])
     print(f"default mission, {ORBITS} orbits, {KW['beads']} beads per link ({nb} bodies), "
           "3-D, drag, air rotating at 51.6 deg")
-    print(f"scipy Radau (rtol 1e-10), the reference: {t_ref:.1f} s, {calls[0]} evaluations "
-          f"({ref.status == 0 and 'ok' or ref.message})")
+    print(f"scipy Radau (rtol 1e-10), the reference over {REF_ORBITS} orbit: {t_ref:.1f} s, "
+          f"{calls[0]} evaluations ({ref.status == 0 and 'ok' or ref.message}); "
+          f"{t_ref * ORBITS / REF_ORBITS:.0f} s for {ORBITS} orbits at that rate")
     print(f"scipy DOP853 (explicit): {calls2[0] / short:.3g} evaluations per orbit, about "
           f"{t_dop:.0f} s for {ORBITS} orbits (extrapolated from {short} orbit); the top "
           f"frequency of the linearised chain is {md.omega[-1]:.3g} n")
     for spo, (best, run) in runs.items():
-        err = max(np.max(np.abs(getattr(run, k) - a_ref[j]))
+        err = max(np.max(np.abs(getattr(run, k)[:n_ref] - a_ref[j]))
                   for j, k in enumerate(("alpha1", "alpha2", "beta1", "beta2")))
-        print(f"lumped.simulate at {spo} steps per orbit: {best:.3f} s (best of 3; "
-              f"{t_ref / best:.0f}x faster than Radau), max angle error {err:.2e} rad")
+        ratio = t_ref * ORBITS / REF_ORBITS / best
+        print(f"lumped.simulate at {spo} steps per orbit: {best:.3f} s for {ORBITS} orbits "
+              f"({ratio:.0f}x faster than Radau's rate), max angle error against Radau over "
+              f"the first {REF_ORBITS} orbit {err:.2e} rad")
 
 
 if __name__ == "__main__":

@@ -18,7 +18,9 @@ from app.views import BifurcationView, DragView, HistoryView, MapView, ModesView
 NON_DEFAULT = {"eps_m": 0.3, "eps_L": 0.05, "e": 0.01, "H": 12.5, "models": ["exact", "note"],
                "drag": False, "atmosphere": "ussa1976", "probe_altitude": 140.0, "orbits": 7,
                "overlays": ["eq12", "eq5"], "alpha1_0": 2.5, "alpha2_0": -1.0,
-               "strobe_orbits": 40}
+               "strobe_orbits": 40, "tether_density": 1440.0, "youngs_modulus": 60.0,
+               "damping_ratio": 0.1, "beads": 6, "inclination": 51.5, "rotating_air": True,
+               "beta0": 1.5}
 
 
 def _curve(y, label: str = "", *more: Layer) -> Plot:
@@ -112,7 +114,9 @@ def test_views_render_and_downloads_parse():
     rows = list(csv.DictReader(io.StringIO(HistoryView(state=s).csv().read())))
     assert {r["curve"] for r in rows} == {"note", "tidal", "eq5"}
     rows = list(csv.DictReader(BifurcationView(state=s).csv()))
-    assert len(rows) == 2 * 50 * 11 and set(rows[0]) >= {"e", "alpha1", "alpha2", "drag"}
+    # both chosen models (tidal, note), without and with drag, 50 e, 11 perigee passes
+    assert len(rows) == 2 * 2 * 50 * 11 and set(rows[0]) >= {"e", "alpha1", "alpha2", "drag"}
+    assert {r["model"] for r in rows} == {"tidal", "note"}
 
 
 def test_a_failing_view_shows_a_message_instead_of_raising():
@@ -280,7 +284,7 @@ def test_a_push_builds_no_holoviews_element(monkeypatch):
     monkeypatch.setattr(Layer, "element", refuse)
     s.param.update(eps_m=0.62, eps_L=0.09, e=0.013, H=11.0)
     drawn = [plot.pane.object for view in views for plot in _plots(view)]
-    assert len(drawn) == 10 and all(isinstance(f, Figure) for f in drawn)
+    assert len(drawn) == 17 and all(isinstance(f, Figure) for f in drawn)
 
 
 def test_a_plot_with_other_layers_is_rendered_afresh():
@@ -357,15 +361,21 @@ def test_fig1_legend_lists_only_what_is_drawn(render):
     es = np.linspace(0, 0.01, 3)
     st = np.zeros((3, 4, 4))
     calm = {False: (es, st, np.zeros(3, bool)), True: (es, st + 0.01, np.zeros(3, bool))}
-    fig = render(plots.bifurcation(calm, 0, 0.005))
-    labels = [item.label["value"] for lg in fig.select(type=Legend) for item in lg.items]
-    assert labels == ["with drag", "no drag"]
+    def listed(fig):
+        return [item.label["value"] for lg in fig.select(type=Legend) for item in lg.items
+                if item.visible]
+
+    assert listed(render(plots.bifurcation(calm, 0, 0.005))) == ["with drag", "no drag"]
     wild = {**calm, True: (es, st + 0.01, np.array([False, True, False]))}
-    fig = render(plots.bifurcation(wild, 0, 0.005))
-    labels = [item.label["value"] for lg in fig.select(type=Legend) for item in lg.items]
-    assert labels == ["with drag", "with drag: chaotic / tumbled", "no drag"]
-    assert not any(item.label["value"].startswith("no drag:") for lg in fig.select(type=Legend)
-                   for item in lg.items)
+    assert listed(render(plots.bifurcation(wild, 0, 0.005))) == [
+        "with drag", "with drag: chaotic / tumbled", "no drag"]
+    # a live redraw lists the entry as it appears, in place
+    drawn = LivePlot(lambda: plots.bifurcation(calm, 0, 0.005))
+    drawn.redraw()
+    figure = drawn.pane.object
+    drawn.show(plots.bifurcation(wild, 0, 0.005))
+    assert drawn.pane.object is figure
+    assert "with drag: chaotic / tumbled" in listed(figure)
 
 
 def test_a_result_is_cached_on_the_inputs_it_reads():

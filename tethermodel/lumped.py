@@ -341,9 +341,11 @@ def _drag(th, w, R0, X, V, rest, cdt, cdp, orbit, lnf, F):
 @numba.njit(**_JIT)
 def _tangent(t, X, V, mass, rest, ks, cs, orbit, Kd, Ko, Cd, Co):
     """Block-tridiagonal derivatives of the forces m A: Kd[j] = d F_j / d X_j, Ko[j] =
-    d F_j / d X_{j-1} (= d F_{j-1} / d X_j), Cd, Co the same for the velocities
-    (lumped.md Sec. 4). Gravity, frame and elastic terms exact; drag and the damping's
-    dependence on direction left out (a simplified Newton)."""
+    d F_j / d X_{j-1} (= d F_{j-1} / d X_j: a segment's force depends on X_j - X_{j-1}),
+    Cd, Co the same for the velocities (lumped.md Sec. 4). Gravity, frame and elastic
+    terms exact; drag and the dashpot's turn with u (c (I - u u^T) dv / l) left out: a
+    simplified Newton (with the turn, measured: 4.5 solves per step against 4.1 at the
+    default damping, fewer at zeta = 0.5)."""
     th, w, wd, R0 = _frame(t, orbit)
     nb = mass.size
     g0 = 1 / (orbit[2] ** 3 * R0**3)
@@ -416,9 +418,10 @@ def _mul3(A, B, out):
 
 @numba.njit(**_JIT)
 def _solve(D, O, R, out):
-    """Solves the block-tridiagonal system O_j x_{j-1} + D_j x_j + O_{j+1}^T x_{j+1} = R_j
-    (blocks 3 x 3; D and R are overwritten) by block elimination (the Thomas algorithm):
-    D'_j = D_j - O_j D'_{j-1}^-1 O_j^T, and back substitution."""
+    """Solves the block-tridiagonal system O_j x_{j-1} + D_j x_j + O_{j+1} x_{j+1} = R_j
+    (blocks 3 x 3, the same block O_j on both sides of the diagonal, as a segment couples
+    its two ends; D and R are overwritten) by block elimination (the Thomas algorithm):
+    D'_j = D_j - O_j D'_{j-1}^-1 O_j, and back substitution."""
     nb = D.shape[0]
     inv = np.empty((nb, 3, 3))
     W = np.empty((3, 3))
@@ -427,7 +430,7 @@ def _solve(D, O, R, out):
         _mul3(O[j], inv[j - 1], W)  # O_j D'_{j-1}^-1
         for a in range(3):
             for b in range(3):
-                D[j, a, b] -= W[a, 0] * O[j, b, 0] + W[a, 1] * O[j, b, 1] + W[a, 2] * O[j, b, 2]
+                D[j, a, b] -= W[a, 0] * O[j, 0, b] + W[a, 1] * O[j, 1, b] + W[a, 2] * O[j, 2, b]
             R[j, a] -= W[a, 0] * R[j - 1, 0] + W[a, 1] * R[j - 1, 1] + W[a, 2] * R[j - 1, 2]
         _inv3(D[j], inv[j])
     for a in range(3):
@@ -435,10 +438,10 @@ def _solve(D, O, R, out):
                           + inv[nb - 1, a, 2] * R[nb - 1, 2])
     for j in range(nb - 2, -1, -1):
         r0, r1, r2 = R[j, 0], R[j, 1], R[j, 2]
-        for b in range(3):  # r - O_{j+1}^T x_{j+1}
-            r0 -= O[j + 1, b, 0] * out[j + 1, b]
-            r1 -= O[j + 1, b, 1] * out[j + 1, b]
-            r2 -= O[j + 1, b, 2] * out[j + 1, b]
+        for b in range(3):  # r - O_{j+1} x_{j+1}
+            r0 -= O[j + 1, 0, b] * out[j + 1, b]
+            r1 -= O[j + 1, 1, b] * out[j + 1, b]
+            r2 -= O[j + 1, 2, b] * out[j + 1, b]
         for a in range(3):
             out[j, a] = inv[j, a, 0] * r0 + inv[j, a, 1] * r1 + inv[j, a, 2] * r2
 
@@ -692,20 +695,21 @@ def steady_state(ch: Chain):
 
     Raises
     ------
+    ValueError
+        The chain's orbit is not circular.
     IntegrationError
         No equilibrium was found (a residual force above STATIC_TOL times the top tension).
     """
     if ch.orbit[0] != 0:
         raise ValueError("steady_state needs a chain on a circular orbit (e = 0)")
-    circ = ch
     # first guess: hanging straight, each segment stretched by the tidal weight below it
-    X, _ = straight(circ)
+    X, _ = straight(ch)
     depth = -X[:, 0]
-    load = np.cumsum((3 * circ.mass * depth)[::-1])[::-1]  # 3 n^2 m s of all below
-    stretch = np.cumsum(load / circ.stiffness)
+    load = np.cumsum((3 * ch.mass * depth)[::-1])[::-1]  # 3 n^2 m s of all below
+    stretch = np.cumsum(load / ch.stiffness)
     X[:, 0] -= stretch
-    X, res = _statics(X, circ.mass, circ.rest, circ.stiffness, circ.damping, circ.cd_tether,
-                      circ.cd_probe, circ.orbit, circ.lnf, 200)
+    X, res = _statics(X, ch.mass, ch.rest, ch.stiffness, ch.damping, ch.cd_tether,
+                      ch.cd_probe, ch.orbit, ch.lnf, 200)
     top = ch.stiffness[0] * (np.linalg.norm(X[0]) - ch.rest[0])  # top tension
     if not res < STATIC_TOL * top:  # rounding leaves about stiffness x 1e-16 L1
         raise IntegrationError(f"no static equilibrium found (residual force {res:.3g} of "
@@ -956,7 +960,7 @@ def modes(mission: Mission, beads: int = BEADS) -> ChainModes:
         G[3 * j:3 * j + 3, 3 * j:3 * j + 3] = Cd[j]
         if j:
             K[3 * j:3 * j + 3, 3 * j - 3:3 * j] = Ko[j]
-            K[3 * j - 3:3 * j, 3 * j:3 * j + 3] = Ko[j].T
+            K[3 * j - 3:3 * j, 3 * j:3 * j + 3] = Ko[j]
     minv = np.repeat(1 / ch.mass, 3)
     A = np.block([[np.zeros((n, n)), np.eye(n)], [minv[:, None] * K, minv[:, None] * G]])
     lam, vec = scipy.linalg.eig(A)
