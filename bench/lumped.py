@@ -5,8 +5,10 @@ at 51.6 deg inclination, an initial roll), with drag, from rest:
 - ``tethermodel.lumped.simulate`` warm (the trapezoidal rule, Newton with the chain's
   block-tridiagonal tangent; docs/lumped.md Sec. 4), at 1000, 2000 and 4000 steps per orbit;
 - scipy's Radau (implicit, L-stable, order 5) on the same right-hand side (the numba
-  accelerations), tolerances 1e-10, over the first REF_ORBITS orbit as the reference; its
-  time and evaluations (10 orbits did not finish within 15 minutes);
+  accelerations, its Jacobian by finite differences on the chain's block-tridiagonal
+  sparsity), tolerances 1e-10, over the first REF_ORBITS of an orbit as the reference; its
+  time and evaluations (without the sparsity, 10 orbits did not finish in 15 minutes, nor 1
+  orbit in 10);
 - scipy's DOP853 (explicit) for 0.02 orbit: its steps per orbit extrapolated, held to the
   stability of the fastest axial mode (the linearised chain's top frequency);
 and prints the time ratios and the error of each run against the reference.
@@ -30,7 +32,7 @@ import tethermodel as tm  # noqa: E402
 from tethermodel import lumped  # noqa: E402
 
 ORBITS = 10
-REF_ORBITS = 1  # the scipy reference's span (Radau takes minutes per orbit here)
+REF_ORBITS = 0.05  # the scipy reference's span: Radau takes tens of minutes per orbit here
 MISSION = tm.Mission(inclination=math.radians(51.6))
 KW = {"beads": 10, "beta0": (0.01, 0.01), "rotating_air": True}
 
@@ -84,11 +86,16 @@ def main() -> None:
                          (r.velocities[0, 1:] / (L / tau)).ravel()])
     period = 2 * math.pi / ch.orbit[1]
     f, calls = rhs(ch)
-    n_ref = int(REF_ORBITS * len(r.t) / ORBITS) + 1
+    n_ref = int(REF_ORBITS * (len(r.t) - 1) / ORBITS) + 1
     t_eval = r.t[:n_ref] / tau
+    from scipy.sparse import csr_matrix
+
+    band = np.kron(np.eye(nb) + np.eye(nb, k=1) + np.eye(nb, k=-1), np.ones((3, 3)))
+    sparsity = csr_matrix(np.block([[np.zeros((3 * nb, 3 * nb)), np.eye(3 * nb)],
+                                    [band, band]]))
     t = time.perf_counter()
     ref = solve_ivp(f, (0, t_eval[-1]), y0, method="Radau", t_eval=t_eval, rtol=1e-10,
-                    atol=1e-12)
+                    atol=1e-12, jac_sparsity=sparsity)
     t_ref = time.perf_counter() - t
     a_ref = angles(ch, ref.y.T)
     f2, calls2 = rhs(ch)
