@@ -292,10 +292,11 @@ CARD = PHYSICS + ("models", "drag")  # the mission card's inputs
 
 
 def mission_card(inputs: Inputs, *, full: bool = True) -> tuple:
-    """The mission in SI (the card beside the sliders): (label, value, unit) rows. The
-    steady tensions, the orbiter's drag and its delta-v are those of the first chosen model
-    at the steady pitch on the circular orbit at this perigee (with drag; hanging straight
-    without); ``full`` adds the feasibility verdict (an altitude sweep, seconds)."""
+    """The mission in SI (the card beside the sliders): (label, value, unit) rows. Without
+    ``full`` (a first paint): the geometry, the period and the hanging tensions; ``full``
+    adds the first chosen model's steady pitch and tensions on the circular orbit at this
+    perigee, and the orbiter's drag and delta-v (with drag). The feasibility verdict is a
+    sweep of seconds: :func:`feasibility_verdict`, on request."""
     return _mission_card(inputs.only(*CARD), full)
 
 
@@ -305,7 +306,7 @@ def _mission_card(inputs: Inputs, full: bool) -> tuple:
     model = inputs.model
     circ = dataclasses.replace(m, e=0.0)
     a = (0.0, 0.0)
-    drag = circ.drag() if inputs.drag else None
+    drag = circ.drag() if inputs.drag and full else None
     if drag is not None:
         try:
             a = tuple(tm.steady_pitch(circ, model))
@@ -319,21 +320,31 @@ def _mission_card(inputs: Inputs, full: bool) -> tuple:
             ("probe 1, probe 2 perigee altitude (hanging)",
              f"{(m.perigee_altitude - m.L1) / 1e3:.1f}, {m.probe_perigee_altitude / 1e3:.1f}",
              "km"),
-            ("orbital period", f"{2 * np.pi / m.orbital_rate / 60:.1f}", "min"),
-            (f"steady pitch alpha1, alpha2 ({model})", f"{a[0] * DEG:.2f}, {a[1] * DEG:.2f}",
-             "deg"),
-            ("steady tensions T1, T2", f"{t1:.1f}, {t2:.1f}", "N")]
-    if inputs.drag:
+            ("orbital period", f"{2 * np.pi / m.orbital_rate / 60:.1f}", "min")]
+    state = "steady" if drag is not None else "hanging"
+    if drag is not None:
+        rows.append((f"steady pitch alpha1, alpha2 ({model})",
+                     f"{a[0] * DEG:.2f}, {a[1] * DEG:.2f}", "deg"))
+    rows.append((f"{state} tensions T1, T2", f"{t1:.1f}, {t2:.1f}", "N"))
+    if drag is not None:
         b = tm.drag_budget(m, model)
         rows += [("orbiter's drag (tether + probes)", f"{b.force:.2f}", "N"),
                  ("delta-v to hold the orbit", f"{b.delta_v_per_day:.2f}", "m/s per day")]
-    if full and inputs.drag:
-        f = tm.feasibility(m, model)
-        here = m.probe_perigee_altitude / 1e3
-        verdict = ("feasible" if np.isfinite(f.lowest) and here >= f.lowest - 1e-9 else
-                   "not feasible")
-        rows += [("lowest feasible lower-probe perigee", f"{f.lowest:.0f}", "km"),
-                 ("feasibility here", f"{verdict} ({f.criterion})", "")]
-    elif not full and inputs.drag:
-        rows += [("feasibility here", "computing...", "")]
     return tuple(rows)
+
+
+def feasibility_verdict(inputs: Inputs) -> str:
+    """Whether the mission is feasible at its lower-probe altitude (the first chosen model's
+    altitude sweep, :func:`tethermodel.feasibility`), with the lowest feasible altitude and
+    the criterion, as text."""
+    return _feasibility_verdict(inputs.only(*CARD))
+
+
+@functools.lru_cache(maxsize=32)
+def _feasibility_verdict(inputs: Inputs) -> str:
+    m = inputs.mission()
+    f = tm.feasibility(m, inputs.model)
+    here = m.probe_perigee_altitude / 1e3
+    ok = bool(np.isfinite(f.lowest) and here >= f.lowest - 1e-9)
+    return (f"{'Feasible' if ok else 'Not feasible'} at {here:g} km ({inputs.model} model): "
+            f"the lowest feasible lower-probe perigee is {f.lowest:.0f} km; {f.criterion}.")

@@ -358,8 +358,10 @@ class DragView(View):
 
 
 class MissionCard(View):
-    """The mission in SI beside the sliders: lengths, masses, altitudes, period, steady
-    tensions, the orbiter's drag budget, and (refined) the feasibility verdict."""
+    """The mission in SI beside the sliders: lengths, masses, altitudes, period, tensions,
+    (refined) the steady pitch and the orbiter's drag budget, and on request the
+    feasibility verdict (an altitude sweep of seconds: computed for every release and every
+    session it slowed every tab, docs/performance.md)."""
 
     data = compute.CARD
     refines = True
@@ -367,8 +369,26 @@ class MissionCard(View):
     def card(self) -> str:
         return plots.mission_card(compute.mission_card(self.state.inputs(), full=not coarse()))
 
+    def _check(self, *_) -> None:
+        inputs = self.state.inputs()
+        self._verdict.object = text_div("Computing the altitude sweep...")
+        self.session.run(("feasibility", id(self)),
+                         (lambda: compute.feasibility_verdict(inputs),), self._show_verdict)
+
+    def _show_verdict(self, result) -> None:
+        text = (f"Could not compute the feasibility: {result}"
+                if isinstance(result, Exception) else result)
+        self._verdict.object = text_div(text)
+
     def build(self):
-        return pn.Column(self.live_text(self.card), sizing_mode="stretch_width")
+        button = pn.widgets.Button(name="Feasibility verdict", button_type="default",
+                                   sizing_mode="stretch_width")
+        button.on_click(self._check)
+        self._verdict = pn.pane.Bokeh(text_div(""), sizing_mode="stretch_width")
+        self.state.param.watch(lambda *_: setattr(self._verdict, "object", text_div("")),
+                               list(self.data))
+        return pn.Column(self.live_text(self.card), button, self._verdict,
+                         sizing_mode="stretch_width")
 
 
 class LumpedView(View):

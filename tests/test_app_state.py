@@ -1,6 +1,7 @@
 """Dashboard state and views without a browser (issue 5)."""
 
 import csv
+import dataclasses
 import io
 import urllib.parse
 
@@ -437,15 +438,21 @@ def test_mission_card_in_si_matches_textbook_values():
     n2 = 3.986004418e14 / (6378.137e3 + m.perigee_altitude) ** 3  # the circular orbit
     t2 = 3 * n2 * m.m1 * m.eps_m * m.length
     t1 = 3 * n2 * m.m1 * m.L1 + t2
-    got = [float(x) for x in rows["steady tensions T1, T2"].split(",")]
+    got = [float(x) for x in rows["hanging tensions T1, T2"].split(",")]
     assert got == pytest.approx([t1, t2], abs=0.06)  # printed to 0.1 N
     assert float(rows["orbital period"]) == pytest.approx(2 * np.pi / m.orbital_rate / 60,
                                                           abs=0.06)
-    assert "feasibility here" not in rows  # (no drag: no verdict)
+
+    assert "steady pitch alpha1, alpha2 (tidal)" not in rows  # (no drag: hanging straight)
     full = {label: value for label, value, _ in compute.mission_card(DEFAULT)}
+    pitch = tm.steady_pitch(dataclasses.replace(DEFAULT.mission(), e=0.0))
+    assert full["steady pitch alpha1, alpha2 (tidal)"] == (
+        f"{np.degrees(pitch.alpha1):.2f}, {np.degrees(pitch.alpha2):.2f}")
     f = tm.feasibility(DEFAULT.mission(), DEFAULT.model)
     feasible = DEFAULT.probe_altitude >= f.lowest
-    assert full["feasibility here"].startswith("feasible" if feasible else "not feasible")
+    verdict = compute.feasibility_verdict(DEFAULT)
+    assert verdict.startswith("Feasible" if feasible else "Not feasible")
+    assert f"{f.lowest:.0f} km" in verdict
 
 
 def test_fig1_draws_every_chosen_model_and_its_phase_portrait():
