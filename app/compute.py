@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 
 import numpy as np
@@ -104,8 +103,7 @@ BIFURCATION_ORBITS_COARSE = 20
 
 def bifurcation(inputs: Inputs, *, coarse: bool = False):
     """{drag: (e values in [0, e_max(e)], perigee states, tumbled | chaotic flags)} for drag
-    False and True (the Note's Fig. 1) of the first chosen model (Fig. 1 asks for each model
-    with ``inputs.replace(models=(model,))``), in one engine batch; the
+    False and True (the Note's Fig. 1) of the first chosen model, in one engine batch; the
     ``coarse`` first stage (BIFURCATION_E_COARSE e values, at most
     BIFURCATION_ORBITS_COARSE perigees, no shadow trajectories: a tenth of the work) flags
     only tumbling."""
@@ -117,22 +115,6 @@ def bifurcation(inputs: Inputs, *, coarse: bool = False):
                                                           BIFURCATION_ORBITS_COARSE)),
                             emax, BIFURCATION_E_COARSE, False)
     return _bifurcation(key, emax, BIFURCATION_E, True)
-
-
-def phase(inputs: Inputs, model: str, *, coarse: bool = False):
-    """{drag: perigee states (passes + 1, 4)} at the current e of ``model``, with and without
-    drag (the phase portrait beside Fig. 1); ``coarse``: BIFURCATION_ORBITS_COARSE passes."""
-    key = inputs.only(*BIFURCATION).replace(models=(model,))
-    if coarse:
-        key = key.replace(strobe_orbits=min(inputs.strobe_orbits, BIFURCATION_ORBITS_COARSE))
-    return _phase(key)
-
-
-def _phase_computed(inputs: Inputs):
-    m = inputs.mission()
-    off, on = bifurcation_drag_pair(m.params(), [inputs.e], inputs.strobe_orbits, m,
-                                    model=inputs.model, flag_chaos=False)
-    return {False: off.states[0], True: on.states[0]}
 
 
 class Cluster:
@@ -167,7 +149,6 @@ def _bifurcation_computed(inputs: Inputs, emax: float, n_e: int, flag_chaos: boo
 
 
 _bifurcation = functools.lru_cache(maxsize=64)(_offloaded(_bifurcation_computed))
-_phase = functools.lru_cache(maxsize=64)(_offloaded(_phase_computed))
 
 
 MAP_ORBITS = 40  # orbits from rest over which the parameter map takes its maxima
@@ -178,9 +159,8 @@ MAP_COARSE_STRIDE = 4
 
 def parameter_map(inputs: Inputs, *, coarse: bool = False, n: int = MAP_N,
                   orbits: int = MAP_ORBITS):
-    """(eps_m grid, eps_L grid, max |alpha1|, max |alpha2| [deg], tumbled cells) over an
-    n x n grid of (eps_m, eps_L) for the Note's Fig. 2 (the first chosen model, the other
-    inputs as given: Fig. 2 asks for both drag settings). The ``coarse``
+    """Max |alpha2| [deg] over an n x n grid of (eps_m, eps_L) for the Note's Fig. 2 (the
+    first chosen model, the other inputs as given), and the tumbled cells. The ``coarse``
     first stage computes every MAP_COARSE_STRIDE-th point of each axis, each standing for
     the cells up to the next one (a coarse map on the same grid, so that the dashboard
     pushes only new values)."""
@@ -196,12 +176,12 @@ def _parameter_map_computed(inputs: Inputs, stride: int, n: int, orbits: int):
     res = tm.parameter_map(m.params(), ("eps_m", xs[::stride]), ("eps_L", ys[::stride]),
                            orbits, model=inputs.model, drag=m if inputs.drag else None,
                            flag_chaos=False)
+    amax = np.where(res["tumbled"], np.nan, res["amax2"] * DEG)
     tumbled = res["tumbled"]
-    amax1, amax2 = (np.where(tumbled, np.nan, res[k] * DEG) for k in ("amax1", "amax2"))
     if stride > 1:
-        amax1, amax2, tumbled = (np.repeat(np.repeat(a, stride, 0), stride, 1)[:n, :n]
-                                 for a in (amax1, amax2, tumbled))
-    return xs, ys, amax1, amax2, tumbled
+        amax, tumbled = (np.repeat(np.repeat(a, stride, 0), stride, 1)[:n, :n]
+                         for a in (amax, tumbled))
+    return xs, ys, amax, tumbled
 
 
 _parameter_map = functools.lru_cache(maxsize=32)(_offloaded(_parameter_map_computed))
@@ -287,64 +267,3 @@ def _study_case_computed(spec, flat: int):
 
 study_case = _offloaded(_study_case_computed)
 
-
-CARD = PHYSICS + ("models", "drag")  # the mission card's inputs
-
-
-def mission_card(inputs: Inputs, *, full: bool = True) -> tuple:
-    """The mission in SI (the card beside the sliders): (label, value, unit) rows. Without
-    ``full`` (a first paint): the geometry, the period and the hanging tensions; ``full``
-    adds the first chosen model's steady pitch and tensions on the circular orbit at this
-    perigee, and the orbiter's drag and delta-v (with drag). The feasibility verdict is a
-    sweep of seconds: :func:`feasibility_verdict`, on request."""
-    return _mission_card(inputs.only(*CARD), full)
-
-
-@functools.lru_cache(maxsize=64)
-def _mission_card(inputs: Inputs, full: bool) -> tuple:
-    m = inputs.mission()
-    model = inputs.model
-    circ = dataclasses.replace(m, e=0.0)
-    a = (0.0, 0.0)
-    drag = circ.drag() if inputs.drag and full else None
-    if drag is not None:
-        try:
-            a = tuple(tm.steady_pitch(circ, model))
-        except ValueError:
-            a = (np.nan, np.nan)
-    t1, t2 = (float(np.asarray(t)) * circ.tension_unit for t in tm.eom.tensions_along(
-        model, circ.params(), 0.0, np.array([a[0], a[1], 0.0, 0.0]), drag))
-    rows = [("L1, L2", f"{m.L1 / 1e3:.2f}, {m.L2 / 1e3:.2f}", "km"),
-            ("m1, m2", f"{m.m1:g}, {m.m1 * m.eps_m:g}", "kg"),
-            ("orbiter perigee altitude", f"{m.perigee_altitude / 1e3:.1f}", "km"),
-            ("probe 1, probe 2 perigee altitude (hanging)",
-             f"{(m.perigee_altitude - m.L1) / 1e3:.1f}, {m.probe_perigee_altitude / 1e3:.1f}",
-             "km"),
-            ("orbital period", f"{2 * np.pi / m.orbital_rate / 60:.1f}", "min")]
-    state = "steady" if drag is not None else "hanging"
-    if drag is not None:
-        rows.append((f"steady pitch alpha1, alpha2 ({model})",
-                     f"{a[0] * DEG:.2f}, {a[1] * DEG:.2f}", "deg"))
-    rows.append((f"{state} tensions T1, T2", f"{t1:.1f}, {t2:.1f}", "N"))
-    if drag is not None:
-        b = tm.drag_budget(m, model)
-        rows += [("orbiter's drag (tether + probes)", f"{b.force:.2f}", "N"),
-                 ("delta-v to hold the orbit", f"{b.delta_v_per_day:.2f}", "m/s per day")]
-    return tuple(rows)
-
-
-def feasibility_verdict(inputs: Inputs) -> str:
-    """Whether the mission is feasible at its lower-probe altitude (the first chosen model's
-    altitude sweep, :func:`tethermodel.feasibility`), with the lowest feasible altitude and
-    the criterion, as text."""
-    return _feasibility_verdict(inputs.only(*CARD))
-
-
-@functools.lru_cache(maxsize=32)
-def _feasibility_verdict(inputs: Inputs) -> str:
-    m = inputs.mission()
-    f = tm.feasibility(m, inputs.model)
-    here = m.probe_perigee_altitude / 1e3
-    ok = bool(np.isfinite(f.lowest) and here >= f.lowest - 1e-9)
-    return (f"{'Feasible' if ok else 'Not feasible'} at {here:g} km ({inputs.model} model): "
-            f"the lowest feasible lower-probe perigee is {f.lowest:.0f} km; {f.criterion}.")

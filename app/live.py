@@ -32,7 +32,6 @@ from bokeh.models import (
     Legend,
     LegendItem,
     LinearColorMapper,
-    LogColorMapper,
     Range1d,
     Span,
 )
@@ -48,10 +47,10 @@ LINES = (hv.VLine, hv.HLine)
 
 def signature(plot: Plot) -> tuple:
     """What a push keeps: each layer's type, dimensions, label, style (and a mesh's grid),
-    and the frame options but the title (a push sets it: titles carry the parameters)."""
+    and the frame options."""
     return (tuple((layer.kind.__name__, layer.dims, layer.label, repr(sorted(layer.style.items())),
                    _grid(layer)) for layer in plot.layers),
-            repr(sorted((k, v) for k, v in plot.opts.items() if k != "title")))
+            repr(sorted(plot.opts.items())))
 
 
 def _grid(layer: Layer) -> bytes:
@@ -94,14 +93,12 @@ def _columns_pusher(source):
 
 def _mesh_pusher(source, mapper, z: str):
     """A push of a QuadMesh's values (its grid is part of the :func:`signature`) and of
-    its colour mapper's range (framewise: the finite values' extent; ``mapper`` None for a
-    fixed range)."""
+    its colour mapper's range (framewise: the finite values' extent)."""
     def push(new: Layer):
         values = np.asarray(new.data[2], float).T.flatten()
         if not _same(source.data[z], values):
             source.data[z] = values
-        if mapper is not None:
-            _scale(mapper, values)
+        _scale(mapper, values)
     return push
 
 
@@ -199,11 +196,9 @@ def draw(plot: Plot) -> Drawing:
     pushes, items = [], []
     for layer in plot.layers:
         push, renderer = _layer(fig, layer)
-        if layer.label and layer.kind is not hv.QuadMesh:
-            item = LegendItem(label=layer.label, renderers=[renderer], visible=layer.drawn)
-            items.append(item)
-            push = _listed(push, item)
         pushes.append(push)
+        if layer.label and layer.kind is not hv.QuadMesh:
+            items.append(LegendItem(label=layer.label, renderers=[renderer]))
     if items and o.get("show_legend", True):
         _legend(fig, items, o.get("legend_position"), o.get("legend_opts", {}))
     axes = [(rng, axis, log) for axis, (rng, lim, log) in
@@ -213,22 +208,13 @@ def draw(plot: Plot) -> Drawing:
     return Drawing(fig, pushes, signature(plot), axes, pads)
 
 
-def _listed(push, item):
-    """``push`` that also lists the layer in the legend only while it draws something."""
-    def listed(new: Layer):
-        push(new)
-        if item.visible != new.drawn:
-            item.visible = new.drawn
-    return listed
-
-
 def _layer(fig, layer: Layer):
     """Draw ``layer`` into ``fig``: (its push, its renderer)."""
     s = dict(layer.style)
     color = s.get("color", CYCLE)
     if layer.kind in LINES:
-        span = Span(location=layer.data, line_color=color, line_width=s.get("line_width", 3),
-                    line_alpha=s.get("alpha", 1.0), line_dash=s.get("line_dash", "solid"),
+        span = Span(location=layer.data, line_color=color, line_width=3,
+                    line_dash=s.get("line_dash", "solid"),
                     dimension="height" if layer.kind is hv.VLine else "width")
         fig.renderers.append(span)  # drawn in layer order (as HoloViews does)
         return (lambda new: setattr(span, "location", new.data)), span
@@ -245,7 +231,6 @@ def _layer(fig, layer: Layer):
     else:
         renderer = fig.scatter(x, y, source=source, marker=s.get("marker", "circle"),
                                size=s.get("size", 5), line_color=color, fill_color=color,
-                               fill_alpha=s.get("fill_alpha", 1.0),
                                line_width=s.get("line_width", 1))
     _quiet(renderer)
     return _columns_pusher(source), renderer
@@ -256,14 +241,9 @@ def _mesh(fig, layer: Layer, s: dict):
     colour bar and a hover tool when its style asks for them."""
     cols = _mesh_columns(layer)
     z = dimension_sanitizer(layer.dims[2])
-    kind = LogColorMapper if s.get("logz") else LinearColorMapper
-    mapper = kind(palette=Viridis256 if s.get("cmap", "viridis") == "viridis" else s["cmap"],
-                  nan_color="rgba(0, 0, 0, 0)")
-    fixed = s.get("clim")
-    if fixed:  # one colour scale for every redraw (HoloViews' clim)
-        mapper.update(low=fixed[0], high=fixed[1])
-    else:
-        _scale(mapper, cols[z])
+    mapper = LinearColorMapper(palette=Viridis256 if s.get("cmap", "viridis") == "viridis"
+                               else s["cmap"], nan_color="rgba(0, 0, 0, 0)")
+    _scale(mapper, cols[z])
     source = ColumnDataSource(cols)
     renderer = fig.quad(left="left", right="right", bottom="bottom", top="top",
                         source=source, fill_color={"field": z, "transform": mapper},
@@ -276,7 +256,7 @@ def _mesh(fig, layer: Layer, s: dict):
         fig.add_tools(HoverTool(renderers=[renderer], tooltips=[
             (layer.dims[0], f"@{{{kx}}}"), (layer.dims[1], f"@{{{ky}}}"),
             (layer.dims[2], f"@{{{z}}}")]))
-    return _mesh_pusher(source, None if fixed else mapper, z), renderer
+    return _mesh_pusher(source, mapper, z), renderer
 
 
 def _quiet(renderer) -> None:
@@ -338,9 +318,6 @@ class LivePlot:
             return
         for push, layer in zip(self._drawing.pushes, plot.layers, strict=True):
             push(layer)
-        title = self._drawing.figure.title
-        if title.text != plot.opts.get("title", ""):
-            title.text = plot.opts.get("title", "")
         _fit(self._drawing.axes, self._drawing.pads, plot.layers)
 
     def redraw(self) -> None:

@@ -15,7 +15,7 @@ from .live import text_div
 from .report import report_bytes
 from .state import QUERY, DashboardState
 from .studyview import Studies, StudyView
-from .views import VIEWS, BifurcationView, HistoryView, MissionCard
+from .views import VIEWS, BifurcationView, HistoryView
 from .work import Session
 
 ALWAYS = ("eps_m", "eps_L", "e", "H")
@@ -221,7 +221,6 @@ def build_page() -> pn.template.FastListTemplate:
     main, rest = controls(state)
     page = pn.template.FastListTemplate(
         title="Dual-probe tether dynamics: the Note and consistent physics",
-        sidebar=[alert, main, MissionCard(state=state, session=session), rest, about()],
-        main=[downloads, tabs], sidebar_width=360,
+        sidebar=[alert, main, rest, about()], main=[downloads, tabs], sidebar_width=360,
         header=[spinner], busy_indicator=None, font=SYSTEM_FONTS, design=OFFLINE_FAST)
     return page

@@ -51,22 +51,14 @@ class Layer:
     label: str = ""
     style: dict = field(default_factory=dict)
 
-    @property
-    def drawn(self) -> bool:
-        """Whether the layer draws anything (a Curve or Scatter of only NaN points does not;
-        it keeps its place so that a redraw pushes, and the legend leaves it out)."""
-        if self.kind not in (hv.Curve, hv.Scatter):
-            return True
-        return bool(np.any(np.isfinite(np.asarray(self.data[1], dtype=float))))
-
     def element(self) -> hv.Element:
-        """The HoloViews element (a layer without data has no legend entry)."""
+        """The HoloViews element."""
         if self.kind in (hv.VLine, hv.HLine):
             el = self.kind(self.data)
         else:
             k = 2 if self.kind is hv.QuadMesh else 1
             el = self.kind(self.data, list(self.dims[:k]), list(self.dims[k:]),
-                           label=self.label if self.drawn else "")
+                           label=self.label)
         return el.opts(**self.style) if self.style else el
 
 
@@ -152,54 +144,32 @@ def omegas(grid, curves: dict, eps_L: float, rows) -> Plot:
 
 
 def _points(x, y) -> tuple:
-    """(x, y), or one NaN point when there are none (a layer that draws nothing keeps its
-    glyph, and the legend leaves it out: :attr:`Layer.drawn`)."""
+    """(x, y), or one NaN point when there are none: Bokeh draws no legend symbol for an
+    empty glyph, and a NaN point is drawn nowhere else."""
     return (x, y) if len(x) else (np.array([np.nan]), np.array([np.nan]))
 
 
-def bifurcation(data: dict, j: int, e: float | None, title: str = "",
-                legend: bool = True) -> Plot:
-    """Perigee samples of alpha_{j+1} vs e; data: {drag: (e values, states, irregular)}.
-    With drag as small red dots drawn first, without as blue rings over them (neither hides
-    the other); the chaotic / tumbled samples only when there are some; the current e as a
-    thin line that hides no sample."""
+def bifurcation(data: dict, j: int, e: float | None, title: str = "") -> Plot:
+    """Perigee samples of alpha_{j+1} vs e; data: {drag: (e values, states, irregular)}."""
     dims = ("e", f"alpha{j + 1} at perigee [deg]")
     layers = []
-    for drag, (es, st, bad) in sorted(data.items(), key=lambda kv: not kv[0]):
+    for drag, (es, st, bad) in data.items():
         ee = np.repeat(es, st.shape[1])
         yy = st[:, :, j].ravel() * DEG
         b = np.repeat(bad, st.shape[1])
         ok = ~b & np.isfinite(yy)
         irr = b & np.isfinite(yy) & (np.abs(yy) < 90)
         name = "with drag" if drag else "no drag"
-        style = ({"color": "#d62728", "size": 2} if drag else
-                 {"color": "#1f77b4", "size": 4, "fill_alpha": 0.0})
-        layers.append(_xy(hv.Scatter, *_points(ee[ok], yy[ok]), dims, name, **style))
-        # (always a layer, so that a redraw pushes; listed only when it holds samples)
+        layers.append(_xy(hv.Scatter, *_points(ee[ok], yy[ok]), dims, name,
+                          color="#d62728" if drag else "#1f77b4", size=2))
         layers.append(_xy(hv.Scatter, *_points(ee[irr], yy[irr]), dims,
                           f"{name}: chaotic / tumbled", color="#aaaaaa" if drag else "#555555",
                           marker="x", size=3))
     if e is not None:
-        layers.append(Layer(hv.VLine, float(e), style={"color": "black", "line_dash": "dotted",
-                                                        "line_width": 1, "alpha": 0.6}))
+        layers.append(Layer(hv.VLine, float(e), style={"color": "black",
+                                                        "line_dash": "dotted"}))
     return Plot(tuple(layers), {"height": 260, "responsive": True, "show_grid": True,
-                                "title": title, "legend_position": "right", "framewise": True,
-                                "show_legend": legend})
-
-
-def phase(data: dict, j: int, title: str = "") -> Plot:
-    """The perigee states (alpha_{j+1}, its rate) at one e; data: {drag: states (n, 4)}."""
-    dims = (f"alpha{j + 1} at perigee [deg]", f"d alpha{j + 1}/d theta [deg/rad]")
-    layers = []
-    for drag, st in sorted(data.items(), key=lambda kv: not kv[0]):
-        x, y = st[:, j] * DEG, st[:, 2 + j] * DEG
-        ok = np.isfinite(x) & np.isfinite(y)
-        style = ({"color": "#d62728", "size": 3} if drag else
-                 {"color": "#1f77b4", "size": 5, "fill_alpha": 0.0})
-        layers.append(_xy(hv.Scatter, *_points(x[ok], y[ok]), dims,
-                          "with drag" if drag else "no drag", **style))
-    return Plot(tuple(layers), {"height": 260, "responsive": True, "show_grid": True,
-                                "title": title, "framewise": True, "show_legend": False})
+                                "title": title, "legend_position": "right", "framewise": True})
 
 
 # the parameter map's frame
@@ -212,30 +182,16 @@ MAP_OPTS = {"height": 420, "responsive": True, "xlim": (0.2, 1.0), "ylim": (0.01
 MAP = ("eps_m", "eps_L")
 
 
-# Fig. 2's one colour scale for every map (so that maps compare): log, 0.1-90 deg, values
-# below drawn at its floor
-MAP_CLIM = (0.1, 90.0)
-
-
 def parameter_map(xs, ys, amax, model: str, title: str,
-                  current: tuple[float, float] | None = None, tumbled=None,
-                  j: int = 2) -> Plot:
-    """Max |alpha_j| [deg] over (eps_m, eps_L) on the fixed log colour scale MAP_CLIM, the
-    tumbled cells marked as a class of their own, the resonance curves of the Note's model
-    where they fall in the frame, and the current point."""
-    z = np.clip(np.asarray(amax, float), *MAP_CLIM)  # (NaN stays NaN: tumbled)
-    layers = [Layer(hv.QuadMesh, (np.asarray(xs, float), np.asarray(ys, float), z),
-                    (*MAP, f"max |alpha{j}| [deg]"),
+                  current: tuple[float, float] | None = None) -> Plot:
+    """Max |alpha2| [deg] over (eps_m, eps_L), with the resonance curves of the Note's model
+    and the current point."""
+    layers = [Layer(hv.QuadMesh, (np.asarray(xs, float), np.asarray(ys, float),
+                                  np.asarray(amax, float)), (*MAP, "max |alpha2| [deg]"),
                     style={"cmap": "viridis", "colorbar": True, "tools": ["hover"],
-                           "logz": True, "clim": MAP_CLIM})]
+                           "framewise": True})]
     if model == "note":
         layers.extend(_resonance_curves())
-    if tumbled is not None:  # (listed only when some cell tumbled)
-        gx, gy = np.meshgrid(np.asarray(xs, float), np.asarray(ys, float))
-        t = np.asarray(tumbled, bool)
-        layers.append(_xy(hv.Scatter, *_points(gx[t], gy[t]), MAP,
-                          "tumbled (|alpha| > 90 deg)", color="#ff00ff", marker="square_x",
-                          size=9))
     if current is not None:
         layers.append(_xy(hv.Scatter, [current[0]], [current[1]], MAP, "current",
                           color="red", size=16, marker="x", line_width=3))
@@ -243,22 +199,14 @@ def parameter_map(xs, ys, amax, model: str, title: str,
 
 
 @functools.lru_cache(maxsize=1)
-def _resonance_curves() -> tuple[Layer, ...]:
+def _resonance_curves() -> tuple[Layer, Layer]:
     """The resonance omega1 = 1 of the Note's model over the map's eps_m range, exact and
-    to the Note's first order, each where it falls in the frame (built once: they depend on
-    nothing)."""
+    to the Note's first order (built once: they depend on nothing)."""
     em = np.linspace(0.2, 1.0, 50)
-    lo, hi = MAP_OPTS["ylim"]
-    out = []
-    for order, label, style in (
-            ("exact", "resonance omega1 = 1 (exact, D14)", {"line_width": 2}),
-            ("first", "resonance, Note's first order", {"line_dash": "dashed"})):
-        y = np.array([resonance_eps_L(x, order=order) for x in em])
-        inside = (y >= lo) & (y <= hi)
-        if inside.any():  # only a line that is in the frame (and in the legend)
-            out.append(_xy(hv.Curve, em, np.where(inside, y, np.nan), MAP, label,
-                           color="white", **style))
-    return tuple(out)
+    return (_xy(hv.Curve, em, [resonance_eps_L(x) for x in em], MAP,
+                "resonance omega1 = 1 (exact, D14)", color="white", line_width=2),
+            _xy(hv.Curve, em, [resonance_eps_L(x, order="first") for x in em], MAP,
+                "resonance, Note's first order", color="white", line_dash="dashed"))
 
 
 def density(h, rho, alts) -> Plot:
@@ -409,8 +357,3 @@ def lumped_table(r, modes) -> str:
     return ("| lumped tether | value |\n|---|---|\n"
             + "\n".join(f"| {cell(a)} | {cell(b)} |" for a, b in rows))
 
-
-def mission_card(rows) -> str:
-    """Markdown of the mission card's (label, value, unit) rows."""
-    return ("| mission (SI) | value | unit |\n|---|---|---|\n"
-            + "\n".join(f"| {cell(a)} | {cell(b)} | {cell(c)} |" for a, b, c in rows))

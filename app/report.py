@@ -48,6 +48,14 @@ def _title(name: str, inputs: Inputs, plot) -> str:
     """An exported figure's title: the view's, with the inputs that the dashboard shows
     beside it (its controls)."""
     drag = "with" if inputs.drag else "no"
+    if name == "fig1":
+        return (f"Fig. 1, {inputs.model} model, zero initial conditions, "
+                f"{inputs.strobe_orbits} perigees, eps_m = {inputs.eps_m:g}, "
+                f"eps_L = {inputs.eps_L:g}")
+    if name == "fig2":
+        tumbled = int(compute.parameter_map(inputs)[3].sum())
+        return (f"Fig. 2, {inputs.model} model, e = {inputs.e:g}, {drag} drag, {tumbled} "
+                "tumbled cells blank")
     if name == "lumped":
         return (f"lumped tether ({inputs.beads} beads per link, E = {inputs.youngs_modulus:g} "
                 f"GPa, {inputs.tether_density:g} kg/m^3) beside {', '.join(inputs.models)}: "
@@ -150,8 +158,8 @@ def report(inputs: Inputs = DEFAULT) -> pn.Column:
         items.append(pn.pane.Markdown(f"## Fig. 1 ({shown.model} model): perigee samples vs e"))
         items.append(pn.pane.HoloViews(_static(figure("fig1", shown))))
     for shown in both:
-        items.append(pn.pane.Markdown(f"## Fig. 2 ({shown.model} model): max |alpha1|, "
-                                      "|alpha2| over (eps_m, eps_L), without and with drag"))
+        items.append(pn.pane.Markdown(f"## Fig. 2 ({shown.model} model): max |alpha2| over "
+                                      "(eps_m, eps_L)"))
         items.append(pn.pane.HoloViews(_static(figure("fig2", shown))))
     summary = compute.drag_summary(inputs)
     items.append(pn.pane.Markdown("## Steady drag pitch and the orbiter's drag budget\n\n"

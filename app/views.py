@@ -235,104 +235,73 @@ class ModesView(View):
 
 
 class BifurcationView(View):
-    """Perigee samples vs e with and without drag (the Note's Fig. 1) for every chosen
-    model side by side, and each model's phase portrait at the current e."""
+    """Perigee samples vs e with and without drag (the Note's Fig. 1)."""
 
     structure = ("models",)
     data = tuple(n for n in compute.BIFURCATION if n != "models")
     refines = True
     title, figure = "Bifurcation (Fig. 1)", "fig1"
 
-    def computed(self, model: str):
-        inputs = self.state.inputs().replace(models=(model,))
+    def computed(self):
+        inputs = self.state.inputs()
         # coarse(): a tenth of the work (compute.BIFURCATION_E_COARSE)
-        return compute.bifurcation(inputs, coarse=coarse())
+        return inputs.model, compute.bifurcation(inputs, coarse=coarse())
 
-    def _title(self, model: str) -> str:
-        s = self.state
-        return (f"Fig. 1, {model} model, from rest, {s.strobe_orbits} perigees, eps_m = "
-                f"{s.eps_m:g}, eps_L = {s.eps_L:g}, H = {s.H:g} km, lower probe "
-                f"{s.probe_altitude:g} km")
-
-    def angle(self, model: str, j: int):
-        first = model == self.state.inputs().model and j == 0  # one legend for all panels
-        return plots.bifurcation(self.computed(model), j, self.state.e,
-                                 self._title(model) if j == 0 else "", legend=first)
-
-    def phase(self, model: str):
-        data = compute.phase(self.state.inputs(), model, coarse=coarse())
-        return plots.phase(data, 1, f"{model}: perigee states at e = {self.state.e:g}")
-
-    @property
-    def columns(self) -> int:
-        return len(self.state.models)
+    def angle(self, j: int):
+        model, data = self.computed()
+        title = f"Fig. 1, {model} model, zero initial conditions" if j == 0 else ""
+        return plots.bifurcation(data, j, self.state.e, title)
 
     def figures(self) -> list:
-        models = self.state.inputs().models
-        return ([self.angle(m, 0) for m in models] + [self.angle(m, 1) for m in models]
-                + [self.phase(m) for m in models])
+        return [self.angle(0), self.angle(1)]
 
     def build(self):
-        return pn.Column(pn.Row(*(pn.Column(self.live(lambda m=m: self.angle(m, 0)),
-                                            self.live(lambda m=m: self.angle(m, 1)),
-                                            self.live(lambda m=m: self.phase(m)),
-                                            sizing_mode="stretch_width")
-                                  for m in self.state.inputs().models),
-                                sizing_mode="stretch_width"), sizing_mode="stretch_width")
+        return pn.Column(self.live(lambda: self.angle(0)), self.live(lambda: self.angle(1)),
+                         sizing_mode="stretch_width")
 
     def csv(self) -> io.StringIO:
-        """Perigee samples of every chosen model as CSV."""
+        """Perigee samples as CSV."""
+        model, data = self.computed()
         buf = io.StringIO()
         buf.write("model,drag,e,perigee,alpha1,alpha2,dalpha1,dalpha2,irregular\n")
-        for model in self.state.inputs().models:
-            for drag, (es, st, bad) in self.computed(model).items():
-                for i, e in enumerate(es):
-                    for k, y in enumerate(st[i]):
-                        buf.write(f"{model},{int(drag)},{e:.6g},{k},{y[0]:.9g},{y[1]:.9g},"
-                                  f"{y[2]:.9g},{y[3]:.9g},{int(bad[i])}\n")
+        for drag, (es, st, bad) in data.items():
+            for i, e in enumerate(es):
+                for k, y in enumerate(st[i]):
+                    buf.write(f"{model},{int(drag)},{e:.6g},{k},{y[0]:.9g},{y[1]:.9g},"
+                              f"{y[2]:.9g},{y[3]:.9g},{int(bad[i])}\n")
         buf.seek(0)
         return buf
 
 
 class MapView(View):
-    """Max pitch amplitudes of both links over (eps_m, eps_L) without and with drag (the
-    Note's Fig. 2), on one fixed log colour scale so that the maps compare."""
+    """Max pitch amplitude of the lower link over (eps_m, eps_L) (the Note's Fig. 2)."""
 
     structure = ("models",)
-    # (eps_m, eps_L: the current-point marker; drag: both settings are drawn)
-    data = ("eps_m", "eps_L") + tuple(n for n in compute.MAP if n not in ("models", "drag"))
+    data = ("eps_m", "eps_L") + tuple(n for n in compute.MAP if n != "models")
+    # (eps_m, eps_L: the current-point marker)
     refines = True
-    title, figure, columns = "Parameter map (Fig. 2)", "fig2", 2
+    title, figure = "Parameter map (Fig. 2)", "fig2"
 
-    def computed(self, drag: bool):
-        return compute.parameter_map(self.state.inputs().replace(drag=drag), coarse=coarse())
+    def computed(self):
+        return compute.parameter_map(self.state.inputs(), coarse=coarse())
 
-    def plot(self, j: int, drag: bool):
-        xs, ys, a1, a2, tumbled = self.computed(drag)
+    def plot(self):
+        xs, ys, amax, _ = self.computed()
         s = self.state
-        title = (f"Fig. 2, {s.inputs().model} model, max |alpha{j}|, "
-                 f"{'with' if drag else 'no'} drag, e = {s.e:g}, H = {s.H:g} km, lower probe "
-                 f"{s.probe_altitude:g} km, {compute.MAP_ORBITS} orbits")
-        return plots.parameter_map(xs, ys, a1 if j == 1 else a2, s.inputs().model, title,
-                                   (s.eps_m, s.eps_L), tumbled, j)
+        return plots.parameter_map(xs, ys, amax, s.inputs().model, "", (s.eps_m, s.eps_L))
 
     def caption(self) -> str:
         s = self.state
-        tumbled = [int(self.computed(d)[4].sum()) for d in (False, True)]
-        lo, hi = plots.MAP_CLIM
-        return (f"**{s.inputs().model} model, e = {s.e:g}**: max over {compute.MAP_ORBITS} "
-                f"orbits from rest, without drag (top) and with it (bottom); one log colour "
-                f"scale, {lo:g}-{hi:g} deg (smaller values drawn at {lo:g}); tumbled cells "
-                f"marked: {tumbled[0]} without drag, {tumbled[1]} with.")
+        tumbled = int(self.computed()[3].sum())
+        return (f"**{s.inputs().model} model, e = {s.e:g}, {'with' if s.drag else 'no'} drag**"
+                f" (max over {compute.MAP_ORBITS} orbits from rest; {tumbled} tumbled cells left"
+                " blank)")
 
     def figures(self) -> list:
-        return [self.plot(j, d) for d in (False, True) for j in (1, 2)]
+        return [self.plot()]
 
     def build(self):
-        return pn.Column(self.live_text(self.caption),
-                         *(pn.Row(self.live(lambda d=d: self.plot(1, d)),
-                                  self.live(lambda d=d: self.plot(2, d)),
-                                  sizing_mode="stretch_width") for d in (False, True)),
+        return pn.Column(self.live_text(self.caption), self.live(self.plot),
                          sizing_mode="stretch_width")
 
 
@@ -354,40 +323,6 @@ class DragView(View):
 
     def build(self):
         return pn.Column(self.live(self.plot), self.live_text(self.table),
-                         sizing_mode="stretch_width")
-
-
-class MissionCard(View):
-    """The mission in SI beside the sliders: lengths, masses, altitudes, period, tensions,
-    (refined) the steady pitch and the orbiter's drag budget, and on request the
-    feasibility verdict (an altitude sweep of seconds: computed for every release and every
-    session it slowed every tab, docs/performance.md)."""
-
-    data = compute.CARD
-    refines = True
-
-    def card(self) -> str:
-        return plots.mission_card(compute.mission_card(self.state.inputs(), full=not coarse()))
-
-    def _check(self, *_) -> None:
-        inputs = self.state.inputs()
-        self._verdict.object = text_div("Computing the altitude sweep...")
-        self.session.run(("feasibility", id(self)),
-                         (lambda: compute.feasibility_verdict(inputs),), self._show_verdict)
-
-    def _show_verdict(self, result) -> None:
-        text = (f"Could not compute the feasibility: {result}"
-                if isinstance(result, Exception) else result)
-        self._verdict.object = text_div(text)
-
-    def build(self):
-        button = pn.widgets.Button(name="Feasibility verdict", button_type="default",
-                                   sizing_mode="stretch_width")
-        button.on_click(self._check)
-        self._verdict = pn.pane.Bokeh(text_div(""), sizing_mode="stretch_width")
-        self.state.param.watch(lambda *_: setattr(self._verdict, "object", text_div("")),
-                               list(self.data))
-        return pn.Column(self.live_text(self.card), button, self._verdict,
                          sizing_mode="stretch_width")
 
 
