@@ -376,7 +376,7 @@ class LumpedView(View):
         return plots.series(depth, {"least": (r.tension.min(axis=0), plots.COLORS["note"]),
                                     "greatest": (r.tension.max(axis=0),
                                                  plots.COLORS["lumped"])},
-                            "segment midpoint below the orbiter [km]", "tension [N]",
+                            "segment midpoint, along the unstretched tether [km]", "tension [N]",
                             "tension along the tether over the run")
 
     def _frame(self, r) -> int:

@@ -237,8 +237,8 @@ def _accelerations(t, X, V, mass, rest, ks, cs, cdt, cdp, orbit, lnf, A, T):
     for j in range(nb):  # gravity difference and frame terms (lumped.md Sec. 1)
         x, y, z = X[j, 0], X[j, 1], X[j, 2]
         q = (2 * R0 * x + x * x + y * y + z * z) / (R0 * R0)
-        f = math.exp(-1.5 * math.log1p(q))  # (R0 / |r|)^3
-        fm1 = math.expm1(-1.5 * math.log1p(q))
+        fm1 = math.expm1(-1.5 * math.log1p(q))  # (R0 / |r|)^3 - 1, without cancellation
+        f = 1 + fm1
         A[j, 0] = -g0 * (x * f + R0 * fm1) + w * w * x + 2 * w * V[j, 1] + wd * y
         A[j, 1] = -g0 * y * f + w * w * y - 2 * w * V[j, 0] - wd * x
         A[j, 2] = -g0 * z * f
@@ -979,7 +979,7 @@ def modes(mission: Mission, beads: int = BEADS) -> ChainModes:
     for name in ("pendulum", "roll"):
         idx = np.flatnonzero(kind == name)
         kind[idx[2:]] = "string"
-    real = shapes.real if np.all(np.isfinite(shapes)) else shapes
+    real = shapes.real
     big = np.abs(real).reshape(len(omega), -1).max(axis=1)
     return ChainModes(omega=omega, kind=kind.astype(str), out_of_plane=out, axial=along,
                       shapes=real / np.where(big > 0, big, 1)[:, None, None])

@@ -131,15 +131,16 @@ class Spec:
 
     def chunk(self) -> int:
         """Cases per chunk: CHUNK_SECONDS of the engine's cost model for the costliest
-        case (steps per orbit of the fastest eps_L), between 16 and 4096."""
+        case (steps per orbit of the fastest eps_L), between 16 and 4096; the lumped model's
+        by its measured cost per step, between 1 and 64."""
+        if self.model == LUMPED:  # measured: 23 us per step with drag (taken as 25), 12 without
+            per_case = self.orbits * lumped.STEPS_PER_ORBIT * (25e-6 if self.drag else 12e-6)
+            return int(max(1, min(64, CHUNK_SECONDS / per_case)))
         values = dict(self.grid)
         m, _, _ = self.case(0)
         eps_L = min(values.get("eps_L", (m.eps_L,)))
         e = max(values.get("e", (m.e,)))
         p = dataclasses.replace(m, eps_L=eps_L, e=e).params()
-        if self.model == LUMPED:  # measured: about 25 us per step with drag, 12 without
-            per_case = self.orbits * lumped.STEPS_PER_ORBIT * (25e-6 if self.drag else 12e-6)
-            return int(max(1, min(64, CHUNK_SECONDS / per_case)))
         steps = steps_per_orbit(p, self.model)
         per_case = 2 * self.orbits * steps * _CASE_COST[int(self.drag)] * 1e-9  # with shadow
         per_case *= 2 if self.model == "exact" else 1
