@@ -17,6 +17,7 @@ from tqdm import tqdm
 import tethermodel as tm
 from tethermodel.atmosphere import ATMOSPHERES
 
+from .compute import COARSE, FINE, MEDIUM
 from .files import OutputError, atomic, check_file
 from .inputs import DEFAULT, NONLINEAR, Inputs
 
@@ -540,7 +541,7 @@ def cmd_figure(a) -> None:
     inputs = _inputs(a)  # validated before any work
     out = Path(a.out)
     check_file(out.with_suffix(".html"))
-    html, png, svg = save_figure(figure(a.name, inputs), out)
+    html, png, svg = save_figure(figure(a.name, inputs, RESOLUTIONS[a.resolution]), out)
     _emit(a, [{"html": str(html), "png": str(png), "svg": str(svg)}])
 
 
@@ -558,8 +559,13 @@ def cmd_report(a) -> None:
     _nonlinear(a)
     inputs = _inputs(a)
     output_dir(Path(a.out))  # refused before any work if it cannot be one
-    path = save_report(Path(a.out), inputs)
-    _emit(a, [{"report": str(path)}])
+    html, pdf = save_report(Path(a.out), inputs, RESOLUTIONS[a.resolution])
+    _emit(a, [{"report": str(html), "pdf": str(pdf)}])
+
+
+# --resolution of the figures and the report: the dashboard's stages (app.compute), whose
+# grids each figure's title states
+RESOLUTIONS = {"coarse": COARSE, "medium": MEDIUM, "fine": FINE}
 
 
 def parser() -> Parser:
@@ -674,8 +680,14 @@ def parser() -> Parser:
     p.add_argument("--strobe-orbits", type=int, default=DEFAULT.strobe_orbits,
                    help="perigee passes of Fig. 1")
     add("claims", cmd_claims, "the Note's claims, each with the number that decides it")
-    p = add("report", cmd_report, "write the design-review report into a directory")
-    p.add_argument("--out", required=True, help="directory")
+    p.add_argument("--resolution", choices=list(RESOLUTIONS), default="fine",
+                   help="the dashboard's stage whose resolution Fig. 1 and Fig. 2 have "
+                        "(fine: 200 e, 50 x 50 cells; coarse: seconds for a draft)")
+    p = add("report", cmd_report, "write the design-review report (HTML and PDF) into a "
+                                  "directory")
+    p.add_argument("--out", required=True, help="directory: report.html, report.pdf")
+    p.add_argument("--resolution", choices=list(RESOLUTIONS), default="fine",
+                   help="as for figure")
     return ap
 
 

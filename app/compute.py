@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import numpy as np
@@ -13,6 +14,7 @@ from tethermodel.maps import bifurcation_drag_pair
 from tethermodel.studies import on_one_core
 
 from .inputs import NONLINEAR, PHYSICS, TETHER, Inputs
+from .work import check
 
 DEG = 180 / np.pi
 # the inputs each result reads (its cache key; a view redraws when one of them changes)
@@ -94,27 +96,58 @@ def e_max(e: float) -> float:
     return max(0.02, 2 * e)
 
 
-BIFURCATION_E = 50  # eccentricities of the bifurcation diagram
-# its coarse first stage: every third eccentricity, at most 20 perigees, no chaos flags
-# (a tenth of the work: 0.019 against 0.21 CPU-s in one process)
-BIFURCATION_E_COARSE = 17
-BIFURCATION_ORBITS_COARSE = 20
+# The stages of a release of Fig. 1 and the map (app.views): the first paints at once, the
+# later ones refine on one core in the background, in parts, and a newer release stops them
+# between parts (app.work.check)
+COARSE, MEDIUM, FINE = 0, 1, 2
+# Fig. 1 at each stage: (eccentricities, most perigees (None: as many as asked), whether
+# shadow trajectories flag chaos). Measured on one core of this machine, one model, both
+# drag settings, default mission: 0.02 s, 0.7 s (60 perigees), 8.6 s (200 perigees)
+BIFURCATION_LEVELS = ((17, 20, False), (50, 60, True), (200, None, True))
+# the work of a part of a stage, in eccentricities x perigees: 10 e at 200 perigees (0.4 s
+# of one core, the longest a stale refinement holds its thread), the COARSE stage in one
+BIFURCATION_PART = 2000
 
 
-def bifurcation(inputs: Inputs, *, coarse: bool = False):
+def bifurcation(inputs: Inputs, model: str | None = None, *, level: int = FINE):
     """{drag: (e values in [0, e_max(e)], perigee states, tumbled | chaotic flags)} for drag
-    False and True (the Note's Fig. 1) of the first chosen model, in one engine batch; the
-    ``coarse`` first stage (BIFURCATION_E_COARSE e values, at most
-    BIFURCATION_ORBITS_COARSE perigees, no shadow trajectories: a tenth of the work) flags
-    only tumbling."""
-    # (only the first model is drawn: the others do not enter the key)
-    key = inputs.only(*BIFURCATION).replace(e=0.0, models=(inputs.model,))
-    emax = e_max(inputs.e)
-    if coarse:
-        return _bifurcation(key.replace(strobe_orbits=min(inputs.strobe_orbits,
-                                                          BIFURCATION_ORBITS_COARSE)),
-                            emax, BIFURCATION_E_COARSE, False)
-    return _bifurcation(key, emax, BIFURCATION_E, True)
+    False and True (the Note's Fig. 1) of ``model`` (default: the first chosen), at the
+    resolution of stage ``level`` (:data:`BIFURCATION_LEVELS`; the COARSE stage flags only
+    tumbling), computed in parts of BIFURCATION_PART eccentricities x perigees."""
+    n_e, most, chaos = BIFURCATION_LEVELS[level]
+    key = inputs.only(*BIFURCATION).replace(e=0.0, models=(model or inputs.model,))
+    if most is not None:
+        key = key.replace(strobe_orbits=min(inputs.strobe_orbits, most))
+    return _bifurcation(key, e_max(inputs.e), n_e, chaos)
+
+
+@functools.lru_cache(maxsize=32)
+def _bifurcation(inputs: Inputs, emax: float, n_e: int, flag_chaos: bool):
+    es = np.linspace(0.0, emax, n_e)
+    size = max(1, BIFURCATION_PART // inputs.strobe_orbits)
+    parts = []
+    for i in range(0, n_e, size):
+        check()  # (a newer release stops a stale refinement here)
+        parts.append(_bifurcation_part(inputs, tuple(es[i:i + size]), flag_chaos))
+    return {drag: (es, np.concatenate([p[drag][0] for p in parts]),
+                   np.concatenate([p[drag][1] for p in parts])) for drag in (False, True)}
+
+
+def phase(inputs: Inputs, model: str, *, level: int = FINE):
+    """{drag: perigee states (passes + 1, 4)} at the current e of ``model`` without and with
+    drag (the phase portrait beside Fig. 1); the COARSE stage samples at most as many
+    perigees as Fig. 1's."""
+    key = inputs.only(*BIFURCATION).replace(models=(model,))
+    most = BIFURCATION_LEVELS[level][1]
+    if most is not None and level == COARSE:
+        key = key.replace(strobe_orbits=min(inputs.strobe_orbits, most))
+    return _phase(key)
+
+
+@functools.lru_cache(maxsize=64)
+def _phase(inputs: Inputs):
+    part = _bifurcation_part(inputs.replace(e=0.0), (inputs.e,), False)
+    return {drag: part[drag][0][0] for drag in (False, True)}
 
 
 class Cluster:
@@ -139,52 +172,71 @@ def _offloaded(fn):
     return run
 
 
-def _bifurcation_computed(inputs: Inputs, emax: float, n_e: int, flag_chaos: bool):
-    """Fig. 1's data (see :func:`bifurcation`)."""
-    es = np.linspace(0.0, emax, n_e)
+def _bifurcation_computed(inputs: Inputs, es: tuple, flag_chaos: bool):
+    """{drag: (perigee states, tumbled | chaotic flags)} of Fig. 1 at the eccentricities
+    ``es`` (a part of :func:`bifurcation`; each case is integrated on its own, so the parts
+    make the whole bit for bit)."""
     m = inputs.mission()  # (e = 0: each case's e is set by the batch)
-    off, on = bifurcation_drag_pair(m.params(), es, inputs.strobe_orbits, m,
+    off, on = bifurcation_drag_pair(m.params(), np.asarray(es), inputs.strobe_orbits, m,
                                     model=inputs.model, flag_chaos=flag_chaos)
-    return {False: (es, off.states, ~off.regular), True: (es, on.states, ~on.regular)}
+    return {False: (off.states, ~off.regular), True: (on.states, ~on.regular)}
 
 
-_bifurcation = functools.lru_cache(maxsize=64)(_offloaded(_bifurcation_computed))
+_bifurcation_part = _offloaded(_bifurcation_computed)
 
 
 MAP_ORBITS = 40  # orbits from rest over which the parameter map takes its maxima
-MAP_N = 16  # grid points per axis of the parameter map
-# its coarse first stage: every 4th point of each axis (0.034 against 0.26 CPU-s)
-MAP_COARSE_STRIDE = 4
+# grid points per axis of the parameter map at each stage (COARSE, MEDIUM, FINE); every
+# stage is drawn on the FINE grid (each cell showing its nearest computed point), so that a
+# refinement pushes only new values. One core, both drag settings: 0.07 s, 1.1 s, 10.6 s
+MAP_LEVELS = (4, 16, 50)
+MAP_PART = 5  # eps_m values per part of a stage
+MAP_EPS_M, MAP_EPS_L = (0.2, 1.0), (0.01, 0.3)  # the map's axes
 
 
-def parameter_map(inputs: Inputs, *, coarse: bool = False, n: int = MAP_N,
+def parameter_map(inputs: Inputs, drag: bool | None = None, *, level: int = FINE,
                   orbits: int = MAP_ORBITS):
-    """Max |alpha2| [deg] over an n x n grid of (eps_m, eps_L) for the Note's Fig. 2 (the
-    first chosen model, the other inputs as given), and the tumbled cells. The ``coarse``
-    first stage computes every MAP_COARSE_STRIDE-th point of each axis, each standing for
-    the cells up to the next one (a coarse map on the same grid, so that the dashboard
-    pushes only new values)."""
-    key = inputs.only(*MAP).replace(models=(inputs.model,))
-    return _parameter_map(key, MAP_COARSE_STRIDE if coarse else 1, n, orbits)
+    """(eps_m grid, eps_L grid, max |alpha1|, max |alpha2| [deg], tumbled cells; the last
+    three of shape (eps_L, eps_m)) of the
+    Note's Fig. 2 (the first chosen model, without or with ``drag``: default the inputs'),
+    on the FINE grid of MAP_LEVELS[FINE] points per axis, computed at the resolution of
+    stage ``level`` in parts of MAP_PART eps_m values. The maxima are over ``orbits``
+    from rest; a tumbled cell's maxima are NaN."""
+    drag = inputs.drag if drag is None else drag
+    key = inputs.only(*MAP).replace(models=(inputs.model,), drag=bool(drag))
+    return _parameter_map(key, MAP_LEVELS[level], MAP_LEVELS[FINE], orbits)
 
 
-def _parameter_map_computed(inputs: Inputs, stride: int, n: int, orbits: int):
-    """Fig. 2's data (see :func:`parameter_map`)."""
-    xs, ys = np.linspace(0.2, 1.0, n), np.linspace(0.01, 0.3, n)
+@functools.lru_cache(maxsize=32)
+def _parameter_map(inputs: Inputs, n: int, drawn: int, orbits: int):
+    xs, ys = np.linspace(*MAP_EPS_M, n), np.linspace(*MAP_EPS_L, n)
+    parts = []
+    for i in range(0, n, MAP_PART):
+        check()
+        parts.append(_map_part(inputs, tuple(xs[i:i + MAP_PART]), tuple(ys), orbits))
+    # (arrays of shape (eps_L, eps_m): the parts are columns)
+    a1, a2, tumbled = (np.concatenate([p[k] for p in parts], axis=1) for k in range(3))
+    gx, gy = np.linspace(*MAP_EPS_M, drawn), np.linspace(*MAP_EPS_L, drawn)
+    ix, iy = (np.abs(g[:, None] - c[None, :]).argmin(axis=1) for g, c in ((gx, xs), (gy, ys)))
+    a1, a2, tumbled = (a[np.ix_(iy, ix)] for a in (a1, a2, tumbled))
+    return gx, gy, a1, a2, tumbled
+
+
+def _parameter_map_computed(inputs: Inputs, xs: tuple, ys: tuple, orbits: int):
+    """(max |alpha1|, max |alpha2| [deg], tumbled) at eps_m ``xs`` x eps_L ``ys`` (a part
+    of :func:`parameter_map`; each case on its own, so the parts make the whole bit for
+    bit)."""
     m = inputs.replace(eps_m=0.5, eps_L=0.05).mission()
     # the map shows peaks and tumbling only: no shadow trajectories (half the work)
-    res = tm.parameter_map(m.params(), ("eps_m", xs[::stride]), ("eps_L", ys[::stride]),
+    res = tm.parameter_map(m.params(), ("eps_m", np.asarray(xs)), ("eps_L", np.asarray(ys)),
                            orbits, model=inputs.model, drag=m if inputs.drag else None,
                            flag_chaos=False)
-    amax = np.where(res["tumbled"], np.nan, res["amax2"] * DEG)
     tumbled = res["tumbled"]
-    if stride > 1:
-        amax, tumbled = (np.repeat(np.repeat(a, stride, 0), stride, 1)[:n, :n]
-                         for a in (amax, tumbled))
-    return xs, ys, amax, tumbled
+    a1, a2 = (np.where(tumbled, np.nan, res[k] * DEG) for k in ("amax1", "amax2"))
+    return a1, a2, tumbled
 
 
-_parameter_map = functools.lru_cache(maxsize=32)(_offloaded(_parameter_map_computed))
+_map_part = _offloaded(_parameter_map_computed)
 
 
 def drag_summary(inputs: Inputs):
@@ -267,3 +319,64 @@ def _study_case_computed(spec, flat: int):
 
 study_case = _offloaded(_study_case_computed)
 
+
+CARD = PHYSICS + ("models", "drag")  # the mission card's inputs
+
+
+def mission_card(inputs: Inputs, *, full: bool = True) -> tuple:
+    """The mission in SI (the card beside the sliders): (label, value, unit) rows. Without
+    ``full`` (a first paint): the geometry, the period and the hanging tensions; ``full``
+    adds the first chosen model's steady pitch and tensions on the circular orbit at this
+    perigee, and the orbiter's drag and delta-v (with drag). The feasibility verdict is a
+    sweep of seconds: :func:`feasibility_verdict`, on request."""
+    return _mission_card(inputs.only(*CARD), full)
+
+
+@functools.lru_cache(maxsize=64)
+def _mission_card(inputs: Inputs, full: bool) -> tuple:
+    m = inputs.mission()
+    model = inputs.model
+    circ = dataclasses.replace(m, e=0.0)
+    a = (0.0, 0.0)
+    drag = circ.drag() if inputs.drag and full else None
+    if drag is not None:
+        try:
+            a = tuple(tm.steady_pitch(circ, model))
+        except ValueError:
+            a = (np.nan, np.nan)
+    t1, t2 = (float(np.asarray(t)) * circ.tension_unit for t in tm.eom.tensions_along(
+        model, circ.params(), 0.0, np.array([a[0], a[1], 0.0, 0.0]), drag))
+    rows = [("L1, L2", f"{m.L1 / 1e3:.2f}, {m.L2 / 1e3:.2f}", "km"),
+            ("m1, m2", f"{m.m1:g}, {m.m1 * m.eps_m:g}", "kg"),
+            ("orbiter perigee altitude", f"{m.perigee_altitude / 1e3:.1f}", "km"),
+            ("probe 1, probe 2 perigee altitude (hanging)",
+             f"{(m.perigee_altitude - m.L1) / 1e3:.1f}, {m.probe_perigee_altitude / 1e3:.1f}",
+             "km"),
+            ("orbital period", f"{2 * np.pi / m.orbital_rate / 60:.1f}", "min")]
+    state = "steady" if drag is not None else "hanging"
+    if drag is not None:
+        rows.append((f"steady pitch alpha1, alpha2 ({model})",
+                     f"{a[0] * DEG:.2f}, {a[1] * DEG:.2f}", "deg"))
+    rows.append((f"{state} tensions T1, T2", f"{t1:.1f}, {t2:.1f}", "N"))
+    if drag is not None:
+        b = tm.drag_budget(m, model)
+        rows += [("orbiter's drag (tether + probes)", f"{b.force:.2f}", "N"),
+                 ("delta-v to hold the orbit", f"{b.delta_v_per_day:.2f}", "m/s per day")]
+    return tuple(rows)
+
+
+def feasibility_verdict(inputs: Inputs) -> str:
+    """Whether the mission is feasible at its lower-probe altitude (the first chosen model's
+    altitude sweep, :func:`tethermodel.feasibility`), with the lowest feasible altitude and
+    the criterion, as text."""
+    return _feasibility_verdict(inputs.only(*CARD))
+
+
+@functools.lru_cache(maxsize=32)
+def _feasibility_verdict(inputs: Inputs) -> str:
+    m = inputs.mission()
+    f = tm.feasibility(m, inputs.model)
+    here = m.probe_perigee_altitude / 1e3
+    ok = bool(np.isfinite(f.lowest) and here >= f.lowest - 1e-9)
+    return (f"{'Feasible' if ok else 'Not feasible'} at {here:g} km ({inputs.model} model): "
+            f"the lowest feasible lower-probe perigee is {f.lowest:.0f} km; {f.criterion}.")

@@ -32,6 +32,7 @@ from bokeh.models import (
     Legend,
     LegendItem,
     LinearColorMapper,
+    LogColorMapper,
     Range1d,
     Span,
 )
@@ -45,12 +46,22 @@ from .work import attempt
 LINES = (hv.VLine, hv.HLine)
 
 
+def _name(dim) -> str:
+    """A dimension's name (its data column): ``dim``, or the name of a (name, label)."""
+    return dim[0] if isinstance(dim, tuple) else dim
+
+
+def _label(dim) -> str:
+    """A dimension's label (its axis title): ``dim``, or the label of a (name, label)."""
+    return dim[1] if isinstance(dim, tuple) else dim
+
+
 def signature(plot: Plot) -> tuple:
     """What a push keeps: each layer's type, dimensions, label, style (and a mesh's grid),
-    and the frame options."""
+    and the frame options but the title (a push sets it: titles carry the parameters)."""
     return (tuple((layer.kind.__name__, layer.dims, layer.label, repr(sorted(layer.style.items())),
                    _grid(layer)) for layer in plot.layers),
-            repr(sorted(plot.opts.items())))
+            repr(sorted((k, v) for k, v in plot.opts.items() if k != "title")))
 
 
 def _grid(layer: Layer) -> bytes:
@@ -70,7 +81,7 @@ def _mesh_columns(layer: Layer) -> dict:
     xs, ys, z = (np.asarray(v, float) for v in layer.data)
     xe, ye = compute_edges(xs), compute_edges(ys)  # midpoints, as HoloViews infers them
     nx, ny = xs.size, ys.size
-    kx, ky, kz = (dimension_sanitizer(d) for d in layer.dims[:3])
+    kx, ky, kz = (dimension_sanitizer(_name(d)) for d in layer.dims[:3])
     return {"left": np.repeat(xe[:-1], ny), "right": np.repeat(xe[1:], ny),
             kz: z.T.flatten(), "bottom": np.tile(ye[:-1], nx), "top": np.tile(ye[1:], nx),
             kx: np.repeat(xs, ny), ky: np.tile(ys, nx)}
@@ -93,12 +104,14 @@ def _columns_pusher(source):
 
 def _mesh_pusher(source, mapper, z: str):
     """A push of a QuadMesh's values (its grid is part of the :func:`signature`) and of
-    its colour mapper's range (framewise: the finite values' extent)."""
+    its colour mapper's range (framewise: the finite values' extent; ``mapper`` None for a
+    fixed range)."""
     def push(new: Layer):
         values = np.asarray(new.data[2], float).T.flatten()
         if not _same(source.data[z], values):
             source.data[z] = values
-        _scale(mapper, values)
+        if mapper is not None:
+            _scale(mapper, values)
     return push
 
 
@@ -177,13 +190,18 @@ def draw(plot: Plot) -> Drawing:
     logs = [bool(o.get("logx")), bool(o.get("logy"))]
     dims = next((layer.dims for layer in plot.layers if layer.dims), ("", ""))
     responsive = bool(o.get("responsive"))
+    # data_aspect: the sizes are the frame's (HoloViews' meaning), so that equal data
+    # spans are equal lengths on screen
+    size = ({"frame_height": o.get("height", 300), "frame_width": o.get("width", 300)}
+            if o.get("data_aspect") else
+            {"height": o.get("height", 300), "width": o.get("width", 300)})
     fig = bokeh_figure(
-        title=o.get("title", ""), height=o.get("height", 300), width=o.get("width", 300),
+        title=o.get("title", ""), **size,
         sizing_mode="stretch_width" if responsive else "fixed", tools=TOOLS,
         toolbar_location="right", output_backend="canvas", min_border=10,
         x_axis_type="log" if logs[0] else "linear", y_axis_type="log" if logs[1] else "linear",
         x_range=Range1d(*(limits[0] or (0, 1))), y_range=Range1d(*(limits[1] or (0, 1))),
-        x_axis_label=dims[0], y_axis_label=dims[1])
+        x_axis_label=_label(dims[0]), y_axis_label=_label(dims[1]))
     fig.title.text_font_size = FONTS["title"]
     for axis in (*fig.xaxis, *fig.yaxis):
         axis.axis_label_text_font_size = FONTS["label"]
@@ -196,9 +214,11 @@ def draw(plot: Plot) -> Drawing:
     pushes, items = [], []
     for layer in plot.layers:
         push, renderer = _layer(fig, layer)
-        pushes.append(push)
         if layer.label and layer.kind is not hv.QuadMesh:
-            items.append(LegendItem(label=layer.label, renderers=[renderer]))
+            item = LegendItem(label=layer.label, renderers=[renderer], visible=layer.drawn)
+            items.append(item)
+            push = _listed(push, item)
+        pushes.append(push)
     if items and o.get("show_legend", True):
         _legend(fig, items, o.get("legend_position"), o.get("legend_opts", {}))
     axes = [(rng, axis, log) for axis, (rng, lim, log) in
@@ -208,13 +228,22 @@ def draw(plot: Plot) -> Drawing:
     return Drawing(fig, pushes, signature(plot), axes, pads)
 
 
+def _listed(push, item):
+    """``push`` that also lists the layer in the legend only while it draws something."""
+    def listed(new: Layer):
+        push(new)
+        if item.visible != new.drawn:
+            item.visible = new.drawn
+    return listed
+
+
 def _layer(fig, layer: Layer):
     """Draw ``layer`` into ``fig``: (its push, its renderer)."""
     s = dict(layer.style)
     color = s.get("color", CYCLE)
     if layer.kind in LINES:
-        span = Span(location=layer.data, line_color=color, line_width=3,
-                    line_dash=s.get("line_dash", "solid"),
+        span = Span(location=layer.data, line_color=color, line_width=s.get("line_width", 3),
+                    line_alpha=s.get("alpha", 1.0), line_dash=s.get("line_dash", "solid"),
                     dimension="height" if layer.kind is hv.VLine else "width")
         fig.renderers.append(span)  # drawn in layer order (as HoloViews does)
         return (lambda new: setattr(span, "location", new.data)), span
@@ -222,8 +251,8 @@ def _layer(fig, layer: Layer):
         return _mesh(fig, layer, s)
     if layer.kind not in (hv.Curve, hv.Scatter):
         raise ValueError(f"cannot draw a {layer.kind.__name__} layer")
-    source = ColumnDataSource(dict(zip(layer.dims[:2], layer.data, strict=True)))
-    x, y = layer.dims[:2]
+    x, y = (_name(d) for d in layer.dims[:2])
+    source = ColumnDataSource(dict(zip((x, y), layer.data, strict=True)))
     if layer.kind is hv.Curve:
         renderer = fig.line(x, y, source=source, line_color=color,
                             line_width=s.get("line_width", 2),
@@ -231,6 +260,7 @@ def _layer(fig, layer: Layer):
     else:
         renderer = fig.scatter(x, y, source=source, marker=s.get("marker", "circle"),
                                size=s.get("size", 5), line_color=color, fill_color=color,
+                               fill_alpha=s.get("fill_alpha", 1.0),
                                line_width=s.get("line_width", 1))
     _quiet(renderer)
     return _columns_pusher(source), renderer
@@ -240,23 +270,28 @@ def _mesh(fig, layer: Layer, s: dict):
     """A QuadMesh as one ``Quad`` per cell coloured by a framewise colour mapper, with a
     colour bar and a hover tool when its style asks for them."""
     cols = _mesh_columns(layer)
-    z = dimension_sanitizer(layer.dims[2])
-    mapper = LinearColorMapper(palette=Viridis256 if s.get("cmap", "viridis") == "viridis"
-                               else s["cmap"], nan_color="rgba(0, 0, 0, 0)")
-    _scale(mapper, cols[z])
+    z = dimension_sanitizer(_name(layer.dims[2]))
+    kind = LogColorMapper if s.get("logz") else LinearColorMapper
+    mapper = kind(palette=Viridis256 if s.get("cmap", "viridis") == "viridis" else s["cmap"],
+                  nan_color="rgba(0, 0, 0, 0)")
+    fixed = s.get("clim")
+    if fixed:  # one colour scale for every redraw (HoloViews' clim)
+        mapper.update(low=fixed[0], high=fixed[1])
+    else:
+        _scale(mapper, cols[z])
     source = ColumnDataSource(cols)
     renderer = fig.quad(left="left", right="right", bottom="bottom", top="top",
                         source=source, fill_color={"field": z, "transform": mapper},
                         line_alpha=0)
     _quiet(renderer)
     if s.get("colorbar"):
-        fig.add_layout(ColorBar(color_mapper=mapper, title=layer.dims[2]), "right")
+        fig.add_layout(ColorBar(color_mapper=mapper, title=_label(layer.dims[2])), "right")
     if "hover" in s.get("tools", ()):
-        kx, ky = (dimension_sanitizer(d) for d in layer.dims[:2])
+        kx, ky = (dimension_sanitizer(_name(d)) for d in layer.dims[:2])
         fig.add_tools(HoverTool(renderers=[renderer], tooltips=[
-            (layer.dims[0], f"@{{{kx}}}"), (layer.dims[1], f"@{{{ky}}}"),
-            (layer.dims[2], f"@{{{z}}}")]))
-    return _mesh_pusher(source, mapper, z), renderer
+            (_label(layer.dims[0]), f"@{{{kx}}}"), (_label(layer.dims[1]), f"@{{{ky}}}"),
+            (_label(layer.dims[2]), f"@{{{z}}}")]))
+    return _mesh_pusher(source, None if fixed else mapper, z), renderer
 
 
 def _quiet(renderer) -> None:
@@ -285,6 +320,10 @@ def _legend(fig, items: list, position: str | None, opts: dict) -> None:
     legend.update(**opts)
 
 
+KEEP = object()  # what a plot function returns to keep the drawn plot as it is (a stage
+# that leaves it to a later one)
+
+
 class LivePlot:
     """``plot()`` drawn in a Bokeh pane (empty until the first :meth:`show`); :meth:`show`
     draws a new plot in place (see the module docstring). :meth:`compute` may run in any
@@ -301,13 +340,20 @@ class LivePlot:
         return d is not None and signature(plot) == d.signature
 
     def compute(self) -> Plot | Exception:
-        """The current ``plot()``, or the exception it raised."""
+        """The current ``plot()`` (or :data:`KEEP`), or the exception it raised."""
         return attempt(self._plot)
+
+    def attaches(self, plot) -> bool:
+        """Whether :meth:`show` of ``plot`` attaches new Bokeh models (a figure drawn afresh,
+        a message in its place) rather than pushing into the drawn ones."""
+        return plot is not KEEP and (isinstance(plot, Exception) or not self._pushes(plot))
 
     def show(self, plot: Plot | Exception) -> None:
         """Draw ``plot``: push its arrays, or render it when its layers differ from the
         drawn ones. An exception is shown as text instead of the plot (the next plot is
-        rendered afresh)."""
+        rendered afresh). :data:`KEEP` keeps the drawn plot."""
+        if plot is KEEP:
+            return
         if isinstance(plot, Exception):
             self._drawing = None
             self.pane.object = text_div(f"Could not compute this plot: {plot}")
@@ -318,6 +364,9 @@ class LivePlot:
             return
         for push, layer in zip(self._drawing.pushes, plot.layers, strict=True):
             push(layer)
+        title = self._drawing.figure.title
+        if title.text != plot.opts.get("title", ""):
+            title.text = plot.opts.get("title", "")
         _fit(self._drawing.axes, self._drawing.pads, plot.layers)
 
     def redraw(self) -> None:
@@ -342,8 +391,16 @@ class LiveText:
         """The current ``text()``, or the exception it raised."""
         return attempt(self._text)
 
+    def attaches(self, text) -> bool:
+        """Whether :meth:`show` attaches new Bokeh models: never (the Markdown and the
+        message are changed in place)."""
+        return False
+
     def show(self, text: str | Exception) -> None:
-        """Show the Markdown ``text``, or an exception as plain text."""
+        """Show the Markdown ``text``, or an exception as plain text (:data:`KEEP`: keep
+        what is shown)."""
+        if text is KEEP:
+            return
         failed = isinstance(text, Exception)
         if failed:
             self._error.text = f"Could not compute this view: {text}"

@@ -15,7 +15,7 @@ from .live import text_div
 from .report import report_bytes
 from .state import QUERY, DashboardState
 from .studyview import Studies, StudyView
-from .views import VIEWS, BifurcationView, HistoryView
+from .views import VIEWS, BifurcationView, HistoryView, MissionCard
 from .work import Session
 
 ALWAYS = ("eps_m", "eps_L", "e", "H")
@@ -59,15 +59,32 @@ def controls(state: DashboardState) -> tuple[pn.viewable.Viewable, pn.viewable.V
     throttled["models"] = {"type": pn.widgets.CheckButtonGroup, "button_type": "primary",
                            "button_style": "outline"}
     throttled["overlays"] = pn.widgets.CheckBoxGroup
-    main = pn.Param(state.param, parameters=list(ALWAYS), widgets=throttled, show_name=False,
-                    sizing_mode="stretch_width")
-    rest = pn.Param(state.param, parameters=list(REST), widgets=throttled, show_name=False,
-                    sizing_mode="stretch_width")
-    lumped = pn.Param(state.param, parameters=list(LUMPED), widgets=throttled,
-                      show_name=False, sizing_mode="stretch_width")
+    main, rest, lumped = (explained(state, pn.Param(
+        state.param, parameters=list(names), widgets=throttled, show_name=False,
+        sizing_mode="stretch_width"), names) for names in (ALWAYS, REST, LUMPED))
     return main, pn.Column(pn.Card(rest, title="More controls", collapsed=False),
                            pn.Card(lumped, title="Tether material and 3-D (Beyond the Note)",
                                    collapsed=True), sizing_mode="stretch_width")
+
+
+def explained(state: DashboardState, pane: pn.Param, names) -> pn.Column:
+    """``pane``'s widgets (one per name of ``names``, in order), each showing its
+    parameter's doc (symbol, meaning, range) on hover: as Panel's description where the
+    widget has one (selects, button groups), else beside it as a tooltip icon (sliders,
+    checkboxes have no description in Panel)."""
+    widgets = list(pane.layout)
+    if len(widgets) != len(names):  # pragma: no cover - Panel's layout of a Param pane
+        raise RuntimeError("unexpected controls layout")
+    rows = []
+    for name, widget in zip(names, widgets, strict=True):
+        doc = state.param[name].doc
+        if "description" in widget.param:
+            widget.description = doc
+            rows.append(widget)
+        else:
+            rows.append(pn.Row(widget, pn.widgets.TooltipIcon(value=doc, margin=(22, 0, 0, 0)),
+                               sizing_mode="stretch_width"))
+    return pn.Column(*rows, sizing_mode="stretch_width")
 
 
 ABOUT = """\
@@ -221,6 +238,7 @@ def build_page() -> pn.template.FastListTemplate:
     main, rest = controls(state)
     page = pn.template.FastListTemplate(
         title="Dual-probe tether dynamics: the Note and consistent physics",
-        sidebar=[alert, main, rest, about()], main=[downloads, tabs], sidebar_width=360,
+        sidebar=[alert, main, MissionCard(state=state, session=session), rest, about()],
+        main=[downloads, tabs], sidebar_width=360,
         header=[spinner], busy_indicator=None, font=SYSTEM_FONTS, design=OFFLINE_FAST)
     return page

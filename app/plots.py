@@ -34,7 +34,24 @@ KIND_COLORS = {"pendulum": "#1f77b4", "roll": "#d62728", "string": "#7f7f7f",
                "axial": "#2ca02c"}
 LABELS = {"eq5": "Eq. (5) numerics", "eq12": "Eq. (12)", "eq13": "Eq. (13) printed",
           "eq13-D12": "Eq. (13) D12 fix", "corrected": "corrected O(e, eps_L)"}
-ANGLES = {1: "alpha1 [deg]", 2: "alpha2 [deg]", 3: "alpha1 - alpha2 [deg]"}
+# typeset names (Unicode; it has no subscript capital L, so eps_L is written with a small
+# one) and each axis as a (data column, label with its unit) dimension
+ALPHA = {1: "α₁", 2: "α₂"}
+EPS_M, EPS_L = "εₘ", "εₗ"
+ANGLES = {1: ("alpha1", "α₁ [deg]"), 2: ("alpha2", "α₂ [deg]"),
+          3: ("alpha1 - alpha2", "α₁ − α₂ [deg]")}
+ORBITS = ("orbits", "time [orbits]")
+OMEGA = ("omega", "ω/n [-]")
+EPS_L_AXIS = ("eps_L", f"{EPS_L} = L₂/L₁ [-]")
+
+
+def caption(inputs, *extra: str) -> str:
+    """A title's parameters: model(s), the ratios, e, H, the lower probe's altitude and
+    ``extra`` (the orbits, a grid) of ``inputs`` (an :class:`app.inputs.Inputs`)."""
+    parts = [f"{', '.join(inputs.models)}", f"{EPS_M} = {inputs.eps_m:g}",
+             f"{EPS_L} = {inputs.eps_L:g}", f"e = {inputs.e:g}", f"H = {inputs.H:g} km",
+             f"lower probe {inputs.probe_altitude:g} km", *extra]
+    return ", ".join(parts)
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,14 +68,22 @@ class Layer:
     label: str = ""
     style: dict = field(default_factory=dict)
 
+    @property
+    def drawn(self) -> bool:
+        """Whether the layer draws anything (a Curve or Scatter of only NaN points does not;
+        it keeps its place so that a redraw pushes, and the legend leaves it out)."""
+        if self.kind not in (hv.Curve, hv.Scatter):
+            return True
+        return bool(np.any(np.isfinite(np.asarray(self.data[1], dtype=float))))
+
     def element(self) -> hv.Element:
-        """The HoloViews element."""
+        """The HoloViews element (a layer without data has no legend entry)."""
         if self.kind in (hv.VLine, hv.HLine):
             el = self.kind(self.data)
         else:
             k = 2 if self.kind is hv.QuadMesh else 1
             el = self.kind(self.data, list(self.dims[:k]), list(self.dims[k:]),
-                           label=self.label)
+                           label=self.label if self.drawn else "")
         return el.opts(**self.style) if self.style else el
 
 
@@ -80,20 +105,20 @@ def _xy(kind: type, x, y, dims: tuple[str, str], label: str = "", **style) -> La
                  style)
 
 
-def history(curves: dict, j: int) -> Plot:
+def history(curves: dict, j: int, title: str = "") -> Plot:
     """alpha1 (j=1), alpha2 (2) or their difference (3) vs orbits for each named curve
     (name -> (orbits, alpha1 [deg], alpha2 [deg]))."""
     layers = []
     for name, (t, a1, a2) in curves.items():
         y = {1: a1, 2: a2, 3: a1 - a2}[j]
-        layers.append(_xy(hv.Curve, t, y, ("orbits", ANGLES[j]), LABELS.get(name, name),
+        layers.append(_xy(hv.Curve, t, y, (ORBITS, ANGLES[j]), LABELS.get(name, name),
                           color=COLORS[name],
                           line_dash="dashed" if name in LABELS else "solid"))
     return Plot(tuple(layers), {"height": 220, "responsive": True, "legend_position": "right",
-                                "show_grid": True, "framewise": True})
+                                "show_grid": True, "framewise": True, "title": title})
 
 
-CHAIN = ("along-track [L1]", "radial [L1]")
+CHAIN = (("along-track", "along-track [L₁]"), ("radial", "radial [L₁]"))
 # the tidal model drawn wider, so that it shows beside the exact one where they coincide
 WIDTHS = {"tidal": 4}
 # the log axes' labelled ticks: the design region of eps_L, and omega around sqrt(3) and
@@ -119,9 +144,10 @@ def mode_chain(rows, j: int) -> Plot:
     # the bodies of every model as one glyph (one per model cost 30 ms more per redraw)
     layers.append(_xy(hv.Scatter, np.concatenate([n[0] for n in nodes]),
                       np.concatenate([n[1] for n in nodes]), CHAIN, color="black", size=6))
-    return Plot(tuple(layers), {"title": f"mode {j + 1} (L2 not to scale)", "height": 300,
-                                "width": 300, "show_legend": j == 1, "xlim": (-0.45, 0.45),
-                                "ylim": (-1.3, 0.05)})
+    # equal scales on both axes (angles drawn true): a square frame spanning 1.35 L1 each way
+    return Plot(tuple(layers), {"title": f"mode {j + 1} (L₂ drawn 0.25 L₁)", "height": 300,
+                                "width": 300, "show_legend": j == 1, "xlim": (-0.675, 0.675),
+                                "ylim": (-1.3, 0.05), "data_aspect": 1})
 
 
 def omegas(grid, curves: dict, eps_L: float, rows) -> Plot:
@@ -131,10 +157,10 @@ def omegas(grid, curves: dict, eps_L: float, rows) -> Plot:
         dash = "dashed" if name.startswith("Note") else "solid"
         # both branches as one line, broken by a NaN: one glyph per model
         layers.append(_xy(hv.Curve, np.r_[grid, np.nan, grid], np.r_[w1, np.nan, w2],
-                          ("eps_L", "omega [n]"), name, color=COLORS[name], line_dash=dash,
+                          (EPS_L_AXIS, OMEGA), name, color=COLORS[name], line_dash=dash,
                           line_width=WIDTHS.get(name, 2)))
     now = np.array([r[k] for r in rows[:3] for k in (1, 2)])
-    layers.append(_xy(hv.Scatter, np.full(now.size, eps_L), now, ("eps_L", "omega [n]"),
+    layers.append(_xy(hv.Scatter, np.full(now.size, eps_L), now, (EPS_L_AXIS, OMEGA),
                       "current", color="black", size=8))
     layers.append(Layer(hv.HLine, 1.0, style={"color": "gray", "line_dash": "dotted"}))
     return Plot(tuple(layers), {"logx": True, "logy": True, "height": 300, "responsive": True,
@@ -144,32 +170,55 @@ def omegas(grid, curves: dict, eps_L: float, rows) -> Plot:
 
 
 def _points(x, y) -> tuple:
-    """(x, y), or one NaN point when there are none: Bokeh draws no legend symbol for an
-    empty glyph, and a NaN point is drawn nowhere else."""
+    """(x, y), or one NaN point when there are none (a layer that draws nothing keeps its
+    glyph, and the legend leaves it out: :attr:`Layer.drawn`)."""
     return (x, y) if len(x) else (np.array([np.nan]), np.array([np.nan]))
 
 
-def bifurcation(data: dict, j: int, e: float | None, title: str = "") -> Plot:
-    """Perigee samples of alpha_{j+1} vs e; data: {drag: (e values, states, irregular)}."""
-    dims = ("e", f"alpha{j + 1} at perigee [deg]")
+def bifurcation(data: dict, j: int, e: float | None, title: str = "",
+                legend: bool = True) -> Plot:
+    """Perigee samples of alpha_{j+1} vs e; data: {drag: (e values, states, irregular)}.
+    With drag as small red dots drawn first, without as blue rings over them (neither hides
+    the other); the chaotic / tumbled samples only when there are some; the current e as a
+    thin line that hides no sample."""
+    dims = (("e", "e [-]"), (f"alpha{j + 1}", f"{ALPHA[j + 1]} at perigee [deg]"))
     layers = []
-    for drag, (es, st, bad) in data.items():
+    for drag, (es, st, bad) in sorted(data.items(), key=lambda kv: not kv[0]):
         ee = np.repeat(es, st.shape[1])
         yy = st[:, :, j].ravel() * DEG
         b = np.repeat(bad, st.shape[1])
         ok = ~b & np.isfinite(yy)
         irr = b & np.isfinite(yy) & (np.abs(yy) < 90)
         name = "with drag" if drag else "no drag"
-        layers.append(_xy(hv.Scatter, *_points(ee[ok], yy[ok]), dims, name,
-                          color="#d62728" if drag else "#1f77b4", size=2))
+        style = ({"color": "#d62728", "size": 2} if drag else
+                 {"color": "#1f77b4", "size": 4, "fill_alpha": 0.0})
+        layers.append(_xy(hv.Scatter, *_points(ee[ok], yy[ok]), dims, name, **style))
+        # (always a layer, so that a redraw pushes; listed only when it holds samples)
         layers.append(_xy(hv.Scatter, *_points(ee[irr], yy[irr]), dims,
                           f"{name}: chaotic / tumbled", color="#aaaaaa" if drag else "#555555",
                           marker="x", size=3))
     if e is not None:
-        layers.append(Layer(hv.VLine, float(e), style={"color": "black",
-                                                        "line_dash": "dotted"}))
+        layers.append(Layer(hv.VLine, float(e), style={"color": "black", "line_dash": "dotted",
+                                                        "line_width": 1, "alpha": 0.6}))
     return Plot(tuple(layers), {"height": 260, "responsive": True, "show_grid": True,
-                                "title": title, "legend_position": "right", "framewise": True})
+                                "title": title, "legend_position": "right", "framewise": True,
+                                "show_legend": legend})
+
+
+def phase(data: dict, j: int, title: str = "") -> Plot:
+    """The perigee states (alpha_{j+1}, its rate) at one e; data: {drag: states (n, 4)}."""
+    dims = ((f"alpha{j + 1}", f"{ALPHA[j + 1]} at perigee [deg]"),
+            (f"dalpha{j + 1}", f"d{ALPHA[j + 1]}/dθ at perigee [deg/rad]"))
+    layers = []
+    for drag, st in sorted(data.items(), key=lambda kv: not kv[0]):
+        x, y = st[:, j] * DEG, st[:, 2 + j] * DEG
+        ok = np.isfinite(x) & np.isfinite(y)
+        style = ({"color": "#d62728", "size": 3} if drag else
+                 {"color": "#1f77b4", "size": 5, "fill_alpha": 0.0})
+        layers.append(_xy(hv.Scatter, *_points(x[ok], y[ok]), dims,
+                          "with drag" if drag else "no drag", **style))
+    return Plot(tuple(layers), {"height": 260, "responsive": True, "show_grid": True,
+                                "title": title, "framewise": True, "show_legend": False})
 
 
 # the parameter map's frame
@@ -179,19 +228,33 @@ MAP_OPTS = {"height": 420, "responsive": True, "xlim": (0.2, 1.0), "ylim": (0.01
             "legend_position": "bottom",
             "legend_opts": {"background_fill_color": "#404040", "background_fill_alpha": 1.0,
                             "label_text_color": "white"}}
-MAP = ("eps_m", "eps_L")
+MAP = (("eps_m", f"{EPS_M} = m₂/m₁ [-]"), EPS_L_AXIS)
+
+
+# Fig. 2's one colour scale for every map (so that maps compare): log, 0.1-90 deg, values
+# below drawn at its floor
+MAP_CLIM = (0.1, 90.0)
 
 
 def parameter_map(xs, ys, amax, model: str, title: str,
-                  current: tuple[float, float] | None = None) -> Plot:
-    """Max |alpha2| [deg] over (eps_m, eps_L), with the resonance curves of the Note's model
-    and the current point."""
-    layers = [Layer(hv.QuadMesh, (np.asarray(xs, float), np.asarray(ys, float),
-                                  np.asarray(amax, float)), (*MAP, "max |alpha2| [deg]"),
+                  current: tuple[float, float] | None = None, tumbled=None,
+                  j: int = 2) -> Plot:
+    """Max |alpha_j| [deg] over (eps_m, eps_L) on the fixed log colour scale MAP_CLIM, the
+    tumbled cells marked as a class of their own, the resonance curves of the Note's model
+    where they fall in the frame, and the current point."""
+    z = np.clip(np.asarray(amax, float), *MAP_CLIM)  # (NaN stays NaN: tumbled)
+    layers = [Layer(hv.QuadMesh, (np.asarray(xs, float), np.asarray(ys, float), z),
+                    (*MAP, (f"max |alpha{j}|", f"max |{ALPHA[j]}| [deg]")),
                     style={"cmap": "viridis", "colorbar": True, "tools": ["hover"],
-                           "framewise": True})]
+                           "logz": True, "clim": MAP_CLIM})]
     if model == "note":
         layers.extend(_resonance_curves())
+    if tumbled is not None:  # (listed only when some cell tumbled)
+        gx, gy = np.meshgrid(np.asarray(xs, float), np.asarray(ys, float))
+        t = np.asarray(tumbled, bool)
+        layers.append(_xy(hv.Scatter, *_points(gx[t], gy[t]), MAP,
+                          "tumbled (|alpha| > 90 deg)", color="#ff00ff", marker="square_x",
+                          size=9))
     if current is not None:
         layers.append(_xy(hv.Scatter, [current[0]], [current[1]], MAP, "current",
                           color="red", size=16, marker="x", line_width=3))
@@ -199,19 +262,28 @@ def parameter_map(xs, ys, amax, model: str, title: str,
 
 
 @functools.lru_cache(maxsize=1)
-def _resonance_curves() -> tuple[Layer, Layer]:
+def _resonance_curves() -> tuple[Layer, ...]:
     """The resonance omega1 = 1 of the Note's model over the map's eps_m range, exact and
-    to the Note's first order (built once: they depend on nothing)."""
+    to the Note's first order, each where it falls in the frame (built once: they depend on
+    nothing)."""
     em = np.linspace(0.2, 1.0, 50)
-    return (_xy(hv.Curve, em, [resonance_eps_L(x) for x in em], MAP,
-                "resonance omega1 = 1 (exact, D14)", color="white", line_width=2),
-            _xy(hv.Curve, em, [resonance_eps_L(x, order="first") for x in em], MAP,
-                "resonance, Note's first order", color="white", line_dash="dashed"))
+    lo, hi = MAP_OPTS["ylim"]
+    out = []
+    for order, label, style in (
+            ("exact", "resonance ω₁ = n (exact, D14)", {"line_width": 2}),
+            ("first", "resonance, Note's first order", {"line_dash": "dashed"})):
+        y = np.array([resonance_eps_L(x, order=order) for x in em])
+        inside = (y >= lo) & (y <= hi)
+        if inside.any():  # only a line that is in the frame (and in the legend)
+            out.append(_xy(hv.Curve, em, np.where(inside, y, np.nan), MAP, label,
+                           color="white", **style))
+    return tuple(out)
 
 
 def density(h, rho, alts) -> Plot:
     """Density profile [kg/m^3] vs altitude [km] with the probes' perigee altitudes [m]."""
-    prof = _xy(hv.Curve, rho, h, ("density [kg/m^3]", "altitude [km]"), "density")
+    prof = _xy(hv.Curve, rho, h, (("density", "ρ [kg/m³]"), ("altitude", "altitude [km]")),
+               "density")
     marks = [Layer(hv.HLine, a / 1e3, style={"color": c, "line_dash": "dashed"})
              for a, c in zip(alts, ("#1f77b4", "#d62728"), strict=True)]
     return Plot((prof, *marks), {"logx": True, "height": 320, "responsive": True,
@@ -303,7 +375,7 @@ def uncertainty_table(s, mc) -> str:
             "5% | 50% | 95% |\n|---|---|---|---|---|\n" + env)
 
 
-def series(x, ys: dict, xlabel: str, ylabel: str, title: str = "") -> Plot:
+def series(x, ys: dict, xlabel, ylabel, title: str = "") -> Plot:
     """Curves ys {label: (y, colour)} over x."""
     layers = tuple(_xy(hv.Curve, x, y, (xlabel, ylabel), name, color=color)
                    for name, (y, color) in ys.items())
@@ -311,11 +383,11 @@ def series(x, ys: dict, xlabel: str, ylabel: str, title: str = "") -> Plot:
                          "show_grid": True, "framewise": True, "title": title})
 
 
-def chain(across: np.ndarray, radial: np.ndarray, probes, xlabel: str) -> Plot:
+def chain(across: np.ndarray, radial: np.ndarray, probes, xlabel) -> Plot:
     """The lumped chain at one instant: radial [km] against an offset [m] (along-track or
     cross-track), the probes marked; the axes are not to the same scale (a 100 km tether
     swings by metres to kilometres)."""
-    dims = (xlabel, "radial from the orbiter [km]")
+    dims = (xlabel, ("radial", "radial from the orbiter [km]"))
     layers = (_xy(hv.Curve, across, radial, dims, "tether", color="#555555"),
               _xy(hv.Scatter, across[list(probes)], radial[list(probes)], dims, "probes",
                   color="#d62728", size=8))
@@ -329,7 +401,7 @@ def ladder(omega, kind, rigid) -> Plot:
     """The lumped chain's frequencies by mode number, coloured by kind, with the rigid exact
     omega1, omega2 as lines (what the rigid models keep)."""
     n = np.arange(1, len(omega) + 1)
-    dims = ("mode number", "omega [n]")
+    dims = (("mode", "mode number [-]"), OMEGA)
     layers = [_xy(hv.Scatter, *_points(n[kind == k], omega[kind == k]), dims, k,
                   color=c, size=6) for k, c in KIND_COLORS.items()]
     layers += [Layer(hv.HLine, float(w), style={"color": COLORS["exact"],
@@ -357,3 +429,8 @@ def lumped_table(r, modes) -> str:
     return ("| lumped tether | value |\n|---|---|\n"
             + "\n".join(f"| {cell(a)} | {cell(b)} |" for a, b in rows))
 
+
+def mission_card(rows) -> str:
+    """Markdown of the mission card's (label, value, unit) rows."""
+    return ("| mission (SI) | value | unit |\n|---|---|---|\n"
+            + "\n".join(f"| {cell(a)} | {cell(b)} | {cell(c)} |" for a, b, c in rows))

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import base64
 import dataclasses
 import datetime as dt
 import functools
+import html
 import io
 import math
+import subprocess
+import tempfile
 from importlib.metadata import version
 from pathlib import Path
 
@@ -14,6 +18,8 @@ import holoviews as hv
 import panel as pn
 
 import tethermodel as tm
+from tethermodel import engine
+from tethermodel.simulate import ATOL, RTOL
 from tethermodel.uncertainty import monte_carlo, sensitivities
 
 from . import compute, plots
@@ -25,46 +31,22 @@ CHROMIUM_FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-background-network
                   "--disable-component-update", "--disable-sync", "--no-first-run"]
 
 
-def figure(name: str, inputs: Inputs = DEFAULT):
+def figure(name: str, inputs: Inputs = DEFAULT, level: int = compute.FINE):
     """The dashboard's view ``name`` (a key of :data:`app.views.FIGURES`) for ``inputs`` as
     one HoloViews layout: the view's own plots, the first titled with the inputs it shows
-    (Fig. 1 and Fig. 2 are of the first chosen model)."""
+    (Fig. 1 and Fig. 2 at the resolution of stage ``level``, :data:`app.compute.FINE`
+    unless asked)."""
     from .state import DashboardState
-    from .views import FIGURES
+    from .views import FIGURES, at_level
 
     if name not in FIGURES:
         raise ValueError(f"figure must be one of {', '.join(FIGURES)}, got {name!r}")
     state = DashboardState(**{k: list(v) if isinstance(v, tuple) else v
                               for k, v in dataclasses.asdict(inputs).items()})
     view = FIGURES[name](state=state)
-    shown = view.figures()
-    first = shown[0]
-    shown[0] = dataclasses.replace(first, opts={**first.opts, "title": _title(name, inputs,
-                                                                          first)})
+    with at_level(level):
+        shown = view.figures()
     return hv.Layout([plot.element() for plot in shown]).cols(view.columns)
-
-
-def _title(name: str, inputs: Inputs, plot) -> str:
-    """An exported figure's title: the view's, with the inputs that the dashboard shows
-    beside it (its controls)."""
-    drag = "with" if inputs.drag else "no"
-    if name == "fig1":
-        return (f"Fig. 1, {inputs.model} model, zero initial conditions, "
-                f"{inputs.strobe_orbits} perigees, eps_m = {inputs.eps_m:g}, "
-                f"eps_L = {inputs.eps_L:g}")
-    if name == "fig2":
-        tumbled = int(compute.parameter_map(inputs)[3].sum())
-        return (f"Fig. 2, {inputs.model} model, e = {inputs.e:g}, {drag} drag, {tumbled} "
-                "tumbled cells blank")
-    if name == "lumped":
-        return (f"lumped tether ({inputs.beads} beads per link, E = {inputs.youngs_modulus:g} "
-                f"GPa, {inputs.tether_density:g} kg/m^3) beside {', '.join(inputs.models)}: "
-                f"eps_m = {inputs.eps_m:g}, eps_L = {inputs.eps_L:g}, e = {inputs.e:g}, "
-                f"{drag} drag")
-    if name == "history":
-        return (f"eps_m = {inputs.eps_m:g}, eps_L = {inputs.eps_L:g}, e = {inputs.e:g}, "
-                f"{drag} drag")
-    return plot.opts.get("title", "") or f"eps_m = {inputs.eps_m:g}, eps_L = {inputs.eps_L:g}"
 
 
 def _static(obj):
@@ -131,59 +113,253 @@ def _claims_table(rows) -> str:
                         f"{t(r['unit'])} | {t(r['verdict'])} |" for r in rows))
 
 
-def report(inputs: Inputs = DEFAULT) -> pn.Column:
-    """The review report as a Panel layout (sections: parameters, mission, eigen-analysis,
-    Fig. 1 and Fig. 2 for the Note's and the consistent model, steady drag pitch,
-    feasibility, uncertainty, the lumped-mass tether, claims)."""
+ERRATA = Path(__file__).resolve().parents[1] / "docs" / "model.md"  # its Sec. 7
+
+
+def errata_text() -> str:
+    """The errata table of the printed Note (docs/model.md Sec. 7) as Markdown."""
+    try:
+        text = ERRATA.read_text(encoding="utf-8")
+    except OSError:
+        return "The errata table (docs/model.md Sec. 7) is not installed with this server.\n"
+    start = text.find("## 7.")
+    end = text.find("\n## ", start + 1)
+    return text[start:end if end > 0 else None].strip() + "\n"
+
+
+def commit() -> str:
+    """The git commit of this checkout, or why there is none (an installed copy)."""
+    root = Path(__file__).resolve().parents[1]
+    try:
+        out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
+                             text=True, timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain",
+                                "--untracked-files=no"], capture_output=True, text=True,
+                               timeout=10, check=True).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "not a git checkout"
+    return out + (" with uncommitted changes" if dirty else "")
+
+
+# what the rigid models assume (docs/model.md, docs/drag.md); the lumped tether releases the
+# first four (docs/lumped.md)
+ASSUMPTIONS = (
+    "The orbiter follows its Kepler orbit: the probes' mass does not move it.",
+    "Each tether link is rigid and massless (the Note's links); the lumped tether's are "
+    "massive and elastic.",
+    "The motion is in the orbit plane: pitch only, no roll.",
+    "The air does not rotate with the Earth.",
+    "Drag acts across the tether (cross-flow, C_D of the tether) and on both probes (C_D of "
+    "the probes, their areas); the density is the atmosphere chosen, exponential from 130 km "
+    "with the scale height H unless USSA 1976 or NRLMSIS 2.1 is chosen.",
+    "Gravity: the Note's Eqs. (3)-(4) as printed, the consistent second-order tidal field, "
+    "or exact inverse-square gravity on each probe (the models chosen).",
+    "Fig. 1 and Fig. 2 start from rest (zero pitch and rate) at perigee, as the Note's do.",
+)
+
+
+def _provenance(inputs: Inputs, level: int) -> str:
+    """Markdown: commit, date, version, and the orbits, grid and tolerances behind each
+    figure of the report."""
+    n_e, most, chaos = compute.BIFURCATION_LEVELS[level]
+    perigees = inputs.strobe_orbits if most is None else min(inputs.strobe_orbits, most)
+    n = compute.MAP_LEVELS[level]
+    rows = [
+        ("time histories", f"{inputs.orbits} orbits from alpha1(0) = {inputs.alpha1_0:g}, "
+         f"alpha2(0) = {inputs.alpha2_0:g} deg", "numba engine, fixed steps of "
+         f"{engine.STEP_PHASE:g} rad of the fastest mode (DOP853 tableau)"),
+        ("tensions", f"{inputs.orbits} orbits", f"scipy DOP853, rtol {RTOL:g}, atol {ATOL:g}"),
+        ("Fig. 1", f"{n_e} e in [0, {compute.e_max(inputs.e):g}] x {perigees} perigees from "
+         f"rest{', chaos flagged by shadow trajectories' if chaos else ''}",
+         f"numba engine, steps of {engine.STEP_PHASE:g} rad of the fastest mode"),
+        ("Fig. 2", f"{n} x {n} grid of (eps_m, eps_L), max over {compute.MAP_ORBITS} orbits "
+         "from rest", f"numba engine, steps of {engine.STEP_PHASE:g} rad of the fastest mode"),
+        ("lumped tether", f"{inputs.orbits} orbits, {inputs.beads} beads per link",
+         f"trapezoidal rule, {tm.lumped.STEPS_PER_ORBIT} steps per orbit, Newton to "
+         f"{tm.lumped.NEWTON_TOL:g} L1"),
+    ]
+    return (f"tethermodel {version('tethermodel')}, commit {commit()}, made "
+            f"{dt.datetime.now(dt.UTC).strftime('%Y-%m-%d %H:%M UTC')}.\n\n"
+            "| figure | orbits and grid | integration |\n|---|---|---|\n"
+            + "\n".join(f"| {plots.cell(a)} | {plots.cell(b)} | {plots.cell(c)} |"
+                        for a, b, c in rows))
+
+
+def tensions_figure(inputs: Inputs) -> hv.Layout:
+    """Both links' top tensions [N] over the history's orbits for each chosen model (scipy's
+    DOP853 at tethermodel.simulate's tolerances)."""
+    m = inputs.mission()
+    y0 = (inputs.alpha1_0 / compute.DEG, inputs.alpha2_0 / compute.DEG, 0.0, 0.0)
+    shown = []
+    for j in (1, 2):
+        curves = {}
+        for model in inputs.models:
+            r = tm.simulate(m.params(), inputs.orbits, model=model, y0=y0,
+                            drag=m.drag() if inputs.drag else None, points_per_orbit=100)
+            t = r.tension1 if j == 1 else r.tension2
+            curves[model] = (t * m.tension_unit, plots.COLORS[model])
+        shown.append(plots.series(r.theta / (2 * math.pi), curves, plots.ORBITS,
+                                  (f"T{j}", f"T{j} (top of link {j}) [N]"),
+                                  f"tension of link {j}: " + plots.caption(
+                                      inputs, f"{inputs.orbits} orbits",
+                                      f"{'with' if inputs.drag else 'no'} drag")))
+    return hv.Layout([plot.element() for plot in shown]).cols(1)
+
+
+def sections(inputs: Inputs = DEFAULT, level: int = compute.FINE) -> list:
+    """The review report as (heading, Markdown, figure or None) sections: provenance,
+    parameters, the mission in SI, assumptions, time histories, tensions, eigen-analysis,
+    Fig. 1 and Fig. 2 for the consistent and the Note's model, steady drag pitch and budget,
+    feasibility, uncertainty, the lumped-mass tether, the claims and the errata. Figures at
+    the resolution of stage ``level``."""
     m = inputs.mission()
     p = m.params()
-    rows = tm.claims(m)
-    md = [
-        "# Design review: dual-probe tether",
-        f"tethermodel {version('tethermodel')}, {dt.date.today().isoformat()}",
-        "## Parameters\n\n| eps_m | eps_L | e | H [km] | atmosphere | lower probe perigee [km] "
-        f"| drag |\n|---|---|---|---|---|---|---|\n| {inputs.eps_m} | {inputs.eps_L} | "
-        f"{inputs.e} | {inputs.H} | {inputs.atmosphere} | {inputs.probe_altitude} | "
-        f"{'on' if inputs.drag else 'off'} |",
-        "## Mission\n\n| m1 [kg] | m2 [kg] | M [kg] | L1 [km] | L2 [km] | p [km] | lam | "
-        "A1 [m^2] | d [mm] | C_D tether / probes |\n|---|---|---|---|---|---|---|---|---|---|\n"
-        f"| {m.m1:g} | {m.m1 * m.eps_m:g} | {m.M:g} | {m.L1 / 1e3:.2f} | {m.L2 / 1e3:.2f} | "
-        f"{m.p / 1e3:.1f} | {p.lam:.5f} | {m.area1:g} | {m.tether_diameter * 1e3:g} | "
-        f"{m.cd_tether:g} / {m.cd_probe:g} |",
-        "## Eigen-analysis (e = 0)\n\n" + plots.modes_table(compute.modes_rows(inputs)),
+    card = compute.mission_card(inputs, full=True)
+    out = [
+        ("Provenance", _provenance(inputs, level), None),
+        ("Parameters", "| eps_m | eps_L | e | H [km] | atmosphere | lower probe perigee [km] "
+         f"| drag |\n|---|---|---|---|---|---|---|\n| {inputs.eps_m} | {inputs.eps_L} | "
+         f"{inputs.e} | {inputs.H} | {inputs.atmosphere} | {inputs.probe_altitude} | "
+         f"{'on' if inputs.drag else 'off'} |", None),
+        ("Mission in SI", plots.mission_card(card) + "\n\n"
+         "| m1 [kg] | m2 [kg] | M [kg] | L1 [km] | L2 [km] | p [km] | lam | "
+         "A1 [m^2] | d [mm] | C_D tether / probes |\n|---|---|---|---|---|---|---|---|---|---|\n"
+         f"| {m.m1:g} | {m.m1 * m.eps_m:g} | {m.M:g} | {m.L1 / 1e3:.2f} | {m.L2 / 1e3:.2f} | "
+         f"{m.p / 1e3:.1f} | {p.lam:.5f} | {m.area1:g} | {m.tether_diameter * 1e3:g} | "
+         f"{m.cd_tether:g} / {m.cd_probe:g} |", None),
+        ("Assumptions", "\n".join(f"- {a}" for a in ASSUMPTIONS), None),
+        ("Time histories", f"The chosen models ({', '.join(inputs.models)}) and overlays.",
+         figure("history", inputs, level)),
+        ("Tensions", "Top tensions of both links [N] over the same orbits.",
+         tensions_figure(inputs)),
+        ("Eigen-analysis (e = 0)", plots.modes_table(compute.modes_rows(inputs)),
+         figure("modes", inputs, level)),
     ]
-    items = [pn.pane.Markdown("\n\n".join(md), sizing_mode="stretch_width")]
     both = [inputs.replace(models=(model,)) for model in ("tidal", "note")]
     for shown in both:
-        items.append(pn.pane.Markdown(f"## Fig. 1 ({shown.model} model): perigee samples vs e"))
-        items.append(pn.pane.HoloViews(_static(figure("fig1", shown))))
+        out.append((f"Fig. 1 ({shown.model} model): perigee samples vs e", "",
+                    figure("fig1", shown, level)))
     for shown in both:
-        items.append(pn.pane.Markdown(f"## Fig. 2 ({shown.model} model): max |alpha2| over "
-                                      "(eps_m, eps_L)"))
-        items.append(pn.pane.HoloViews(_static(figure("fig2", shown))))
-    summary = compute.drag_summary(inputs)
-    items.append(pn.pane.Markdown("## Steady drag pitch and the orbiter's drag budget\n\n"
-                                  + plots.drag_table(summary)))
-    items.append(pn.pane.Markdown("## Feasibility\n\n" + plots.feasibility_table(
-        tm.feasibility(m, inputs.model))))
-    items.append(pn.pane.Markdown("## Uncertainty\n\n" + plots.uncertainty_table(
-        sensitivities(m, inputs.model), monte_carlo(m, inputs.model, samples=REPORT_SAMPLES))))
-    items.append(pn.pane.Markdown(
-        "## Beyond the Note: a lumped-mass tether\n\nThe tether with its mass, elasticity "
-        "and slack, in 3-D, drag on every element (docs/lumped.md); the claims table below "
-        "sets its numbers beside the rigid models'.\n\n"
-        + plots.lumped_table(compute.lumped(inputs), compute.lumped_modes(inputs)[0])))
-    items.append(pn.pane.HoloViews(_static(figure("lumped", inputs))))
-    items.append(pn.pane.Markdown("## Where the Note's claims hold\n\n" + _claims_table(rows)))
+        out.append((f"Fig. 2 ({shown.model} model): max |alpha1|, |alpha2| over (eps_m, "
+                    "eps_L), without and with drag", "", figure("fig2", shown, level)))
+    out += [
+        ("Steady drag pitch and the orbiter's drag budget",
+         plots.drag_table(compute.drag_summary(inputs)), None),
+        ("Feasibility", plots.feasibility_table(tm.feasibility(m, inputs.model)) + "\n\n"
+         + compute.feasibility_verdict(inputs), None),
+        ("Uncertainty", plots.uncertainty_table(
+            sensitivities(m, inputs.model), monte_carlo(m, inputs.model,
+                                                        samples=REPORT_SAMPLES)), None),
+        ("Beyond the Note: a lumped-mass tether",
+         "The tether with its mass, elasticity and slack, in 3-D, drag on every element "
+         "(docs/lumped.md); the claims table below sets its numbers beside the rigid "
+         "models'.\n\n" + plots.lumped_table(compute.lumped(inputs),
+                                              compute.lumped_modes(inputs)[0]),
+         figure("lumped", inputs, level)),
+        ("Where the Note's claims hold", _claims_table(tm.claims(m)), None),
+        ("Errata of the printed Note", errata_text().split("\n", 1)[1], None),
+    ]
+    return out
+
+
+TITLE = "Design review: dual-probe tether"
+
+
+def report(inputs: Inputs = DEFAULT, level: int = compute.FINE, secs=None) -> pn.Column:
+    """The review report as a Panel layout of :func:`sections` (``secs`` if given; figures
+    interactive)."""
+    items = [pn.pane.Markdown(f"# {TITLE}", sizing_mode="stretch_width")]
+    for heading, text, fig in secs or sections(inputs, level):
+        items.append(pn.pane.Markdown(f"## {heading}\n\n{text}", sizing_mode="stretch_width"))
+        if fig is not None:
+            items.append(pn.pane.HoloViews(_static(fig)))
     return pn.Column(*items, width=1000)
 
 
-def save_report(out_dir: Path, inputs: Inputs = DEFAULT) -> Path:
-    """Write DIR/report.html, self-contained (inline resources). Returns the file."""
-    path = output_dir(out_dir) / "report.html"
-    with atomic(path) as tmp:
-        report(inputs).save(tmp, resources="inline", title="tethermodel design review")
+PRINT_STYLE = """
+body { font-family: sans-serif; font-size: 10pt; margin: 0; }
+h1 { font-size: 18pt; } h2 { font-size: 13pt; margin-top: 1.2em; break-after: avoid; }
+table { border-collapse: collapse; margin: 0.5em 0; font-size: 8.5pt; }
+th, td { border: 1px solid #999; padding: 2px 5px; text-align: left; }
+img { width: 100%; break-inside: avoid; }
+@page { size: A4; margin: 14mm; }
+"""
+
+
+def print_html(secs, images: list) -> str:
+    """The report as static HTML for printing: each section's Markdown (raw HTML off) and
+    its figure as an embedded PNG (``images``: base64 PNG or None per section)."""
+    from markdown_it import MarkdownIt
+
+    md = MarkdownIt("commonmark", {"html": False}).enable("table")
+    body = [f"<h1>{html.escape(TITLE)}</h1>"]
+    for (heading, text, _), image in zip(secs, images, strict=True):
+        body.append(f"<h2>{html.escape(heading)}</h2>")
+        if text:
+            body.append(md.render(text))
+        if image is not None:
+            body.append(f'<img alt="{html.escape(heading)}" src="data:image/png;base64,'
+                        f'{image}">')
+    return ("<!DOCTYPE html><html><head><meta charset='utf-8'><title>"
+            f"{html.escape(TITLE)}</title><style>{PRINT_STYLE}</style></head><body>"
+            + "\n".join(body) + "</body></html>")
+
+
+PDF_TIMEOUT = 300  # [s] for chromium to print the report
+
+
+def save_pdf(secs, path: Path) -> Path:
+    """Print ``secs`` to the PDF ``path`` through Debian's chromium: the figures as PNG at
+    PNG_SCALE times their pixels, the headings as the PDF's outline. Written whole or not
+    at all."""
+    from bokeh.io.export import get_screenshot_as_png
+    from bokeh.io.webdriver import create_chromium_webdriver
+
+    driver = create_chromium_webdriver(
+        extra_options=[*CHROMIUM_FLAGS, f"--force-device-scale-factor={PNG_SCALE}"])
+    images = []
+    try:
+        for _, _, fig in secs:
+            if fig is None:
+                images.append(None)
+                continue
+            png = get_screenshot_as_png(printable(_static(fig)), driver=driver,
+                                        scale_factor=PNG_SCALE)
+            buf = io.BytesIO()
+            png.save(buf, format="PNG")
+            images.append(base64.b64encode(buf.getvalue()).decode())
+    finally:
+        driver.quit()
+    with tempfile.TemporaryDirectory() as tmp_dir, atomic(path) as tmp:
+        page = Path(tmp_dir) / "report.html"
+        page.write_text(print_html(secs, images), encoding="utf-8")
+        try:
+            subprocess.run([CHROMIUM, "--headless", *CHROMIUM_FLAGS, "--no-pdf-header-footer",
+                            "--generate-pdf-document-outline", f"--print-to-pdf={tmp}",
+                            page.as_uri()], capture_output=True, timeout=PDF_TIMEOUT,
+                           check=True)
+        except (OSError, subprocess.SubprocessError) as exc:
+            raise RuntimeError(f"chromium could not print the PDF: {type(exc).__name__}"
+                               ) from None
+        if not tmp.exists() or tmp.read_bytes()[:5] != b"%PDF-":
+            raise RuntimeError("chromium wrote no PDF")
     return path
+
+
+CHROMIUM = "chromium"  # Debian's (scripts/test installs it, and the Dockerfile)
+
+
+def save_report(out_dir: Path, inputs: Inputs = DEFAULT, level: int = compute.FINE,
+                pdf: bool = True) -> list[Path]:
+    """Write DIR/report.html, self-contained (inline resources), and DIR/report.pdf (static,
+    :func:`save_pdf`) from one computation of the sections. Returns the files."""
+    out = output_dir(out_dir)
+    secs = sections(inputs, level)
+    path = out / "report.html"
+    with atomic(path) as tmp:
+        report(inputs, level, secs).save(tmp, resources="inline",
+                                         title="tethermodel design review")
+    return [path, save_pdf(secs, out / "report.pdf")] if pdf else [path]
 
 
 def report_bytes(inputs: Inputs) -> io.BytesIO:

@@ -26,7 +26,9 @@ import tethermodel as tm
 from tethermodel import engine
 
 from .main import create_app
+from .report import errata_text
 from .state import LIVE_STATES
+from .work import POOL
 
 # a session whose browser connection closed is destroyed (and its memory freed) this many
 # milliseconds later, checked as often
@@ -39,25 +41,12 @@ SESSION_ID = "bokeh-session-id"
 
 class SessionsHandler(tornado.web.RequestHandler):
     """``/sessions``: JSON with the number of dashboard states alive after a garbage
-    collection (one per open session): shows that closed sessions free their memory."""
+    collection (one per open session: shows that closed sessions free their memory), and
+    the number of redraw jobs queued or running (0: every session is drawn in full)."""
 
     def get(self) -> None:
         gc.collect()
-        self.write({"states": len(LIVE_STATES)})
-
-
-ERRATA = Path(__file__).resolve().parents[1] / "docs" / "model.md"  # its Sec. 7
-
-
-def errata_text() -> str:
-    """The errata table of the printed Note (docs/model.md Sec. 7) as plain text."""
-    try:
-        text = ERRATA.read_text(encoding="utf-8")
-    except OSError:
-        return "The errata table (docs/model.md Sec. 7) is not installed with this server.\n"
-    start = text.find("## 7.")
-    end = text.find("\n## ", start + 1)
-    return text[start:end if end > 0 else None].strip() + "\n"
+        self.write({"states": len(LIVE_STATES), "jobs": POOL.pending})
 
 
 class ErrataHandler(tornado.web.RequestHandler):

@@ -27,10 +27,10 @@ class DashboardState(param.Parameterized):
     """What the user has chosen: a parameter per field of :class:`app.inputs.Inputs`, of the
     same name and default, with the control's bounds and label."""
 
-    eps_m = param.Number(D.eps_m, bounds=(0.05, 2.0), step=0.01, label="mass ratio eps_m",
+    eps_m = param.Number(D.eps_m, bounds=(0.05, 2.0), step=0.01, label="mass ratio εₘ = m₂/m₁",
                          doc="eps_m = m2/m1: lower probe mass over upper probe mass [-], "
                              "0.05-2 (the Note: 0.2-1)")
-    eps_L = param.Number(D.eps_L, bounds=(0.005, 0.5), step=0.005, label="length ratio eps_L",
+    eps_L = param.Number(D.eps_L, bounds=(0.005, 0.5), step=0.005, label="length ratio εₗ = L₂/L₁",
                          doc="eps_L = L2/L1: lower tether over upper tether [-], 0.005-0.5 "
                              "(total 100 km)")
     e = param.Number(D.e, bounds=(0.0, 0.1), step=0.001, label="eccentricity e",
@@ -47,7 +47,7 @@ class DashboardState(param.Parameterized):
                                 doc="Density model: exponential (H above), USSA 1976, or "
                                     "NRLMSIS 2.1 (moderate space weather)")
     probe_altitude = param.Number(D.probe_altitude, bounds=(90.0, 200.0), step=1.0,
-                                  label="lower probe perigee altitude [km]",
+                                  label="lower probe perigee altitude h₂ [km]",
                                   doc="h2: the lower probe's altitude at perigee [km], 90-200 "
                                       "(the orbiter 100 km above it)")
     orbits = param.Integer(D.orbits, bounds=(1, 50), label="orbits shown",
@@ -55,9 +55,9 @@ class DashboardState(param.Parameterized):
     overlays = param.ListSelector(default=list(D.overlays), objects=list(OVERLAYS),
                                   doc="Linear Eq. (5) and analytic approximations drawn over "
                                       "the time histories (without drag)")
-    alpha1_0 = param.Number(D.alpha1_0, bounds=(-30.0, 30.0), step=0.5, label="alpha1(0) [deg]",
+    alpha1_0 = param.Number(D.alpha1_0, bounds=(-30.0, 30.0), step=0.5, label="α₁(0) [deg]",
                             doc="alpha1(0): the upper link's pitch at release [deg], -30 to 30")
-    alpha2_0 = param.Number(D.alpha2_0, bounds=(-30.0, 30.0), step=0.5, label="alpha2(0) [deg]",
+    alpha2_0 = param.Number(D.alpha2_0, bounds=(-30.0, 30.0), step=0.5, label="α₂(0) [deg]",
                             doc="alpha2(0): the lower link's pitch at release [deg], -30 to 30")
     strobe_orbits = param.Integer(D.strobe_orbits, bounds=(10, 300),
                                   label="perigee passes (Fig. 1)",
@@ -65,7 +65,7 @@ class DashboardState(param.Parameterized):
                                       "[-], 10-300")
 
     tether_density = param.Number(D.tether_density, bounds=(500.0, 2000.0), step=10.0,
-                                  label="tether density [kg/m^3]",
+                                  label="tether density ρₜ [kg/m³]",
                                   doc="rho_t: tether material density [kg/m^3], 500-2000 "
                                       "(970 polyethylene fibre, 1440 aramid); the lumped "
                                       "tether only")
@@ -74,7 +74,7 @@ class DashboardState(param.Parameterized):
                                   doc="E: tether axial modulus [GPa], 1-300 (fibres 100-120, "
                                       "a braid lower); the lumped tether only")
     damping_ratio = param.Number(D.damping_ratio, bounds=(0.0, 0.5), step=0.01,
-                                 label="tether damping ratio",
+                                 label="tether damping ratio ζ",
                                  doc="zeta: Kelvin-Voigt damping as the probes' bounce "
                                      "damping ratio [-], 0-0.5; the lumped tether only")
     beads = param.Integer(D.beads, bounds=(2, 30), label="beads per link",
@@ -86,7 +86,7 @@ class DashboardState(param.Parameterized):
     rotating_air = param.Boolean(D.rotating_air,
                                  doc="The air rotates with the Earth (lumped tether): a "
                                      "cross-track wind omega_E r sin(i) cos(u)")
-    beta0 = param.Number(D.beta0, bounds=(-10.0, 10.0), step=0.1, label="initial roll [deg]",
+    beta0 = param.Number(D.beta0, bounds=(-10.0, 10.0), step=0.1, label="initial roll β(0) [deg]",
                          doc="beta(0): both links' out-of-plane angle at release [deg], -10 "
                              "to 10 (lumped tether)")
 

@@ -7,6 +7,8 @@ parameters: models, overlays) rebuilds the view.
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import io
 import threading
 from contextlib import nullcontext
@@ -16,7 +18,7 @@ import panel as pn
 import param
 
 from . import compute, plots
-from .live import LivePlot, LiveText, text_div
+from .live import KEEP, LivePlot, LiveText, text_div
 from .plots import LABELS
 from .state import DashboardState
 from .work import Session
@@ -32,15 +34,31 @@ def _guard(render):
     return wrapped
 
 
-# the resolution of the work in this thread: a view's first stage computes coarse results
-# (coarse() is True) in a worker thread while the document's thread may build at full
-# resolution
+# the resolution stage of the work in this thread (compute.COARSE, MEDIUM, FINE): a view's
+# stages compute in worker threads while the document's thread may build at FINE
 _LEVEL = threading.local()
 
 
-def coarse() -> bool:
-    """Whether the current thread computes a view's coarse first stage."""
-    return getattr(_LEVEL, "coarse", False)
+def level() -> int:
+    """The resolution stage the current thread computes; FINE outside a redraw's stages
+    (the exported figures, the report)."""
+    return getattr(_LEVEL, "level", compute.FINE)
+
+
+@contextlib.contextmanager
+def at_level(lv: int):
+    """Compute at the resolution of stage ``lv`` in this thread (an exported figure)."""
+    _LEVEL.level = lv
+    try:
+        yield
+    finally:
+        del _LEVEL.level
+
+
+def first_stage() -> bool:
+    """Whether the current thread computes a redraw's first stage (the one a release waits
+    for: a view may leave some plots to its next stage, :data:`app.live.KEEP`)."""
+    return getattr(_LEVEL, "first", False)
 
 
 class View(pn.viewable.Viewer):
@@ -48,8 +66,9 @@ class View(pn.viewable.Viewer):
     texts (:meth:`live`, :meth:`live_text`) are redrawn when one of its ``data`` parameters
     changes while the view is ``visible`` (a view in a hidden tab is not redrawn, and
     catches up when shown). A redraw computes off the event loop (:mod:`app.work`) and
-    pushes the results in place; a view with ``refines`` first paints a coarse result
-    (:func:`coarse` is True while it computes) and then the full one."""
+    pushes the results in place. A redraw runs one stage per entry of ``levels``, each
+    computing at that resolution (:func:`level`): the first paints at once, the later ones
+    refine in the background and a newer release stops them (:func:`app.work.check`)."""
 
     state = param.ClassSelector(class_=DashboardState)
     session = param.ClassSelector(class_=Session, default=None,
@@ -57,7 +76,7 @@ class View(pn.viewable.Viewer):
     visible = param.Boolean(True, doc="Whether the view is on screen (set by the tabs)")
     structure: tuple = ()
     data: tuple = ()
-    refines = False
+    levels: tuple[int, ...] = (compute.FINE,)  # the stages of a redraw
     title = ""  # the tab's title
     figure: str | None = None  # the view's name as an exported figure (app.report.figure)
     columns = 1  # of the exported figure
@@ -85,18 +104,21 @@ class View(pn.viewable.Viewer):
         items = list(self._items)
         return [items, [item.compute() for item in items]]
 
-    def _compute_coarse(self) -> list:
-        _LEVEL.coarse = True
-        try:
-            return self._compute()
-        finally:
-            _LEVEL.coarse = False
+    def _stage(self, lv: int, first: bool = False):
+        """The redraw's stage at resolution ``lv`` (``first``: the first stage)."""
+        def stage() -> list:
+            _LEVEL.level, _LEVEL.first = lv, first
+            try:
+                return self._compute()
+            finally:
+                del _LEVEL.level, _LEVEL.first
+        return stage
 
     def _redraw(self) -> None:
-        """Compute every plot and text off the loop and push them."""
+        """Compute every plot and text off the loop and push them, stage by stage."""
         self._stale = False
-        stages = (self._compute_coarse, self._compute) if self.refines else (self._compute,)
-        self.session.run(id(self), stages, self._apply)
+        self.session.run(id(self), [self._stage(lv, i == 0) for i, lv in enumerate(self.levels)],
+                         self._apply)
 
     def _apply(self, result) -> None:
         """Push computed plots and texts, the changes sent to the browser as one message
@@ -110,16 +132,20 @@ class View(pn.viewable.Viewer):
             return
         doc = pn.state.curdoc
         # a first paint attaches new figures: Bokeh then recomputes the document's model
-        # graph once, not once per figure (per figure it took a third of a tab's first paint)
-        with pn.io.hold(), (doc.models.freeze() if doc is not None else nullcontext()):
+        # graph once, not once per figure (per figure it took a third of a tab's first paint);
+        # a push attaches none, and is not frozen (leaving a freeze recomputes the whole
+        # graph: under 10 users that was most of the event loop's time, docs/performance.md)
+        fresh = doc is not None and any(item.attaches(value)
+                                        for item, value in zip(items, values, strict=True))
+        with pn.io.hold(), (doc.models.freeze() if fresh else nullcontext()):
             for item, value in zip(items, values, strict=True):
                 item.show(value)
 
     def _build(self, **_):
         self._items = []  # the plots of an earlier build are gone
         view = self.build()
-        # the plots are drawn as a redraw draws them: computed off the loop, a coarse
-        # result first, then rendered on the session's document
+        # the plots are drawn as a redraw draws them: computed off the loop, stage by
+        # stage, then rendered on the session's document
         self._redraw()
         return view
 
@@ -178,7 +204,9 @@ class HistoryView(View):
     def angle(self, j: int):
         curves = dict(self.curves())
         curves.update({n: v[:3] for n, v in self.approximations().items()})
-        return plots.history(curves, j)
+        inputs = self.state.inputs()
+        return plots.history(curves, j, f"{plots.ANGLES[j][1].split(' [')[0]}: " + plots.caption(
+            inputs, f"{inputs.orbits} orbits", f"{'with' if inputs.drag else 'no'} drag"))
 
     def errors(self) -> str:
         rows = [f"| {LABELS[n]} | {100 * err['rel1']:.1f}% | {100 * err['rel2']:.1f}% |"
@@ -220,88 +248,140 @@ class ModesView(View):
         return plots.modes_table(self.rows())
 
     def omegas(self):
-        grid, curves = compute.omega_curves(self.state.inputs())
-        return plots.omegas(grid, curves, self.state.eps_L, self.rows())
+        inputs = self.state.inputs()
+        grid, curves = compute.omega_curves(inputs)
+        plot = plots.omegas(grid, curves, self.state.eps_L, self.rows())
+        title = (f"eigenfrequencies at e = 0: {plots.EPS_M} = {inputs.eps_m:g}, current "
+                 f"{plots.EPS_L} = {inputs.eps_L:g}, lower probe {inputs.probe_altitude:g} km")
+        return dataclasses.replace(plot, opts={**plot.opts, "title": title})
+
+    def chain(self, j: int):
+        return plots.mode_chain(self.rows(), j)
 
     def figures(self) -> list:
-        return [plots.mode_chain(self.rows(), 0), plots.mode_chain(self.rows(), 1),
-                self.omegas()]
+        return [self.chain(0), self.chain(1), self.omegas()]
 
     def build(self):
         return pn.Column(self.live_text(self.table),
-                         pn.Row(self.live(lambda: plots.mode_chain(self.rows(), 0), "fixed"),
-                                self.live(lambda: plots.mode_chain(self.rows(), 1), "fixed")),
+                         pn.Row(self.live(lambda: self.chain(0), "fixed"),
+                                self.live(lambda: self.chain(1), "fixed")),
                          self.live(self.omegas), sizing_mode="stretch_width")
 
 
 class BifurcationView(View):
-    """Perigee samples vs e with and without drag (the Note's Fig. 1)."""
+    """Perigee samples vs e with and without drag (the Note's Fig. 1) for every chosen
+    model side by side, and each model's phase portrait at the current e."""
 
     structure = ("models",)
     data = tuple(n for n in compute.BIFURCATION if n != "models")
-    refines = True
+    # the first stage draws the first model only (a release's cost does not grow with the
+    # models chosen); the second adds the others, coarse; then all refine
+    levels = (compute.COARSE, compute.COARSE, compute.MEDIUM, compute.FINE)
     title, figure = "Bifurcation (Fig. 1)", "fig1"
 
-    def computed(self):
-        inputs = self.state.inputs()
-        # coarse(): a tenth of the work (compute.BIFURCATION_E_COARSE)
-        return inputs.model, compute.bifurcation(inputs, coarse=coarse())
+    def computed(self, model: str):
+        inputs = self.state.inputs().replace(models=(model,))
+        return compute.bifurcation(inputs, level=level())
 
-    def angle(self, j: int):
-        model, data = self.computed()
-        title = f"Fig. 1, {model} model, zero initial conditions" if j == 0 else ""
-        return plots.bifurcation(data, j, self.state.e, title)
+    def _title(self, model: str, data: dict) -> str:
+        s = self.state
+        es, states, _ = data[False]
+        return (f"Fig. 1, {model} model, from rest: {len(es)} e x {states.shape[1] - 1} perigees, "
+                f"{plots.EPS_M} = {s.eps_m:g}, {plots.EPS_L} = {s.eps_L:g}, H = {s.H:g} km, "
+                f"lower probe {s.probe_altitude:g} km")
+
+    def angle(self, model: str, j: int):
+        if first_stage() and model != self.state.inputs().model:
+            return KEEP
+        first = model == self.state.inputs().model and j == 0  # one legend for all panels
+        data = self.computed(model)
+        return plots.bifurcation(data, j, self.state.e,
+                                 self._title(model, data) if j == 0 else "", legend=first)
+
+    def phase(self, model: str):
+        if first_stage() and model != self.state.inputs().model:
+            return KEEP
+        data = compute.phase(self.state.inputs(), model, level=level())
+        return plots.phase(data, 1, f"{model}: perigee states at e = {self.state.e:g} "
+                                    f"({len(data[False]) - 1} perigees)")
+
+    @property
+    def columns(self) -> int:
+        return len(self.state.models)
 
     def figures(self) -> list:
-        return [self.angle(0), self.angle(1)]
+        models = self.state.inputs().models
+        return ([self.angle(m, 0) for m in models] + [self.angle(m, 1) for m in models]
+                + [self.phase(m) for m in models])
 
     def build(self):
-        return pn.Column(self.live(lambda: self.angle(0)), self.live(lambda: self.angle(1)),
-                         sizing_mode="stretch_width")
+        return pn.Column(pn.Row(*(pn.Column(self.live(lambda m=m: self.angle(m, 0)),
+                                            self.live(lambda m=m: self.angle(m, 1)),
+                                            self.live(lambda m=m: self.phase(m)),
+                                            sizing_mode="stretch_width")
+                                  for m in self.state.inputs().models),
+                                sizing_mode="stretch_width"), sizing_mode="stretch_width")
 
     def csv(self) -> io.StringIO:
-        """Perigee samples as CSV."""
-        model, data = self.computed()
+        """Perigee samples of every chosen model as CSV."""
         buf = io.StringIO()
         buf.write("model,drag,e,perigee,alpha1,alpha2,dalpha1,dalpha2,irregular\n")
-        for drag, (es, st, bad) in data.items():
-            for i, e in enumerate(es):
-                for k, y in enumerate(st[i]):
-                    buf.write(f"{model},{int(drag)},{e:.6g},{k},{y[0]:.9g},{y[1]:.9g},"
-                              f"{y[2]:.9g},{y[3]:.9g},{int(bad[i])}\n")
+        for model in self.state.inputs().models:
+            for drag, (es, st, bad) in self.computed(model).items():
+                for i, e in enumerate(es):
+                    for k, y in enumerate(st[i]):
+                        buf.write(f"{model},{int(drag)},{e:.6g},{k},{y[0]:.9g},{y[1]:.9g},"
+                                  f"{y[2]:.9g},{y[3]:.9g},{int(bad[i])}\n")
         buf.seek(0)
         return buf
 
 
 class MapView(View):
-    """Max pitch amplitude of the lower link over (eps_m, eps_L) (the Note's Fig. 2)."""
+    """Max pitch amplitudes of both links over (eps_m, eps_L) without and with drag (the
+    Note's Fig. 2), on one fixed log colour scale so that the maps compare."""
 
     structure = ("models",)
-    data = ("eps_m", "eps_L") + tuple(n for n in compute.MAP if n != "models")
-    # (eps_m, eps_L: the current-point marker)
-    refines = True
-    title, figure = "Parameter map (Fig. 2)", "fig2"
+    # (eps_m, eps_L: the current-point marker; drag: both settings are drawn)
+    data = ("eps_m", "eps_L") + tuple(n for n in compute.MAP if n not in ("models", "drag"))
+    # the first stage draws the two maps of the drag setting chosen (one run); the second
+    # adds the other setting's, coarse; then all refine
+    levels = (compute.COARSE, compute.COARSE, compute.MEDIUM, compute.FINE)
+    title, figure, columns = "Parameter map (Fig. 2)", "fig2", 2
 
-    def computed(self):
-        return compute.parameter_map(self.state.inputs(), coarse=coarse())
+    def computed(self, drag: bool):
+        return compute.parameter_map(self.state.inputs(), drag, level=level())
 
-    def plot(self):
-        xs, ys, amax, _ = self.computed()
+    def plot(self, j: int, drag: bool):
+        if first_stage() and drag != self.state.drag:
+            return KEEP
+        xs, ys, a1, a2, tumbled = self.computed(drag)
         s = self.state
-        return plots.parameter_map(xs, ys, amax, s.inputs().model, "", (s.eps_m, s.eps_L))
+        n = compute.MAP_LEVELS[level()]
+        title = (f"Fig. 2, {s.inputs().model} model, max |{plots.ALPHA[j]}|, "
+                 f"{'with' if drag else 'no'} drag, e = {s.e:g}, H = {s.H:g} km, lower probe "
+                 f"{s.probe_altitude:g} km, {n} x {n} grid, {compute.MAP_ORBITS} orbits")
+        return plots.parameter_map(xs, ys, a1 if j == 1 else a2, s.inputs().model, title,
+                                   (s.eps_m, s.eps_L), tumbled, j)
 
     def caption(self) -> str:
+        if first_stage():  # (it counts both drag settings' tumbled cells)
+            return KEEP
         s = self.state
-        tumbled = int(self.computed()[3].sum())
-        return (f"**{s.inputs().model} model, e = {s.e:g}, {'with' if s.drag else 'no'} drag**"
-                f" (max over {compute.MAP_ORBITS} orbits from rest; {tumbled} tumbled cells left"
-                " blank)")
+        tumbled = [int(self.computed(d)[4].sum()) for d in (False, True)]
+        lo, hi = plots.MAP_CLIM
+        return (f"**{s.inputs().model} model, e = {s.e:g}**: max over {compute.MAP_ORBITS} "
+                f"orbits from rest, without drag (top) and with it (bottom); one log colour "
+                f"scale, {lo:g}-{hi:g} deg (smaller values drawn at {lo:g}); tumbled cells "
+                f"marked: {tumbled[0]} without drag, {tumbled[1]} with.")
 
     def figures(self) -> list:
-        return [self.plot()]
+        return [self.plot(j, d) for d in (False, True) for j in (1, 2)]
 
     def build(self):
-        return pn.Column(self.live_text(self.caption), self.live(self.plot),
+        return pn.Column(self.live_text(self.caption),
+                         *(pn.Row(self.live(lambda d=d: self.plot(1, d)),
+                                  self.live(lambda d=d: self.plot(2, d)),
+                                  sizing_mode="stretch_width") for d in (False, True)),
                          sizing_mode="stretch_width")
 
 
@@ -316,13 +396,72 @@ class DragView(View):
 
     def plot(self):
         h, rho, alts, *_ = self.summary()
-        return plots.density(h, rho, alts)
+        plot = plots.density(h, rho, alts)
+        s = self.state
+        title = (f"{plot.opts['title']}: {s.atmosphere}, H = {s.H:g} km, lower probe "
+                 f"{s.probe_altitude:g} km")
+        return dataclasses.replace(plot, opts={**plot.opts, "title": title})
 
     def table(self) -> str:
         return plots.drag_table(self.summary())
 
     def build(self):
         return pn.Column(self.live(self.plot), self.live_text(self.table),
+                         sizing_mode="stretch_width")
+
+
+class MissionCard(View):
+    """The mission in SI beside the sliders: lengths, masses, altitudes, period and the
+    hanging tensions on every release; on request (a button) the steady pitch and tensions,
+    the orbiter's drag budget and the feasibility verdict with its criterion. Those are
+    root finds and an altitude sweep in Python, holding the interpreter: computed on every
+    release of every session they slowed every tab (docs/performance.md)."""
+
+    data = compute.CARD
+    levels = (compute.COARSE,)
+
+    def card(self) -> str:
+        return plots.mission_card(compute.mission_card(self.state.inputs(), full=False))
+
+    def _check(self, *_) -> None:
+        inputs = self.state.inputs()
+        self._answer.object = ""
+        self._verdict.text = "Computing the steady pitch, the drag budget and the altitude sweep..."
+
+        def answer():
+            rows = compute.mission_card(inputs, full=True)
+            return plots.mission_card(rows), compute.feasibility_verdict(inputs)
+
+        self.session.run(("feasibility", id(self)), (answer,), self._show)
+
+    def _show(self, result) -> None:
+        # (the one Div's text is set: a new Div on every release made Bokeh recompute the
+        # document's model graph, in every session)
+        if isinstance(result, Exception):
+            self._verdict.text = f"Could not compute the feasibility: {result}"
+            return
+        self._answer.object, self._verdict.text = result
+
+    def _clear(self, *_) -> None:
+        if self._answer.object:
+            self._answer.object = ""
+        if self._verdict.text:
+            self._verdict.text = ""
+
+    def build(self):
+        button = pn.widgets.Button(name="Steady pitch, drag budget, feasibility",
+                                   button_type="default", sizing_mode="stretch_width",
+                                   description="Solve the steady drag pitch, the orbiter's "
+                                               "drag budget and the altitude sweep of the "
+                                               "feasibility verdict for these inputs (a "
+                                               "few seconds)")
+        button.on_click(self._check)
+        # (numbers only: Markdown of the card's rows, as the card itself)
+        self._answer = pn.pane.Markdown("", sizing_mode="stretch_width")
+        self._verdict = text_div("")
+        self.state.param.watch(self._clear, list(self.data))
+        return pn.Column(self.live_text(self.card), button, self._answer,
+                         pn.pane.Bokeh(self._verdict, sizing_mode="stretch_width"),
                          sizing_mode="stretch_width")
 
 
@@ -348,20 +487,26 @@ class LumpedView(View):
         r = self.run()
         curves = {m: compute.history(inputs, m) for m in inputs.models}
         curves["lumped"] = (self._orbits(r), r.alpha1 * compute.DEG, r.alpha2 * compute.DEG)
-        return plots.history(curves, j)
+        return plots.history(curves, j, self._title(plots.ANGLES[j][1].split(" [")[0]))
+
+    def _title(self, what: str) -> str:
+        i = self.state.inputs()
+        return (f"{what}: lumped tether ({i.beads} beads per link, E = {i.youngs_modulus:g} "
+                f"GPa, {i.tether_density:g} kg/m³) and " + plots.caption(
+                    i, f"{i.orbits} orbits", f"{'with' if i.drag else 'no'} drag"))
 
     def roll(self):
         r = self.run()
         return plots.series(self._orbits(r), {
-            "beta1": (r.beta1 * compute.DEG, plots.COLORS["lumped"]),
-            "beta2": (r.beta2 * compute.DEG, plots.COLORS["note"])},
-            "orbits", "beta, out of plane [deg]")
+            "β₁": (r.beta1 * compute.DEG, plots.COLORS["lumped"]),
+            "β₂": (r.beta2 * compute.DEG, plots.COLORS["note"])},
+            plots.ORBITS, ("beta", "β, out of plane [deg]"), self._title("roll β"))
 
     def stretch(self):
         r = self.run()
         return plots.series(self._orbits(r), {"link 1": (r.stretch1, plots.COLORS["lumped"]),
                                               "link 2": (r.stretch2, plots.COLORS["note"])},
-                            "orbits", "stretch [m]")
+                            plots.ORBITS, ("stretch", "stretch [m]"), self._title("stretch"))
 
     def tension(self):
         r = self.run()
@@ -376,8 +521,8 @@ class LumpedView(View):
         return plots.series(depth, {"least": (r.tension.min(axis=0), plots.COLORS["note"]),
                                     "greatest": (r.tension.max(axis=0),
                                                  plots.COLORS["lumped"])},
-                            "segment midpoint, along the unstretched tether [km]", "tension [N]",
-                            "tension along the tether over the run")
+                            ("depth", "segment midpoint, along the unstretched tether [km]"),
+                            ("tension", "tension [N]"), self._title("tension along the tether"))
 
     def _frame(self, r) -> int:
         return round(self.player.value / self.FRAMES * (len(r.t) - 1))
@@ -386,7 +531,8 @@ class LumpedView(View):
         r = self.run()
         P = r.positions[self._frame(r)]
         probes = [q + 1 for q in r.chain.probes]  # (the orbiter is row 0)
-        label = {1: "along-track [m] (in the orbit plane)", 2: "cross-track [m] (across it)"}
+        label = {1: ("along", "along-track [m] (in the orbit plane)"),
+                 2: ("across", "cross-track [m] (across it)")}
         return plots.chain(P[:, axis], P[:, 0] / 1e3, probes, label[axis])
 
     def ladder(self):

@@ -11,12 +11,12 @@ and a queue of one session's releases held up everyone (issue 14). Here:
   release that arrives meanwhile only raises the key's generation, and the job that
   finishes with an older generation drops its result and runs once more for the newest
   values, so a newer release supersedes every queued one and stale results never paint;
-- a job may have several *stages* (a coarse result first, then the full one): a later
-  stage runs at a lower priority, after every pending first stage of every session, on one
-  of the threads only (the other stays free for first stages), and not at all once a newer
-  release has arrived; a release that arrives while its key refines does not wait for
-  the refinement: its first stage starts at once and the stale refinement's result is
-  dropped;
+- a job may have several *stages* (a coarse result first, then finer ones): a later
+  stage runs on a thread of its own at the lowest CPU priority (so it uses only what the
+  first stages and the loop leave), one at a time, and not at all once a newer release
+  has arrived; a release that arrives while its key refines does not wait for
+  the refinement: its first stage starts at once, and the stale refinement stops at its
+  next :func:`check` (a long refinement computes in parts and checks between them);
 - results are applied on the session's own document (``add_next_tick_callback``, Bokeh's
   thread-safe entry), and the session's busy flag counts only its own jobs.
 
@@ -27,22 +27,50 @@ thread, every stage in turn.
 from __future__ import annotations
 
 import collections
+import contextlib
 import itertools
+import os
 import sys
 import threading
 from collections.abc import Callable, Sequence
 
 import numba
 
-THREADS = 2  # worker threads: one per core of the machine the dashboard is sized for
+THREADS = 2  # first-stage threads: one per core of the machine the dashboard is sized for
+
+
+class Cancelled(Exception):
+    """Raised by :func:`check` in a stage that a newer request has superseded."""
+
+
+_RUNNING = threading.local()  # .stale: whether the stage running in this thread is stale
+
+
+def check() -> None:
+    """Raise :class:`Cancelled` if the stage running in this thread has been superseded (a
+    newer release of its key, or its session closed); elsewhere (the CLI, the report, a
+    cluster's worker) do nothing. A long refinement calls it between its parts, so that it
+    gives its thread up within a part; a refinement also waits there while first stages
+    are queued or running (:meth:`Pool.yield_to_first_stages`)."""
+    if getattr(_RUNNING, "refining", False):
+        POOL.yield_to_first_stages()
+    stale = getattr(_RUNNING, "stale", None)
+    if stale is not None and stale():
+        raise Cancelled
+
+
+REFINE_NICE = 19  # the refining thread's niceness: it gets the CPU only when it is idle
 
 
 class Pool:
     """Worker threads for jobs of two priorities: 0 (a release's first stage) and 1 (a later
-    stage, a refinement), each kind in submission order. Every thread takes first stages,
-    oldest first; only the first thread takes later stages, and only when no first stage
-    waits: a first stage never waits for more than one refinement to finish, however many
-    sessions refine."""
+    stage, a refinement), each kind in submission order. ``threads`` threads take the first
+    stages, oldest first; one more thread takes the refinements, one at a time, at the
+    lowest CPU priority (niceness REFINE_NICE, Linux's per-thread nice value): a first
+    stage never waits for a refinement, nor shares a core with one. Measured under 10
+    users (docs/performance.md): a refining thread at the normal priority took one of the
+    two cores from the first stages and the event loop, and the p95 of a release rose to
+    5.9 s."""
 
     def __init__(self, threads: int = THREADS):
         self._queues: tuple[collections.deque, collections.deque] = (collections.deque(),
@@ -50,32 +78,61 @@ class Pool:
         self._ready = threading.Condition()
         self._threads = threads
         self._started = False
+        self._pending = [0, 0]  # first stages, later stages queued or running
 
     def submit(self, priority: int, job: Callable[[], None]) -> None:
         """Queue ``job`` (it must not raise) at ``priority`` 0 or 1."""
         with self._ready:
             if not self._started:
-                for i in range(self._threads):
-                    threading.Thread(target=self._work, args=(i == 0,),
-                                     name=f"tether-work-{i}", daemon=True).start()
+                for i in range(self._threads + 1):
+                    refines = i == self._threads
+                    threading.Thread(target=self._work, args=(refines,), daemon=True,
+                                     name="tether-refine" if refines else f"tether-work-{i}"
+                                     ).start()
                 self._started = True
-            self._queues[min(int(priority), 1)].append(job)
+            later = min(int(priority), 1)
+            self._queues[later].append(self._counted(job, later))
+            self._pending[later] += 1
             self._ready.notify_all()
 
-    def _next(self, refines: bool) -> tuple[Callable[[], None], bool]:
-        first, later = self._queues
+    def _counted(self, job: Callable[[], None], later: int) -> Callable[[], None]:
+        def run() -> None:
+            try:
+                job()
+            finally:
+                with self._ready:
+                    self._pending[later] -= 1
+                    self._ready.notify_all()
+        return run
+
+    @property
+    def pending(self) -> int:
+        """Jobs queued or running (the server's ``/sessions`` reports it)."""
+        return sum(self._pending)
+
+    def yield_to_first_stages(self) -> None:
+        """Wait until no first stage is queued or running (a refinement between its parts:
+        under load it would take CPU and the interpreter's lock from the first stages)."""
         with self._ready:
-            while not (first or (refines and later)):
+            while self._pending[0]:
                 self._ready.wait()
-            return (first.popleft(), False) if first else (later.popleft(), True)
+
+    def _next(self, refines: bool) -> Callable[[], None]:
+        queue = self._queues[1 if refines else 0]
+        with self._ready:
+            while not queue:
+                self._ready.wait()
+            return queue.popleft()
 
     def _work(self, refines: bool) -> None:
-        cores = numba.get_num_threads()
+        if refines:
+            with contextlib.suppress(OSError, AttributeError):  # (not Linux: as it is)
+                os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), REFINE_NICE)
+        # numba's thread count is the calling thread's: a refinement's kernels run on this
+        # thread alone
+        numba.set_num_threads(1 if refines else numba.get_num_threads())
         while True:  # (no name keeps the last job, and its session, alive)
-            job, later = self._next(refines)
-            # numba's thread count is the calling thread's: a refinement's kernels run on
-            # one core, so that a first stage always has the other one
-            numba.set_num_threads(1 if later else cores)
+            job = self._next(refines)
             job()
             del job
 
@@ -135,7 +192,7 @@ class Session:
             if self._state.get(key) in ("first", "running"):
                 return  # that job picks the newest request up
         # idle, or a later stage queued or running: its ticket is revoked (a running
-        # refinement finishes on its thread, and its result is dropped), and the new
+        # refinement stops at its next check(), and its result is dropped), and the new
         # first stage starts at once on the other thread
         self._submit(key, 0)
 
@@ -157,7 +214,12 @@ class Session:
             self._state[key] = "running" if i == 0 else "refining"
             gen = self._gen[key]
             stages, _ = self._jobs[key]
-        result = attempt(stages[i])
+        _RUNNING.stale = lambda: self._closed or self._ticket.get(key) != ticket
+        _RUNNING.refining = i > 0
+        try:
+            result = attempt(stages[i])
+        finally:
+            _RUNNING.stale, _RUNNING.refining = None, False
         self._later(lambda: self._done(key, ticket, gen, i, result))
 
     def _done(self, key, ticket: int, gen: int, i: int, result) -> None:
@@ -171,7 +233,7 @@ class Session:
         try:
             apply(result)
         except Exception as exc:  # noqa: BLE001 - the key must not stay busy for ever
-            print(f"tether-dashboard: a view's redraw failed: {type(exc).__name__}",
+            print(f"tether-dashboard: a view's redraw failed: {type(exc).__name__}: {exc}",
                   file=sys.stderr, flush=True)
         if i + 1 < len(stages):
             self._submit(key, i + 1)

@@ -3,7 +3,9 @@
 Starts ``tether-dashboard`` on a free port (with a secret known here, so that the simulated
 users can sign their session ids) and simulates users speaking the Bokeh protocol through
 ``bokeh.client`` (no browsers: the two cores stay with the server). Each user holds one
-session in a thread of its own, shows one tab and releases a slider about once a second
+session in a thread of its own, shows one tab, waits until it is drawn in full (every
+refinement of every session done: the server's ``/sessions`` reports no job; the time
+that took is printed, the tab's opening cost) and then releases a slider about once a second
 (0.8-1.2 s apart, a random value on the slider's grid, so the users rarely share a cached
 result); the latency of a release is the time from sending it to the arrival of the first
 new plot data (a ColumnDataSource change), i.e. the server's time plus the loopback; a
@@ -21,12 +23,14 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import os
 import random
 import secrets
 import sys
 import threading
 import time
+import urllib.request
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -90,11 +94,12 @@ class User:
     def _models(self, kind: str) -> list:
         return [m for m in self.doc.models if type(m).__name__ == kind]
 
-    def show(self, tab: str) -> None:
-        """Switch to ``tab`` and wait for its plots."""
+    def show(self, tab: str) -> float:
+        """Switch to ``tab`` and wait for its plots; the seconds that took."""
         index = TABS[tab][0]
         tabs = self._models("Tabs")[0]
         before = {m.id for m in self._models("figure")} if index else set()
+        t0 = time.perf_counter()
         if index:
             self.loop.add_callback(lambda: setattr(tabs, "active", index))
         deadline = time.time() + 60
@@ -102,7 +107,7 @@ class User:
             time.sleep(0.1)
             if {m.id for m in self._models("figure")} - before:
                 break
-        time.sleep(1.0)
+        return time.perf_counter() - t0
 
     def release(self, tab: str, rng: random.Random) -> None:
         """Set the tab's slider to a random grid value (value and value_throttled)."""
@@ -143,11 +148,20 @@ def open_users(url: str, n: int) -> tuple[list[User], float]:
 def run(url: str, n: int, tab: str, seconds: float) -> tuple[list[float], int]:
     """n users on ``tab`` releasing for ``seconds``; (latencies [s], releases lost)."""
     users, _ = open_users(url, n)
+    t0 = time.perf_counter()
     shows = [threading.Thread(target=u.show, args=(tab,)) for u in users]
     for t in shows:
         t.start()
     for t in shows:
         t.join()
+    shown = time.perf_counter() - t0
+    deadline = time.time() + 120
+    while time.time() < deadline and _jobs(url):  # every refinement of every session
+        time.sleep(0.2)
+    print(f"{n:2d} users, {tab:9s}: the tab, opened by all at once, showed plots after "
+          f"{shown:.2f} s and was drawn in full (every refinement) after "
+          f"{time.perf_counter() - t0:.2f} s", flush=True)
+    time.sleep(1.0)
     stop = time.time() + seconds
 
     def act(u: User, seed: int) -> None:
@@ -168,6 +182,12 @@ def run(url: str, n: int, tab: str, seconds: float) -> tuple[list[float], int]:
     for u in users:
         u.close()
     return out, lost
+
+
+def _jobs(url: str) -> int:
+    """The server's redraw jobs queued or running (``/sessions``)."""
+    with urllib.request.urlopen(url.rstrip("/") + "/sessions", timeout=10) as r:
+        return json.load(r).get("jobs", 0)  # (a server before it reported none)
 
 
 def _q(xs: list[float], q: float) -> float:

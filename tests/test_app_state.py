@@ -1,6 +1,7 @@
 """Dashboard state and views without a browser (issue 5)."""
 
 import csv
+import dataclasses
 import io
 import urllib.parse
 
@@ -9,6 +10,7 @@ import numpy as np
 import panel as pn
 import pytest
 
+import tethermodel as tm
 from app.live import LivePlot, draw
 from app.plots import Layer, Plot
 from app.state import QUERY, DashboardState
@@ -113,7 +115,10 @@ def test_views_render_and_downloads_parse():
     rows = list(csv.DictReader(io.StringIO(HistoryView(state=s).csv().read())))
     assert {r["curve"] for r in rows} == {"note", "tidal", "eq5"}
     rows = list(csv.DictReader(BifurcationView(state=s).csv()))
-    assert len(rows) == 2 * 50 * 11 and set(rows[0]) >= {"e", "alpha1", "alpha2", "drag"}
+    # both chosen models (tidal, note), without and with drag, 200 e (the finest stage),
+    # the start and 10 perigee passes
+    assert len(rows) == 2 * 2 * 200 * 11 and set(rows[0]) >= {"e", "alpha1", "alpha2", "drag"}
+    assert {r["model"] for r in rows} == {"tidal", "note"}
 
 
 def test_a_failing_view_shows_a_message_instead_of_raising():
@@ -207,12 +212,12 @@ def test_a_pushed_redraw_draws_what_holoviews_draws():
     fresh HoloViews render of the new plot (the exported figure) holds, in the same
     order, fixed axes keep their limits, and the other axes hold all the data with at
     most HoloViews' padding (0.1 of the span per side)."""
-    from bokeh.models import GlyphRenderer, LinearColorMapper, Span
+    from bokeh.models import ContinuousColorMapper, GlyphRenderer, Span
 
     s = DashboardState()
     doc, views = _all_views(s)
     plots = [plot for view in views for plot in _plots(view)]
-    assert len(plots) == 10
+    assert len(plots) == 17  # histories 3, modes 3, Fig. 1 2 x 3, Fig. 2 4, drag 1
     figures = [p.pane.object for p in plots]
     models = {m.id for m in doc.models}
     s.param.update(eps_m=0.62, eps_L=0.09, e=0.013, H=11.0)
@@ -232,8 +237,9 @@ def test_a_pushed_redraw_draws_what_holoviews_draws():
                         np.testing.assert_allclose(old[k], ref[k], rtol=1e-14, atol=1e-17)
                     else:  # the plot's own arrays, as they are
                         np.testing.assert_array_equal(old[k], ref[k])
-        for drawn, new in zip(figure.select(LinearColorMapper), fresh.select(LinearColorMapper),
-                              strict=True):
+        for drawn, new in zip(figure.select(ContinuousColorMapper),
+                              fresh.select(ContinuousColorMapper), strict=True):
+            assert type(drawn) is type(new)
             assert (drawn.low, drawn.high) == (new.low, new.high)  # the map's colour scale
             mappers += 1
         spans = [m.location for m in figure.renderers if isinstance(m, Span)]
@@ -262,7 +268,7 @@ def test_a_pushed_redraw_draws_what_holoviews_draws():
             # HoloViews' own fit of the same data agrees to within that padding
             assert abs(f(rng.start) - f(ref.start)) <= 0.1 * span + 1e-12
             assert abs(f(rng.end) - f(ref.end)) <= 0.1 * span + 1e-12
-    assert mappers == 1
+    assert mappers == 4
 
 
 def test_a_push_builds_no_holoviews_element(monkeypatch):
@@ -280,7 +286,7 @@ def test_a_push_builds_no_holoviews_element(monkeypatch):
     monkeypatch.setattr(Layer, "element", refuse)
     s.param.update(eps_m=0.62, eps_L=0.09, e=0.013, H=11.0)
     drawn = [plot.pane.object for view in views for plot in _plots(view)]
-    assert len(drawn) == 10 and all(isinstance(f, Figure) for f in drawn)
+    assert len(drawn) == 17 and all(isinstance(f, Figure) for f in drawn)
 
 
 def test_a_plot_with_other_layers_is_rendered_afresh():
@@ -347,22 +353,31 @@ def test_the_map_legend_covers_no_cell(render):
 
 
 @pytest.mark.parametrize("render", RENDERERS.values(), ids=RENDERERS.keys())
-def test_an_empty_bifurcation_layer_keeps_its_legend_symbol(render):
-    """With no chaotic case, the "chaotic / tumbled" scatters hold one NaN point, drawn
-    nowhere, so that Bokeh draws their legend symbol (it draws none for an empty glyph)."""
-    from bokeh.models import ColumnDataSource, Legend
+def test_fig1_legend_lists_only_what_is_drawn(render):
+    """Fig. 1's legend (issue 19): the chaotic / tumbled entries only when some samples are,
+    and no drag drawn over with drag (rings over dots: neither hides the other)."""
+    from bokeh.models import Legend
 
     from app import plots
 
     es = np.linspace(0, 0.01, 3)
     st = np.zeros((3, 4, 4))
-    fig = render(plots.bifurcation({False: (es, st, np.zeros(3, bool))}, 0, 0.005))
-    items = {item.label["value"]: item for lg in fig.select(type=Legend) for item in lg.items}
-    source = items["no drag: chaotic / tumbled"].renderers[0].data_source
-    assert isinstance(source, ColumnDataSource)
-    assert all(len(v) == 1 and np.isnan(v[0]) for v in source.data.values())
-    regular = items["no drag"].renderers[0].data_source.data
-    assert all(len(v) == 12 for v in regular.values())  # 3 e x 4 perigees, no NaN added
+    calm = {False: (es, st, np.zeros(3, bool)), True: (es, st + 0.01, np.zeros(3, bool))}
+    def listed(fig):
+        return [item.label["value"] for lg in fig.select(type=Legend) for item in lg.items
+                if item.visible]
+
+    assert listed(render(plots.bifurcation(calm, 0, 0.005))) == ["with drag", "no drag"]
+    wild = {**calm, True: (es, st + 0.01, np.array([False, True, False]))}
+    assert listed(render(plots.bifurcation(wild, 0, 0.005))) == [
+        "with drag", "with drag: chaotic / tumbled", "no drag"]
+    # a live redraw lists the entry as it appears, in place
+    drawn = LivePlot(lambda: plots.bifurcation(calm, 0, 0.005))
+    drawn.redraw()
+    figure = drawn.pane.object
+    drawn.show(plots.bifurcation(wild, 0, 0.005))
+    assert drawn.pane.object is figure
+    assert "with drag: chaotic / tumbled" in listed(figure)
 
 
 def test_a_result_is_cached_on_the_inputs_it_reads():
@@ -372,10 +387,10 @@ def test_a_result_is_cached_on_the_inputs_it_reads():
     from app.inputs import DEFAULT
 
     a = DEFAULT.replace(strobe_orbits=10)
-    first = compute.bifurcation(a, coarse=True)
+    first = compute.bifurcation(a, level=compute.COARSE)
     assert compute.bifurcation(a.replace(orbits=3, models=("tidal", "exact")),
-                               coarse=True) is first
-    assert compute.bifurcation(a.replace(models=("note",)), coarse=True) is not first
+                               level=compute.COARSE) is first
+    assert compute.bifurcation(a.replace(models=("note",)), level=compute.COARSE) is not first
     assert compute.drag_summary(DEFAULT.replace(e=0.05)) is compute.drag_summary(DEFAULT)
 
 
@@ -410,3 +425,82 @@ def test_every_control_has_its_meaning_and_range_written_down():
         if bounds is not None:
             assert f"{bounds[0]:g}" in p.doc and f"{bounds[1]:g}" in p.doc, name
 
+
+def test_mission_card_in_si_matches_textbook_values():
+    """The card beside the sliders: hanging straight without drag, the tidal tensions are the
+    textbook gravity-gradient ones, T2 = 3 n^2 m2 (L1 + L2), T1 = 3 n^2 m1 L1 + T2; the period
+    is 2 pi / n; with drag the verdict follows the feasibility sweep's lowest altitude."""
+    from app import compute
+    from app.inputs import DEFAULT
+
+    inputs = DEFAULT.replace(drag=False, models=("tidal",))
+    rows = {label: value for label, value, _ in compute.mission_card(inputs)}
+    m = inputs.mission()
+    n2 = 3.986004418e14 / (6378.137e3 + m.perigee_altitude) ** 3  # the circular orbit
+    t2 = 3 * n2 * m.m1 * m.eps_m * m.length
+    t1 = 3 * n2 * m.m1 * m.L1 + t2
+    got = [float(x) for x in rows["hanging tensions T1, T2"].split(",")]
+    assert got == pytest.approx([t1, t2], abs=0.06)  # printed to 0.1 N
+    assert float(rows["orbital period"]) == pytest.approx(2 * np.pi / m.orbital_rate / 60,
+                                                          abs=0.06)
+
+    assert "steady pitch alpha1, alpha2 (tidal)" not in rows  # (no drag: hanging straight)
+    full = {label: value for label, value, _ in compute.mission_card(DEFAULT)}
+    pitch = tm.steady_pitch(dataclasses.replace(DEFAULT.mission(), e=0.0))
+    assert full["steady pitch alpha1, alpha2 (tidal)"] == (
+        f"{np.degrees(pitch.alpha1):.2f}, {np.degrees(pitch.alpha2):.2f}")
+    f = tm.feasibility(DEFAULT.mission(), DEFAULT.model)
+    feasible = DEFAULT.probe_altitude >= f.lowest
+    verdict = compute.feasibility_verdict(DEFAULT)
+    assert verdict.startswith("Feasible" if feasible else "Not feasible")
+    assert f"{f.lowest:.0f} km" in verdict
+
+
+def test_fig1_draws_every_chosen_model_and_its_phase_portrait():
+    """Issue 19 item 1: a column per chosen model (alpha1, alpha2 vs e, the phase portrait
+    at the current e), each holding that model's samples, one legend in all."""
+    s = DashboardState(models=["exact", "tidal", "note"], strobe_orbits=10)
+    view = BifurcationView(state=s)
+    view._build()
+    titles = [item.compute().opts["title"] for item in view._items]
+    for model in ("exact", "tidal", "note"):
+        assert any(t.startswith(f"Fig. 1, {model} model") for t in titles)
+        assert any(t.startswith(f"{model}: perigee states at e = ") for t in titles)
+    assert "10 perigees" in titles[0]
+    legends = [item.compute().opts.get("show_legend", True) for item in view._items]
+    assert sum(legends) == 1
+    ref = tm.bifurcation(s.inputs().mission().params(), [s.e], 10, model="note")
+    portrait = view.phase("note").layers[1].data  # no drag, drawn over with drag
+    assert np.allclose(portrait[0], ref.states[0, :, 1] * 180 / np.pi)
+
+
+def test_a_release_paints_coarse_then_refines_and_a_newer_release_cancels_the_refinement():
+    """Issue 19 item 2: a release of Fig. 1 paints its coarse stage first (17 e), then
+    refines (the other models coarse, 50 e, then 200 e); a release while it refines stops
+    the refinement (its finest stage never paints) and is painted coarse first, then in
+    full."""
+    import re
+
+    from app import compute
+    from app.work import Session
+    from tests.test_work import FakeDoc
+
+    s = DashboardState(models=["tidal"], strobe_orbits=12, eps_m=0.53)  # in no cache yet
+    doc = FakeDoc()
+    view = BifurcationView(state=s, session=Session(doc))
+    painted = []
+
+    def record(result):  # what the view would paint (a fake document has no plots)
+        title = result[1][0].opts["title"]
+        n_e = int(re.search(r"(\d+) e x", title).group(1))
+        painted.append((n_e, float(re.search(r"εₘ = ([\d.]+)", title).group(1))))
+
+    view._apply = record
+    view._build()
+    stages = [compute.BIFURCATION_LEVELS[lv][0] for lv in view.levels]
+    assert stages[0] == min(stages) and stages[-1] == max(stages) >= 200
+    # every stage but the last painted: the FINE stage is now queued or runs
+    doc.run_pending(until=lambda: len(painted) == len(stages) - 1)
+    s.eps_m = 0.61
+    doc.run_pending(timeout=60, until=lambda: not view.session.busy)
+    assert painted == ([(n, 0.53) for n in stages[:-1]] + [(n, 0.61) for n in stages])

@@ -3,6 +3,7 @@
 import csv
 import io
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -159,16 +160,18 @@ def test_a_failed_write_leaves_no_partial_file(tmp_path):
     assert target.read_text() == "new" and sorted(tmp_path.iterdir()) == [target]
 
 
-@pytest.mark.parametrize("name, text", [("fig1", "alpha1 at perigee"), ("fig2", "max |alpha2|"),
-                                        ("modes", "omega [n]"), ("history", "alpha2 [deg]"),
-                                        ("lumped", "beta, out of plane [deg]")])
+@pytest.mark.parametrize("name, text", [("fig1", "α₁ at perigee [deg]"), ("fig2", "max |α₂| [deg]"),
+                                        ("modes", "ω/n [-]"), ("history", "α₂ [deg]"),
+                                        ("lumped", "β, out of plane [deg]")])
 def test_figure_files(tmp_path, name, text):
+    """Typeset axis labels with units (issue 19 item 4), PNG at twice the pixels without the
+    toolbar and SVG (item 6)."""
     code, out, err = run("figure", name, "--out", str(tmp_path / name), "--json",
-                         "--orbits", "2")
+                         "--orbits", "2", "--resolution", "coarse")
     assert code == 0, err
     files = json.loads(out)[0]
     html = Path(files["html"]).read_text()
-    assert "Bokeh" in html and text in html
+    assert "Bokeh" in html and json.dumps(text)[1:-1] in html  # (as the page's JSON has it)
     png = Path(files["png"]).read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
     from PIL import Image
@@ -183,7 +186,7 @@ def test_figure_files(tmp_path, name, text):
     from app.inputs import DEFAULT
     from app.report import PNG_SCALE, _static, figure, printable
 
-    layout = printable(_static(figure(name, DEFAULT.replace(orbits=2))))
+    layout = printable(_static(figure(name, DEFAULT.replace(orbits=2), 0)))
     from bokeh.models import Plot
 
     assert all(p.toolbar_location is None for p in layout.select({"type": Plot}))
@@ -198,16 +201,47 @@ def test_claims_match_api(capsys):
     assert rows[2]["note_model"] == tm.resonance_eps_L(1.0)
 
 
-def test_report_has_every_section(tmp_path):
-    code, out, err = run("report", "--out", str(tmp_path / "rep"))
+REPORT_SECTIONS = ("Provenance", "Parameters", "Mission in SI", "Assumptions", "Time histories",
+                   "Tensions", "Eigen-analysis", "Fig. 1 (note model)", "Fig. 1 (tidal model)",
+                   "Fig. 2 (note model)", "Fig. 2 (tidal model)", "Steady drag pitch",
+                   "Feasibility", "Uncertainty", "Beyond the Note", "Where the Note",
+                   "Errata of the printed Note")
+REPORT_FIGURES = 8  # histories, tensions, modes, Fig. 1 x 2, Fig. 2 x 2, lumped
+
+
+def _pdf_outline(pdf: bytes) -> list[str]:
+    """The titles of a PDF's outline (bookmarks): literal or UTF-16 hex strings."""
+    def text(t: bytes) -> str:
+        if t.startswith(b"<"):
+            raw = bytes.fromhex(t[1:-1].decode())
+            return raw[2:].decode("utf-16-be") if raw[:2] == b"\xfe\xff" else raw.decode()
+        return re.sub(rb"\\(.)", rb"\1", t[1:-1]).decode("latin-1")
+    return [text(t) for t in re.findall(rb"/Title\s*(\((?:[^()\\]|\\.)*\)|<[0-9A-Fa-f]+>)",
+                                        pdf)]
+
+
+def test_report_has_every_section_in_html_and_pdf(tmp_path):
+    """Issue 19 item 6: the report as HTML (interactive) and as a static PDF printed by
+    chromium: every section (the PDF's outline names them), the figures as images, and the
+    provenance (commit, date, each figure's grid)."""
+    code, out, err = run("report", "--out", str(tmp_path / "rep"), "--resolution", "coarse",
+                         "--json")
     assert code == 0, err
-    html = (tmp_path / "rep" / "report.html").read_text()
-    for section in ("Parameters", "Mission", "Eigen-analysis", "Fig. 1 (note model)",
-                    "Fig. 1 (tidal model)", "Fig. 2 (note model)", "Fig. 2 (tidal model)",
-                    "Steady drag pitch", "Feasibility", "Uncertainty", "Beyond the Note",
-                    "Where the Note"):
+    files = json.loads(out)[0]
+    html = Path(files["report"]).read_text()
+    for section in REPORT_SECTIONS:
         assert section in html, section
     assert "<script src=\"http" not in html  # self-contained: inline resources
+    assert "commit " in html and "17 e in [0, 0.02] x 20 perigees" in html
+    assert "4 x 4 grid" in html  # (the coarse stage's, as asked)
+    pdf = Path(files["pdf"]).read_bytes()
+    assert pdf[:5] == b"%PDF-"
+    outline = _pdf_outline(pdf)
+    for section in REPORT_SECTIONS:
+        assert any(t.startswith(section) for t in outline), section
+    # each figure an image (a PNG embedded in the printed page)
+    assert len(re.findall(rb"/Subtype\s*/Image", pdf)) >= REPORT_FIGURES
+    assert sorted(p.name for p in (tmp_path / "rep").iterdir()) == ["report.html", "report.pdf"]
 
 
 def test_json_output_is_strict_json(capsys):

@@ -124,7 +124,7 @@ def test_bad_url_value_shows_message_and_serving_continues(server_url, browser):
     # Panel renders into shadow DOM: locators pierce it, inner_text does not
     page.get_by_text("eps_L must be a number in [0.005, 0.5]").wait_for(timeout=10_000)
     page.get_by_text("e must be a number in [0.0, 0.1]").wait_for(timeout=10_000)
-    page.get_by_text("mass ratio eps_m: 0.40").wait_for(timeout=10_000)
+    page.get_by_text("mass ratio εₘ = m₂/m₁: 0.40").wait_for(timeout=10_000)
     page.close()
     good = _open(browser, server_url + "/")
     assert good.get_by_text("must be a number").count() == 0

@@ -130,22 +130,24 @@ def _dashboard_offload_is_local(client):
     from app.inputs import DEFAULT
 
     inputs = DEFAULT.replace(eps_m=0.71, e=0.013, strobe_orbits=15)  # in no cache yet
+    key = inputs.only(*compute.MAP).replace(models=(inputs.model,))
+    n = compute.MAP_LEVELS[compute.MEDIUM]
     compute.Cluster.client = client
-    try:
-        remote_fig1 = compute.bifurcation(inputs)
-        remote_map = compute.parameter_map(inputs, coarse=True)
+    try:  # (in parts: 50 e in 0.5 x 15 / 2000 of their work each, 16 eps_m in 4)
+        remote_fig1 = compute.bifurcation(inputs, level=compute.MEDIUM)
+        remote_map = compute._parameter_map.__wrapped__(key, n, n, compute.MAP_ORBITS)
     finally:
         compute.Cluster.client = None
-    key = inputs.only(*compute.BIFURCATION).replace(e=0.0, models=(inputs.model,))
-    local_fig1 = compute._bifurcation_computed(key, compute.e_max(inputs.e),
-                                               compute.BIFURCATION_E, True)
+    # locally, each as one batch
+    es = tuple(remote_fig1[False][0])
+    fig1_key = inputs.only(*compute.BIFURCATION).replace(e=0.0, models=(inputs.model,))
+    local_fig1 = compute._bifurcation_computed(fig1_key.replace(strobe_orbits=15), es, True)
     for drag in (False, True):
-        for a, b in zip(remote_fig1[drag], local_fig1[drag], strict=True):
+        for a, b in zip(remote_fig1[drag][1:], local_fig1[drag], strict=True):
             assert np.array_equal(a, b, equal_nan=True)
-    local_map = compute._parameter_map_computed(
-        inputs.only(*compute.MAP).replace(models=(inputs.model,)),
-        compute.MAP_COARSE_STRIDE, compute.MAP_N, compute.MAP_ORBITS)
-    for a, b in zip(remote_map, local_map, strict=True):
+    xs, ys = (tuple(np.linspace(*ends, n)) for ends in (compute.MAP_EPS_M, compute.MAP_EPS_L))
+    local_map = compute._parameter_map_computed(key, xs, ys, compute.MAP_ORBITS)
+    for a, b in zip(remote_map[2:], local_map, strict=True):
         assert np.array_equal(a, b, equal_nan=True)
 
 
@@ -178,7 +180,7 @@ def test_the_study_view_maps_a_stored_study_and_opens_a_clicked_case(tmp_path):
         label = view._history.objects[0].object.text
         assert "eps_m = 0.6" in label and "e = 0.005" in label and "140000 m" in label
         curve = next(m for m in view._history.objects[2].object.select(type=ColumnDataSource))
-        peak = np.max(np.abs(curve.data["alpha2 [deg]"]))
+        peak = np.max(np.abs(curve.data["alpha2"]))  # (the column; its axis label has the unit)
         study_peak = float(stored.peak2.sel(eps_m=0.6, e=0.005, probe_altitude=140e3))
         assert peak == pytest.approx(study_peak, rel=0.01)
     finally:

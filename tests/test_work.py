@@ -3,7 +3,7 @@
 import threading
 import time
 
-from app.work import Pool, Session
+from app.work import Pool, Session, check
 
 
 class FakeDoc:
@@ -127,23 +127,26 @@ def test_a_closed_session_applies_nothing():
     assert applied == []
 
 
-def test_first_stages_run_before_refinements():
-    """The pool takes priority 0 (a release's first paint) before priority 1 (a
-    refinement), whatever the order of submission."""
-    pool, order = Pool(threads=1), []
+def test_a_first_stage_never_waits_for_a_refinement():
+    """Refinements run on a thread of their own at the lowest CPU priority: with it held by
+    one, a first stage still runs at once on the first-stage thread."""
+    import os
+
+    from app.work import REFINE_NICE
+
+    pool, nice = Pool(threads=1), []
     gate = threading.Event()
-    pool.submit(0, lambda: gate.wait(10))  # holds the one worker while the queue fills
-    pool.submit(1, lambda: order.append("refine"))
-    pool.submit(0, lambda: order.append("first"))
+    pool.submit(1, lambda: nice.append(os.getpriority(os.PRIO_PROCESS,
+                                                      threading.get_native_id()))
+                or gate.wait(10))
+    done = threading.Event()
+    pool.submit(0, done.set)
+    assert done.wait(5)
     gate.set()
-    deadline = time.time() + 10
-    while len(order) < 2 and time.time() < deadline:
-        time.sleep(0.005)
-    assert order == ["first", "refine"]
+    assert nice == [REFINE_NICE]
 
 
-
-def test_one_thread_stays_free_for_first_stages():
+def test_one_refinement_runs_at_a_time():
     """However many refinements wait, only one runs at a time, and a first stage runs
     beside it at once."""
     pool, started = Pool(threads=2), []
@@ -177,3 +180,31 @@ def test_a_failing_apply_does_not_leave_the_view_busy():
     s.run("view", [lambda: 2], apply)
     doc.run_pending(until=lambda: not s.busy)
     assert applied == [2]
+
+
+def test_a_newer_release_stops_a_stale_refinement_at_its_next_check():
+    """A long refinement computes in parts, calling check() between them: a newer release
+    stops it there (Cancelled), its result is never applied, and the refining thread is
+    free for the new request's refinement at once."""
+    doc, applied = FakeDoc(), []
+    s = Session(doc)
+    parts, refining = [], threading.Event()
+
+    def refinement():
+        for i in range(1000):  # 10 s if nothing stopped it
+            refining.set()
+            check()
+            parts.append(i)
+            time.sleep(0.01)
+        return "fine-1"
+
+    s.run("fig1", [lambda: "coarse-1", refinement], applied.append)
+    doc.run_pending(until=refining.is_set)
+    s.run("fig1", [lambda: "coarse-2", lambda: "fine-2"], applied.append)
+    doc.run_pending(until=lambda: not s.busy)
+    assert applied == ["coarse-1", "coarse-2", "fine-2"]
+    stopped = len(parts)
+    assert stopped < 1000
+    time.sleep(0.05)
+    assert len(parts) == stopped  # it does no more parts
+    check()  # outside a stage (the CLI, the report): nothing to stop
