@@ -541,7 +541,8 @@ def cmd_figure(a) -> None:
     inputs = _inputs(a)  # validated before any work
     out = Path(a.out)
     check_file(out.with_suffix(".html"))
-    html, png, svg = save_figure(figure(a.name, inputs, RESOLUTIONS[a.resolution]), out)
+    html, png, svg = save_figure(figure(a.name, inputs, RESOLUTIONS[a.resolution]), out,
+                                 a.scale)
     _emit(a, [{"html": str(html), "png": str(png), "svg": str(svg)}])
 
 
@@ -683,6 +684,8 @@ def parser() -> Parser:
     p.add_argument("--resolution", choices=list(RESOLUTIONS), default="fine",
                    help="the dashboard's stage whose resolution Fig. 1 and Fig. 2 have "
                         "(fine: 200 e, 50 x 50 cells; coarse: seconds for a draft)")
+    p.add_argument("--scale", type=int, choices=[2, 3], default=2,
+                   help="the PNG's pixels per figure pixel (print resolution)")
     p = add("report", cmd_report, "write the design-review report (HTML and PDF) into a "
                                   "directory")
     p.add_argument("--out", required=True, help="directory: report.html, report.pdf")

@@ -80,7 +80,7 @@ class Inputs:
     overlays: tuple[str, ...] = ("corrected",)
     alpha1_0: float = 0.0
     alpha2_0: float = 0.0
-    strobe_orbits: int = 60
+    strobe_orbits: int = 200  # (Fig. 1 refines to 200 e x 200 perigees, issue 19)
     tether_density: float = 970.0
     youngs_modulus: float = 110.0
     damping_ratio: float = 0.05

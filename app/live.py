@@ -40,7 +40,7 @@ from bokeh.palettes import Viridis256
 from bokeh.plotting import figure as bokeh_figure
 from holoviews.core.util import compute_edges, dimension_sanitizer, range_pad
 
-from .plots import Layer, Plot
+from .plots import MESHES, Layer, Plot
 from .work import attempt
 
 LINES = (hv.VLine, hv.HLine)
@@ -65,14 +65,23 @@ def signature(plot: Plot) -> tuple:
 
 
 def _grid(layer: Layer) -> bytes:
-    """A QuadMesh's cell coordinates (a push replaces only its values), else b''."""
-    if layer.kind is not hv.QuadMesh:
+    """A mesh's cell coordinates (a push replaces only its values), else b''."""
+    if layer.kind not in MESHES:
         return b""
     return b"".join(np.asarray(v, float).tobytes() for v in layer.data[:2])
 
 
 def _same(old, new) -> bool:
     return np.array_equal(np.asarray(old), np.asarray(new), equal_nan=True)
+
+
+def _image_columns(layer: Layer) -> dict:
+    """An Image's columns (HoloViews' names): the bitmap of z (rows of y, from the bottom)
+    and its frame, the grid's cells each centred on its point."""
+    xs, ys, z = (np.asarray(v, float) for v in layer.data)
+    dx, dy = (xs[-1] - xs[0]) / (xs.size - 1), (ys[-1] - ys[0]) / (ys.size - 1)
+    return {"x": [xs[0] - dx / 2], "y": [ys[0] - dy / 2], "dw": [dx * xs.size],
+            "dh": [dy * ys.size], "image": [z]}
 
 
 def _mesh_columns(layer: Layer) -> dict:
@@ -159,7 +168,8 @@ def text_div(text: str = "", **styles) -> Div:
 
 
 # HoloViews' defaults, kept so that a live figure looks like an exported one
-PADDING = {"Curve": (0.0, 0.1), "Scatter": (0.1, 0.1), "QuadMesh": (0.0, 0.0)}  # per side
+PADDING = {"Curve": (0.0, 0.1), "Scatter": (0.1, 0.1), "QuadMesh": (0.0, 0.0),
+           "Image": (0.0, 0.0)}  # per side
 CYCLE = "#30a2da"  # the colour of a layer that names none
 TOOLS = "pan,wheel_zoom,box_zoom,save,reset"
 FONTS = {"title": "13px", "label": "13px", "ticks": "11px"}
@@ -214,7 +224,7 @@ def draw(plot: Plot) -> Drawing:
     pushes, items = [], []
     for layer in plot.layers:
         push, renderer = _layer(fig, layer)
-        if layer.label and layer.kind is not hv.QuadMesh:
+        if layer.label and layer.kind not in MESHES:
             item = LegendItem(label=layer.label, renderers=[renderer], visible=layer.drawn)
             items.append(item)
             push = _listed(push, item)
@@ -249,6 +259,8 @@ def _layer(fig, layer: Layer):
         return (lambda new: setattr(span, "location", new.data)), span
     if layer.kind is hv.QuadMesh:
         return _mesh(fig, layer, s)
+    if layer.kind is hv.Image:
+        return _image(fig, layer, s)
     if layer.kind not in (hv.Curve, hv.Scatter):
         raise ValueError(f"cannot draw a {layer.kind.__name__} layer")
     x, y = (_name(d) for d in layer.dims[:2])
@@ -271,14 +283,7 @@ def _mesh(fig, layer: Layer, s: dict):
     colour bar and a hover tool when its style asks for them."""
     cols = _mesh_columns(layer)
     z = dimension_sanitizer(_name(layer.dims[2]))
-    kind = LogColorMapper if s.get("logz") else LinearColorMapper
-    mapper = kind(palette=Viridis256 if s.get("cmap", "viridis") == "viridis" else s["cmap"],
-                  nan_color="rgba(0, 0, 0, 0)")
-    fixed = s.get("clim")
-    if fixed:  # one colour scale for every redraw (HoloViews' clim)
-        mapper.update(low=fixed[0], high=fixed[1])
-    else:
-        _scale(mapper, cols[z])
+    mapper, fixed = _mapper(cols[z], s)
     source = ColumnDataSource(cols)
     renderer = fig.quad(left="left", right="right", bottom="bottom", top="top",
                         source=source, fill_color={"field": z, "transform": mapper},
@@ -292,6 +297,44 @@ def _mesh(fig, layer: Layer, s: dict):
             (_label(layer.dims[0]), f"@{{{kx}}}"), (_label(layer.dims[1]), f"@{{{ky}}}"),
             (_label(layer.dims[2]), f"@{{{z}}}")]))
     return _mesh_pusher(source, None if fixed else mapper, z), renderer
+
+
+def _mapper(values, s: dict):
+    """The colour mapper of a mesh's ``values`` (its style: logz, clim, cmap) and whether
+    its range is fixed."""
+    kind = LogColorMapper if s.get("logz") else LinearColorMapper
+    mapper = kind(palette=Viridis256 if s.get("cmap", "viridis") == "viridis" else s["cmap"],
+                  nan_color="rgba(0, 0, 0, 0)")
+    fixed = s.get("clim")
+    if fixed:  # one colour scale for every redraw (HoloViews' clim)
+        mapper.update(low=fixed[0], high=fixed[1])
+    else:
+        _scale(mapper, np.asarray(values, float).ravel())
+    return mapper, bool(fixed)
+
+
+def _image(fig, layer: Layer, s: dict):
+    """An Image as one bitmap coloured by its colour mapper, with a colour bar and a hover
+    tool when its style asks for them (as HoloViews draws it)."""
+    cols = _image_columns(layer)
+    mapper, fixed = _mapper(cols["image"][0], s)
+    source = ColumnDataSource(cols)
+    renderer = fig.image(image="image", x="x", y="y", dw="dw", dh="dh", source=source,
+                         color_mapper=mapper)
+    if s.get("colorbar"):
+        fig.add_layout(ColorBar(color_mapper=mapper, title=_label(layer.dims[2])), "right")
+    if "hover" in s.get("tools", ()):
+        fig.add_tools(HoverTool(renderers=[renderer], tooltips=[
+            (_label(layer.dims[0]), "$x"), (_label(layer.dims[1]), "$y"),
+            (_label(layer.dims[2]), "@image")]))
+
+    def push(new: Layer):
+        z = np.asarray(new.data[2], float)
+        if not _same(source.data["image"][0], z):
+            source.data["image"] = [z]
+        if not fixed:
+            _scale(mapper, z.ravel())
+    return push, renderer
 
 
 def _quiet(renderer) -> None:

@@ -154,7 +154,9 @@ OFFLINE_FAST = type("Fast", (pn.theme.Fast,), {
 
 
 def busy_spinner() -> pn.indicators.LoadingSpinner:
-    """The header's spinner, on while this session computes (Panel's own busy indicator
+    """The header's spinner, on while a release of this session waits for its first stage
+    (or a download is built; refinements do not turn it: each title states the grid it
+    shows). Panel's own busy indicator
     follows the whole process: every page's spinner turned whenever anyone worked). It
     shows at once but turns only after 0.5 s, the redraw target: a turning spinner cost
     headless chromium about 0.25 s of CPU per press (docs/dashboard.md)."""
@@ -166,7 +168,8 @@ def busy_spinner() -> pn.indicators.LoadingSpinner:
 def _report_download(state: DashboardState, session: Session):
     """The report button's callback: the report (seconds of work) is built on a worker
     thread as a refinement (one thread at most, after every slider's first stage), never
-    on the event loop that serves every session; the session's spinner turns meanwhile."""
+    on the event loop that serves every session; the session's spinner turns meanwhile
+    (``spin``: a refinement does not turn it otherwise)."""
     waiting: list = []  # the clicks still waiting (a newer click's build serves them all)
 
     def apply(result) -> None:
@@ -181,7 +184,7 @@ def _report_download(state: DashboardState, session: Session):
         done = asyncio.get_running_loop().create_future()
         waiting.append(done)
         inputs = state.inputs()
-        session.run("report", (lambda: None, lambda: report_bytes(inputs)), apply)
+        session.run("report", (lambda: None, lambda: report_bytes(inputs)), apply, spin=True)
         result = await done
         if isinstance(result, Exception):  # as text, inside the file the user asked for
             message = html.escape(f"The report could not be built: {result}")

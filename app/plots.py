@@ -54,11 +54,15 @@ def caption(inputs, *extra: str) -> str:
     return ", ".join(parts)
 
 
+MESHES = (hv.QuadMesh, hv.Image)  # layers of (x, y, z): cells coloured by z
+
+
 @dataclass(frozen=True, eq=False)
 class Layer:
     """One layer of a plot: a HoloViews element type and what it is built from.
 
-    ``data`` is (x, y) arrays for a Curve or Scatter, (x, y, z) for a QuadMesh (z of shape
+    ``data`` is (x, y) arrays for a Curve or Scatter, (x, y, z) for a QuadMesh or an Image
+    (a regular grid; z of shape
     (y, x)), or the position of a VLine or HLine; ``dims`` are the key and value dimension
     names; ``style`` the element's options."""
 
@@ -81,7 +85,7 @@ class Layer:
         if self.kind in (hv.VLine, hv.HLine):
             el = self.kind(self.data)
         else:
-            k = 2 if self.kind is hv.QuadMesh else 1
+            k = 2 if self.kind in MESHES else 1
             el = self.kind(self.data, list(self.dims[:k]), list(self.dims[k:]),
                            label=self.label if self.drawn else "")
         return el.opts(**self.style) if self.style else el
@@ -243,7 +247,9 @@ def parameter_map(xs, ys, amax, model: str, title: str,
     tumbled cells marked as a class of their own, the resonance curves of the Note's model
     where they fall in the frame, and the current point."""
     z = np.clip(np.asarray(amax, float), *MAP_CLIM)  # (NaN stays NaN: tumbled)
-    layers = [Layer(hv.QuadMesh, (np.asarray(xs, float), np.asarray(ys, float), z),
+    # an Image (one bitmap: a marker's move repaints it at once, where 2500 quads took
+    # the browser a noticeable time), on the regular grid of the map
+    layers = [Layer(hv.Image, (np.asarray(xs, float), np.asarray(ys, float), z),
                     (*MAP, (f"max |alpha{j}|", f"max |{ALPHA[j]}| [deg]")),
                     style={"cmap": "viridis", "colorbar": True, "tools": ["hover"],
                            "logz": True, "clim": MAP_CLIM})]

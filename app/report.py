@@ -59,7 +59,7 @@ def _static(obj):
     return obj.map(fix, [hv.Overlay])
 
 
-PNG_SCALE = 2  # print resolution of the exported PNG: twice the figure's pixels
+PNG_SCALE = 2  # print resolution of the exported PNG: twice the figure's pixels (default)
 
 
 def printable(obj, backend: str = "canvas"):
@@ -76,8 +76,8 @@ def printable(obj, backend: str = "canvas"):
     return rendered
 
 
-def save_figure(obj, out: Path) -> tuple[Path, Path, Path]:
-    """Write ``obj`` as standalone HTML (interactive), as PNG at PNG_SCALE times its pixels
+def save_figure(obj, out: Path, scale: int = PNG_SCALE) -> tuple[Path, Path, Path]:
+    """Write ``obj`` as standalone HTML (interactive), as PNG at ``scale`` times its pixels
     and as SVG, both without the toolbar (Bokeh export through Debian's chromium and
     chromium-driver). Returns (html, png, svg)."""
     from bokeh.io import export_png, export_svg
@@ -91,9 +91,9 @@ def save_figure(obj, out: Path) -> tuple[Path, Path, Path]:
         hv.save(obj, html_tmp, backend="bokeh", resources="inline")
         # (Bokeh scales a PNG by the browser's device pixel ratio)
         driver = create_chromium_webdriver(
-            extra_options=[*CHROMIUM_FLAGS, f"--force-device-scale-factor={PNG_SCALE}"])
+            extra_options=[*CHROMIUM_FLAGS, f"--force-device-scale-factor={scale}"])
         try:
-            export_png(printable(obj), filename=str(png_tmp), scale_factor=PNG_SCALE,
+            export_png(printable(obj), filename=str(png_tmp), scale_factor=scale,
                        webdriver=driver)
             export_svg(printable(obj, "svg"), filename=str(svg_tmp), webdriver=driver)
         finally:

@@ -125,12 +125,13 @@ class Pool:
             return queue.popleft()
 
     def _work(self, refines: bool) -> None:
+        # numba's thread count is the calling thread's: a refinement's kernels run on this
+        # thread alone. (First, so that numba's worker threads, which the first call may
+        # start and which inherit their creator's niceness, are not started nice.)
+        numba.set_num_threads(1 if refines else numba.get_num_threads())
         if refines:
             with contextlib.suppress(OSError, AttributeError):  # (not Linux: as it is)
                 os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), REFINE_NICE)
-        # numba's thread count is the calling thread's: a refinement's kernels run on this
-        # thread alone
-        numba.set_num_threads(1 if refines else numba.get_num_threads())
         while True:  # (no name keeps the last job, and its session, alive)
             job = self._next(refines)
             job()
@@ -148,8 +149,9 @@ class Session:
     doc : bokeh.document.Document or None
         The session's document; None runs every job at once in the calling thread.
     on_busy : callable, optional
-        Called on the document's thread with True when the session starts working and
-        False when its last job has been applied.
+        Called on the document's thread with True when a first stage of the session is
+        queued and False once none is (:attr:`waiting`; refinements do not count: the
+        titles state the resolution drawn).
     """
 
     def __init__(self, doc=None, on_busy: Callable[[bool], None] | None = None):
@@ -164,26 +166,38 @@ class Session:
         self._count = itertools.count()
         self._lock = threading.Lock()
         self._closed = False
+        self._spin: set = set()  # keys whose every stage counts as waiting (run(spin=True))
+        self._told = False  # what on_busy was last told
 
     @property
     def busy(self) -> bool:
         """Whether a job of this session is queued or running."""
         return bool(self._state)
 
+    @property
+    def waiting(self) -> bool:
+        """Whether a first stage of this session is queued or running (what a release waits
+        for; ``on_busy`` follows it: a refinement does not keep the spinner on)."""
+        return any(v in ("first", "running") or k in self._spin
+                   for k, v in list(self._state.items()))
+
     def close(self) -> None:
         """Drop every result still to come (the session's page has gone)."""
         self._closed = True
 
     def run(self, key, stages: Sequence[Callable[[], object]],
-            apply: Callable[[object], None]) -> None:
+            apply: Callable[[object], None], spin: bool = False) -> None:
         """Compute ``stages`` in turn off the loop, applying each result with ``apply`` on
-        the document (a stage's exception is passed to ``apply`` as the result).
+        the document (a stage's exception is passed to ``apply`` as the result). With
+        ``spin`` every stage counts as :attr:`waiting` (a download the user waits for).
 
         Called on the document's thread (a param watcher); a newer call with the same
         ``key`` supersedes this one.
         """
         self._gen[key] = self._gen.get(key, 0) + 1
         self._jobs[key] = (tuple(stages), apply)
+        if spin:
+            self._spin.add(key)
         if self._doc is None:
             for stage in stages:
                 apply(attempt(stage))
@@ -198,12 +212,10 @@ class Session:
 
     def _submit(self, key, i: int) -> None:
         """Document thread: queue stage ``i`` as the key's one job."""
-        was_busy = self.busy
         with self._lock:
             ticket = self._ticket[key] = next(self._count)
             self._state[key] = "first" if i == 0 else "later"
-        if not was_busy and self._on_busy is not None:
-            self._on_busy(True)
+        self._notify()
         POOL.submit(min(i, 1), lambda: self._stage(key, ticket, i))
 
     def _stage(self, key, ticket: int, i: int) -> None:
@@ -240,8 +252,14 @@ class Session:
             return
         with self._lock:
             del self._state[key]
-        if not self.busy and self._on_busy is not None:
-            self._on_busy(False)
+        self._notify()
+
+    def _notify(self) -> None:
+        """Document thread: tell ``on_busy`` when :attr:`waiting` has changed."""
+        waiting = self.waiting
+        if self._on_busy is not None and waiting != self._told:
+            self._told = waiting
+            self._on_busy(waiting)
 
     def _later(self, fn: Callable[[], None]) -> None:
         """Run ``fn`` on the document's thread (with it as Panel's current document)."""

@@ -5,8 +5,10 @@ ArrowRight on a slider (a release: one value_throttled event). The page itself r
 key press (the keydown event's time stamp) and every change the server makes to a plot's
 data, an axis range or a text pane (a BokehJS document listener), each followed by two
 animation frames and a task, so that the time taken includes BokehJS painting the change.
-The redraw is complete once no such change has come for QUIET seconds; the latency is from
-the key press to the end of the last change's paint. Nothing polls the page while it
+Two latencies: from the key press to the end of the first change's paint (the release's
+first stage: the target is 0.3 s on every tab), and to the end of the last change's paint
+(every refinement: once the server's ``/sessions`` reports no job and no change has come
+for QUIET seconds). Nothing polls the page while it
 redraws (the script reads two numbers every 0.1 s), so the measurement leaves the two cores
 to the browser and the server. Five presses per tab, one user.
 
@@ -20,9 +22,11 @@ Run: .venv/bin/python bench/dashboard.py [tab name filter]
 
 from __future__ import annotations
 
+import json
 import statistics
 import sys
 import time
+import urllib.request
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -34,15 +38,19 @@ from tests.test_server import FINGERPRINT, nudge_slider  # noqa: E402
 
 SLIDERS = ("eps_m", "eps_L", "e", "H")
 QUIET = 1.0  # [s] without a further change after which a redraw counts as complete
+TARGET = 0.3  # [s] release to first paint, every tab (issue 19)
+IDLE_POLLS = 5  # polls 0.1 s apart with no server job before a redraw counts as complete
 
 # window.__key: time stamp of the last keydown [ms]; window.__n: changes to plot data, axis
-# ranges or text since; window.__done: when the last of them has been painted [ms]
+# ranges or text since; window.__done, window.__first: when the last and the first of them
+# have been painted [ms]
 RECORDER = """() => {
-  window.__key = null; window.__n = 0; window.__done = null;
+  window.__key = null; window.__n = 0; window.__done = null; window.__first = null;
   if (!window.__recording) {
     window.__recording = true;
     document.addEventListener('keydown', (ev) => {
       window.__key = ev.timeStamp; window.__n = 0; window.__done = null;
+      window.__first = null;
     }, true);
     const drawn = (ev) => {
       const m = ev.model;
@@ -56,22 +64,35 @@ RECORDER = """() => {
       window.__n += 1;
       requestAnimationFrame(() => requestAnimationFrame(() => setTimeout(() => {
         window.__done = performance.now();
+        if (window.__first === null) window.__first = window.__done;
       })));
     });
   }
 }"""
-STATE = "() => [window.__n, window.__done, performance.now(), window.__key]"
+STATE = "() => [window.__n, window.__done, performance.now(), window.__key, window.__first]"
 
 
-def redraw_time(page, timeout: float = 30.0) -> float:
-    """Seconds from the last key press to the end of the paint of the last change it caused
-    (once QUIET seconds have passed without a further change)."""
+def _jobs(url: str) -> int:
+    """The server's redraw jobs queued or running (``/sessions``)."""
+    with urllib.request.urlopen(url.rstrip("/") + "/sessions", timeout=10) as r:
+        return json.load(r)["jobs"]
+
+
+def redraw_time(page, url: str, timeout: float = 180.0) -> tuple[float, float]:
+    """Seconds from the last key press to the end of the paint of the first change it
+    caused (the first stage), and to that of the last (every refinement: once the server
+    has no job left and QUIET seconds have passed without a further change)."""
     deadline = time.perf_counter() + timeout
-    seen = -1
+    seen, first, idle = -1, None, 0
     while time.perf_counter() < deadline:
-        n, done, now, key = page.evaluate(STATE)
-        if n and done is not None and n == seen and now - done > 1000 * QUIET:
-            return (done - key) / 1000
+        n, done, now, key, painted = page.evaluate(STATE)
+        if painted is not None and first is None:
+            first = (painted - key) / 1000
+        # (idle on IDLE_POLLS polls running: between two stages the server has no job
+        # for the moment it takes to apply one and queue the next)
+        idle = idle + 1 if not _jobs(url) else 0
+        if first is not None and n == seen and now - done > 1000 * QUIET and idle >= IDLE_POLLS:
+            return first, (done - key) / 1000
         seen = n if done is not None else -1
         page.wait_for_timeout(100)
     raise TimeoutError("the page did not redraw")
@@ -94,14 +115,21 @@ def baseline() -> float:
     return min(ts)
 
 
-def measure(page, tab: str, slider: int, presses: int = 5) -> list[float]:
+def measure(page, url: str, tab: str, slider: int, presses: int = 5) -> list[tuple]:
+    """(first paint, every refinement painted) [s] of ``presses`` releases of ``slider`` on
+    ``tab``, shown and drawn in full first."""
     page.locator(".bk-tab", has_text=tab).first.click()
-    page.wait_for_timeout(3000)
+    deadline = time.time() + 180
+    page.wait_for_timeout(1000)
+    idle = 0
+    while idle < IDLE_POLLS and time.time() < deadline:  # the tab drawn in full
+        idle = idle + 1 if not _jobs(url) else 0
+        page.wait_for_timeout(100)
     out = []
     for _ in range(presses):
         page.evaluate(RECORDER)
         nudge_slider(page, slider)
-        out.append(redraw_time(page))
+        out.append(redraw_time(page, url))
     return out
 
 
@@ -118,20 +146,20 @@ def main(only: str = "") -> None:
             page.wait_for_function(FINGERPRINT, timeout=60_000)
             # sliders: 0 mass ratio, 1 length ratio, 2 eccentricity, 3 scale height; the map
             # moves its marker on eps_m and is recomputed on e
-            for tab, slider, target in (("Time histories", 0, 0.5), ("Time histories", 2, 0.5),
-                                        ("Eigenmodes", 0, 0.5),
-                                        ("Bifurcation (Fig. 1)", 0, 1.0),
-                                        ("Bifurcation (Fig. 1)", 3, 1.0),
-                                        ("Parameter map (Fig. 2)", 0, 0.5),
-                                        ("Parameter map (Fig. 2)", 2, 0.5), ("Drag", 3, 0.5)):
+            for tab, slider in (("Time histories", 0), ("Time histories", 2), ("Eigenmodes", 0),
+                                ("Bifurcation (Fig. 1)", 0), ("Bifurcation (Fig. 1)", 3),
+                                ("Parameter map (Fig. 2)", 0), ("Parameter map (Fig. 2)", 2),
+                                ("Drag", 3)):
                 if only not in tab:
                     continue
-                ts = measure(page, tab, slider)
+                runs = measure(page, url, tab, slider)
                 name = f"{tab} [{SLIDERS[slider]}]"
-                med = statistics.median(ts)
-                print(f"{name:34s} release -> painted: median {med:.3f} s "
-                      f"({med / base:.2f} x baseline), max {max(ts):.3f} s (target {target} s); "
-                      + " ".join(f"{t:.3f}" for t in ts))
+                first, full = ([r[k] for r in runs] for k in (0, 1))
+                med = statistics.median(first)
+                print(f"{name:34s} release -> first paint: median {med:.3f} s "
+                      f"({med / base:.2f} x baseline), max {max(first):.3f} s (target "
+                      f"{TARGET} s); every refinement painted: median "
+                      f"{statistics.median(full):.2f} s, max {max(full):.2f} s", flush=True)
             browser.close()
     print(f"solve_ivp baseline after the presses: {baseline():.3f} s")
 

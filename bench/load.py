@@ -156,8 +156,10 @@ def run(url: str, n: int, tab: str, seconds: float) -> tuple[list[float], int]:
         t.join()
     shown = time.perf_counter() - t0
     deadline = time.time() + 120
-    while time.time() < deadline and _jobs(url):  # every refinement of every session
-        time.sleep(0.2)
+    idle = 0  # (5 polls without a job: between two stages there is none for a moment)
+    while time.time() < deadline and idle < 5:  # every refinement of every session
+        idle = idle + 1 if not _jobs(url) else 0
+        time.sleep(0.1)
     print(f"{n:2d} users, {tab:9s}: the tab, opened by all at once, showed plots after "
           f"{shown:.2f} s and was drawn in full (every refinement) after "
           f"{time.perf_counter() - t0:.2f} s", flush=True)

@@ -203,7 +203,8 @@ def test_plots_draw_on_canvas_and_a_redraw_changes_data_not_layout():
     assert not {"sizing_mode", "width", "height"} & set(changed), changed
 
 
-EDGES = ("left", "right", "bottom", "top")
+EDGES = ("left", "right", "bottom", "top")  # a quad mesh's
+FRAME = ("x", "y", "dw", "dh")  # an image's
 
 
 def test_a_pushed_redraw_draws_what_holoviews_draws():
@@ -232,8 +233,9 @@ def test_a_pushed_redraw_draws_what_holoviews_draws():
                 old, ref = drawn.data_source.data, new.data_source.data
                 assert set(old) == set(ref)
                 for k in ref:
-                    if k in EDGES:  # a mesh's cell edges, derived from its centres: equal
-                        # to the rounding of HoloViews' other midpoint arithmetic
+                    if k in EDGES or (k in FRAME and "image" in ref):
+                        # a mesh's cell edges or an image's frame, derived from the cell
+                        # centres: equal to the rounding of HoloViews' other arithmetic
                         np.testing.assert_allclose(old[k], ref[k], rtol=1e-14, atol=1e-17)
                     else:  # the plot's own arrays, as they are
                         np.testing.assert_array_equal(old[k], ref[k])
@@ -426,6 +428,27 @@ def test_every_control_has_its_meaning_and_range_written_down():
             assert f"{bounds[0]:g}" in p.doc and f"{bounds[1]:g}" in p.doc, name
 
 
+def test_every_control_shows_its_doc_on_hover():
+    """Issue 19 item 8: every control of the sidebar shows its parameter's doc (symbol,
+    meaning, range) on hover: as its widget's description, or in a tooltip icon beside it
+    (Panel's sliders and checkboxes have no description)."""
+    from app.main import ALWAYS, LUMPED, REST, controls
+
+    s = DashboardState()
+    shown = {}
+    for part in controls(s):
+        for row in part.select(pn.Row):
+            icons = [w for w in row if isinstance(w, pn.widgets.TooltipIcon)]
+            for w in row:
+                if icons and isinstance(w, pn.widgets.Widget) and w is not icons[0]:
+                    shown[w.name] = icons[0].value
+        for w in part.select(pn.widgets.Widget):
+            if getattr(w, "description", None):
+                shown[w.name] = w.description
+    labels = {s.param[n].label: s.param[n].doc for n in (*ALWAYS, *REST, *LUMPED)}
+    assert shown == labels
+
+
 def test_mission_card_in_si_matches_textbook_values():
     """The card beside the sliders: hanging straight without drag, the tidal tensions are the
     textbook gravity-gradient ones, T2 = 3 n^2 m2 (L1 + L2), T1 = 3 n^2 m1 L1 + T2; the period
@@ -454,6 +477,22 @@ def test_mission_card_in_si_matches_textbook_values():
     verdict = compute.feasibility_verdict(DEFAULT)
     assert verdict.startswith("Feasible" if feasible else "Not feasible")
     assert f"{f.lowest:.0f} km" in verdict
+
+
+def test_the_mission_card_answers_on_request_and_clears_on_a_release():
+    """The card's button adds the steady pitch, the drag budget and the feasibility verdict
+    (not computed on a release: they hold the interpreter); a release clears them."""
+    from app.views import MissionCard
+
+    s = DashboardState()
+    card = MissionCard(state=s)
+    card._build()  # (without a server: each job runs at once)
+    assert card._verdict.text == "" and card._answer.object == ""
+    card._check()
+    assert card._verdict.text.startswith(("Feasible at", "Not feasible at"))
+    assert "orbiter's drag" in card._answer.object and "steady pitch" in card._answer.object
+    s.eps_m = 0.6
+    assert card._verdict.text == "" and card._answer.object == ""
 
 
 def test_fig1_draws_every_chosen_model_and_its_phase_portrait():

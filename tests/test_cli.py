@@ -194,6 +194,22 @@ def test_figure_files(tmp_path, name, text):
     assert PNG_SCALE == 2 and png_size[0] >= 2 * 600
 
 
+def test_a_png_has_the_requested_scale_and_no_toolbar(tmp_path):
+    """`figure --scale 3` draws the same figure as `--scale 2` with 3/2 the pixels each way
+    (the toolbar, which would not scale so, is not drawn)."""
+    from PIL import Image
+
+    sizes = []
+    for scale in (2, 3):
+        code, out, err = run("figure", "modes", "--out", str(tmp_path / f"m{scale}"), "--json",
+                             "--scale", str(scale))
+        assert code == 0, err
+        with Image.open(json.loads(out)[0]["png"]) as im:
+            sizes.append(im.size)
+    (w2, h2), (w3, h3) = sizes
+    assert 2 * w3 == 3 * w2 and 2 * h3 == 3 * h2
+
+
 def test_claims_match_api(capsys):
     assert main(["claims", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)

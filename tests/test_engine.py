@@ -208,19 +208,21 @@ def test_the_notes_model_at_e_0_1_is_flagged_alike_over_60_and_600_orbits():
 def test_the_lyapunov_exponent_agrees_with_an_independent_renormalisation():
     """The exponent of a chaotic case agrees with one from scipy's DOP853 (a shadow
     renormalised by hand at each perigee) within the finite-time spread of the exponent: two
-    integrators follow different chaotic trajectories, and 60-orbit exponents of one case
-    differ by up to 30% between trajectories (the engine's own over 60 and 600 orbits: 0.87
-    and 1.13; scipy's 0.95 at ATOL 1e-12 and 1.15 at 1e-13). Tested to a factor 1.5."""
+    integrators follow different chaotic trajectories, and finite-time exponents of one case
+    differ between trajectories. Over 60 orbits they differed by a factor 1.8 (the engine
+    0.87; scipy 1.17's DOP853 1.60, where scipy 1.1x gave 0.95-1.15), over 300 orbits by 6%
+    (1.29 and 1.21), over 600 by 1% (1.13 and 1.12): the spread falls about as 1/sqrt(T).
+    300 orbits, tested to a factor 1.5 (the 60-orbit spread shrunk by sqrt(5), with room)."""
     p = tm.Params(0.5, 0.02, 0.14)
     y, z, logs = np.zeros(4), np.array([1e-9, 0, 0, 0]), 0.0
-    for _ in range(60):
+    for _ in range(ORBITS := 300):
         y = tm.strobe(p, 1, model="note", y0=y)[-1]
         z = tm.strobe(p, 1, model="note", y0=z)[-1]
         dist = np.linalg.norm(z - y)
         logs += np.log(dist / 1e-9)
         z = y + (z - y) * (1e-9 / dist)
-    engine, _ = run_batch([p], 60, model="note")
-    assert 1 / 1.5 < engine.lyapunov[0] / (logs / 60) < 1.5
+    engine, _ = run_batch([p], ORBITS, model="note")
+    assert 1 / 1.5 < engine.lyapunov[0] / (logs / ORBITS) < 1.5
 
 
 def test_the_renormalised_shadow_leaves_the_cases_alone():

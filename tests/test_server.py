@@ -245,14 +245,15 @@ SPIN_STYLE = """() => {
 }"""
 
 
-def test_busy_indicator_spins_while_the_bifurcation_recomputes(server_url, browser):
-    """The header's spinner shows while the server is busy, and turns once it has been busy
-    for 0.5 s (the redraw target; app.main.busy_spinner)."""
+def test_busy_indicator_spins_while_a_release_computes(server_url, browser):
+    """The header's spinner shows while a release's first stage computes (the lumped
+    tether's run, a second or so: one stage), and turns once it has been busy for 0.5 s
+    (the redraw target; app.main.busy_spinner)."""
     page = _open(browser, server_url + "/")
-    page.locator(".bk-tab", has_text="Bifurcation").first.click()
-    page.wait_for_timeout(3000)
+    page.locator(".bk-tab", has_text="Beyond the Note").first.click()
+    page.wait_for_timeout(1000)
+    page.wait_for_function(f"() => !({BUSY})()", timeout=120_000)
     before = page.evaluate(FINGERPRINT)
-    assert page.evaluate(BUSY) is False
     nudge_slider(page)
     page.wait_for_function(BUSY, polling=20, timeout=10_000)
     assert page.wait_for_function(SPIN_STYLE, polling=20, timeout=10_000).json_value() == [
@@ -321,3 +322,73 @@ def test_the_study_view_in_the_browser(browser, tmp_path):
         page.mouse.click(box["x"] + box["width"] * 0.5, box["y"] + box["height"] * 0.5)
         page.get_by_text("eps_m = 0.6").first.wait_for(timeout=30_000)
         page.close()
+
+
+# every figure of the page: its title, its legend's listed labels and, per glyph, the count
+# of finite numbers in its y column (a quad mesh: its value column)
+FIGURES = """() => {
+  const out = [];
+  const finite = (col) => {
+    let n = 0;
+    if (col) for (let i = 0; i < col.length; i++) if (isFinite(col[i])) n += 1;
+    return n;
+  };
+  for (const doc of Bokeh.documents) for (const m of doc.all_models) {
+    if (m.type !== 'Figure') continue;
+    const glyphs = m.renderers.filter((r) => r.data_source).map((r) => {
+      const data = r.data_source.data, cols = Object.keys(data);
+      if (r.glyph.type === 'Image') return finite(data.image[0]);
+      return finite(data[r.glyph.type === 'Quad' ? cols[2] : cols[1]]);
+    });
+    const labels = [];
+    for (const side of [m.center, m.right, m.left, m.above, m.below])
+      for (const c of side || []) if (c.type === 'Legend') for (const it of c.items)
+        if (it.visible) labels.push(it.label.value);
+    out.push({title: m.title ? m.title.text : '', labels, glyphs});
+  }
+  return out;
+}"""
+
+
+def test_every_view_draws_data_for_each_chosen_model(server_url, browser):
+    """Issue 19: in the browser, each tab's plots hold data for every chosen model (three
+    here): the histories and the lumped tab list each model and draw its curve, Fig. 1 has
+    a titled column per model with samples, Fig. 2 four maps full of values, the eigenmodes
+    each model's chain."""
+    models = ("exact", "tidal", "note")
+    page = _open(browser, server_url + "/?models=" + ",".join(models) + "&strobe_orbits=20"
+                 "&orbits=3")
+    from app.views import VIEWS
+
+    def figures(prefix: str, count: int) -> list:
+        deadline = time.time() + 120
+        while time.time() < deadline:
+            shown = [f for f in page.evaluate(FIGURES) if f["title"].startswith(prefix)]
+            if len(shown) >= count and all(any(f["glyphs"]) for f in shown):
+                return shown
+            page.wait_for_timeout(250)
+        raise AssertionError(f"no data in {prefix!r}: {shown}")
+
+    for view in VIEWS:
+        page.locator(".bk-tab", has_text=view.title).first.click()  # (not the drag toggle)
+        if view.title == "Time histories":
+            for f in figures("α", 3):
+                assert set(models) <= set(f["labels"]) and all(f["glyphs"][:3])
+        elif view.title == "Eigenmodes":
+            chain = figures("mode 2", 1)[0]
+            assert set(models) <= set(chain["labels"]) and all(chain["glyphs"])
+        elif view.title.startswith("Bifurcation"):
+            for model in models:  # (its first stage draws the first model, then the others)
+                assert figures(f"Fig. 1, {model} model", 1)[0]["glyphs"][0] > 0
+                assert figures(f"{model}: perigee states", 1)[0]["glyphs"][0] > 0
+        elif view.title.startswith("Parameter map"):
+            for f in figures("Fig. 2, exact model", 4):  # every cell a value or tumbled
+                cells, tumbled, _current = f["glyphs"]
+                assert cells + tumbled == 50 * 50 and cells > 0
+        elif view.title == "Beyond the Note":
+            for j in "₁₂":
+                f = figures(f"α{j}: lumped", 1)[0]
+                assert set(models) | {"lumped"} <= set(f["labels"]) and all(f["glyphs"][:4])
+        else:  # the drag view: the density profile
+            assert figures("probe 1", 1)[0]["glyphs"][0] > 0
+    page.close()

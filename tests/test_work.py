@@ -135,10 +135,15 @@ def test_a_first_stage_never_waits_for_a_refinement():
     from app.work import REFINE_NICE
 
     pool, nice = Pool(threads=1), []
-    gate = threading.Event()
-    pool.submit(1, lambda: nice.append(os.getpriority(os.PRIO_PROCESS,
-                                                      threading.get_native_id()))
-                or gate.wait(10))
+    gate, refining = threading.Event(), threading.Event()
+
+    def refinement():
+        nice.append(os.getpriority(os.PRIO_PROCESS, threading.get_native_id()))
+        refining.set()
+        gate.wait(10)
+
+    pool.submit(1, refinement)
+    assert refining.wait(5)  # the refining thread is held
     done = threading.Event()
     pool.submit(0, done.set)
     assert done.wait(5)
@@ -156,6 +161,9 @@ def test_one_refinement_runs_at_a_time():
     done = threading.Event()
     pool.submit(0, done.set)
     assert done.wait(5)
+    deadline = time.time() + 5
+    while not started and time.time() < deadline:
+        time.sleep(0.005)
     time.sleep(0.1)
     assert started == ["refine0"]  # the others wait for the one thread that refines
     gate.set()
