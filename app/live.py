@@ -58,10 +58,13 @@ def _label(dim) -> str:
 
 def signature(plot: Plot) -> tuple:
     """What a push keeps: each layer's type, dimensions, label, style (and a mesh's grid),
-    and the frame options but the title (a push sets it: titles carry the parameters)."""
+    and the frame options but the title and the values of fixed axis limits (a push sets
+    them: titles carry the parameters, and panels that share an axis share new limits;
+    whether an axis is fixed is kept)."""
+    frame = sorted((k, v is not None) if k in ("xlim", "ylim") else (k, v)
+                   for k, v in plot.opts.items() if k != "title")
     return (tuple((layer.kind.__name__, layer.dims, layer.label, repr(sorted(layer.style.items())),
-                   _grid(layer)) for layer in plot.layers),
-            repr(sorted((k, v) for k, v in plot.opts.items() if k != "title")))
+                   _grid(layer)) for layer in plot.layers), repr(frame))
 
 
 def _grid(layer: Layer) -> bytes:
@@ -407,9 +410,13 @@ class LivePlot:
             return
         for push, layer in zip(self._drawing.pushes, plot.layers, strict=True):
             push(layer)
-        title = self._drawing.figure.title
-        if title.text != plot.opts.get("title", ""):
-            title.text = plot.opts.get("title", "")
+        fig = self._drawing.figure
+        if fig.title.text != plot.opts.get("title", ""):
+            fig.title.text = plot.opts.get("title", "")
+        for rng, lim in ((fig.x_range, plot.opts.get("xlim")),
+                         (fig.y_range, plot.opts.get("ylim"))):
+            if lim is not None and (rng.start, rng.end) != tuple(lim):
+                rng.start, rng.end = lim
         _fit(self._drawing.axes, self._drawing.pads, plot.layers)
 
     def redraw(self) -> None:

@@ -180,7 +180,7 @@ def _points(x, y) -> tuple:
 
 
 def bifurcation(data: dict, j: int, e: float | None, title: str = "",
-                legend: bool = True) -> Plot:
+                legend: bool = True, ylim: tuple[float, float] | None = None) -> Plot:
     """Perigee samples of alpha_{j+1} vs e; data: {drag: (e values, states, irregular)}.
     With drag as small red dots drawn first, without as blue rings over them (neither hides
     the other); the chaotic / tumbled samples only when there are some; the current e as a
@@ -204,9 +204,11 @@ def bifurcation(data: dict, j: int, e: float | None, title: str = "",
     if e is not None:
         layers.append(Layer(hv.VLine, float(e), style={"color": "black", "line_dash": "dotted",
                                                         "line_width": 1, "alpha": 0.6}))
-    return Plot(tuple(layers), {"height": 260, "responsive": True, "show_grid": True,
-                                "title": title, "legend_position": "right", "framewise": True,
-                                "show_legend": legend})
+    opts = {"height": 260, "responsive": True, "show_grid": True, "title": title,
+            "legend_position": "right", "framewise": True, "show_legend": legend}
+    if ylim is not None:  # (the columns of Fig. 1 share it)
+        opts["ylim"] = ylim
+    return Plot(tuple(layers), opts)
 
 
 def phase(data: dict, j: int, title: str = "") -> Plot:

@@ -290,13 +290,30 @@ class BifurcationView(View):
                 f"{plots.EPS_M} = {s.eps_m:g}, {plots.EPS_L} = {s.eps_L:g}, H = {s.H:g} km, "
                 f"lower probe {s.probe_altitude:g} km")
 
+    def _ylim(self, j: int) -> tuple[float, float]:
+        """alpha_{j+1}'s axis [deg], shared by the models' columns: every drawn sample of
+        the models computed at this stage (the first stage: the first model's), padded by
+        a tenth of the span on each side (HoloViews' padding of a scatter)."""
+        inputs = self.state.inputs()
+        ys = [st[:, :, j].ravel() * compute.DEG
+              for m in ((inputs.model,) if first_stage() else inputs.models)
+              for _, st, _ in self.computed(m).values()]
+        y = np.concatenate(ys)
+        y = y[np.isfinite(y) & (np.abs(y) < 90)]
+        lo, hi = (float(y.min()), float(y.max())) if y.size else (-1.0, 1.0)
+        if hi - lo < 1e-9:
+            lo, hi = lo - 1.0, hi + 1.0
+        pad = 0.1 * (hi - lo)
+        return lo - pad, hi + pad
+
     def angle(self, model: str, j: int):
         if first_stage() and model != self.state.inputs().model:
             return KEEP
         first = model == self.state.inputs().model and j == 0  # one legend for all panels
         data = self.computed(model)
         return plots.bifurcation(data, j, self.state.e,
-                                 self._title(model, data) if j == 0 else "", legend=first)
+                                 self._title(model, data) if j == 0 else "", legend=first,
+                                 ylim=self._ylim(j))
 
     def phase(self, model: str):
         if first_stage() and model != self.state.inputs().model:

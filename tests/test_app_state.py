@@ -510,6 +510,16 @@ def test_fig1_draws_every_chosen_model_and_its_phase_portrait():
     assert sum(legends) == 1
     ref = tm.bifurcation(s.inputs().mission().params(), [s.e], 10, model="note")
     portrait = view.phase("note").layers[1].data  # no drag, drawn over with drag
+    # the columns share each angle's axis, and it holds every model's samples
+    for j in (0, 1):
+        shown = [view.angle(m, j) for m in ("exact", "tidal", "note")]
+        lims = {p.opts["ylim"] for p in shown}
+        assert len(lims) == 1
+        lo, hi = lims.pop()
+        ys = np.concatenate([layer.data[1] for p in shown for layer in p.layers
+                             if layer.kind is hv.Scatter])
+        ys = ys[np.isfinite(ys)]
+        assert lo < ys.min() and ys.max() < hi
     assert np.allclose(portrait[0], ref.states[0, :, 1] * 180 / np.pi)
 
 
