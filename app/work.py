@@ -67,7 +67,8 @@ class Pool:
     stage, a refinement), each kind in submission order. ``threads`` threads take the first
     stages, oldest first; one more thread takes the refinements, one at a time, at the
     lowest CPU priority (niceness REFINE_NICE, Linux's per-thread nice value): a first
-    stage never waits for a refinement, nor shares a core with one. Measured under 10
+    stage never waits for a refinement, and a refinement gets little more CPU than the
+    first stages and the event loop leave. Measured under 10
     users (docs/performance.md): a refining thread at the normal priority took one of the
     two cores from the first stages and the event loop, and the p95 of a release rose to
     5.9 s."""
