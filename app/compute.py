@@ -138,9 +138,8 @@ def phase(inputs: Inputs, model: str, *, level: int = FINE):
     drag (the phase portrait beside Fig. 1); the COARSE stage samples at most as many
     perigees as Fig. 1's."""
     key = inputs.only(*BIFURCATION).replace(models=(model,))
-    most = BIFURCATION_LEVELS[level][1]
-    if most is not None and level == COARSE:
-        key = key.replace(strobe_orbits=min(inputs.strobe_orbits, most))
+    if level == COARSE:
+        key = key.replace(strobe_orbits=min(inputs.strobe_orbits, BIFURCATION_LEVELS[COARSE][1]))
     return _phase(key)
 
 
@@ -365,18 +364,21 @@ def _mission_card(inputs: Inputs, full: bool) -> tuple:
     return tuple(rows)
 
 
-def feasibility_verdict(inputs: Inputs) -> str:
-    """Whether the mission is feasible at its lower-probe altitude (the first chosen model's
-    altitude sweep, :func:`tethermodel.feasibility`), with the lowest feasible altitude and
-    the criterion, as text."""
-    return _feasibility_verdict(inputs.only(*CARD))
+def feasibility(inputs: Inputs):
+    """The first chosen model's altitude sweep (:func:`tethermodel.feasibility`)."""
+    return _feasibility(inputs.only(*CARD))
 
 
 @functools.lru_cache(maxsize=32)
-def _feasibility_verdict(inputs: Inputs) -> str:
-    m = inputs.mission()
-    f = tm.feasibility(m, inputs.model)
-    here = m.probe_perigee_altitude / 1e3
+def _feasibility(inputs: Inputs):
+    return tm.feasibility(inputs.mission(), inputs.model)
+
+
+def feasibility_verdict(inputs: Inputs) -> str:
+    """Whether the mission is feasible at its lower-probe altitude (:func:`feasibility`),
+    with the lowest feasible altitude and the criterion, as text."""
+    f = feasibility(inputs)
+    here = inputs.mission().probe_perigee_altitude / 1e3
     ok = bool(np.isfinite(f.lowest) and here >= f.lowest - 1e-9)
     return (f"{'Feasible' if ok else 'Not feasible'} at {here:g} km ({inputs.model} model): "
             f"the lowest feasible lower-probe perigee is {f.lowest:.0f} km; {f.criterion}.")

@@ -190,14 +190,14 @@ def tensions_figure(inputs: Inputs) -> hv.Layout:
     DOP853 at tethermodel.simulate's tolerances)."""
     m = inputs.mission()
     y0 = (inputs.alpha1_0 / compute.DEG, inputs.alpha2_0 / compute.DEG, 0.0, 0.0)
+    runs = {model: tm.simulate(m.params(), inputs.orbits, model=model, y0=y0,
+                               drag=m.drag() if inputs.drag else None, points_per_orbit=100)
+            for model in inputs.models}
     shown = []
     for j in (1, 2):
-        curves = {}
-        for model in inputs.models:
-            r = tm.simulate(m.params(), inputs.orbits, model=model, y0=y0,
-                            drag=m.drag() if inputs.drag else None, points_per_orbit=100)
-            t = r.tension1 if j == 1 else r.tension2
-            curves[model] = (t * m.tension_unit, plots.COLORS[model])
+        curves = {model: ((r.tension1 if j == 1 else r.tension2) * m.tension_unit,
+                          plots.COLORS[model]) for model, r in runs.items()}
+        r = runs[inputs.model]  # (every run on the same grid of true anomaly)
         shown.append(plots.series(r.theta / (2 * math.pi), curves, plots.ORBITS,
                                   (f"T{j}", f"T{j} (top of link {j}) [N]"),
                                   f"tension of link {j}: " + plots.caption(
@@ -245,7 +245,7 @@ def sections(inputs: Inputs = DEFAULT, level: int = compute.FINE) -> list:
     out += [
         ("Steady drag pitch and the orbiter's drag budget",
          plots.drag_table(compute.drag_summary(inputs)), None),
-        ("Feasibility", plots.feasibility_table(tm.feasibility(m, inputs.model)) + "\n\n"
+        ("Feasibility", plots.feasibility_table(compute.feasibility(inputs)) + "\n\n"
          + compute.feasibility_verdict(inputs), None),
         ("Uncertainty", plots.uncertainty_table(
             sensitivities(m, inputs.model), monte_carlo(m, inputs.model,
