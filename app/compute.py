@@ -288,6 +288,17 @@ def _lumped_computed(inputs: Inputs):
 _lumped = functools.lru_cache(maxsize=8)(_offloaded(_lumped_computed))
 
 
+def lumped_steady(inputs: Inputs):
+    """The lumped chain's steady drag pitch and bow with their resolution estimates
+    (:func:`tethermodel.lumped.steady_figures`)."""
+    return _lumped_steady(inputs.only(*DRAG, *TETHER))
+
+
+@functools.lru_cache(maxsize=16)
+def _lumped_steady(inputs: Inputs):
+    return tm.lumped.steady_figures(inputs.mission(), inputs.beads)
+
+
 def lumped_modes(inputs: Inputs):
     """(lumped ChainModes, the rigid exact omega1, omega2) at e = 0."""
     return _lumped_modes(inputs.only("eps_m", "eps_L", "probe_altitude", "tether_density",

@@ -421,20 +421,29 @@ def ladder(omega, kind, rigid) -> Plot:
                                 "title": "lumped tether modes (dashed: rigid exact model)"})
 
 
-def lumped_table(r, modes) -> str:
-    """Markdown summary of a lumped run: stretch, tensions, bow, slack, the slowest modes."""
+def lumped_table(r, modes, steady) -> str:
+    """Markdown summary of a lumped run: the steady drag state with its resolution
+    estimates (:class:`tethermodel.lumped.SteadyFigures`), stretch, tensions, bow, slack, the
+    slowest modes of each kind."""
     def kinds(k: str) -> str:
         return ", ".join(f"{w:.3g}" for w in modes.omega[modes.kind == k][:3])
 
-    rows = [("static stretch now [m]", f"{r.stretch1[-1] + r.stretch2[-1]:.1f}"),
+    dr = np.degrees(steady.resolution)
+    rows = [(f"steady drag pitch alpha1, alpha2, circular orbit [deg] ({steady.beads} beads)",
+             f"{np.degrees(steady.alpha1):.3f} ± {dr[0]:.3f}, "
+             f"{np.degrees(steady.alpha2):.3f} ± {dr[1]:.3f}"),
+            ("steady bow at probe 1 (tangent against chord) [deg]",
+             f"{np.degrees(steady.bow):.2f} ± {dr[2]:.2f}"),
+            ("static stretch now [m]", f"{r.stretch1[-1] + r.stretch2[-1]:.1f}"),
             ("top tension, min / max [N]", f"{r.tension1.min():.1f} / {r.tension1.max():.1f}"),
             ("bow at probe 1, max [deg]", f"{np.degrees(r.bow1.max()):.2f}"),
             ("peak roll |beta1|, |beta2| [deg]",
              f"{np.degrees(np.abs(r.beta1).max()):.3f}, {np.degrees(np.abs(r.beta2).max()):.3f}"),
             ("slack segment", "yes" if r.slack else "no"),
             ("pendulum modes [n]", kinds("pendulum")), ("roll modes [n]", kinds("roll")),
-            ("axial (bounce) modes [n]", kinds("axial"))]
-    return ("| lumped tether | value |\n|---|---|\n"
+            ("string modes [n]", kinds("string")), ("axial (bounce) modes [n]", kinds("axial"))]
+    return ("| lumped tether (± a resolution estimate: the larger change at half and at twice "
+            "the beads) | value |\n|---|---|\n"
             + "\n".join(f"| {cell(a)} | {cell(b)} |" for a, b in rows))
 
 

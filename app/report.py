@@ -254,7 +254,8 @@ def sections(inputs: Inputs = DEFAULT, level: int = compute.FINE) -> list:
          "The tether with its mass, elasticity and slack, in 3-D, drag on every element "
          "(docs/lumped.md); the claims table below sets its numbers beside the rigid "
          "models'.\n\n" + plots.lumped_table(compute.lumped(inputs),
-                                              compute.lumped_modes(inputs)[0]),
+                                              compute.lumped_modes(inputs)[0],
+                                              compute.lumped_steady(inputs)),
          figure("lumped", inputs, level)),
         ("Where the Note's claims hold", _claims_table(tm.claims(m)), None),
         ("Errata of the printed Note", errata_text().split("\n", 1)[1], None),

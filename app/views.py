@@ -557,7 +557,9 @@ class LumpedView(View):
         return plots.ladder(md.omega, md.kind, rigid)
 
     def table(self) -> str:
-        return plots.lumped_table(self.run(), compute.lumped_modes(self.state.inputs())[0])
+        inputs = self.state.inputs()
+        return plots.lumped_table(self.run(), compute.lumped_modes(inputs)[0],
+                                  compute.lumped_steady(inputs))
 
     def caption(self) -> str:
         r = self.run()

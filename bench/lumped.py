@@ -13,7 +13,9 @@ at 51.6 deg inclination, an initial roll), with drag, from rest:
   stability of the fastest axial mode (the linearised chain's top frequency);
 and prints the time ratios and the error of each run against the reference.
 
-Run: .venv/bin/python bench/lumped.py
+First, the default graded chain beside equal segments at 10 and 40 beads (issue 26).
+
+Run: .venv/bin/python bench/lumped.py [--resolutions: that first part only]
 """
 
 from __future__ import annotations
@@ -65,8 +67,25 @@ def angles(ch, Y):
                      np.arctan2(d2[:, 2], np.hypot(d2[:, 0], d2[:, 1]))])
 
 
+def resolutions() -> None:
+    """Issue 26 item 5: the default (graded) chain beside equal segments at 10 and 40 beads,
+    the same 10-orbit 3-D run with drag and rotating air, best of 3 each."""
+    for beads, grading in ((lumped.BEADS, lumped.GRADING), (10, 1.0), (40, 1.0)):
+        best = math.inf
+        for _ in range(3):
+            t = time.perf_counter()
+            r = lumped.simulate(MISSION, ORBITS, **{**KW, "beads": beads, "grading": grading})
+            best = min(best, time.perf_counter() - t)
+        print(f"{beads} beads per link, grading {grading:g}: {best:.3f} s for {ORBITS} orbits, "
+              f"{r.newton[0]:.2f} Newton solves per step, {r.newton[1]} steps retried",
+              flush=True)
+
+
 def main() -> None:
     lumped.simulate(MISSION, 0.1, **KW)  # compile (or load) the kernels
+    resolutions()
+    if "--resolutions" in sys.argv:
+        return
     runs = {}
     for spo in (1000, 2000, 4000):
         best = math.inf

@@ -94,13 +94,16 @@ def test_the_low_altitude_ratio_comes_from_the_feasibility_sweep(rows):
 
 def test_released_assumptions_rows_follow_from_their_numbers(rows):
     """Issue 17 item 5: the lumped tether beside the rigid models, and a verdict computed
-    from the rows' own columns."""
+    from the rows' own columns, like for like (issue 26): the error of the rigid model with
+    the lumped tether's exact gravity, relative to the lumped figure, each with its
+    resolution estimate."""
     changes = []
     for r in _row(rows, "massless inelastic tether:"):
         assert all(math.isfinite(r[k]) for k in ("consistent", "exact_gravity", "lumped"))
         assert math.isnan(r["note_model"])
-        changes += [abs(r["lumped"] / r[k] - 1) for k in ("consistent", "exact_gravity")]
-    assert len(changes) == 12  # peaks without and with drag, steady pitch: both angles
+        assert "resolution" in r["verdict"]
+        changes.append(abs(r["exact_gravity"] / r["lumped"] - 1))
+    assert len(changes) == 6  # peaks without and with drag, steady pitch: both angles
     verdict = _row(rows, "releasing the assumptions has small effects")[0]
     assert verdict["lumped"] == pytest.approx(max(changes), rel=1e-12)
     assert verdict["verdict"].startswith("holds" if max(changes) <= 0.1 else "does not hold")

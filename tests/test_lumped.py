@@ -85,7 +85,7 @@ def _continuous_hanging(m: tm.Mission):
 def test_static_hanging_tension_and_stretch_match_the_continuous_integral():
     """BEYOND Sec. 3 within 0.1 %: the lumping is a trapezoid rule of the weight integral."""
     m = dataclasses.replace(MISSION, tether_density=1440.0)  # the heavier (aramid) tether
-    ch = lumped.chain(m, drag=False)
+    ch = lumped.chain(m, drag=False, grading=1.0)  # equal segments (graded: the next test)
     X = lumped.steady_state(ch)
     seg = _segment_lengths(X)
     top = ch.stiffness[0] * (seg[0] - ch.rest[0]) * ch.force_unit
@@ -95,6 +95,117 @@ def test_static_hanging_tension_and_stretch_match_the_continuous_integral():
     assert stretch == pytest.approx(bottom - m.length, rel=1e-3)
     assert 140 < top < 170  # BEYOND Sec. 3: about 125 N massless plus 20-30 N for the tether
     assert np.all(np.abs(X[:, 1:]) < 1e-12)  # hanging straight down
+
+
+def test_graded_hanging_stretch_converges_at_second_order():
+    """The trapezoid rule's error falls as the segments' squares, graded or not."""
+    m = dataclasses.replace(MISSION, tether_density=1440.0)
+    bottom, _ = _continuous_hanging(m)
+    err = []
+    for beads in (10, 20, 40):
+        ch = lumped.chain(m, beads, drag=False)
+        X = lumped.steady_state(ch)
+        err.append(abs((_segment_lengths(X).sum() - ch.rest.sum()) * ch.length_unit
+                       - (bottom - m.length)))
+    assert err[0] / err[1] > 3.5 and err[1] / err[2] > 3.5
+
+
+def _continuous_steady(m: tm.Mission) -> dict:
+    """The drag equilibrium of a continuous extensible tether on the circular orbit, by
+    shooting from the lower probe with scipy (independent of the lumped code): in the
+    orbiter's rotating frame, dr/ds = (1 + T/EA) t and dN/ds = -q over the unstretched
+    coordinate s, N = T t the tension force, q the distributed load: lambda times exact
+    gravity plus the centrifugal term, and the cross-flow drag -1/2 rho C_Dt d (1 + T/EA)
+    |w_n| w_n of the frame's own wind w = n z x r; the probes' weight and drag are jumps of
+    N. Returns alpha1, alpha2 [deg] and the bow at probe 1 [deg], the angle between the
+    tangent N(L1-) and the chord."""
+    r0 = R_EARTH + m.perigee_altitude
+    n = math.sqrt(MU_EARTH / r0**3)
+    area = math.pi * m.tether_diameter**2 / 4
+    lam, ea = m.tether_density * area, m.youngs_modulus * area
+    m2, a2 = m.m1 * m.eps_m, m.area1 * m.eps_m ** (2 / 3)
+
+    def acc(r):
+        R = np.array([r0 + r[0], r[1], r[2]])
+        return -MU_EARTH * R / np.linalg.norm(R) ** 3 + n * n * np.array([R[0], R[1], 0.0])
+
+    def wind(r):
+        return n * np.array([-r[1], r0 + r[0], 0.0])
+
+    def rho(r):
+        return m.atmosphere.density(math.sqrt((r0 + r[0]) ** 2 + r[1] ** 2 + r[2] ** 2)
+                                    - R_EARTH)
+
+    def probe(r, mass, a):
+        w = wind(r)
+        return mass * acc(r) - 0.5 * rho(r) * m.cd_probe * a * np.linalg.norm(w) * w
+
+    def rhs(_, y):
+        r, N = y[:3], y[3:]
+        T = np.linalg.norm(N)
+        t, stretch = N / T, 1 + T / ea
+        w = wind(r)
+        wn = w - (w @ t) * t
+        q = lam * acc(r) - 0.5 * rho(r) * m.cd_tether * m.tether_diameter * stretch \
+            * np.linalg.norm(wn) * wn
+        return np.concatenate([stretch * t, -q])
+
+    def up(y, s0, s1):
+        return solve_ivp(rhs, (s0, s1), y, method="DOP853", rtol=1e-12, atol=1e-10).y[:, -1]
+
+    def shoot(xy):
+        rb = np.array([xy[0], xy[1], 0.0])
+        y = up(np.concatenate([rb, probe(rb, m2, a2)]), m.length, m.L1)
+        above = y[3:] + probe(y[:3], m.m1, m.area1)  # N just above probe 1
+        top = up(np.concatenate([y[:3], above]), m.L1, 0.0)
+        return rb, y[:3], above, top
+
+    from scipy.optimize import root
+    sol = root(lambda xy: shoot(xy)[3][:2] / m.length, [-1.0015 * m.length, 0.03 * m.length],
+               tol=1e-14)
+    rb, r1, above, top = shoot(sol.x)
+    assert np.abs(top[:2]).max() < 1e-6  # [m], the orbiter reached
+    d2 = rb - r1
+    bow = math.acos(above @ r1 / (np.linalg.norm(above) * np.linalg.norm(r1)))
+    return {"alpha1": math.degrees(math.atan2(-r1[1], -r1[0])),
+            "alpha2": math.degrees(math.atan2(-d2[1], -d2[0])), "bow": math.degrees(bow)}
+
+
+@pytest.fixture(scope="module")
+def continuous():
+    return _continuous_steady(MISSION)
+
+
+def _steady(beads=lumped.BEADS, **kw):
+    r = lumped.simulate(MISSION, 0.01, beads=beads, start="steady", steps_per_orbit=100,
+                        points_per_orbit=1, **kw)
+    return {"alpha1": math.degrees(r.alpha1[0]), "alpha2": math.degrees(r.alpha2[0]),
+            "bow": math.degrees(r.bow1[0])}
+
+
+def test_default_steady_state_matches_the_continuous_tether(continuous):
+    """Issue 26: the default chain within 0.5 % of the continuous tether's steady pitch and
+    within 0.1 deg of its bow (the tangent at the probe)."""
+    s = _steady()
+    assert s["alpha1"] == pytest.approx(continuous["alpha1"], rel=5e-3)
+    assert s["alpha2"] == pytest.approx(continuous["alpha2"], rel=5e-3)
+    assert s["bow"] == pytest.approx(continuous["bow"], abs=0.1)
+    assert 1.5 < continuous["bow"] < 1.7  # the issue's independent solution: 1.62 deg
+
+
+def test_steady_pitch_converges_with_drag_at_second_order(continuous):
+    """The consistent drag load (Gauss points against the shape functions) leaves the
+    lumping's O(l^2): the error falls about fourfold per doubling of equal segments."""
+    err = [abs(_steady(b, grading=1.0)["alpha1"] - continuous["alpha1"]) for b in (5, 10, 20)]
+    assert err[0] / err[1] > 3.0 and err[1] / err[2] > 3.0
+
+
+@pytest.mark.parametrize("beads", [1, 2, 37, 100])
+@pytest.mark.parametrize("drag, rotating", [(False, False), (True, False), (True, True)])
+def test_steady_state_solves_for_every_bead_count(beads, drag, rotating):
+    m = dataclasses.replace(MISSION, inclination=1.2)
+    X = lumped.steady_state(lumped.chain(m, beads, drag=drag, rotating_air=rotating))
+    assert np.all(np.isfinite(X))
 
 
 def test_steady_start_stays_at_the_equilibrium_on_a_circular_orbit():
@@ -204,24 +315,37 @@ def test_bead_convergence():
 
 
 def test_rotating_air_forces_roll_at_the_orbital_frequency():
-    """Inclination 0: the air's rotation stays in the plane, no roll at all. 90 deg: the
-    cross-track wind -omega_E r cos(u) forces roll at n (BEYOND Sec. 5) with the amplitude of
-    a quasi-static tilt alpha_steady (omega_E r / V) raised by 4 / (4 - 1) (roll at 2 n)."""
-    out = {}
-    for i in (0.0, math.pi / 2):
-        m = dataclasses.replace(MISSION, inclination=i)
-        out[i] = lumped.simulate(m, 10, start="steady", rotating_air=True)
-    assert np.max(np.abs(out[0.0].beta1)) == 0 and np.max(np.abs(out[0.0].beta2)) == 0
-    r = out[math.pi / 2]
+    """Inclination 0: the air's rotation stays in the plane, no roll at all. Otherwise the
+    roll forced at n (fitted beside the free roll modes) is the closed form of a linear
+    chain, alpha_s (omega_E/n) sin i (1 - (omega_E/n) cos i) (docs/lumped.md Sec. 9)."""
+    md = lumped.modes(MISSION)
+    free = md.omega[md.kind == "roll"]
     steady = lumped.simulate(MISSION, 0.01, start="steady", points_per_orbit=1,
                              steps_per_orbit=100)
-    V = math.sqrt(MU_EARTH / (R_EARTH + MISSION.perigee_altitude))
-    ratio = lumped.OMEGA_EARTH * (R_EARTH + MISSION.perigee_altitude) / V
-    expected = steady.alpha1[0] * ratio * 4 / 3
-    c1 = 2 * abs(np.mean(r.beta1 * np.exp(-1j * r.theta)))
-    assert c1 == pytest.approx(expected, rel=0.5)
-    spectrum = {w: 2 * abs(np.mean(r.beta1 * np.exp(-1j * w * r.theta))) for w in (0.5, 3.0)}
-    assert all(c1 > 3 * v for v in spectrum.values())
+    r0 = lumped.simulate(MISSION, 2, start="steady", rotating_air=True)
+    assert np.max(np.abs(r0.beta1)) == 0 and np.max(np.abs(r0.beta2)) == 0
+    for i in (math.radians(51.6), math.pi / 2):
+        m = dataclasses.replace(MISSION, inclination=i)
+        r = lumped.simulate(m, 10, start="steady", rotating_air=True)
+        forced = lumped.forced_roll(r, free)
+        for j, a in enumerate((steady.alpha1[0], steady.alpha2[0])):
+            # the closed form neglects the tether's own distributed wind (measured 0.15 %)
+            assert forced[j] == pytest.approx(lumped.roll_closed_form(a, m), rel=1e-2)
+        assert np.max(np.abs(r.beta1)) > 1.1 * forced[0]  # the start-up peak rings above it
+
+
+def test_mode_classes_of_the_default_mission():
+    """Probe-dominated shapes are pendulum (in plane) and roll; the 76 kg tether's first
+    string mode (its energy in link 1's interior) lies below the fast pendulum mode, which
+    stays within 1 % of the rigid exact model's."""
+    md = lumped.modes(MISSION)
+    rigid = tm.modes(MISSION.params(), "exact").omega
+    pend = md.omega[md.kind == "pendulum"]
+    assert len(pend) == 2 and np.sum(md.kind == "roll") == 2
+    assert pend == pytest.approx(rigid, rel=1e-2)
+    string = md.omega[md.kind == "string"]
+    assert string[0] < pend[1] and np.all(md.probes[md.kind == "string"] <= 0.5)
+    assert np.all(md.probes[md.kind == "pendulum"] > 0.9)
 
 
 def test_bad_arguments_are_refused():

@@ -150,56 +150,77 @@ def released_rows(m: Mission) -> list[dict]:
     """The Note's "releasing these assumptions has small effects for small librations and
     tethers of suitable stiffness" (Sec. II) decided by the lumped-mass tether
     (:func:`tethermodel.lumped.release`): the rigid tidal and exact numbers beside the
-    lumped model's, and a verdict row."""
+    lumped model's, each lumped figure with its resolution estimate, and a verdict row that
+    compares like with like (the lumped tether has exact gravity: the rigid exact model)."""
     r = release(m)
+    res = r.resolution
     rows = []
     e = f"e = {RELEASE_E:g}, from rest, {r.orbits} orbits"
-    for name, peaks in ((f"no drag, {e}", r.peak_free),
-                        (f"drag, lower probe at {m.probe_perigee_altitude / 1e3:g} km, {e}",
-                         r.peak_drag)):
+
+    def change(x: dict, dx: tuple, j: int) -> str:  # the rigid models' error, relative
+        # to the lumped tether's figure (the one that releases the assumptions)
+        return (f"the rigid exact model is off by {x['exact'][j] / x['lumped'][j] - 1:+.1%} "
+                f"(resolution {dx[j] / abs(x['lumped'][j]):.1%}), the tidal one by "
+                f"{x['tidal'][j] / x['lumped'][j] - 1:+.1%}")
+
+    for name, key in ((f"no drag, {e}", "peak_free"),
+                      (f"drag, lower probe at {m.probe_perigee_altitude / 1e3:g} km, {e}",
+                       "peak_drag")):
+        peaks = getattr(r, key)
         for j in range(2):
-            err = max(abs(peaks["lumped"][j] / peaks[k][j] - 1) for k in ("tidal", "exact"))
             rows.append(_row(f"massless inelastic tether: peak |alpha{j + 1}| ({name})",
                              "small effect", {k: v[j] for k, v in peaks.items()}, "deg",
-                             f"the rigid models are off by up to {err:.0%}"))
+                             change(peaks, res[key], j)))
     for j in range(2):
-        err = max(abs(r.steady["lumped"][j] / r.steady[k][j] - 1) for k in ("tidal", "exact"))
         rows.append(_row(f"massless inelastic tether: steady drag pitch alpha{j + 1} "
                          "(circular orbit)", "small effect",
                          {k: v[j] for k, v in r.steady.items()}, "deg",
-                         f"the rigid models are off by up to {err:.0%}"))
+                         change(r.steady, res["steady"], j)))
     rows.append(_row("inelastic tether: static stretch (hanging, no drag)", "inelastic",
                      {"tidal": 0.0, "exact": 0.0, "lumped": r.stretch}, "m",
-                     f"{r.stretch:.0f} m of {m.length / 1e3:g} km"))
+                     f"{r.stretch:.0f} m of {m.length / 1e3:g} km (resolution "
+                     f"{res['stretch']:.1g} m)"))
     rows.append(_row("inelastic tether: bounce period (slowest axial mode)", "none",
                      {"lumped": r.bounce_period}, "s",
                      f"{r.bounce_period:.0f} s, "
                      f"{m.orbital_rate * r.bounce_period / (2 * math.pi):.3f} of an orbit"))
     rows.append(_row("massless straight tether: bow angle at probe 1 (steady drag)",
                      "straight", {"tidal": 0.0, "exact": 0.0, "lumped": r.bow}, "deg",
-                     f"{r.bow:.2f} deg against a steady pitch of {r.steady['lumped'][0]:.2f} "
-                     "deg"))
+                     f"{r.bow:.2f} deg (resolution {res['bow']:.2f} deg) between the "
+                     f"tether's tangent at the probe and the chord, against a steady pitch "
+                     f"of {r.steady['lumped'][0]:.2f} deg"))
     for i, roll in r.roll.items():
-        rows.append(_row(f"planar motion: roll forced by air rotating with the Earth, "
-                         f"inclination {i:g} deg", "in plane",
-                         {"tidal": 0.0, "exact": 0.0, "lumped": roll}, "peak |beta| [deg]",
-                         "no roll" if roll == 0 else f"{roll:.2f} deg out of the plane"))
+        rows.append(_row(f"planar motion: roll forced at the orbital frequency by air "
+                         f"rotating with the Earth, inclination {i:g} deg", "in plane",
+                         {"tidal": 0.0, "exact": 0.0, "lumped": roll}, "amplitude [deg]",
+                         "no roll" if roll == 0 else
+                         f"{roll:.3f} deg out of the plane (resolution {res['roll']:.1g} deg); "
+                         f"the start-up peak from the steady state is {r.roll_peak[i]:.3f} "
+                         "deg"))
     E = r.critical_modulus
     rows.append(_row(f"tethers of suitable stiffness: the modulus below which the rigid "
-                     f"models' peaks are off by more than {RIGID_ERROR:.0%} (no drag)",
+                     f"exact model's peaks are off by more than {RIGID_ERROR:.0%} (no drag)",
                      "suitable stiffness", {"lumped": E / 1e9}, "GPa",
                      "stiff enough at every modulus" if E == 0 else
                      "not at any modulus" if math.isnan(E) else
-                     f"E above {E / 1e9:.2g} GPa (the mission's {m.youngs_modulus / 1e9:g} GPa)"))
-    worst = max(abs(x["lumped"][j] / x[k][j] - 1) for x in (r.peak_free, r.peak_drag, r.steady)
-                for j in range(2) for k in ("tidal", "exact"))
+                     f"E above {E / 1e9:.2g} GPa, to a factor 1.04 (the mission's "
+                     f"{m.youngs_modulus / 1e9:g} GPa)"))
+    worst, bar = 0.0, 0.0
+    for x, dx in ((r.peak_free, res["peak_free"]), (r.peak_drag, res["peak_drag"]),
+                  (r.steady, res["steady"])):
+        for j in range(2):
+            rel = abs(x["exact"][j] / x["lumped"][j] - 1)
+            if rel > worst:
+                worst, bar = rel, dx[j] / abs(x["lumped"][j])
     holds = worst <= RIGID_ERROR and m.youngs_modulus > E
     rows.append(_row("releasing the assumptions has small effects for small librations and "
                      "tethers of suitable stiffness (Sec. II)", "small effects",
-                     {"lumped": worst}, "largest relative change of a peak or steady angle [-]",
+                     {"lumped": worst}, "largest relative error of the rigid exact model's "
+                     "peak or steady angle [-]",
                      ("holds" if holds else "does not hold")
-                     + f": the lumped model changes the rigid models' angles by up to "
-                       f"{worst:.0%} (threshold {RIGID_ERROR:.0%})"))
+                     + f": the rigid exact model (the same gravity as the lumped tether) is "
+                       f"off by up to {worst:.1%} (resolution {bar:.1%}; threshold "
+                       f"{RIGID_ERROR:.0%}, {r.beads} beads per link)"))
     return rows
 
 

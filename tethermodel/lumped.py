@@ -31,17 +31,26 @@ from .simulate import IntegrationError
 
 OMEGA_EARTH = 7.2921159e-5  # [rad/s], the Earth's sidereal rotation rate (BEYOND Sec. 5)
 BEADS = 10  # default interior beads per link
+# default ratio of the top segment's length to the bottom one's in each link: segments
+# shrink geometrically toward each probe, where the air is densest and the tether bends
+# (lumped.md Sec. 2)
+GRADING = 8.0
 MAX_BEADS = 100
 STEPS_PER_ORBIT = 2000  # default time steps per orbit (docs/lumped.md Sec. 4: error order 2)
 POINTS_PER_ORBIT = 200  # default output points per orbit
 NEWTON_TOL = 1e-10  # [L1], the last position correction of a converged step (the one after
 # it, measured: below 1e-13; Newton converges quadratically there)
 NEWTON_ITERATIONS = 30
+LINE_SEARCH = 8  # halvings of a Newton correction that does not lower the step's residual
 MAX_SUBSTEPS = 256  # a step whose Newton iteration fails is retried in up to this many parts
-STATIC_TOL = 1e-9  # largest residual force of a static equilibrium / its top tension
+STATIC_TOL = 1e-9  # largest residual force of a static equilibrium / its top tension ...
+ROUNDING_MARGIN = 16  # ... or this many times its rounding floor, if larger (steady_state)
 MAX_STEPS = 50_000_000  # steps of one run at most (a few minutes)
 MAX_OUTPUT_VALUES = 50_000_000  # stored floats of one run at most (400 MB)
 STARTS = ("rest", "rigid", "steady")
+DRAG_POINTS = 2  # Gauss-Legendre points per segment for the tether's drag (lumped.md Sec. 3)
+_GX, _GW = np.polynomial.legendre.leggauss(DRAG_POINTS)
+_GAUSS_X, _GAUSS_W = tuple((_GX + 1) / 2), tuple(_GW / 2)  # on [0, 1]
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,7 +110,8 @@ class Chain:
         return [slice(s, q + 1) for s, q in zip(starts, self.probes, strict=True)]
 
 
-def build(lengths, masses, areas, *, beads: int = BEADS, diameter: float = 1e-3,
+def build(lengths, masses, areas, *, beads: int = BEADS, grading: float = GRADING,
+          diameter: float = 1e-3,
           tether_density: float = 970.0, youngs_modulus: float = 110e9,
           damping_ratio: float = 0.0, perigee_radius: float = R_EARTH + 230e3, e: float = 0.0,
           inclination: float = 0.0, rotating_air: bool = False, drag=None,
@@ -142,8 +152,10 @@ def build(lengths, masses, areas, *, beads: int = BEADS, diameter: float = 1e-3,
     lam_t = tether_density * area  # [kg/m]
     rest, mass, cdt, cdp, probes = [], [], [], [], []
     for L, m_probe in zip(lengths, masses, strict=True):
-        seg = L / (beads + 1)
-        for _ in range(beads + 1):
+        # geometric segments, top over bottom = grading^(L / L1): the same shrink per metre
+        # in every link (the air's e-folding is per metre)
+        shape = grading ** (-L / L1 * np.arange(beads + 1) / beads)
+        for seg in L * shape / shape.sum():
             rest.append(seg)
             mass.append(lam_t * seg / 2)  # this body's share of the segment above it
             if len(mass) > 1:
@@ -174,12 +186,13 @@ def build(lengths, masses, areas, *, beads: int = BEADS, diameter: float = 1e-3,
                  mass_unit=m1)
 
 
-def chain(mission: Mission, beads: int = BEADS, *, drag: bool = True,
+def chain(mission: Mission, beads: int = BEADS, *, grading: float = GRADING, drag: bool = True,
           rotating_air: bool = False) -> Chain:
     """The lumped chain of a mission (its two links, probes, tether and air)."""
     check_type("mission", mission, Mission)
     return build((mission.L1, mission.L2), (mission.m1, mission.m1 * mission.eps_m),
                  (mission.area1, mission.area1 * mission.eps_m ** (2 / 3)), beads=beads,
+                 grading=grading,
                  diameter=mission.tether_diameter, tether_density=mission.tether_density,
                  youngs_modulus=mission.youngs_modulus, damping_ratio=mission.damping_ratio,
                  perigee_radius=R_EARTH + mission.perigee_altitude, e=mission.e,
@@ -272,17 +285,17 @@ def _accelerations(t, X, V, mass, rest, ks, cs, cdt, cdp, orbit, lnf, A, T):
 
 
 @numba.njit(**_JIT)
-def _wind(th, w, R0, x, y, z, vx, vy, vz, orbit):
+def _wind(sth, cth, w, R0, x, y, z, vx, vy, vz, orbit):
     """Relative wind [L1/tau]: the body's inertial velocity minus the air's, in the rotating
-    frame (lumped.md Sec. 3, BEYOND Sec. 5)."""
+    frame (lumped.md Sec. 3, BEYOND Sec. 5); sth, cth: sin and cos of the true anomaly."""
     e, lam = orbit[0], orbit[2]
-    rdot = e * math.sin(th) / lam  # sqrt(mu/p) e sin(theta) in L1/tau
+    rdot = e * sth / lam  # sqrt(mu/p) e sin(theta) in L1/tau
     wx = rdot + vx - w * y
     wy = R0 * w + vy + w * x
     wz = vz
     if orbit[7] > 0:  # air rotating with the Earth: omega_E Z x r, Z = (s_i sin u, s_i cos u, c_i)
         we, si, ci = orbit[4], orbit[5], orbit[6]
-        Zx, Zy, Zz = si * math.sin(th), si * math.cos(th), ci
+        Zx, Zy, Zz = si * sth, si * cth, ci
         rx = R0 + x
         wx -= we * (Zy * z - Zz * y)
         wy -= we * (Zz * rx - Zx * z)
@@ -301,37 +314,45 @@ def _rho(R0, x, y, z, orbit, lnf):
 
 @numba.njit(**_JIT)
 def _drag(th, w, R0, X, V, rest, cdt, cdp, orbit, lnf, F):
-    """Adds drag forces [m1 L1/tau^2] to F: on every segment at its midpoint, cross-flow
-    -cd f l |w_n| w_n, half to each end (the orbiter's half is its own); on the probes
-    -cd f |w| w (lumped.md Sec. 3)."""
+    """Adds drag forces [m1 L1/tau^2] to F (lumped.md Sec. 3). On every segment the
+    cross-flow load -cd f |w_n| w_n per unit length, with f and w taken where they are along
+    the segment (position and velocity linear between its ends), integrated by Gauss-Legendre
+    quadrature against the linear shape functions of its two ends (the consistent load; the
+    orbiter's share is its own); on the probes -cd f |w| w."""
     nb = X.shape[0]
+    sth, cth = math.sin(th), math.cos(th)
     for j in range(nb):
         ax = ay = az = avx = avy = avz = 0.0
         if j > 0:
             ax, ay, az = X[j - 1, 0], X[j - 1, 1], X[j - 1, 2]
             avx, avy, avz = V[j - 1, 0], V[j - 1, 1], V[j - 1, 2]
-        mx, my, mz = (X[j, 0] + ax) / 2, (X[j, 1] + ay) / 2, (X[j, 2] + az) / 2
-        f = _rho(R0, mx, my, mz, orbit, lnf)
-        if f > 0 and cdt[j] > 0:
-            wx, wy, wz = _wind(th, w, R0, mx, my, mz, (V[j, 0] + avx) / 2, (V[j, 1] + avy) / 2,
-                               (V[j, 2] + avz) / 2, orbit)
+        if cdt[j] > 0:
             dx, dy, dz = X[j, 0] - ax, X[j, 1] - ay, X[j, 2] - az
             ln = math.sqrt(dx * dx + dy * dy + dz * dz)
             ux, uy, uz = dx / ln, dy / ln, dz / ln
-            wu = wx * ux + wy * uy + wz * uz
-            nx, ny, nz = wx - wu * ux, wy - wu * uy, wz - wu * uz
-            c = -cdt[j] * f * ln * math.sqrt(nx * nx + ny * ny + nz * nz) / 2
-            F[j, 0] += c * nx
-            F[j, 1] += c * ny
-            F[j, 2] += c * nz
-            if j > 0:
-                F[j - 1, 0] += c * nx
-                F[j - 1, 1] += c * ny
-                F[j - 1, 2] += c * nz
+            for g in range(len(_GAUSS_X)):
+                s = _GAUSS_X[g]  # from the upper end (0) to the lower (1)
+                mx, my, mz = ax + s * dx, ay + s * dy, az + s * dz
+                f = _rho(R0, mx, my, mz, orbit, lnf)
+                if f <= 0:
+                    continue
+                wx, wy, wz = _wind(sth, cth, w, R0, mx, my, mz, avx + s * (V[j, 0] - avx),
+                                   avy + s * (V[j, 1] - avy), avz + s * (V[j, 2] - avz),
+                                   orbit)
+                wu = wx * ux + wy * uy + wz * uz
+                nx, ny, nz = wx - wu * ux, wy - wu * uy, wz - wu * uz
+                c = -cdt[j] * f * ln * _GAUSS_W[g] * math.sqrt(nx * nx + ny * ny + nz * nz)
+                F[j, 0] += s * c * nx
+                F[j, 1] += s * c * ny
+                F[j, 2] += s * c * nz
+                if j > 0:
+                    F[j - 1, 0] += (1 - s) * c * nx
+                    F[j - 1, 1] += (1 - s) * c * ny
+                    F[j - 1, 2] += (1 - s) * c * nz
         if cdp[j] > 0:
             x, y, z = X[j, 0], X[j, 1], X[j, 2]
             fp = _rho(R0, x, y, z, orbit, lnf)
-            wx, wy, wz = _wind(th, w, R0, x, y, z, V[j, 0], V[j, 1], V[j, 2], orbit)
+            wx, wy, wz = _wind(sth, cth, w, R0, x, y, z, V[j, 0], V[j, 1], V[j, 2], orbit)
             c = -cdp[j] * fp * math.sqrt(wx * wx + wy * wy + wz * wz)
             F[j, 0] += c * wx
             F[j, 1] += c * wy
@@ -341,11 +362,11 @@ def _drag(th, w, R0, X, V, rest, cdt, cdp, orbit, lnf, F):
 @numba.njit(**_JIT)
 def _tangent(t, X, V, mass, rest, ks, cs, orbit, Kd, Ko, Cd, Co):
     """Block-tridiagonal derivatives of the forces m A: Kd[j] = d F_j / d X_j, Ko[j] =
-    d F_j / d X_{j-1} (= d F_{j-1} / d X_j: a segment's force depends on X_j - X_{j-1}),
-    Cd, Co the same for the velocities (lumped.md Sec. 4). Gravity, frame and elastic
-    terms exact; drag and the dashpot's turn with u (c (I - u u^T) dv / l) left out: a
-    simplified Newton (with the turn, measured: 4.5 solves per step against 4.1 at the
-    default damping, fewer at zeta = 0.5)."""
+    d F_j / d X_{j-1} (= d F_{j-1} / d X_j: a segment's force depends on X_j - X_{j-1} and
+    its rate), Cd, Co the same for the velocities (lumped.md Sec. 4). Gravity, frame,
+    elastic and dashpot terms exact (the dashpot's rate turning with the segment
+    included); drag left out (a simplified Newton: its share of the Newton matrix is about
+    1e-4 at the default resolution)."""
     th, w, wd, R0 = _frame(t, orbit)
     nb = mass.size
     g0 = 1 / (orbit[2] ** 3 * R0**3)
@@ -379,11 +400,16 @@ def _tangent(t, X, V, mass, rest, ks, cs, orbit, Kd, Ko, Cd, Co):
         if ln <= rest[j]:
             continue
         u = (d[0] / ln, d[1] / ln, d[2] / ln)
-        tn = max(ks[j] * (ln - rest[j]) + cs[j] * (u[0] * bx + u[1] * by + u[2] * bz), 0.0)
+        ub = u[0] * bx + u[1] * by + u[2] * bz
+        tn = ks[j] * (ln - rest[j]) + cs[j] * ub
+        if tn <= 0:  # clipped to zero: no force, no derivative
+            continue
+        turn = (cs[j] * (bx - ub * u[0]) / ln, cs[j] * (by - ub * u[1]) / ln,
+                cs[j] * (bz - ub * u[2]) / ln)  # the dashpot's rate turning with u
         for a in range(3):
             for b in range(3):
                 uu = u[a] * u[b]
-                k = ks[j] * uu + tn / ln * ((1.0 if a == b else 0.0) - uu)
+                k = ks[j] * uu + u[a] * turn[b] + tn / ln * ((1.0 if a == b else 0.0) - uu)
                 c = cs[j] * uu
                 Kd[j, a, b] -= k
                 Cd[j, a, b] -= c
@@ -447,17 +473,37 @@ def _solve(D, O, R, out):
 
 
 @numba.njit(**_JIT)
+def _residual_at(t, h, Xt, Xn, Vn, base, V, mass, rest, ks, cs, cdt, cdp, orbit, lnf, At, Tt,
+                 R):
+    """The trapezoidal rule's residual R = -m (x - base - h^2/4 a(x, v)) at a trial
+    x_{n+1} = Xt, with v_{n+1} = 2 (x_{n+1} - x_n)/h - v_n written to V and the accelerations
+    to At, Tt; returns its sum of squares [m1^2 L1^2]."""
+    hh = h * h / 4
+    for j in range(mass.size):
+        for i in range(3):
+            V[j, i] = 2 / h * (Xt[j, i] - Xn[j, i]) - Vn[j, i]
+    _accelerations(t + h, Xt, V, mass, rest, ks, cs, cdt, cdp, orbit, lnf, At, Tt)
+    norm = 0.0
+    for j in range(mass.size):
+        for i in range(3):
+            R[j, i] = -mass[j] * (Xt[j, i] - base[j, i] - hh * At[j, i])
+            norm += R[j, i] * R[j, i]
+    return norm
+
+
+@numba.njit(**_JIT)
 def _step(t, h, X, V, A, T, mass, rest, ks, cs, cdt, cdp, orbit, lnf, W):
     """One step of the trapezoidal rule (Newmark beta = 1/4, gamma = 1/2) from time t [tau]
     over h [tau]: Newton's method on x_{n+1} with v_{n+1} = 2 (x_{n+1} - x_n)/h - v_n and
-    the matrix M - h^2/4 dF/dx - h/2 dF/dv (lumped.md Sec. 4). X, V, A, T advance in place
-    when it converges; returns the Newton iterations it took (0: it did not converge).
-    W: work arrays (7, nb, 3, 3)."""
+    the matrix M - h^2/4 dF/dx - h/2 dF/dv (lumped.md Sec. 4), each correction halved until
+    it lowers the residual (a line search, at most LINE_SEARCH halvings). X, V, A, T advance
+    in place when it converges; returns the Newton iterations it took (0: it did not
+    converge). W: work arrays (7, nb, 3, 3)."""
     nb = mass.size
     Kd, Ko, Cd, Co = W[0], W[1], W[2], W[3]
     R, dX, Xn = W[4, :, 0], W[4, :, 1], W[4, :, 2]
     Vn, base, Xt = W[5, :, 0], W[5, :, 1], W[5, :, 2]
-    At, Tt = W[6, :, 0], W[6, :, 1, 0]
+    At, Tt, Xp = W[6, :, 0], W[6, :, 1, 0], W[6, :, 2]
     Xn[:] = X
     Vn[:] = V
     hh = h * h / 4
@@ -465,19 +511,9 @@ def _step(t, h, X, V, A, T, mass, rest, ks, cs, cdt, cdp, orbit, lnf, W):
         for i in range(3):
             base[j, i] = X[j, i] + h * V[j, i] + hh * A[j, i]
             Xt[j, i] = X[j, i] + h * V[j, i] + 2 * hh * A[j, i]  # predictor
-    for it in range(NEWTON_ITERATIONS):
-        for j in range(nb):
-            for i in range(3):
-                V[j, i] = 2 / h * (Xt[j, i] - Xn[j, i]) - Vn[j, i]
-        _accelerations(t + h, Xt, V, mass, rest, ks, cs, cdt, cdp, orbit, lnf, At, Tt)
-        if it > 0 and np.max(np.abs(dX)) < NEWTON_TOL:
-            X[:] = Xt
-            A[:] = At
-            T[:] = Tt
-            return it
-        for j in range(nb):
-            for i in range(3):
-                R[j, i] = -mass[j] * (Xt[j, i] - base[j, i] - hh * At[j, i])
+    norm = _residual_at(t, h, Xt, Xn, Vn, base, V, mass, rest, ks, cs, cdt, cdp, orbit, lnf,
+                        At, Tt, R)
+    for it in range(1, NEWTON_ITERATIONS + 1):
         _tangent(t + h, Xt, V, mass, rest, ks, cs, orbit, Kd, Ko, Cd, Co)
         for j in range(nb):
             for a in range(3):
@@ -486,11 +522,25 @@ def _step(t, h, X, V, A, T, mass, rest, ks, cs, cdt, cdp, orbit, lnf, W):
                                    - h / 2 * Cd[j, a, b])
                     Ko[j, a, b] = -hh * Ko[j, a, b] - h / 2 * Co[j, a, b]
         _solve(Kd, Ko, R, dX)
-        for j in range(nb):
-            for i in range(3):
-                Xt[j, i] += dX[j, i]
-        if not np.all(np.isfinite(Xt)):
+        Xp[:] = Xt
+        lam = 1.0
+        for _ in range(LINE_SEARCH + 1):
+            for j in range(nb):
+                for i in range(3):
+                    Xt[j, i] = Xp[j, i] + lam * dX[j, i]
+            trial = _residual_at(t, h, Xt, Xn, Vn, base, V, mass, rest, ks, cs, cdt, cdp,
+                                 orbit, lnf, At, Tt, R)
+            if trial < norm or not lam * np.max(np.abs(dX)) >= NEWTON_TOL:
+                break
+            lam /= 2
+        norm = trial
+        if not np.isfinite(norm):
             break
+        if lam == 1.0 and np.max(np.abs(dX)) < NEWTON_TOL:
+            X[:] = Xt
+            A[:] = At
+            T[:] = Tt
+            return it
     X[:] = Xn
     V[:] = Vn
     return 0
@@ -555,16 +605,15 @@ def _statics(X, mass, rest, ks, cs, cdt, cdp, orbit, lnf, iterations):
     V = np.zeros((nb, 3))
     A = np.empty((nb, 3))
     T = np.empty(nb)
-    Kd, Ko = np.empty((nb, 3, 3)), np.empty((nb, 3, 3))
-    Cd, Co = np.empty((nb, 3, 3)), np.empty((nb, 3, 3))
+    B = np.empty((4, nb, 3, 3))  # the tangent's blocks
     R = np.empty((nb, 3))
     dX = np.empty((nb, 3))
     res = _residual(X, V, mass, rest, ks, cs, cdt, cdp, orbit, lnf, A, T, R)
     for _ in range(iterations):
         if res < 1e-15:
             break
-        _tangent(0.0, X, V, mass, rest, ks, cs, orbit, Kd, Ko, Cd, Co)
-        _solve(Kd, Ko, R, dX)  # K dX = -F
+        _tangent(0.0, X, V, mass, rest, ks, cs, orbit, B[0], B[1], B[2], B[3])
+        _solve(B[0], B[1], R, dX)  # K dX = -F
         step = 1.0
         Y = X + dX
         r = _residual(Y, V, mass, rest, ks, cs, cdt, cdp, orbit, lnf, A, T, R)
@@ -612,7 +661,9 @@ class LumpedResult:
     tension1, tension2 : ndarray
         Tension at the top of each link [N].
     bow1, bow2 : ndarray
-        Angle between the tether at probe j and link j's chord [rad].
+        Angle between the tether's tangent at probe j (the derivative at the probe of the
+        parabola through the link's last three bodies, second order in the segments) and
+        link j's chord [rad].
     altitude1, altitude2 : ndarray
         Probe altitudes [km].
     positions, velocities : ndarray (n, bodies, 3)
@@ -711,13 +762,17 @@ def steady_state(ch: Chain):
     X, res = _statics(X, ch.mass, ch.rest, ch.stiffness, ch.damping, ch.cd_tether,
                       ch.cd_probe, ch.orbit, ch.lnf, 200)
     top = ch.stiffness[0] * (np.linalg.norm(X[0]) - ch.rest[0])  # top tension
-    if not res < STATIC_TOL * top:  # rounding leaves about stiffness x 1e-16 L1
+    # rounding leaves about eps x the stiffest segment's EA/l0 x the chain's size (measured:
+    # up to 1.6 times that, 1-100 beads, graded or not, with and without drag)
+    floor = ROUNDING_MARGIN * np.finfo(float).eps * ch.stiffness.max() * np.abs(X).max()
+    if not res < max(STATIC_TOL * top, floor):
         raise IntegrationError(f"no static equilibrium found (residual force {res:.3g} of "
                                f"the top tension {top:.3g})")
     return X
 
 
-def simulate(mission: Mission, orbits: float, *, beads: int = BEADS, start: str = "rest",
+def simulate(mission: Mission, orbits: float, *, beads: int = BEADS, grading: float = GRADING,
+             start: str = "rest",
              y0=(0.0, 0.0, 0.0, 0.0), beta0=(0.0, 0.0), dbeta0=(0.0, 0.0), drag: bool = True,
              rotating_air: bool = False, steps_per_orbit: int = STEPS_PER_ORBIT,
              points_per_orbit: int = POINTS_PER_ORBIT) -> LumpedResult:
@@ -780,13 +835,13 @@ def simulate(mission: Mission, orbits: float, *, beads: int = BEADS, start: str 
     if spo != steps_per_orbit or ppo != points_per_orbit or spo % ppo:
         raise ValueError(f"steps_per_orbit ({steps_per_orbit!r}) must be a whole multiple of "
                          f"points_per_orbit ({points_per_orbit!r})")
-    ch = chain(mission, beads, drag=drag, rotating_air=rotating_air)
+    ch = chain(mission, beads, grading=grading, drag=drag, rotating_air=rotating_air)
     circular = replace(mission, e=0.0)  # equilibria at the perigee radius, as steady_pitch's
     if start == "steady":
-        X0, V0 = steady_state(chain(circular, beads, drag=drag, rotating_air=rotating_air)), \
-            np.zeros((ch.bodies, 3))
+        X0, V0 = steady_state(chain(circular, beads, grading=grading, drag=drag,
+                                    rotating_air=rotating_air)), np.zeros((ch.bodies, 3))
     else:  # straight chords, each segment stretched as in the hanging equilibrium
-        hanging = steady_state(chain(circular, beads, drag=False))
+        hanging = steady_state(chain(circular, beads, grading=grading, drag=False))
         lengths = np.linalg.norm(np.diff(np.vstack([np.zeros(3), hanging]), axis=0), axis=1)
         X0, V0 = straight(ch, y0 if start == "rigid" else np.zeros(4), beta[:2], beta[2:],
                           lengths)
@@ -846,9 +901,14 @@ def _result(ch: Chain, Xs, Vs, Ts, dt, slack_t, newton) -> LumpedResult:
     def angles(d):
         return np.arctan2(-d[:, 1], -d[:, 0]), np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1]))
 
-    def bow(chord, last):
-        c = np.sum(chord * last, axis=1) / (np.linalg.norm(chord, axis=1)
-                                            * np.linalg.norm(last, axis=1))
+    def bow(chord, q):  # lumped.md Sec. 5: the tangent at the probe against the chord
+        full_q = q + 1  # index in ``full`` (the orbiter first)
+        h1, h2 = ch.rest[q - 1], ch.rest[q]
+        p0, p1, p2 = full[:, full_q - 2], full[:, full_q - 1], full[:, full_q]
+        # d/ds at s2 of the parabola through (s0, p0), (s1, p1), (s2, p2), s unstretched
+        tangent = ((p2 - p1) / h2 * (1 + h2 / (h1 + h2)) - (p1 - p0) / h1 * (h2 / (h1 + h2)))
+        c = np.sum(chord * tangent, axis=1) / (np.linalg.norm(chord, axis=1)
+                                               * np.linalg.norm(tangent, axis=1))
         return np.arccos(np.clip(c, -1.0, 1.0))
 
     a1, b1 = angles(d1)
@@ -876,7 +936,7 @@ def _result(ch: Chain, Xs, Vs, Ts, dt, slack_t, newton) -> LumpedResult:
         stretch1=(seglen[:, l1].sum(axis=1) - ch.rest[l1].sum()) * L,
         stretch2=(seglen[:, l2].sum(axis=1) - ch.rest[l2].sum()) * L,
         tension=T, tension1=T[:, l1.start], tension2=T[:, l2.start],
-        bow1=bow(d1, full[:, q1 + 1] - full[:, q1]), bow2=bow(d2, full[:, q2 + 1] - full[:, q2]),
+        bow1=bow(d1, q1), bow2=bow(d2, q2),
         altitude1=altitude(q1), altitude2=altitude(q2), positions=full * L,
         velocities=np.concatenate([np.zeros((len(Xs), 1, 3)), Vs], axis=1) * L / tau,
         slack=slack_t >= 0, slack_time=float(slack_t * tau) if slack_t >= 0 else None,
@@ -917,12 +977,13 @@ class ChainModes:
     omega : ndarray
         Frequencies, ascending [orbital rate n].
     kind : ndarray of str
-        "pendulum" (the two slowest in-plane lateral modes: what the rigid models keep),
-        "roll" (the two slowest out-of-plane ones), "string" (other lateral modes) or
-        "axial" (stretching, mostly along the tether).
-    out_of_plane, axial : ndarray
-        Fraction of each mode's kinetic energy across the orbit plane and along the
-        tether [-].
+        By the shape's kinetic energy (lumped.md Sec. 8): "axial" (more than half along the
+        tether), else "string" (more than half in the tether's interior beads), else
+        "pendulum" (probe-dominated and in the plane: the rigid models' modes) or "roll"
+        (probe-dominated and out of the plane).
+    out_of_plane, axial, probes : ndarray
+        Fraction of each mode's kinetic energy across the orbit plane, along the tether and
+        in the probes' bodies [-].
     shapes : ndarray (modes, bodies, 3)
         Displacement shapes (real part, normalised to a largest component of 1) [-].
     """
@@ -931,10 +992,11 @@ class ChainModes:
     kind: np.ndarray
     out_of_plane: np.ndarray
     axial: np.ndarray
+    probes: np.ndarray
     shapes: np.ndarray
 
 
-def modes(mission: Mission, beads: int = BEADS) -> ChainModes:
+def modes(mission: Mission, beads: int = BEADS, grading: float = GRADING) -> ChainModes:
     """Eigenmodes of the linearised lumped model at e = 0 (the mission's perigee radius):
     M x'' = K x + G x' with K and the gyroscopic G exact at the static equilibrium
     (lumped.md Sec. 8), solved as a first-order eigenproblem with scipy.
@@ -946,12 +1008,11 @@ def modes(mission: Mission, beads: int = BEADS) -> ChainModes:
     import scipy.linalg
 
     check_type("mission", mission, Mission)
-    ch = chain(replace(mission, e=0.0, damping_ratio=0.0), beads, drag=False)
+    ch = chain(replace(mission, e=0.0, damping_ratio=0.0), beads, grading=grading, drag=False)
     X = steady_state(ch)
     nb = ch.bodies
     V = np.zeros((nb, 3))
-    Kd, Ko = np.empty((nb, 3, 3)), np.empty((nb, 3, 3))
-    Cd, Co = np.empty((nb, 3, 3)), np.empty((nb, 3, 3))
+    Kd, Ko, Cd, Co = np.empty((4, nb, 3, 3))
     _tangent(0.0, X, V, ch.mass, ch.rest, ch.stiffness, ch.damping, ch.orbit, Kd, Ko, Cd, Co)
     n = 3 * nb
     K, G = np.zeros((n, n)), np.zeros((n, n))
@@ -975,14 +1036,13 @@ def modes(mission: Mission, beads: int = BEADS) -> ChainModes:
     total = energy.sum(axis=(1, 2))
     out = energy[:, :, 2].sum(axis=1) / total
     along = (ch.mass[None] * np.abs(np.einsum("mbi,bi->mb", shapes, u)) ** 2).sum(axis=1) / total
-    kind = np.where(out > 0.5, "roll", np.where(along > 0.5, "axial", "pendulum")).astype(object)
-    for name in ("pendulum", "roll"):
-        idx = np.flatnonzero(kind == name)
-        kind[idx[2:]] = "string"
+    probes = energy[:, list(ch.probes)].sum(axis=(1, 2)) / total
+    kind = np.where(along > 0.5, "axial", np.where(
+        probes <= 0.5, "string", np.where(out > 0.5, "roll", "pendulum")))
     real = shapes.real
     big = np.abs(real).reshape(len(omega), -1).max(axis=1)
     return ChainModes(omega=omega, kind=kind.astype(str), out_of_plane=out, axial=along,
-                      shapes=real / np.where(big > 0, big, 1)[:, None, None])
+                      probes=probes, shapes=real / np.where(big > 0, big, 1)[:, None, None])
 
 
 ROLL_INCLINATIONS = (0.0, 28.5, 51.6, 90.0)  # [deg], equatorial, Cape Canaveral, ISS, polar
@@ -994,15 +1054,81 @@ STIFFNESS_RANGE = (1e9, 1e12)
 
 
 @dataclass(frozen=True)
+class SteadyFigures:
+    """The steady drag state of a lumped chain on the circular orbit, with each figure's
+    resolution estimate: its larger change at half and at twice the beads.
+
+    Attributes
+    ----------
+    alpha1, alpha2, bow : float
+        Chord pitch of each link and the bow at probe 1 [rad].
+    resolution : tuple of float
+        The estimates of alpha1, alpha2 and bow [rad].
+    beads : int
+    """
+
+    alpha1: float
+    alpha2: float
+    bow: float
+    resolution: tuple
+    beads: int
+
+
+def steady_figures(mission: Mission, beads: int = BEADS) -> SteadyFigures:
+    """The chain's steady drag pitch and bow (:func:`steady_state` at e = 0) with their
+    resolution estimates (docs/lumped.md Sec. 6); a static solve costs milliseconds."""
+    check_type("mission", mission, Mission)
+    beads = _check_beads(beads)
+
+    def at(n: int) -> np.ndarray:
+        r = simulate(replace(mission, e=0.0), 0.01, beads=n, start="steady",
+                     steps_per_orbit=100, points_per_orbit=1)
+        return np.array([r.alpha1[0], r.alpha2[0], r.bow1[0]])
+
+    f = at(beads)
+    others = [at(n) for n in {max(1, beads // 2), min(2 * beads, MAX_BEADS)} - {beads}]
+    res = np.max([np.abs(f - o) for o in others], axis=0) if others else np.full(3, np.nan)
+    return SteadyFigures(alpha1=float(f[0]), alpha2=float(f[1]), bow=float(f[2]),
+                         resolution=tuple(float(x) for x in res), beads=beads)
+
+
+def forced_roll(result: LumpedResult, free=()) -> tuple[float, float]:
+    """Amplitudes of the roll forced at the orbital frequency [rad]: |beta_j| of the
+    harmonic at once per orbit, fitted by least squares to beta_j(theta) of a run on a
+    circular orbit together with a constant and the free roll at each frequency of ``free``
+    [n] (lumped.md Sec. 9), so that the start-up ringing does not enter it."""
+    th = result.theta
+    cols = [np.ones_like(th), np.cos(th), np.sin(th)]
+    for w in free:
+        cols += [np.cos(w * th), np.sin(w * th)]
+    basis = np.column_stack(cols)
+    out = []
+    for beta in (result.beta1, result.beta2):
+        c = np.linalg.lstsq(basis, beta, rcond=None)[0]
+        out.append(float(math.hypot(c[1], c[2])))
+    return out[0], out[1]
+
+
+def roll_closed_form(steady_alpha: float, mission: Mission) -> float:
+    """The forced roll of a linear chain in air rotating with the Earth [rad]
+    (lumped.md Sec. 9): alpha_s (omega_E / n) sin i (1 - (omega_E / n) cos i), from the
+    steady pitch alpha_s [rad] of the link in non-rotating air."""
+    q = OMEGA_EARTH / mission.orbital_rate
+    return steady_alpha * q * math.sin(mission.inclination) * (1 - q * math.cos(
+        mission.inclination))
+
+
+@dataclass(frozen=True)
 class Release:
     """The Note's idealisations released, for one mission (docs/lumped.md Sec. 9): each
     quantity as {"tidal", "exact", "lumped"} (rigid models: massless, inelastic, planar).
+    The lumped model has exact gravity, so "exact" is its like-for-like rigid model.
 
     Attributes
     ----------
     peak_free, peak_drag : dict of (float, float)
         Peak |alpha1|, |alpha2| from rest over ``orbits`` at e = RELEASE_E, without drag and
-        with the mission's drag [deg].
+        with the mission's drag, from every integration step [deg].
     steady : dict of (float, float)
         Steady drag pitch alpha1, alpha2 on the circular orbit [deg].
     stretch : float
@@ -1010,14 +1136,22 @@ class Release:
     bounce_period : float
         Period of the slowest axial mode [s].
     bow : float
-        Bow angle at probe 1 in the steady drag state [deg].
+        Bow angle at probe 1 in the steady drag state (the tangent at the probe) [deg].
     roll : dict
-        Inclination [deg] -> peak |beta| over both links with rotating air, from the steady
-        state with that air [deg].
+        Inclination [deg] -> the larger of the two links' roll forced at the orbital
+        frequency with rotating air (:func:`forced_roll`) [deg].
+    roll_peak : dict
+        Inclination [deg] -> peak |beta| over both links from the steady state in
+        non-rotating air's place, start-up ringing included [deg].
     critical_modulus : float
         The modulus E below which the rigid exact model's peak angles without drag are off by
         more than RIGID_ERROR [Pa] (NaN: off by more at every E of STIFFNESS_RANGE; 0: never).
-    orbits : int
+    resolution : dict
+        The lumped figures' resolution estimates: the larger change of each quantity
+        ("peak_free", "peak_drag", "steady" as pairs [deg], "bow" [deg], "stretch" [m])
+        from runs at half and at twice the beads, and of the forced "roll" [deg] from half
+        the beads (for a figure converging at second order, an upper bound of its error).
+    orbits, beads : int
     """
 
     peak_free: dict
@@ -1027,8 +1161,11 @@ class Release:
     bounce_period: float
     bow: float
     roll: dict
+    roll_peak: dict
     critical_modulus: float
+    resolution: dict
     orbits: int
+    beads: int
 
 
 def _peaks(r) -> tuple[float, float]:
@@ -1036,8 +1173,34 @@ def _peaks(r) -> tuple[float, float]:
         float(np.max(np.abs(r.alpha2))) * 180 / math.pi
 
 
+def _lumped_figures(mission: Mission, orbits: int, beads: int, free_roll, rolls=True) -> dict:
+    """The lumped model's figures of :class:`Release` at one resolution (the rolls only
+    if ``rolls``)."""
+    m = replace(mission, e=RELEASE_E)
+    every = {"steps_per_orbit": STEPS_PER_ORBIT, "points_per_orbit": STEPS_PER_ORBIT}
+    out = {"peak_free": _peaks(simulate(m, orbits, beads=beads, drag=False, **every)),
+           "peak_drag": _peaks(simulate(m, orbits, beads=beads, **every))}
+    circ = replace(mission, e=0.0)
+    s = simulate(circ, 0.01, beads=beads, start="steady", steps_per_orbit=100,
+                 points_per_orbit=1)
+    out["steady"] = (float(s.alpha1[0]) * 180 / math.pi, float(s.alpha2[0]) * 180 / math.pi)
+    out["bow"] = float(s.bow1[0]) * 180 / math.pi
+    hanging = simulate(circ, 0.01, beads=beads, drag=False, steps_per_orbit=100,
+                       points_per_orbit=1)
+    out["stretch"] = float(hanging.stretch1[0] + hanging.stretch2[0])
+    out["roll"], out["roll_peak"] = {}, {}
+    for i in ROLL_INCLINATIONS if rolls else ():
+        r = simulate(replace(circ, inclination=math.radians(i)), orbits, beads=beads,
+                     start="steady", rotating_air=True)
+        out["roll"][i] = max(forced_roll(r, free_roll)) * 180 / math.pi
+        out["roll_peak"][i] = float(max(np.max(np.abs(r.beta1)),
+                                        np.max(np.abs(r.beta2)))) * 180 / math.pi
+    return out
+
+
 def release(mission: Mission, orbits: int = 10, beads: int = BEADS) -> Release:
-    """The lumped model beside the rigid tidal and exact models (issue 17 item 5).
+    """The lumped model beside the rigid tidal and exact models (issue 17 item 5), with each
+    lumped figure's resolution estimate (issue 26).
 
     Parameters
     ----------
@@ -1046,34 +1209,36 @@ def release(mission: Mission, orbits: int = 10, beads: int = BEADS) -> Release:
     orbits : int
         Orbits of each run [-].
     beads : int
-        Interior beads per link [-].
+        Interior beads per link [-], at least 2 (the estimate runs half as many).
     """
     from .simulate import simulate as rigid_simulate
     from .steady import steady_pitch
 
     check_type("mission", mission, Mission)
+    beads = _check_beads(beads)
+    if beads < 2:
+        raise ValueError("release needs beads >= 2 (its resolution estimate halves them)")
     m = replace(mission, e=RELEASE_E)
     rigid = ("tidal", "exact")
     peak_free, peak_drag = {}, {}
     for k in rigid:
         peak_free[k] = _peaks(rigid_simulate(m.params(), orbits, model=k))
         peak_drag[k] = _peaks(rigid_simulate(m.params(), orbits, model=k, drag=m.drag()))
-    peak_free["lumped"] = _peaks(simulate(m, orbits, beads=beads, drag=False))
-    peak_drag["lumped"] = _peaks(simulate(m, orbits, beads=beads))
     steady = {k: tuple(float(a) * 180 / math.pi for a in steady_pitch(mission, k))
               for k in rigid}
-    circ = replace(mission, e=0.0)
-    s = simulate(circ, 0.01, beads=beads, start="steady", steps_per_orbit=100,
-                 points_per_orbit=1)
-    steady["lumped"] = (float(s.alpha1[0]) * 180 / math.pi, float(s.alpha2[0]) * 180 / math.pi)
-    hanging = simulate(circ, 0.01, beads=beads, drag=False, steps_per_orbit=100,
-                       points_per_orbit=1)
     md = modes(mission, beads)
-    roll = {}
-    for i in ROLL_INCLINATIONS:
-        r = simulate(replace(circ, inclination=math.radians(i)), orbits, beads=beads,
-                     start="steady", rotating_air=True)
-        roll[i] = float(max(np.max(np.abs(r.beta1)), np.max(np.abs(r.beta2)))) * 180 / math.pi
+    free_roll = md.omega[md.kind == "roll"]
+    fine = _lumped_figures(mission, orbits, beads, free_roll)
+    coarse = _lumped_figures(mission, orbits, beads // 2, free_roll)
+    finer = _lumped_figures(mission, orbits, min(2 * beads, MAX_BEADS), free_roll, rolls=False)
+    # the larger change either way: a peak over a run need not converge monotonically
+    resolution = {k: tuple(max(abs(a - b), abs(a - c)) for a, b, c in zip(
+        fine[k], coarse[k], finer[k], strict=True)) for k in ("peak_free", "peak_drag", "steady")}
+    resolution.update({k: max(abs(fine[k] - coarse[k]), abs(fine[k] - finer[k]))
+                       for k in ("bow", "stretch")})
+    resolution["roll"] = max(abs(fine["roll"][i] - coarse["roll"][i]) for i in ROLL_INCLINATIONS)
+    peak_free["lumped"], peak_drag["lumped"] = fine["peak_free"], fine["peak_drag"]
+    steady["lumped"] = fine["steady"]
 
     def error(E: float) -> float:
         try:
@@ -1093,8 +1258,9 @@ def release(mission: Mission, orbits: int = 10, beads: int = BEADS) -> Release:
             lo, hi = (mid, hi) if error(mid) > 0 else (lo, mid)
         critical = math.sqrt(lo * hi)
     return Release(peak_free=peak_free, peak_drag=peak_drag, steady=steady,
-                   stretch=float(hanging.stretch1[0] + hanging.stretch2[0]),
+                   stretch=fine["stretch"],
                    bounce_period=float(2 * math.pi / (md.omega[md.kind == "axial"][0]
-                                                      * circ.orbital_rate)),
-                   bow=float(s.bow1[0]) * 180 / math.pi, roll=roll, critical_modulus=critical,
-                   orbits=orbits)
+                                                      * replace(mission, e=0.0).orbital_rate)),
+                   bow=fine["bow"], roll=fine["roll"], roll_peak=fine["roll_peak"],
+                   critical_modulus=critical, resolution=resolution, orbits=orbits,
+                   beads=beads)
