@@ -349,6 +349,9 @@ def test_mode_classes_of_the_default_mission():
 
 
 def test_bad_arguments_are_refused():
+    for bad in (0.5, math.nan, 1e4, "8"):
+        with pytest.raises((ValueError, TypeError), match="grading"):
+            lumped.simulate(MISSION, 1, grading=bad)
     with pytest.raises(ValueError, match="beads"):
         lumped.simulate(MISSION, 1, beads=0)
     with pytest.raises(ValueError, match="beads"):

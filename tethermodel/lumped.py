@@ -31,10 +31,11 @@ from .simulate import IntegrationError
 
 OMEGA_EARTH = 7.2921159e-5  # [rad/s], the Earth's sidereal rotation rate (BEYOND Sec. 5)
 BEADS = 10  # default interior beads per link
-# default ratio of the top segment's length to the bottom one's in each link: segments
-# shrink geometrically toward each probe, where the air is densest and the tether bends
-# (lumped.md Sec. 2)
+# default ratio of link 1's top segment to its bottom one (link j: GRADING^(L_j/L1)):
+# segments shrink geometrically toward each probe, where the air is densest and the tether
+# bends (lumped.md Sec. 2)
 GRADING = 8.0
+MAX_GRADING = 1000.0
 MAX_BEADS = 100
 STEPS_PER_ORBIT = 2000  # default time steps per orbit (docs/lumped.md Sec. 4: error order 2)
 POINTS_PER_ORBIT = 200  # default output points per orbit
@@ -125,6 +126,9 @@ def build(lengths, masses, areas, *, beads: int = BEADS, grading: float = GRADIN
         its frontal area [m^2].
     beads : int
         Interior beads per link, in [1, MAX_BEADS].
+    grading : float
+        Link 1's top segment over its bottom one [-], in [1, MAX_GRADING] (1: equal
+        segments); link j's ratio is grading^(L_j / L1) (lumped.md Sec. 2).
     diameter, tether_density, youngs_modulus : float
         [m], [kg/m^3], [Pa].
     damping_ratio : float
@@ -144,6 +148,7 @@ def build(lengths, masses, areas, *, beads: int = BEADS, grading: float = GRADIN
         Drag coefficients [-].
     """
     beads = _check_beads(beads)
+    grading = check_range("grading", grading, 1.0, MAX_GRADING, lo_open=False, hi_open=False)
     L1 = float(lengths[0])
     p = perigee_radius * (1 + e)
     tau = math.sqrt(p**3 / MU_EARTH)
@@ -786,6 +791,8 @@ def simulate(mission: Mission, orbits: float, *, beads: int = BEADS, grading: fl
         Orbits to run [-], in (0, 1000].
     beads : int
         Interior beads per link, in [1, 100].
+    grading : float
+        Segment grading toward the probes (:func:`build`) [-].
     start : {"rest", "rigid", "steady"}
         "rest": hanging along the local vertical at rest in the rotating frame, each
         segment stretched as in the static equilibrium without drag (the rigid models'
