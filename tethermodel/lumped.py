@@ -1081,6 +1081,13 @@ class SteadyFigures:
     beads: int
 
 
+def _steady_angles(mission: Mission, beads: int, drag: bool = True) -> LumpedResult:
+    """The static equilibrium on the circular orbit at the perigee radius as a one-output
+    result (alpha, bow, stretch at its first point)."""
+    return simulate(replace(mission, e=0.0), 0.01, beads=beads, start="steady", drag=drag,
+                    steps_per_orbit=100, points_per_orbit=1)
+
+
 def steady_figures(mission: Mission, beads: int = BEADS) -> SteadyFigures:
     """The chain's steady drag pitch and bow (:func:`steady_state` at e = 0) with their
     resolution estimates (docs/lumped.md Sec. 6); a static solve costs milliseconds."""
@@ -1088,8 +1095,7 @@ def steady_figures(mission: Mission, beads: int = BEADS) -> SteadyFigures:
     beads = _check_beads(beads)
 
     def at(n: int) -> np.ndarray:
-        r = simulate(replace(mission, e=0.0), 0.01, beads=n, start="steady",
-                     steps_per_orbit=100, points_per_orbit=1)
+        r = _steady_angles(mission, n)
         return np.array([r.alpha1[0], r.alpha2[0], r.bow1[0]])
 
     f = at(beads)
@@ -1188,12 +1194,10 @@ def _lumped_figures(mission: Mission, orbits: int, beads: int, free_roll, rolls=
     out = {"peak_free": _peaks(simulate(m, orbits, beads=beads, drag=False, **every)),
            "peak_drag": _peaks(simulate(m, orbits, beads=beads, **every))}
     circ = replace(mission, e=0.0)
-    s = simulate(circ, 0.01, beads=beads, start="steady", steps_per_orbit=100,
-                 points_per_orbit=1)
+    s = _steady_angles(mission, beads)
     out["steady"] = (float(s.alpha1[0]) * 180 / math.pi, float(s.alpha2[0]) * 180 / math.pi)
     out["bow"] = float(s.bow1[0]) * 180 / math.pi
-    hanging = simulate(circ, 0.01, beads=beads, drag=False, steps_per_orbit=100,
-                       points_per_orbit=1)
+    hanging = _steady_angles(mission, beads, drag=False)
     out["stretch"] = float(hanging.stretch1[0] + hanging.stretch2[0])
     out["roll"], out["roll_peak"] = {}, {}
     for i in ROLL_INCLINATIONS if rolls else ():
