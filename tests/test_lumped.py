@@ -348,6 +348,20 @@ def test_mode_classes_of_the_default_mission():
     assert np.all(md.probes[md.kind == "pendulum"] > 0.9)
 
 
+@pytest.mark.parametrize("change", [{"tether_density": 1e-3, "youngs_modulus": 1e12},
+                                    {"perigee_altitude": 190e3}])
+def test_a_chain_too_light_for_its_drag_is_refused_before_it_starts(change):
+    """Issue 26 item 4: beads whose drag damps them far more than their inertia holds them
+    over a step (the Newton tangent leaves drag out) are refused in words, pointing to the
+    rigid models; the default chain is far inside the limit."""
+    m = dataclasses.replace(MISSION, **change)
+    with pytest.raises(lumped.ChainRefused, match="too light for its drag.*rigid models"):
+        lumped.simulate(m, 1)
+    ch = lumped.chain(MISSION)
+    assert lumped.drag_inertia_ratio(ch, lumped.straight(ch)[0]) < lumped.DRAG_INERTIA_LIMIT / 10
+    lumped.simulate(m, 0.01, drag=False, steps_per_orbit=100, points_per_orbit=1)  # no drag: runs
+
+
 def test_bad_arguments_are_refused():
     for bad in (0.5, math.nan, 1e4, "8"):
         with pytest.raises((ValueError, TypeError), match="grading"):

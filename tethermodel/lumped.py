@@ -43,6 +43,11 @@ NEWTON_TOL = 1e-10  # [L1], the last position correction of a converged step (th
 # it, measured: below 1e-13; Newton converges quadratically there)
 NEWTON_ITERATIONS = 30
 LINE_SEARCH = 8  # halvings of a Newton correction that does not lower the step's residual
+# drag_inertia_ratio above which a chain is refused (lumped.md Sec. 4). Measured over half
+# an orbit, the default mission with lighter tethers: 5 Newton solves a step at 2.4e-4
+# (970 kg/m^3), 10 at 0.0024, 20 and 444 retried steps at 0.0079, 102 and 2694 at 0.24;
+# from about 80 it fails. The lower probe at 90 km gives 0.013 and fails.
+DRAG_INERTIA_LIMIT = 0.01
 MAX_SUBSTEPS = 256  # a step whose Newton iteration fails is retried in up to this many parts
 STATIC_TOL = 1e-9  # largest residual force of a static equilibrium / its top tension ...
 ROUNDING_MARGIN = 16  # ... or this many times its rounding floor, if larger (steady_state)
@@ -52,6 +57,11 @@ STARTS = ("rest", "rigid", "steady")
 DRAG_POINTS = 2  # Gauss-Legendre points per segment for the tether's drag (lumped.md Sec. 3)
 _GX, _GW = np.polynomial.legendre.leggauss(DRAG_POINTS)
 _GAUSS_X, _GAUSS_W = tuple((_GX + 1) / 2), tuple(_GW / 2)  # on [0, 1]
+
+
+class ChainRefused(ValueError):
+    """A chain the lumped model's integrator cannot handle, refused before it starts
+    (:func:`drag_inertia_ratio`)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -855,6 +865,25 @@ def simulate(mission: Mission, orbits: float, *, beads: int = BEADS, grading: fl
     return integrate(ch, orbits, X0, V0, steps_per_orbit=spo, points_per_orbit=ppo)
 
 
+def drag_inertia_ratio(ch: Chain, X, steps_per_orbit: int = STEPS_PER_ORBIT) -> float:
+    """The largest ratio over the bodies of the drag's rate term to the inertia in the
+    Newton matrix of a step, (h/2) |d F_drag / d v| / m [-], at positions X [L1] and the
+    orbiter's speed (lumped.md Sec. 4). The Newton tangent leaves drag out, so the iteration
+    contracts only while this is well below 1; 0 without drag."""
+    if ch.orbit[8] <= 0:
+        return 0.0
+    h = 2 * math.pi / ch.orbit[1] / steps_per_orbit
+    R0 = 1 / ch.orbit[2]  # [L1], and the wind's speed R0 w ~ 1 / lam [L1/tau]
+    top = np.vstack([np.zeros(3), X[:-1]])
+    mid = (top + X) / 2
+    f_body = np.array([_rho(R0, *x, ch.orbit, ch.lnf) for x in X])
+    f_mid = np.array([_rho(R0, *x, ch.orbit, ch.lnf) for x in mid])
+    # |d (c |w| w) / d w| = 2 c |w|: a segment's 2 cdt f l |w| shared by its two ends
+    seg = ch.cd_tether * f_mid * ch.rest * R0
+    rate = seg + np.append(seg[1:], 0.0) + 2 * ch.cd_probe * f_body * R0
+    return float(np.max(h / 2 * rate / ch.mass))
+
+
 def integrate(ch: Chain, orbits: float, X0, V0, *, steps_per_orbit: int = STEPS_PER_ORBIT,
               points_per_orbit: int = POINTS_PER_ORBIT) -> LumpedResult:
     """Integrate any chain (:func:`build`) from perigee, from positions X0 [L1] and
@@ -863,7 +892,9 @@ def integrate(ch: Chain, orbits: float, X0, V0, *, steps_per_orbit: int = STEPS_
     Raises
     ------
     ValueError
-        The run is beyond one run's bounds (MAX_STEPS, MAX_OUTPUT_VALUES).
+        The run is beyond one run's bounds (MAX_STEPS, MAX_OUTPUT_VALUES); ChainRefused (a
+        ValueError): the beads are too light for their drag (:func:`drag_inertia_ratio`
+        above DRAG_INERTIA_LIMIT).
     IntegrationError
         Newton's method failed in a step even in MAX_SUBSTEPS parts.
     """
@@ -872,14 +903,25 @@ def integrate(ch: Chain, orbits: float, X0, V0, *, steps_per_orbit: int = STEPS_
     if nsteps > MAX_STEPS or (nsteps // (spo // ppo) + 1) * ch.bodies * 7 > MAX_OUTPUT_VALUES:
         raise ValueError(f"{orbits:g} orbits at {spo} steps and {ppo} points per orbit with "
                          f"{ch.bodies} bodies is beyond one run's bounds; use fewer")
+    ratio = drag_inertia_ratio(ch, np.asarray(X0, dtype=float), spo)
+    if ratio > DRAG_INERTIA_LIMIT:
+        raise ChainRefused(f"the tether is too light for its drag: over one time step the air "
+                         f"damps a bead {ratio:.3g} times more than its inertia holds it, and "
+                         f"the lumped model's implicit steps cannot converge (the limit is "
+                         f"{DRAG_INERTIA_LIMIT:g}; a denser tether lowers it); the rigid "
+                         f"models (tidal, exact), whose tether is massless, have no such limit")
     period = 2 * math.pi / ch.orbit[1]  # [tau]
     Xs, Vs, Ts, status, slack_t, counts = _run(np.ascontiguousarray(X0, dtype=float),
                                        np.ascontiguousarray(V0, dtype=float), period / spo,
                                        nsteps, spo // ppo, ch.mass, ch.rest, ch.stiffness,
                                        ch.damping, ch.cd_tether, ch.cd_probe, ch.orbit, ch.lnf)
     if status:
-        raise IntegrationError(f"the lumped model's Newton iteration failed near orbit "
-                               f"{(len(Xs) - 1) / ppo:.2f}; raise steps_per_orbit")
+        raise IntegrationError(f"the lumped model's implicit steps failed near orbit "
+                               f"{(len(Xs) - 1) / ppo:.2f}, even in {MAX_SUBSTEPS} parts: the "
+                               f"chain changed faster than a step resolves (dense air at the "
+                               f"probes, or a soft tether going slack); more steps per orbit "
+                               f"may help, and the rigid models (tidal, exact) have no such "
+                               f"limit")
     return _result(ch, Xs, Vs, Ts, period / spo * (spo // ppo), slack_t,
                    (counts[0] / max(nsteps, 1), int(counts[1])))
 

@@ -269,12 +269,16 @@ def lumped_mission(mission: Mission, factors) -> Mission:
 def _lumped_case(spec: Spec, m: Mission, y0, factors, row: int, out: dict) -> None:
     """One case of a study of the lumped tether (:func:`tethermodel.lumped.simulate` from
     rest or the case's rigid state, POINTS outputs per orbit) into ``out[row]``; it has no
-    chaos indicator (lyapunov NaN, chaotic False); a run that fails counts as tumbled."""
+    chaos indicator (lyapunov NaN, chaotic False); a run that fails counts as tumbled, and a
+    chain the integrator refuses (:class:`tethermodel.lumped.ChainRefused`) stays unfilled
+    (NaN)."""
     try:
         r = lumped.simulate(lumped_mission(m, factors), spec.orbits, drag=spec.drag,
                             start="rigid" if np.any(y0) else "rest", y0=tuple(y0))
     except IntegrationError:
         out["tumbled"][row] = True
+        return
+    except lumped.ChainRefused:
         return
     out["peak1"][row] = np.max(np.abs(r.alpha1)) * DEG
     out["peak2"][row] = np.max(np.abs(r.alpha2)) * DEG
