@@ -144,7 +144,8 @@ SI = {"km": 1e3, "mm": 1e-3, "GPa": 1e9, "deg": math.pi / 180}
 # options only the lumped-mass model reads (simulate or study --model lumped); refused
 # elsewhere
 LUMPED_OPTIONS = ("--tether-density", "--youngs-modulus", "--damping-ratio", "--inclination",
-                  "--beads", "--rotating-air", "--beta1-0", "--beta2-0", "--steps-per-orbit")
+                  "--beads", "--grading", "--rotating-air", "--beta1-0", "--beta2-0",
+                  "--steps-per-orbit")
 SPACE_WEATHER = ("--f107", "--f107a", "--ap", "--date")
 DRAG_OPTIONS = ("--tether-diameter", "--cd-tether", "--cd-probe", "--area1", *SPACE_WEATHER)
 
@@ -300,7 +301,8 @@ def _simulate_lumped(a, m: tm.Mission) -> None:
         raise CliError("--start steady needs drag: the equilibrium is the drag's")
     ppo = a.points_per_orbit
     spo = a.steps_per_orbit or ppo * max(1, -(-lumped.STEPS_PER_ORBIT // ppo))
-    r = lumped.simulate(m, a.orbits, beads=a.beads, start=start,
+    grading = lumped.GRADING if a.grading is None else a.grading
+    r = lumped.simulate(m, a.orbits, beads=a.beads, grading=grading, start=start,
                         y0=tuple(np.array(angles) / DEG) if start == "rigid" else (0, 0, 0, 0),
                         beta0=(a.beta1_0 / DEG, a.beta2_0 / DEG), drag=a.drag,
                         rotating_air=a.rotating_air, steps_per_orbit=spo, points_per_orbit=ppo)
@@ -318,6 +320,14 @@ def _simulate_lumped(a, m: tm.Mission) -> None:
         row.update({f"tension_segment{j + 1}_N": v for j, v in enumerate(r.tension[i])})
         rows.append(row)
     _emit(a, rows, a.out)
+    if a.drag:  # the figures' discretisation error (docs/lumped.md Sec. 6)
+        s = lumped.steady_figures(m, a.beads, grading)
+        d = np.degrees(s.resolution)
+        print(f"tethermodel: note: at {a.beads} beads per link the steady drag pitch is "
+              f"alpha1 {np.degrees(s.alpha1):.3f} +/- {d[0]:.3f}, alpha2 "
+              f"{np.degrees(s.alpha2):.3f} +/- {d[1]:.3f} deg and the bow at probe 1 "
+              f"{np.degrees(s.bow):.2f} +/- {d[2]:.2f} deg (+/-: the larger change at half "
+              f"and at twice the beads)", file=sys.stderr)
     if r.slack or r.tumbled:
         print(f"tethermodel: warning: slack segment at t = {r.slack_time} s, tumbled: "
               f"{r.tumbled}", file=sys.stderr)
@@ -598,6 +608,10 @@ def parser() -> Parser:
         "lumped-mass model (--model lumped: tethermodel.lumped, docs/lumped.md)")
     lumped_group.add_argument("--beads", type=int, default=10,
                               help="interior beads per link (10)")
+    lumped_group.add_argument("--grading", type=float, default=None,
+                              help="link 1's top segment over its bottom one, segments "
+                                   "shrinking toward each probe; 1: equal (default "
+                                   "tethermodel.lumped.GRADING, 8)")
     lumped_group.add_argument("--rotating-air", action="store_true",
                               help="the air rotates with the Earth (see --inclination)")
     lumped_group.add_argument("--beta1-0", type=float, default=0.0,

@@ -404,8 +404,20 @@ def test_cli_simulate_lumped_equals_api(capsys):
     assert {"stretch1_m", "tension_segment22_N", "bow2_deg", "altitude2_km"} <= set(rows[0])
 
 
+def test_cli_simulate_lumped_states_the_resolution(capsys):
+    """Issue 26 item 2: with drag, the command states the steady figures' resolution."""
+    from app.cli import main
+
+    assert main(["simulate", "--model", "lumped", "--orbits", "0.02", "--beads", "6",
+                 "--grading", "2", "--points-per-orbit", "100"]) == 0
+    err = capsys.readouterr().err
+    s = lumped.steady_figures(tm.Mission(), 6, 2.0)
+    assert f"alpha1 {math.degrees(s.alpha1):.3f} +/- {math.degrees(s.resolution[0]):.3f}" in err
+
+
 @pytest.mark.parametrize("argv, words", [
     (["simulate", "--beads", "3"], "--model lumped only"),
+    (["simulate", "--grading", "3"], "--model lumped only"),
     (["map", "--youngs-modulus", "50"], "--model lumped only"),
     (["simulate", "--model", "lumped", "--youngs-modulus", "0.01"], "GPa is out of range"),
     (["simulate", "--model", "lumped", "--start", "steady", "--beta1-0", "1"], "equilibrium"),

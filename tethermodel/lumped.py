@@ -1123,21 +1123,23 @@ class SteadyFigures:
     beads: int
 
 
-def _steady_angles(mission: Mission, beads: int, drag: bool = True) -> LumpedResult:
+def _steady_angles(mission: Mission, beads: int, drag: bool = True,
+                   grading: float = GRADING) -> LumpedResult:
     """The static equilibrium on the circular orbit at the perigee radius as a one-output
     result (alpha, bow, stretch at its first point)."""
-    return simulate(replace(mission, e=0.0), 0.01, beads=beads, start="steady", drag=drag,
-                    steps_per_orbit=100, points_per_orbit=1)
+    return simulate(replace(mission, e=0.0), 0.01, beads=beads, grading=grading,
+                    start="steady", drag=drag, steps_per_orbit=100, points_per_orbit=1)
 
 
-def steady_figures(mission: Mission, beads: int = BEADS) -> SteadyFigures:
+def steady_figures(mission: Mission, beads: int = BEADS,
+                   grading: float = GRADING) -> SteadyFigures:
     """The chain's steady drag pitch and bow (:func:`steady_state` at e = 0) with their
     resolution estimates (docs/lumped.md Sec. 6); a static solve costs milliseconds."""
     check_type("mission", mission, Mission)
     beads = _check_beads(beads)
 
     def at(n: int) -> np.ndarray:
-        r = _steady_angles(mission, n)
+        r = _steady_angles(mission, n, grading=grading)
         return np.array([r.alpha1[0], r.alpha2[0], r.bow1[0]])
 
     f = at(beads)
