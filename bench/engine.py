@@ -3,6 +3,7 @@
 Prints, for each workload of issue 4, the engine's warm time, the solve_ivp time on a
 subset scaled to the whole workload, their ratio and the accuracy achieved on the subset.
 Run: .venv/bin/python bench/engine.py
+     .venv/bin/python bench/engine.py --against REV   (W2 here and at commit REV, one run)
 """
 
 from __future__ import annotations
@@ -73,5 +74,50 @@ def main() -> None:
           "history)")
 
 
+# The Note's Fig. 1 workload of issue 27 (W2): Note model, eps_m 0.5, eps_L 0.05, 200 e in
+# [0, 0.1] x 200 orbits, chaos flags on; best and median of 5 warm runs in a fresh process
+W2 = """
+import time, numpy as np, tethermodel as tm
+p, es = tm.Params(eps_m=0.5, eps_L=0.05, e=0.0), np.linspace(0, 0.1, 200)
+tm.bifurcation(p, es[:4], 5, model="note")
+ts = []
+for _ in range(5):
+    t = time.perf_counter()
+    tm.bifurcation(p, es, 200, model="note")
+    ts.append(time.perf_counter() - t)
+print(min(ts), float(np.median(ts)))
+"""
+
+
+def against(rev: str, rounds: int = 2) -> None:
+    """W2 on this checkout and on commit ``rev`` (a temporary git worktree), alternately in
+    fresh processes, with the ratio of the best times of each round."""
+    import shutil
+    import tempfile
+    from pathlib import Path
+
+    here = Path(__file__).resolve().parents[1]
+    tree = Path(tempfile.mkdtemp(prefix="tethermodel-bench-"))
+    subprocess.run(["git", "-C", str(here), "worktree", "add", "--detach", "-f", str(tree),
+                    rev], check=True, capture_output=True)
+    try:
+        for _ in range(rounds):
+            t = {}
+            for name, cwd in ((rev, tree), ("this checkout", here)):
+                out = subprocess.run([sys.executable, "-c", W2], cwd=cwd, check=True,
+                                     capture_output=True, text=True).stdout.split()
+                t[name] = float(out[0])
+                print(f"W2 {name:14s} best {float(out[0]):.3f} s, median {float(out[1]):.3f} s",
+                      flush=True)
+            print(f"W2 ratio {rev} / this checkout: {t[rev] / t['this checkout']:.2f}")
+    finally:
+        subprocess.run(["git", "-C", str(here), "worktree", "remove", "--force", str(tree)],
+                       check=False, capture_output=True)
+        shutil.rmtree(tree, ignore_errors=True)
+
+
 if __name__ == "__main__":
-    main()
+    if len(sys.argv) == 3 and sys.argv[1] == "--against":
+        against(sys.argv[2])
+    else:
+        main()

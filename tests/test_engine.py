@@ -149,6 +149,28 @@ def test_plan_covers_each_case_once_in_even_shares():
     assert [t[0, 1] - t[0, 0] for t in one] == [100, 100]
 
 
+def test_plan_keeps_each_case_with_its_shadow():
+    """With shadows (unit 2) every chunk starts at an even offset from its group's start
+    and holds whole pairs, however the threads' shares fall."""
+    ns = np.repeat([48, 64, 96], [2 * 151, 2 * 9, 2 * 40])
+    drag = np.repeat([0, 1, 1], [2 * 151, 2 * 9, 2 * 40]).astype(bool)
+    for threads in (2, 3, 7):
+        chunks = [c for t in _plan(ns, drag, 40, threads, 2) for c in t if c[1] > c[0]]
+        assert sorted(i for lo, hi, _, _ in chunks for i in range(lo, hi)) == list(
+            range(ns.size))
+        assert all(lo % 2 == 0 and hi % 2 == 0 for lo, hi, _, _ in chunks)
+
+
+def test_history_with_shadows_at_any_stride():
+    """The shadows renormalise inside the kernel, so a history need not fall on perigees:
+    the case's history is the same bits with or without its shadow."""
+    p = tm.Params(0.5, 0.05, 0.01)
+    on, h_on = run_batch([p], 3, history_every=5, nsteps=64)
+    off, h_off = run_batch([p], 3, history_every=5, nsteps=64, shadow=False)
+    assert h_on.shape == (1, 3 * 64 // 5 + 1, 4) and np.array_equal(h_on, h_off)
+    assert np.isfinite(on.lyapunov[0]) and off.lyapunov[0] == 0
+
+
 def orbits_cost(chunk):
     """The estimated cost _plan balances, of one chunk over 40 orbits."""
     lo, hi, steps, d = chunk
@@ -227,7 +249,7 @@ def test_the_lyapunov_exponent_agrees_with_an_independent_renormalisation():
 
 def test_the_renormalised_shadow_leaves_the_cases_alone():
     """With or without shadow trajectories the cases' perigee states are the same bits
-    (the shadows run beside them, an orbit per kernel call), and a linear model's
+    (the shadows run beside them, renormalised inside the kernel), and a linear model's
     separation (exactly its homogeneous flow) does not grow on a stable orbit."""
     p = tm.Params(0.5, 0.05, 0.01)
     on, _ = run_batch([p], 30, model="tidal")

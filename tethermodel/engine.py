@@ -341,10 +341,12 @@ def _peaks(Yp, Y, h, M):
 
 @numba.njit(**_JIT)
 def _chunk(model, drag, P, D, lnf, Y, orbits, nsteps, every, sc, cc, A, B, strobe, hist,
-           amax):
+           amax, pairs, logs):
     """Integrate a chunk of cases, the cases in the inner loops (each loop is its own
     function, so that LLVM vectorises it). Y (4, n) is advanced in place; strobe
-    (n, orbits + 1, 4), hist (n, m, 4) (every > 0) and amax (n, 2) are filled."""
+    (n, orbits + 1, 4), hist (n, m, 4) (every > 0) and amax (n, 2) are filled. With
+    ``pairs``, cases 2k + 1 are the shadows of cases 2k, renormalised at every perigee
+    (:func:`_renormalise`) with the logs of their separation summed into logs[2k]."""
     n = Y.shape[1]
     h = 2 * math.pi / nsteps
     hA = h * A
@@ -372,14 +374,38 @@ def _chunk(model, drag, P, D, lnf, Y, orbits, nsteps, every, sc, cc, A, B, strob
         for c in range(4):
             for i in range(n):
                 strobe[i, o + 1, c] = Y[c, i]
+        if pairs:
+            _renormalise(Y, logs)
     for c in range(2):
         for i in range(n):
             amax[i, c] = M[c, i]
 
 
 @numba.njit(**_JIT)
+def _renormalise(Y, logs):
+    """Benettin's renormalisation at a perigee: each shadow (column 2k + 1 of Y (4, n))
+    brought back to SHADOW from its case (column 2k) along their separation, the Euclidean
+    norm of the state difference (angles [rad], rates [-]); logs[2k] += ln(separation /
+    SHADOW). A pair whose separation is not finite and positive (a diverged case, flagged
+    tumbled) gets a NaN log and is left as it is."""
+    for k in range(0, Y.shape[1] - 1, 2):
+        d0, d1 = Y[0, k + 1] - Y[0, k], Y[1, k + 1] - Y[1, k]
+        d2, d3 = Y[2, k + 1] - Y[2, k], Y[3, k + 1] - Y[3, k]
+        dist = math.sqrt(((d0 * d0 + d1 * d1) + d2 * d2) + d3 * d3)
+        if math.isfinite(dist) and dist > 0:
+            logs[k] += math.log(dist / SHADOW)
+            f = SHADOW / dist
+            Y[0, k + 1] = Y[0, k] + d0 * f
+            Y[1, k + 1] = Y[1, k] + d1 * f
+            Y[2, k + 1] = Y[2, k] + d2 * f
+            Y[3, k + 1] = Y[3, k] + d3 * f
+        else:
+            logs[k] = math.nan
+
+
+@numba.njit(**_JIT)
 def _outputs(Y0, orbits, hlen):
-    """The kernel's outputs (strobe, hist, amax), the initial states in place."""
+    """The kernel's outputs (strobe, hist, amax, logs), the initial states in place."""
     n = Y0.shape[0]
     strobe = np.empty((n, orbits + 1, 4))
     hist = np.empty((n, hlen, 4))
@@ -387,39 +413,43 @@ def _outputs(Y0, orbits, hlen):
     for i in range(n):
         strobe[i, 0] = Y0[i]
         hist[i, 0] = Y0[i]
-    return strobe, hist, amax
+    return strobe, hist, amax, np.zeros(n)
 
 
 @numba.njit(**_JIT)
-def _thread(t, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, strobe, hist, amax):
+def _thread(t, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, pairs, strobe, hist, amax,
+            logs):
     """Run thread t's chunks of plan (threads, chunks, 4), each (lo, hi, steps per orbit,
-    drag), in turn."""
+    drag), in turn (with ``pairs``, every chunk holds whole case-shadow pairs)."""
     for q in range(plan.shape[1]):
         lo, hi, nsteps, drag = plan[t, q, 0], plan[t, q, 1], plan[t, q, 2], plan[t, q, 3]
         if lo < hi:
             sc, cc = _theta_table(nsteps, C)
             Y = np.ascontiguousarray(Y0[lo:hi].T)
             _chunk(model, drag != 0, P[lo:hi], D[lo:hi], lnf, Y, orbits, nsteps, every,
-                   sc, cc, A, B, strobe[lo:hi], hist[lo:hi], amax[lo:hi])
+                   sc, cc, A, B, strobe[lo:hi], hist[lo:hi], amax[lo:hi], pairs, logs[lo:hi])
 
 
 @numba.njit(parallel=True, **_JIT)
-def _run(model, P, Y0, D, lnf, orbits, every, hlen, A, B, C, plan):
-    """Integrate a batch, one thread per row of plan (see _thread). (strobe, hist, amax)."""
-    strobe, hist, amax = _outputs(Y0, orbits, hlen)
+def _run(model, P, Y0, D, lnf, orbits, every, hlen, A, B, C, plan, pairs):
+    """Integrate a batch, one thread per row of plan (see _thread). (strobe, hist, amax,
+    logs)."""
+    strobe, hist, amax, logs = _outputs(Y0, orbits, hlen)
     for t in numba.prange(plan.shape[0]):
-        _thread(t, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, strobe, hist, amax)
-    return strobe, hist, amax
+        _thread(t, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, pairs, strobe, hist,
+                amax, logs)
+    return strobe, hist, amax, logs
 
 
 @numba.njit(**_JIT)
-def _run_serial(model, P, Y0, D, lnf, orbits, every, hlen, A, B, C, plan):
+def _run_serial(model, P, Y0, D, lnf, orbits, every, hlen, A, B, C, plan, pairs):
     """As _run for a plan of one thread, in the calling thread: no launch. A launch for
     one thread's work made the caller wait for the idle worker thread to wake up and
     finish, which on a busy machine took longer than the work (docs/engine.md)."""
-    strobe, hist, amax = _outputs(Y0, orbits, hlen)
-    _thread(0, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, strobe, hist, amax)
-    return strobe, hist, amax
+    strobe, hist, amax, logs = _outputs(Y0, orbits, hlen)
+    _thread(0, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, pairs, strobe, hist, amax,
+            logs)
+    return strobe, hist, amax, logs
 
 
 # Cost of a chunk in the kernel, to share a batch's work evenly among the threads (measured
@@ -473,12 +503,13 @@ def check_batch(n: int, orbits: int, steps: int, *, drag: bool = False, shadow: 
             " s: use fewer cases or orbits")
 
 
-def _plan(ns, drag, orbits, threads):
+def _plan(ns, drag, orbits, threads, unit=1):
     """Chunks (lo, hi, steps per orbit, drag) of each thread, shape (threads, m, 4), for
     cases sorted so that each group (one step count, with or without drag) is contiguous.
     The groups, the most steps per orbit first, fill the threads in turn up to an even share
     of the estimated cost; a group is cut where a thread's share ends, into pieces of at least
-    MIN_CHUNK cases (unless the group is smaller) and at most BLOCK."""
+    MIN_CHUNK cases (unless the group is smaller) and at most BLOCK, at multiples of ``unit``
+    cases from the group's start (2: a case and its shadow stay in one chunk)."""
     cut = np.flatnonzero((np.diff(ns) != 0) | (np.diff(drag) != 0)) + 1
     groups = sorted(zip(np.r_[0, cut], np.r_[cut, ns.size], strict=True),
                     key=lambda g: -ns[g[0]])
@@ -496,10 +527,11 @@ def _plan(ns, drag, orbits, threads):
             take = hi - lo
             if len(plan) < threads:
                 take = min(take, max(MIN_CHUNK, int(np.ceil((share - load - chunk) / case))))
+                take = -(-take // unit) * unit
                 if hi - lo - take < MIN_CHUNK:
                     take = hi - lo
             pieces = -(-take // BLOCK)
-            edges = lo + (np.arange(pieces + 1) * take) // pieces
+            edges = lo + unit * ((np.arange(pieces + 1) * (take // unit)) // pieces)
             plan[-1] += [(a, b, ns[lo], drag[lo])
                          for a, b in zip(edges[:-1], edges[1:], strict=True)]
             load += take * case + pieces * chunk
@@ -680,36 +712,31 @@ def run_batch(params_list, orbits: int, *, model: str = "tidal", drags=None, y0=
         ns = np.array([steps_per_orbit(p, model) for p in params_list])
     check_batch(n, orbits, int(ns.max()), drag=bool(np.any(D != 0)), shadow=shadow,
                 history_every=int(history_every))
-    if shadow and history_every and ns[0] % history_every:
-        raise ValueError(f"history_every = {history_every} must divide nsteps = {ns[0]} "
-                         "when shadow trajectories run (they run an orbit at a time)")
-    if shadow:  # the shadow trajectories run as extra cases
-        Z0 = Y0.copy()
-        Z0[:, 0] += SHADOW
-        P, Y0, D = np.vstack([P, P]), np.vstack([Y0, Z0]), np.vstack([D, D])
-    steps, drag = np.tile(ns, 1 + bool(shadow)), np.any(D != 0, axis=1)
+    unit = 1 + bool(shadow)
+    if shadow:  # each case's shadow runs beside it as the next case (renormalised in _chunk)
+        P, Y0, D = (np.repeat(X, 2, axis=0) for X in (P, Y0, D))
+        Y0[1::2, 0] += SHADOW
+    steps, drag = np.repeat(ns, unit), np.any(D != 0, axis=1)
     # the cases sorted into groups of one step count, with or without drag (cases without
-    # drag keep the vectorised stage); all groups run in one parallel launch
+    # drag keep the vectorised stage); all groups run in one parallel launch. The sort is
+    # stable and a shadow shares its case's keys, so every pair stays adjacent
     order = np.lexsort((drag, steps))
-    plan = _plan(steps[order], drag[order], orbits, max(1, numba.get_num_threads()))
+    plan = _plan(steps[order], drag[order], orbits, max(1, numba.get_num_threads()), unit)
     every = int(history_every)
     hlen = orbits * int(ns[0]) // every + 1 if every else 1
     kernel = _run
     if not plan[1:, :, 1].any():  # one thread's work: run it here
         kernel, plan = _run_serial, plan[:1]
-    args = (_MODEL_ID[model], P[order], Y0[order], D[order], lnf)
-    if shadow:
-        runs, lyapunov = _renormalised(kernel, args, plan, n, order, orbits, every, hlen)
-    else:
-        runs, lyapunov = kernel(*args, orbits, every, hlen, _A, _B, _C, plan), np.zeros(n)
-    st, hist, amax = (np.empty_like(r) for r in runs)
-    for out, r in zip((st, hist, amax), runs, strict=True):
+    runs = kernel(_MODEL_ID[model], P[order], Y0[order], D[order], lnf, orbits, every, hlen,
+                  _A, _B, _C, plan, bool(shadow))
+    st, hist, amax, logs = (np.empty_like(r) for r in runs)
+    for out, r in zip((st, hist, amax, logs), runs, strict=True):
         out[order] = r
-    bad = ~np.all(np.isfinite(st[:n]), axis=(1, 2))
-    amax = amax[:n]
+    st, hist, amax = st[::unit], hist[::unit] if every else None, amax[::unit]
+    lyapunov = logs[::unit] / orbits if shadow else np.zeros(n)
+    bad = ~np.all(np.isfinite(st), axis=(1, 2))
     amax[bad] = np.nan
     tumbled = bad | np.any(amax > np.pi / 2, axis=1)
-    st, hist = st[:n], hist[:n] if every else None
     chaotic = lyapunov > chaos_threshold(orbits)
     return BatchResult(st, amax, tumbled, chaotic, lyapunov, ns), hist
 
@@ -719,37 +746,3 @@ def chaos_threshold(orbits: int) -> float:
     is flagged chaotic: CHAOS_LYAPUNOV + REGULAR_LOG_GROWTH / orbits (a regular motion's
     exponent is its bounded log growth over the run, which fades as 1 / orbits)."""
     return CHAOS_LYAPUNOV + REGULAR_LOG_GROWTH / orbits
-
-
-def _renormalised(kernel, args, plan, n, order, orbits, every, hlen):
-    """Run the sorted batch (cases and their shadows, ``order`` of the stacked arrays) one
-    orbit per kernel call, bringing each shadow back to SHADOW from its case along their
-    separation at every perigee (Benettin's renormalisation). Returns the kernel's outputs
-    over the whole run and each case's finite-time Lyapunov exponent [per orbit]: the mean
-    over the perigees of ln(separation / SHADOW), the separation the Euclidean norm of the
-    state difference (angles [rad], rates [-])."""
-    model, P, Y, D, lnf = args
-    rows = np.argsort(order)  # the sorted position of each stacked case
-    main, twin = rows[:n], rows[n:]
-    st = np.empty((Y.shape[0], orbits + 1, 4))
-    st[:, 0] = Y
-    amax = np.zeros((Y.shape[0], 2))
-    per_orbit = (hlen - 1) // orbits if every else 0
-    hist = np.empty((Y.shape[0], hlen if every else 1, 4))
-    hist[:, 0] = Y
-    logs = np.zeros(n)
-    Y = Y.copy()
-    for o in range(orbits):
-        s, h, a = kernel(model, P, Y, D, lnf, 1, every, per_orbit + 1, _A, _B, _C, plan)
-        st[:, o + 1] = Y = s[:, 1]
-        np.maximum(amax, a, out=amax)
-        if every:
-            hist[:, 1 + o * per_orbit:1 + (o + 1) * per_orbit] = h[:, 1:]
-        d = Y[twin] - Y[main]
-        dist = np.sqrt(np.sum(d * d, axis=1))
-        ok = np.isfinite(dist) & (dist > 0)
-        logs[ok] += np.log(dist[ok] / SHADOW)
-        logs[~ok] = np.nan  # a diverged case (flagged tumbled)
-        Y = Y.copy()
-        Y[twin[ok]] = Y[main[ok]] + d[ok] * (SHADOW / dist[ok])[:, None]
-    return (st, hist, amax), logs / orbits

@@ -222,8 +222,9 @@ def run_chunk(spec: Spec, lo: int, hi: int) -> dict:
 def on_one_core(fn, *args):
     """``fn(*args)`` as a Dask task: on one numba thread (the cluster's parallelism is its
     tasks; a worker per core, ``dask worker --nthreads 1``). Several numba threads per task
-    made the idle OpenMP threads of one worker spin between the per-orbit kernel calls and
-    slow the other workers' tasks 2.5-fold (docs/performance.md)."""
+    let the idle OpenMP threads of one worker spin and slow the other workers' tasks
+    2.5-fold (measured with the per-orbit kernel calls of an earlier version,
+    docs/performance.md)."""
     import numba
 
     numba.set_num_threads(1)
