@@ -473,15 +473,16 @@ STUDY_UNITS = {"probe_altitude": ("km", 1e3), "H": ("km", 1e3), "length": ("km",
 MAX_PRINTED_CASES = 100_000  # a study printed as CSV or JSON (larger ones go to a store)
 
 
-def _grid_option(text: str) -> tuple[str, np.ndarray]:
+def _grid_option(text: str, names=None, option: str = "--grid") -> tuple[str, np.ndarray]:
     """NAME=a,b,c or NAME=start:stop:count (evenly spaced, both ends in) as (name, SI
-    values)."""
+    values), NAME one of ``names`` (default a study's grid parameters)."""
     from tethermodel.studies import GRID
 
+    names = tuple(GRID) if names is None else tuple(names)
     name, sep, spec = text.partition("=")
-    if not sep or name not in GRID:
-        raise CliError(f"--grid takes NAME=a,b,c or NAME=start:stop:count with NAME one of "
-                       f"{', '.join(GRID)}; got {text[:60]!r}")
+    if not sep or name not in names:
+        raise CliError(f"{option} takes NAME=a,b,c or NAME=start:stop:count with NAME one of "
+                       f"{', '.join(names)}; got {text[:60]!r}")
     try:
         if ":" in spec:
             lo, hi, count = spec.split(":")
@@ -491,9 +492,30 @@ def _grid_option(text: str) -> tuple[str, np.ndarray]:
         else:
             values = np.array([float(v) for v in spec.split(",")])
     except ValueError:
-        raise CliError(f"--grid {name}: values must be numbers a,b,c or start:stop:count "
+        raise CliError(f"{option} {name}: values must be numbers a,b,c or start:stop:count "
                        f"(count 1-100000), got {spec[:60]!r}") from None
     return name, values * STUDY_UNITS.get(name, ("", 1.0))[1]
+
+
+def _chunked(a, label: str, run):
+    """``run(client, progress)``: a study or a design search in chunks, on the Dask cluster
+    of --scheduler (or in this process, client None), with a bar counting the chunks."""
+    client = None
+    if a.scheduler:
+        from dask.distributed import Client
+
+        client = Client(a.scheduler, timeout=30)
+    b = bar(a, label, 1, "chunks")
+    try:
+        with b:
+            def update(done: int, total: int) -> None:
+                b.total = total
+                b.update(done - b.n)
+
+            return run(client, update)
+    finally:
+        if client is not None:
+            client.close()
 
 
 def cmd_study(a) -> None:
@@ -512,23 +534,10 @@ def cmd_study(a) -> None:
         output_dir = Path(a.out)
         if output_dir.exists() and not output_dir.is_dir():
             raise CliError(f"--out {a.out}: exists and is not a directory (a Zarr store)")
-    client = None
-    if a.scheduler:
-        from dask.distributed import Client
-
-        client = Client(a.scheduler, timeout=30)
-    b = bar(a, "study", 1, "chunks")
-    try:
-        with b:
-            def update(done: int, total: int) -> None:
-                b.total = total
-                b.update(done - b.n)
-
-            ds = tm.study(grid, a.orbits, model=a.model, drag=a.drag, mission=_mission(a),
-                          client=client, store=a.out, seed=a.seed, progress=update)
-    finally:
-        if client is not None:
-            client.close()
+    mission = _mission(a)
+    ds = _chunked(a, "study", lambda client, update: tm.study(
+        grid, a.orbits, model=a.model, drag=a.drag, mission=mission, client=client,
+        store=a.out, seed=a.seed, progress=update))
     if a.out:
         print(f"tethermodel: {ds.peak1.size} cases in {a.out} (Zarr)", file=sys.stderr)
         return
@@ -542,6 +551,86 @@ def cmd_study(a) -> None:
                     for k, (u, _) in OUTPUTS.items()})
         rows.append(row)
     _emit(a, rows)
+
+
+def _cli_name(name: str) -> str:
+    """A design dimension's column name with its command-line unit."""
+    return f"{name}_{STUDY_UNITS[name][0]}" if name in STUDY_UNITS else name
+
+
+def cmd_design(a) -> None:
+    from tethermodel.selection import DIMS, OUTPUTS, REQUIREMENTS, SPACE
+
+    space = dict(_grid_option(g, DIMS, "--space") for g in a.space) if a.space else dict(SPACE)
+    if a.space and len(space) != len(a.space):
+        raise CliError("--space names a dimension twice")
+    km = {"target_altitude": a.target_altitude, "min_separation": a.min_separation}
+    for name, v in km.items():
+        if v is not None:
+            tm.params.check_range(f"--{name.replace('_', '-')} [km]", v, 0.0, 2000.0)
+    mission, model = _mission(a), _nonlinear(a)
+    ds = _chunked(a, "design", lambda client, update: tm.design(
+        target_altitude=None if a.target_altitude is None else a.target_altitude * 1e3,
+        min_separation=None if a.min_separation is None else a.min_separation * 1e3,
+        max_pitch_deg=a.max_pitch, min_tension_fraction=a.min_tension_fraction,
+        max_delta_v=a.max_delta_v, max_tether_mass=a.max_tether_mass, e_max=a.e_max,
+        space=space, mission=mission, model=model, orbits=a.orbits,
+        eccentricities=a.eccentricities, refine=a.refine, verify=a.verify, client=client,
+        store=a.store, progress=update))
+    names = [n for n in ds.peak1.dims]
+    scale = {n: STUDY_UNITS.get(n, ("", 1.0))[1] for n in names}
+    if a.json:
+        axes = ds.boundary_axis.values.tolist()
+        boundary = [{**{_cli_name(n): float(ds[f"boundary_{n}"][k]) / scale[n]
+                        for n in names},
+                     "axis": axes[k], "binding": str(ds.boundary_binding.values[k]),
+                     "bracket": float(ds.boundary_width[k]) / scale[axes[k]]}
+                    for k in range(ds.sizes["boundary"])]
+        pareto = ds.pareto.values
+        index = np.argwhere(pareto)
+        front = [{_cli_name(n): float(ds[n].values[i]) / scale[n]
+                  for n, i in zip(names, idx, strict=True)} for idx in index]
+        out = {"criterion": ds.attrs["criterion"],
+               "requirements": json.loads(ds.attrs["requirements"]),
+               "designs": int(ds.feasible.size), "feasible": int(ds.feasible.sum()),
+               "recommended": json.loads(ds.attrs["recommended"]) or None,
+               "verification": json.loads(ds.attrs["verification"]) or None,
+               "boundary": boundary, "pareto": front}
+        _emit_object(out, a.out)
+    else:
+        columns = [*OUTPUTS, *(v for v in ds.data_vars if v.startswith("margin_")),
+                   "feasible", "binding", "pareto"]
+        flat = ds[columns].to_dataframe().reset_index()
+        units = {**{n: u for n, (u, _) in OUTPUTS.items()},
+                 **{f"margin_{n}": REQUIREMENTS[n][0] for n in REQUIREMENTS}}
+        rows = []
+        for r in flat.to_dict("records"):
+            row = {_cli_name(n): r[n] / scale[n] for n in names}
+            row.update({f"{k}_{units[k]}".replace("/", "_per_").replace(" ", "_")
+                        if units.get(k, "-") != "-" else k: r[k] for k in columns})
+            rows.append(row)
+        _emit(a, rows, a.out)
+    rec = json.loads(ds.attrs["recommended"])
+    if rec:
+        print(f"tethermodel: recommended eps_m = {rec['eps_m']:.4g}, eps_L = "
+              f"{rec['eps_L']:.4g}, lower probe at {rec['probe_altitude']:.4g} km (binding: "
+              f"{rec['binding']}); {int(ds.feasible.sum())} of {ds.feasible.size} designs "
+              f"feasible ({ds.attrs['criterion']})", file=sys.stderr)
+    else:
+        print(f"tethermodel: no design of the space is feasible ({ds.attrs['criterion']})",
+              file=sys.stderr)
+
+
+def _emit_object(obj: dict, out=None) -> None:
+    """One JSON object (strict: NaN as null), to stdout or to the file ``out`` (whole or
+    not at all)."""
+    if not out:
+        json.dump(_json_value(obj), sys.stdout, indent=1, allow_nan=False)
+        sys.stdout.write("\n")
+        return
+    with atomic(Path(out)) as tmp, open(tmp, "w") as stream:
+        json.dump(_json_value(obj), stream, indent=1, allow_nan=False)
+        stream.write("\n")
 
 
 def cmd_figure(a) -> None:
@@ -679,6 +768,43 @@ def parser() -> Parser:
     p.add_argument("--scheduler", help="a Dask scheduler, tcp://HOST:8786 (default: this "
                                        "process)")
     next(act for act in p._actions if act.dest == "model").choices = (*tm.MODELS, "lumped")
+    p = add("design", cmd_design, "designs that meet requirements: the feasible region, its "
+            "boundary, the Pareto front and a recommended design with its margins (SI)")
+    r = p.add_argument_group("requirements (each optional; docs/design.md)")
+    r.add_argument("--target-altitude", type=float, default=None,
+                   help="the lower probe's perigee altitude in the drag equilibrium at or "
+                        "below [km]")
+    r.add_argument("--min-separation", type=float, default=None,
+                   help="the probes' vertical separation in the drag equilibrium at or "
+                        "above [km]")
+    r.add_argument("--max-pitch", type=float, default=20.0,
+                   help="peak |alpha1|, |alpha2| over the runs at or below [deg] (20)")
+    r.add_argument("--min-tension-fraction", type=float, default=0.2,
+                   help="each link's least tension over its steady value (0.2)")
+    r.add_argument("--max-delta-v", type=float, default=None,
+                   help="the orbiter's make-up delta-v at or below [m/s per day]")
+    r.add_argument("--max-tether-mass", type=float, default=None,
+                   help="the tether's mass at or below [kg]")
+    r.add_argument("--e-max", type=float, default=0.0,
+                   help="the runs' largest eccentricity: every e in [0, e_max] (0)")
+    p.add_argument("--space", action="append", default=[],
+                   help="NAME=start:stop:count or NAME=a,b,c, repeatable: eps_m, eps_L, "
+                        "probe_altitude [km], m1 [kg], length [km], tether_diameter [mm] "
+                        "(default eps_m=0.25:2:8, eps_L=0.01:0.25:8, "
+                        "probe_altitude=110:150:9)")
+    p.add_argument("--orbits", type=int, default=60, help="orbits of each run (60)")
+    p.add_argument("--eccentricities", type=int, default=3,
+                   help="runs per design, e evenly in [0, e_max] (3)")
+    p.add_argument("--refine", type=int, default=5,
+                   help="bisections of each boundary bracket (5: 1/32 of the grid step)")
+    p.add_argument("--verify", action=argparse.BooleanOptionalAction, default=True,
+                   help="re-run the recommended design alone, with the scipy reference and "
+                        "the lumped tether (default on; tens of seconds)")
+    p.add_argument("--out", help="CSV/JSON file (default stdout)")
+    p.add_argument("--store", help="Zarr store of the evaluated designs (resumed when run "
+                                   "again; other limits reuse it)")
+    p.add_argument("--scheduler", help="a Dask scheduler, tcp://HOST:8786 (default: this "
+                                       "process)")
     add("sensitivity", cmd_sensitivity, "d alpha / d ln x of the steady pitch for density, "
         "drag coefficients, tether diameter and scale height [deg]")
     p = add("budget", cmd_budget, "the orbiter's drag budget at the steady pitch (SI)")
@@ -725,6 +851,9 @@ NOT_APPLICABLE = {
     "uncertainty": (("--drag", "--no-drag", "--orbiter-mass"),
                     "its runs are with drag (the orbiter's mass enters the budget only)"),
     "study": (("--orbiter-mass",), "the orbiter's mass enters the drag budget only"),
+    "design": (("--drag", "--no-drag", "-e", "--eps-m", "--eps-L", "--probe-altitude"),
+               "its runs are with drag at every e in [0, --e-max], over the --space given "
+               "(eps_m, eps_L and probe_altitude are its dimensions)"),
     "sensitivity": (("--drag", "--no-drag", "-e", "--orbiter-mass"),
                     "it is the steady pitch with drag on a circular orbit"),
     **{cmd: (("--orbiter-mass",), "the orbiter's mass enters the drag budget only")

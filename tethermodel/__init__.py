@@ -14,14 +14,15 @@ from .linear import Modes, modes, modes_approx, resonance_eps_L
 from .maps import bifurcation, history, parameter_map
 from .mission import Mission
 from .params import Params
+from .selection import Requirements, design
 from .simulate import IntegrationError, SimResult, dumbbell, simulate, strobe
 from .steady import lowest_probe_altitude, steady_pitch, steady_pitch_small, steady_ratio
 from .studies import study
 from .uncertainty import MonteCarlo, Sensitivities, monte_carlo, sensitivities
 
 __all__ = ["APPROXIMATIONS", "DragBudget", "Feasibility", "IntegrationError", "MODELS", "Mission",
-           "Modes", "MonteCarlo", "Params", "Sensitivities", "SimResult",
-           "approximation", "approximation_error", "bifurcation", "claims",
+           "Modes", "MonteCarlo", "Params", "Requirements", "Sensitivities", "SimResult",
+           "approximation", "approximation_error", "bifurcation", "claims", "design",
            "drag_budget", "dumbbell", "feasibility", "history", "lowest_probe_altitude", "lumped",
            "modes", "modes_approx", "monte_carlo", "parameter_map", "ratio_eq11",
            "resonance_eps_L", "sensitivities", "simulate", "steady_pitch",

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -68,12 +69,36 @@ class DragBudget:
     days_to_floor: float
 
 
-def _forces(mission: Mission, model: str) -> tuple[float, float, float, float, float]:
-    """(alpha1, alpha2 [rad], tether and probe along-track drag [N], the along-track force
-    at the orbiter [N]) at the steady pitch of ``mission`` on a circular orbit."""
+class Forces(NamedTuple):
+    """The steady state on a circular orbit: pitch [rad], along-track forces and the links'
+    tensions [N]."""
+
+    alpha1: float
+    alpha2: float
+    tether: float
+    probes: float
+    at_orbiter: float
+    tension1: float
+    tension2: float
+
+
+def steady_forces(mission: Mission, model: str = "tidal", pitch=None) -> Forces:
+    """The steady pitch (alpha1, alpha2) [rad] of ``mission`` on a circular orbit at its
+    perigee altitude, the along-track drag of the tether and of the probes [N], the
+    along-track force at the orbiter's end of link 1 [N] (module docstring) and the
+    tensions of the two links [N].
+
+    Parameters
+    ----------
+    mission : Mission
+        Its eccentricity is set to zero.
+    model : str
+        Model of the steady pitch and the tension ("tidal", "exact" or "note").
+    pitch : (float, float), optional
+        The steady pitch [rad] when already known (default: :func:`steady_pitch`).
+    """
     m = replace(mission, e=0.0)
-    eq = steady_pitch(m, model)
-    a1, a2 = eq.alpha1, eq.alpha2
+    a1, a2 = steady_pitch(m, model) if pitch is None else pitch
     c1, c2 = math.cos(a1), math.cos(a2)
     r = m.p
     V = math.sqrt(MU_EARTH / r)  # the wind: the orbital speed (docs/drag.md Sec. 1)
@@ -93,8 +118,8 @@ def _forces(mission: Mission, model: str) -> tuple[float, float, float, float, f
     probes = q * m.cd_probe * m.area1 * (rho1 + m.eps_m ** (2 / 3) * rho2)  # A2 = A1 eps^(2/3)
     p, d = m.params(), m.drag()
     y = np.array([a1, a2, 0.0, 0.0])
-    t1, _ = tensions_along(model, p, 0.0, y, d)
-    return a1, a2, tether, probes, float(t1) * m.tension_unit * math.sin(a1) + shear * c1
+    t1, t2 = (float(t) * m.tension_unit for t in tensions_along(model, p, 0.0, y, d))
+    return Forces(a1, a2, tether, probes, t1 * math.sin(a1) + shear * c1, t1, t2)
 
 
 def drag_budget(mission: Mission, model: str = "tidal", *, isp: float = 300.0,
@@ -128,13 +153,13 @@ def drag_budget(mission: Mission, model: str = "tidal", *, isp: float = 300.0,
     floor_altitude = check_range("floor_altitude", floor_altitude, LOWEST_PROBE_ALTITUDE,
                                  h0, lo_open=False, hi_open=False)
     step = check_range("step", step, 0.0, 1e5)
-    a1, a2, tether, probes, at_orbiter = _forces(mission, model)
+    a1, a2, tether, probes, at_orbiter, _, _ = steady_forces(mission, model)
     force = tether + probes
     n = math.sqrt(MU_EARTH / replace(mission, e=0.0).p ** 3)
     # Gauss, circular orbit: da/dt = -2 F / (M n); each altitude falls at the orbit's rate
     heights = np.linspace(h0, floor_altitude, max(2, int(math.ceil((h0 - floor_altitude)
                                                                     / step)) + 1))
-    rates = np.array([2 * sum(_forces(mission.with_probe_altitude(h), model)[2:4])
+    rates = np.array([2 * sum(steady_forces(mission.with_probe_altitude(h), model)[2:4])
                       / (mission.M * n) for h in heights])  # [m/s]
     if h0 > floor_altitude and np.all(rates > 0):
         # each step with the rate exponential in h between its ends (exact for exponential

@@ -18,6 +18,7 @@ model's gravity calls libm.
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numba
@@ -159,6 +160,9 @@ _gravity_exact = numba.njit(**_LEAF)(rhs.gravity_exact)
 _angle_difference = numba.njit(**_LEAF)(rhs.angle_difference)
 _second_derivatives = numba.njit(**_LEAF)(rhs.second_derivatives)
 _note_linear = numba.njit(**_LEAF)(rhs.note_linear)
+_tension_gravity_tidal = numba.njit(**_LEAF)(rhs.tension_gravity_tidal)
+_tension_gravity_exact = numba.njit(**_LEAF)(rhs.tension_gravity_exact)
+_tensions = numba.njit(**_LEAF)(rhs.tensions)
 
 
 @numba.njit(inline="always", **_JIT)
@@ -265,11 +269,60 @@ def _stage_rates_drag(model, Q, D, lnf, S, K, s, st, ct, W):
         _store_rates(K, s, i, S, dd1, dd2)
 
 
+@numba.njit(inline="always", **_JIT)
+def _drag_at(eL, ik, s1, c1, s2, c2, D, lnf, i):
+    """(q1, q2, f1, f2) of case i at one state, in scalar code: the generalised drag forces
+    and the densities at the two probes over the reference density."""
+    m = lnf.size
+    h1, h2 = _heights(eL, ik, c1, c2, D, i)
+    x1, x2 = _table_x(h1, D, i), _table_x(h2, D, i)
+    j1, j2 = _table_row(x1, m), _table_row(x2, m)
+    f1, sl1 = _density(x1, lnf[j1], lnf[j1 + 1], D[6, i], m)
+    f2, sl2 = _density(x2, lnf[j2], lnf[j2 + 1], D[6, i], m)
+    q1, q2 = _drag_q(eL, ik, s1, c1, s2, c2, D, i, f1, sl1, f2, sl2)
+    return q1, q2, f1, f2
+
+
+@numba.njit(**_JIT)
+def _least_tensions(model, drag, Q, D, lnf, H, nsteps, sc, cc, out):
+    """out[i] = the least (T1, T2) of case i over its history H[i] (states at every step
+    from a perigee; sc, cc: sin and cos of theta at the steps of one orbit), the tensions of
+    :mod:`tethermodel.rhs` from the state, its rates (the stage code's accelerations) and
+    the probes' drag forces (drag.md Sec. 5) [m1 L1 mu / p^3]."""
+    for i in range(H.shape[0]):
+        eps, eL, e = Q[0, i], Q[1, i], Q[2, i]
+        t1, t2 = np.inf, np.inf
+        for j in range(H.shape[1]):
+            st, ct = sc[j % nsteps], cc[j % nsteps]
+            a1, a2, d1, d2 = H[i, j, 0], H[i, j, 1], H[i, j, 2], H[i, j, 3]
+            s1, c1 = _sincos(a1)
+            s2, c2 = _sincos(a2)
+            k = 1 + e * ct
+            ik = 1 / k
+            q1, q2, F1, F2 = 0.0, 0.0, 0.0, 0.0
+            if drag:
+                q1, q2, f1, f2 = _drag_at(eL, ik, s1, c1, s2, c2, D, lnf, i)
+                F1, F2 = D[1, i] * k * k * f1, D[1, i] * D[2, i] * k * k * f2  # drag.md 5
+            G1, G2 = 0.0, 0.0
+            if model == 2:
+                G1, G2 = _gravity_exact(eps, eL, Q[3, i], k, s1, c1, s2, c2)
+            dd1, _ = _accel(model, Q, i, st, ct, ik, a1, a2, d1, d2, s1, c1, s2, c2, G1, G2,
+                            q1, q2)
+            sd, cd = _angle_difference(s1, c1, s2, c2)
+            if model == 2:
+                g1, g2 = _tension_gravity_exact(eL, Q[3, i], k, s1, c1, s2, c2)
+            else:
+                g1, g2 = _tension_gravity_tidal(eL, k, c1, c2, cd)
+            T1, T2 = _tensions(eps, eL, k, 2 * e * st, d1, d2, sd, cd, dd1, g1, g2, F1, F2,
+                               s1, s2)
+            t1, t2 = min(t1, T1), min(t2, T2)
+        out[i, 0], out[i, 1] = t1, t2
+
+
 @numba.njit(**_JIT)
 def _stage_rates_exact(drag, Q, D, lnf, S, K, s, st, ct):
     """As _stage_rates_drag for the exact model (inverse-square gravity, library log/exp;
     one scalar loop), with or without drag."""
-    m = lnf.size
     for i in range(S.shape[1]):
         eps, eL, e = Q[0, i], Q[1, i], Q[2, i]
         s1, c1 = _sincos(S[0, i])
@@ -279,12 +332,7 @@ def _stage_rates_exact(drag, Q, D, lnf, S, K, s, st, ct):
         q1 = 0.0
         q2 = 0.0
         if drag:
-            h1, h2 = _heights(eL, ik, c1, c2, D, i)
-            x1, x2 = _table_x(h1, D, i), _table_x(h2, D, i)
-            j1, j2 = _table_row(x1, m), _table_row(x2, m)
-            f1, sl1 = _density(x1, lnf[j1], lnf[j1 + 1], D[6, i], m)
-            f2, sl2 = _density(x2, lnf[j2], lnf[j2 + 1], D[6, i], m)
-            q1, q2 = _drag_q(eL, ik, s1, c1, s2, c2, D, i, f1, sl1, f2, sl2)
+            q1, q2, _, _ = _drag_at(eL, ik, s1, c1, s2, c2, D, lnf, i)
         G1, G2 = _gravity_exact(eps, eL, Q[3, i], k, s1, c1, s2, c2)
         dd1, dd2 = _accel(2, Q, i, st, ct, ik, S[0, i], S[1, i], S[2, i], S[3, i],
                           s1, c1, s2, c2, G1, G2, q1, q2)
@@ -460,6 +508,13 @@ _CASE_COST = (110.0, 300.0)
 # Chunks of fewer cases run in the loops' scalar remainder (LLVM's vector body takes 16 at a
 # time; measured 72 ns per case and stage with drag at 8 cases, 47 at 16, 25 at 64)
 MIN_CHUNK = 16
+
+
+def case_seconds(steps: int, orbits: int, drag: bool) -> float:
+    """Estimated cost of one case (no shadow) of ``orbits`` orbits at ``steps`` steps per
+    orbit on one core [s], by the kernel's cost model (a chunk or task size, not a
+    promise)."""
+    return orbits * steps * _CASE_COST[int(drag)] * 1e-9
 
 
 def _costs(steps, drag) -> tuple[float, float]:
@@ -663,6 +718,55 @@ def rates(params_list, theta: float, states, *, model: str = "tidal", drags=None
                   np.ascontiguousarray(_case_rows(params_list).T), np.ascontiguousarray(D.T),
                   lnf, S, math.sin(theta), math.cos(theta))
     return K.T.copy()
+
+
+def least_tensions(params_list, history, nsteps: int, *, model: str = "tidal",
+                   drags=None) -> np.ndarray:
+    """The least tensions (T1, T2) of each case over a history of :func:`run_batch` stored
+    at every step (``history_every=1``) [m1 L1 mu / p^3], (n, 2): :mod:`tethermodel.rhs`'s
+    tensions, accelerations and drag compiled (tests hold them to
+    :func:`tethermodel.eom.tensions_along`). Work is split between the numba threads.
+
+    Parameters
+    ----------
+    params_list : sequence of Params
+    history : ndarray (n, m, 4)
+        States at every step from a perigee.
+    nsteps : int
+        The history's steps per orbit.
+    model : str
+    drags : sequence of Drag or None, optional
+        One per case (all of one density table), or None for no drag.
+    """
+    check_model(model)
+    n = len(params_list)
+    H = np.ascontiguousarray(history, dtype=float)
+    if H.ndim != 3 or H.shape[0] != n or H.shape[2] != 4:
+        raise ValueError(f"history must be (n, m, 4) with n = {n}, got {H.shape}")
+    D, lnf = _drag_arrays(list(drags) if drags is not None else [None] * n, n)
+    Q = np.ascontiguousarray(_case_rows(params_list).T)
+    D = np.ascontiguousarray(D.T)
+    theta = 2 * np.pi * np.arange(nsteps) / nsteps
+    sc, cc = np.sin(theta), np.cos(theta)
+    out = np.empty((n, 2))
+    drag = bool(np.any(D != 0))
+    parts = np.array_split(np.arange(n), max(1, min(n, numba.get_num_threads())))
+
+    def work(rows) -> None:
+        if rows.size:
+            lo, hi = rows[0], rows[-1] + 1
+            part = np.empty((hi - lo, 2))
+            _least_tensions(_MODEL_ID[model], drag, np.ascontiguousarray(Q[:, lo:hi]),
+                            np.ascontiguousarray(D[:, lo:hi]), lnf, H[lo:hi], nsteps, sc, cc,
+                            part)
+            out[lo:hi] = part
+
+    if len(parts) == 1:
+        work(parts[0])
+    else:  # the kernel releases the GIL: one Python thread per numba thread
+        with ThreadPoolExecutor(len(parts)) as pool:
+            list(pool.map(work, parts))
+    return out
 
 
 def run_batch(params_list, orbits: int, *, model: str = "tidal", drags=None, y0=(0, 0, 0, 0),

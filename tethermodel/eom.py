@@ -154,25 +154,12 @@ def tensions(model: str, p: Params, theta, y, dd, fd=(0.0, 0.0)):
     es = 2 * e * np.sin(theta)
     s1, c1, s2, c2 = np.sin(a1), np.cos(a1), np.sin(a2), np.cos(a2)
     sd, cd = np.sin(a1 - a2), np.cos(a1 - a2)
-    X1 = k * dd[0] - es * (d1 + 1)  # k^3 X1 = phi1 double dot [mu/p^3]
     check_model(model)
     if model == "exact":
-        # gravity difference (g(R_j) - g(r)) . u_j / L1 in units mu/p^3, orbital frame (r, t)
-        lam = p.lam
-        r = 1 / k
-        x1, z1 = r - lam * c1, -lam * s1
-        x2, z2 = x1 - lam * eL * c2, z1 - lam * eL * s2
-        n1 = (x1**2 + z1**2) ** 1.5
-        n2 = (x2**2 + z2**2) ** 1.5
-        g1 = (-(x1 / n1 - 1 / r**2) * c1 - z1 / n1 * s1) / lam
-        g2 = (-(x2 / n2 - 1 / r**2) * c2 - z2 / n2 * s2) / lam
+        g1, g2 = rhs.tension_gravity_exact(eL, p.lam, k, s1, c1, s2, c2)
     else:  # "note", "note-linear" and "tidal": the tidal field
-        g1 = k**3 * (1 - 3 * c1**2)  # tidal field, model.md Sec. 4
-        g2 = k**3 * (cd + eL - 3 * (c1 + eL * c2) * c2)
-    T2 = eps * (k**3 * X1 * sd + k**4 * (1 + d1) ** 2 * cd + eL * k**4 * (1 + d2) ** 2 - g2) \
-        + fd[1] * s2  # model.md Sec. 4, lower segment
-    T1 = k**4 * (1 + d1) ** 2 - g1 + T2 * cd + fd[0] * s1  # model.md Sec. 4, upper segment
-    return T1, T2
+        g1, g2 = rhs.tension_gravity_tidal(eL, k, c1, c2, cd)
+    return rhs.tensions(eps, eL, k, es, d1, d2, sd, cd, dd[0], g1, g2, fd[0], fd[1], s1, s2)
 
 
 def dumbbell_acceleration(e: float, theta, y, q=0.0):

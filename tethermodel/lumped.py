@@ -884,6 +884,18 @@ def drag_inertia_ratio(ch: Chain, X, steps_per_orbit: int = STEPS_PER_ORBIT) -> 
     return float(np.max(h / 2 * rate / ch.mass))
 
 
+def steps_for_drag(mission: Mission, beads: int = BEADS, grading: float = GRADING) -> int:
+    """The fewest steps per orbit, a multiple of POINTS_PER_ORBIT and at least
+    STEPS_PER_ORBIT, at which the chain's :func:`drag_inertia_ratio` at its static drag
+    equilibrium (that of the circular orbit at the perigee, as :func:`simulate` starts
+    from) is at most half of DRAG_INERTIA_LIMIT: a low tether that :func:`simulate`
+    refuses at the default steps runs at these."""
+    X = steady_state(chain(replace(mission, e=0.0), beads, grading=grading))
+    ratio = drag_inertia_ratio(chain(mission, beads, grading=grading), X, STEPS_PER_ORBIT)
+    need = STEPS_PER_ORBIT * ratio / (0.5 * DRAG_INERTIA_LIMIT)
+    return int(max(STEPS_PER_ORBIT, POINTS_PER_ORBIT * math.ceil(need / POINTS_PER_ORBIT)))
+
+
 def integrate(ch: Chain, orbits: float, X0, V0, *, steps_per_orbit: int = STEPS_PER_ORBIT,
               points_per_orbit: int = POINTS_PER_ORBIT) -> LumpedResult:
     """Integrate any chain (:func:`build`) from perigee, from positions X0 [L1] and

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import warnings
@@ -9,7 +10,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .atmosphere import TABLE_STEP, Atmosphere, Exponential
+from .atmosphere import ATMOSPHERES, TABLE_STEP, Atmosphere, Exponential, Scaled
 from .drag import Drag
 from .params import R_EARTH, BelowSurfaceWarning, Params, check_range
 
@@ -147,6 +148,19 @@ class Mission:
         """Unit of the tensions of :func:`tethermodel.simulate`, m1 L1 mu / p^3 [N]."""
         return self.m1 * self.L1 * MU_EARTH / self.p**3
 
+    def to_json_dict(self) -> dict:
+        """The mission as JSON data: its fields, the atmosphere as its kind and fields (the
+        spec stored with a study or a design search)."""
+        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        fields["atmosphere"] = _atmosphere_json(self.atmosphere)
+        return fields
+
+    @classmethod
+    def from_json_dict(cls, d: dict) -> Mission:
+        """The mission of :meth:`to_json_dict` (validated as any Mission)."""
+        d = dict(d)
+        return cls(**{**d, "atmosphere": _atmosphere_from(d["atmosphere"])})
+
     def with_probe_altitude(self, h: float) -> Mission:
         """The same mission with the lower probe's perigee altitude h [m]."""
         return replace(self, perigee_altitude=h + self.length)
@@ -177,3 +191,20 @@ def _relative_table(atmosphere: Atmosphere, rho_ref: float) -> np.ndarray:
     lnf = atmosphere.table()[1] - math.log(rho_ref)
     lnf.flags.writeable = False
     return lnf
+
+
+def _atmosphere_json(a: Atmosphere) -> dict:
+    out = {"kind": a.name}
+    for f in dataclasses.fields(a):
+        v = getattr(a, f.name)
+        out[f.name] = _atmosphere_json(v) if isinstance(v, Atmosphere) else v
+    return out
+
+
+def _atmosphere_from(d: dict) -> Atmosphere:
+    kinds = {**ATMOSPHERES, Scaled.name: Scaled}
+    d = dict(d)
+    kind = kinds.get(d.pop("kind", None))
+    if kind is None:
+        raise ValueError("not a stored mission (an unknown atmosphere)")
+    return kind(**{k: _atmosphere_from(v) if isinstance(v, dict) else v for k, v in d.items()})

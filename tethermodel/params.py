@@ -73,19 +73,21 @@ def check_y0(y0, n: int = 4):
         [alpha1, alpha2, alpha1', alpha2'] [rad, rad, -, -] for n = 4; [alpha, alpha'] for
         the dumbbell (n = 2).
     """
-    form = "[alpha1, alpha2, alpha1', alpha2']" if n == 4 else "[alpha, alpha']"
-    message = f"y0 must be {n} finite numbers {form}, got {_short(y0)}"
+    def refused() -> ValueError:  # the message only when refused (a batch checks each y0)
+        form = "[alpha1, alpha2, alpha1', alpha2']" if n == 4 else "[alpha, alpha']"
+        return ValueError(f"y0 must be {n} finite numbers {form}, got {_short(y0)}")
+
     try:
         arr = np.asarray(y0, dtype=object)
     except Exception:  # noqa: BLE001 - anything that is not a sequence of numbers
-        raise ValueError(message) from None
+        raise refused() from None
     items = list(arr) if arr.shape == (n,) else []
     if len(items) != n or any(isinstance(v, bool | np.bool_) or not isinstance(v, numbers.Real)
                               for v in items):
-        raise ValueError(message)
+        raise refused()
     y = np.array(items, dtype=float)
     if not np.all(np.isfinite(y)):
-        raise ValueError(message)
+        raise refused()
     return y
 
 

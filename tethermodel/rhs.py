@@ -90,3 +90,32 @@ def drag_q(eL, ik, c1, c2, cd, bt, bp, a23, f1, f2, p21, p12, p22):
     q1 = (bt * (n1 * I1 + n2 * cd * J2) + bp * c1 * (f1 + a23 * f2)) * ik  # drag.md Sec. 4
     q2 = (bt * n2 * I2 + bp * a23 * f2 * eL * c2) * ik  # drag.md Sec. 4, q2
     return q1, q2
+
+
+def tension_gravity_tidal(eL, k, c1, c2, cd):
+    """(g1, g2): the tidal field's pull along each link per unit of its length, in the
+    tensions' units (model.md Sec. 4) [-]."""
+    return k**3 * (1 - 3 * c1**2), k**3 * (cd + eL - 3 * (c1 + eL * c2) * c2)
+
+
+def tension_gravity_exact(eL, lam, k, s1, c1, s2, c2):
+    """(g1, g2) of inverse-square gravity: (g(R_j) - g(r)) . u_j / L1 in units of mu/p^3
+    in the orbital frame (model.md Sec. 4) [-]; ``lam`` = L1/p."""
+    r = 1 / k
+    x1, z1 = r - lam * c1, -lam * s1
+    x2, z2 = x1 - lam * eL * c2, z1 - lam * eL * s2
+    n1 = (x1**2 + z1**2) ** 1.5
+    n2 = (x2**2 + z2**2) ** 1.5
+    return ((-(x1 / n1 - 1 / r**2) * c1 - z1 / n1 * s1) / lam,
+            (-(x2 / n2 - 1 / r**2) * c2 - z2 / n2 * s2) / lam)
+
+
+def tensions(eps, eL, k, es, d1, d2, sd, cd, dd1, g1, g2, F1, F2, s1, s2):
+    """(T1, T2) of the upper and lower links in units of m1 L1 mu / p^3 (model.md Sec. 4)
+    from alpha1'' (``dd1``), the field's pull along each link (g1, g2) and the probes'
+    drag forces (F1, F2); ``es`` = 2 e sin(theta)."""
+    X1 = k * dd1 - es * (d1 + 1)  # k^3 X1 = phi1 double dot [mu/p^3]
+    T2 = eps * (k**3 * X1 * sd + k**4 * (1 + d1) ** 2 * cd + eL * k**4 * (1 + d2) ** 2 - g2) \
+        + F2 * s2  # model.md Sec. 4, lower segment
+    T1 = k**4 * (1 + d1) ** 2 - g1 + T2 * cd + F1 * s1  # model.md Sec. 4, upper segment
+    return T1, T2

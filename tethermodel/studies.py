@@ -24,9 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from . import lumped
-from .atmosphere import ATMOSPHERES, Atmosphere, Exponential, Scaled
+from .atmosphere import Exponential
 from .drag import Drag
-from .engine import _CASE_COST, STEP_PHASE, run_batch, steps_per_orbit
+from .engine import STEP_PHASE, case_seconds, run_batch, steps_per_orbit
 from .eom import check_model, tensions_along
 from .mission import Mission
 from .params import check_orbits, check_range, check_type
@@ -142,7 +142,7 @@ class Spec:
         e = max(values.get("e", (m.e,)))
         p = dataclasses.replace(m, eps_L=eps_L, e=e).params()
         steps = steps_per_orbit(p, self.model)
-        per_case = 2 * self.orbits * steps * _CASE_COST[int(self.drag)] * 1e-9  # with shadow
+        per_case = 2 * case_seconds(steps, self.orbits, self.drag)  # with its shadow
         per_case *= 2 if self.model == "exact" else 1
         k = min(4096, max(16, CHUNK_SECONDS / per_case))
         # the chunk's histories (for the tensions) within HISTORY_BYTES
@@ -152,7 +152,7 @@ class Spec:
         """The spec as JSON (stored with the study; a resumed study must match it)."""
         return json.dumps({"grid": [[n, list(v)] for n, v in self.grid],
                            "orbits": self.orbits, "model": self.model, "drag": self.drag,
-                           "mission": _mission_json(self.mission), "seed": self.seed,
+                           "mission": self.mission.to_json_dict(), "seed": self.seed,
                            "sigmas": dict(self.sigmas), "states": self.states})
 
     @classmethod
@@ -161,40 +161,11 @@ class Spec:
         arguments; ValueError when it is not one)."""
         try:
             d = json.loads(text)
-            mission = _mission_from(d["mission"])
+            mission = Mission.from_json_dict(d["mission"])
             return _spec(dict(d["grid"]), d["orbits"], d["model"], d["drag"], mission,
                          d["seed"], d["sigmas"], d["states"])
         except (KeyError, TypeError, AttributeError, json.JSONDecodeError) as exc:
             raise ValueError(f"not a study's spec ({type(exc).__name__})") from None
-
-
-def _mission_json(m: Mission) -> dict:
-    """A Mission as JSON: its fields, the atmosphere as its kind and fields."""
-    fields = {f.name: getattr(m, f.name) for f in dataclasses.fields(m)}
-    fields["atmosphere"] = _atmosphere_json(m.atmosphere)
-    return fields
-
-
-def _atmosphere_json(a) -> dict:
-    out = {"kind": a.name}
-    for f in dataclasses.fields(a):
-        v = getattr(a, f.name)
-        out[f.name] = _atmosphere_json(v) if isinstance(v, Atmosphere) else v
-    return out
-
-
-def _atmosphere_from(d: dict):
-    kinds = {**ATMOSPHERES, Scaled.name: Scaled}
-    d = dict(d)
-    kind = kinds.get(d.pop("kind", None))
-    if kind is None:
-        raise ValueError("not a study's spec (an unknown atmosphere)")
-    return kind(**{k: _atmosphere_from(v) if isinstance(v, dict) else v for k, v in d.items()})
-
-
-def _mission_from(d: dict) -> Mission:
-    d = dict(d)
-    return Mission(**{**d, "atmosphere": _atmosphere_from(d["atmosphere"])})
 
 
 def run_chunk(spec: Spec, lo: int, hi: int) -> dict:
@@ -398,7 +369,12 @@ def study(grid: dict, orbits: int, *, model: str = "tidal", drag: bool = True,
     k = spec.chunk() if chunk is None else int(check_range("chunk", chunk, 1, spec.chunk() * 64,
                                                            lo_open=False, hi_open=False))
     bounds = [(lo, min(lo + k, spec.cases)) for lo in range(0, spec.cases, k)]
-    sink = _Store(store, spec, k, len(bounds)) if store is not None else _Memory(spec)
+    sink = _Memory(spec) if store is None else Store(
+        store, spec.to_json(), _empty(spec, spec.cases), k, len(bounds),
+        {"tethermodel": version("tethermodel"), "integrator": (
+            f"trapezoidal rule, {lumped.STEPS_PER_ORBIT} steps per orbit (docs/lumped.md)"
+            if spec.model == LUMPED else f"fixed-step RK8 (DOP853 tables), {STEP_PHASE} rad "
+            "of the fastest mode per step, tensions at every step")})
     todo = [i for i in range(len(bounds)) if not sink.done(i)]
     done = len(bounds) - len(todo)
     if progress is not None:
@@ -450,32 +426,41 @@ def _empty(spec: Spec, n: int) -> dict:
     return out
 
 
-class _Store:
+class Store:
     """Results in a Zarr store: one array per output over the flat case order, chunked as
-    the tasks are, and a ``done`` flag per chunk written after its data (a study killed
-    between the two recomputes that chunk)."""
+    the tasks are, and a ``done`` flag per chunk written after its data (a search killed
+    between the two recomputes that chunk). A store holds one search: its ``spec`` (JSON)
+    and chunk length must match to resume.
 
-    def __init__(self, path, spec: Spec, k: int, chunks: int):
+    Parameters
+    ----------
+    path : path
+    spec : str
+        The search's spec as JSON.
+    empty : dict
+        Output name -> its unfilled array over every case (NaN or False).
+    k, chunks : int
+        Cases per chunk, and chunks.
+    meta : dict
+        Further attributes to store (the versions, the integrator).
+    """
+
+    def __init__(self, path, spec: str, empty: dict, k: int, chunks: int, meta: dict):
         import zarr
 
         self.group = zarr.open_group(str(path), mode="a")
-        meta = {"spec": spec.to_json(), "chunk": k, "tethermodel": version("tethermodel"),
-                "integrator": (f"trapezoidal rule, {lumped.STEPS_PER_ORBIT} steps per orbit "
-                               "(docs/lumped.md)" if spec.model == LUMPED else
-                               f"fixed-step RK8 (DOP853 tables), {STEP_PHASE} rad of the "
-                               "fastest mode per step, tensions at every step")}
         if "spec" in self.group.attrs:
-            if self.group.attrs["spec"] != meta["spec"] or self.group.attrs["chunk"] != k:
+            if self.group.attrs["spec"] != spec or self.group.attrs["chunk"] != k:
                 raise ValueError(f"{path} holds another study (its grid, model, orbits or "
                                  "mission differ): choose another store")
         else:
-            for name, v in _empty(spec, spec.cases).items():
+            for name, v in empty.items():
                 self.group.create_array(name, shape=v.shape, dtype=v.dtype,
                                         chunks=(k, *v.shape[1:]),
                                         fill_value=False if v.dtype == bool else np.nan)
             self.group.create_array("done", shape=(chunks,), dtype=bool, chunks=(1,),
                                     fill_value=False)
-            self.group.attrs.update(meta)
+            self.group.attrs.update({"spec": spec, "chunk": k, **meta})
         self._done = np.asarray(self.group["done"][:])
 
     def done(self, i: int) -> bool:

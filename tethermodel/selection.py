@@ -1,0 +1,800 @@
+"""Design selection (:func:`design`): from requirements in SI to the feasible region, its
+boundary, the Pareto front and a recommended design with its margins (docs/design.md).
+
+A design is a point of the design space (:data:`DIMS`: eps_m, eps_L, the lower probe's
+altitude, optionally m1, the tether's length and diameter; everything else is the base
+mission's). Each design is evaluated once, whatever the requirements: its drag equilibrium
+on a circular orbit at its perigee (a batched Newton solve on the engine's own right-hand
+side), the steady tensions, the orbiter's drag budget, the tether's mass, and one run per
+eccentricity of the :class:`Spec` from the drag equilibrium (the engine, with every step's
+tensions). The requirements only read those outputs (:func:`margins`), so a changed limit
+costs no new run. The feasible region's boundary is then bisected along each axis of the
+grid between neighbours that differ, to a stated bracket.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, replace
+from importlib.metadata import version
+from pathlib import Path
+
+import numpy as np
+
+from . import engine, lumped
+from .budget import DAY, steady_forces
+from .eom import NONLINEAR_MODELS, tensions_along
+from .mission import LOWEST_PROBE_ALTITUDE, Mission
+from .params import check_orbits, check_range, check_type
+from .simulate import IntegrationError, simulate
+from .steady import steady_pitch
+from .studies import HISTORY_BYTES, Store, on_one_core
+
+DEG = 180 / math.pi
+# design-space dimension -> unit (SI, as the Mission's fields; probe_altitude: the lower
+# probe's perigee altitude hanging straight, Mission.with_probe_altitude)
+DIMS = {"eps_m": "-", "eps_L": "-", "probe_altitude": "m", "m1": "kg", "length": "m",
+        "tether_diameter": "m"}
+SPACE = {"eps_m": (0.25, 2.0, 8), "eps_L": (0.01, 0.25, 8),
+         "probe_altitude": (110e3, 150e3, 9)}  # the default space: (lo, hi, count)
+ECCENTRICITIES = 3  # runs per design: e = 0, ..., e_max evenly
+CHUNK_SECONDS = 4.0  # a chunk's estimated work on one core: large batches (Dask: < 10 s)
+LUMPED_ORBITS = 10  # the lumped tether's check of a recommended design [orbits]
+REFINE = 5  # bisections of each boundary bracket: 1/32 of the grid step
+# per design: name -> (unit, meaning)
+OUTPUTS = {
+    "alpha1_steady": ("deg", "alpha1 of the drag equilibrium, circular orbit at the perigee"),
+    "alpha2_steady": ("deg", "alpha2 of the drag equilibrium"),
+    "altitude": ("km", "lower probe's perigee altitude in the drag equilibrium"),
+    "separation": ("km", "probes' vertical separation in the drag equilibrium, L2 cos a2"),
+    "peak1": ("deg", "max |alpha1| over the runs from the drag equilibrium, every e"),
+    "peak2": ("deg", "max |alpha2| over the runs, every e"),
+    "tension_fraction": ("-", "least tension over its steady value, both links, every e"),
+    "delta_v": ("m/s per day", "orbiter's make-up delta-v at the steady pitch"),
+    "tether_mass": ("kg", "tether mass"),
+    "equilibrium": ("-", "a drag equilibrium with |alpha| < 90 deg exists"),
+    "tumbled": ("-", "a run tumbled (|alpha| > 90 deg) or diverged"),
+}
+FLAGS = ("equilibrium", "tumbled")
+# requirement -> (unit, the output it limits, +1 a minimum / -1 a maximum, meaning)
+REQUIREMENTS = {
+    "target_altitude": ("km", "altitude", -1, "the lower probe's perigee altitude in the "
+                        "drag equilibrium (the pitch raises it) at or below"),
+    "min_separation": ("km", "separation", +1, "the probes' vertical separation in the drag "
+                       "equilibrium at or above"),
+    "max_pitch_deg": ("deg", "peak", -1, "max |alpha1|, |alpha2| over the runs from the drag "
+                      "equilibrium at every e of the design at or below"),
+    "min_tension_fraction": ("-", "tension_fraction", +1, "each link's least tension over "
+                             "the runs, as a fraction of its steady value, at or above"),
+    "max_delta_v": ("m/s per day", "delta_v", -1, "the orbiter's make-up delta-v per day at "
+                    "the steady pitch at or below"),
+    "max_tether_mass": ("kg", "tether_mass", -1, "the tether's mass at or below"),
+}
+OBJECTIVES = ("altitude", "delta_v", "peak", "tether_mass")  # the Pareto front's, all lowered
+NEWTON_STEPS = 30
+NEWTON_TOL = 1e-13  # [rad], the last correction of an accepted root
+RESIDUAL_TOL = 1e-9  # the accelerations' residual of an accepted root [-]
+
+
+@dataclass(frozen=True)
+class Requirements:
+    """Science and engineering requirements, each optional (None: not required), in SI.
+
+    Parameters
+    ----------
+    target_altitude : float, optional
+        The lower probe's perigee altitude in the drag equilibrium at or below [m].
+    min_separation : float, optional
+        The probes' vertical separation in the drag equilibrium at or above [m].
+    max_pitch_deg : float, optional
+        Peak |alpha1|, |alpha2| over the runs at or below [deg]; default 20, as
+        :func:`tethermodel.feasibility`.
+    min_tension_fraction : float, optional
+        Each link's least tension at or above this fraction of its steady value [-];
+        default 0.2, as :func:`tethermodel.feasibility`.
+    max_delta_v : float, optional
+        The orbiter's make-up delta-v at or below [m/s per day].
+    max_tether_mass : float, optional
+        [kg].
+    e_max : float
+        The runs' largest eccentricity [-], in [0, 0.5]: every e in [0, e_max] is run.
+    """
+
+    target_altitude: float | None = None
+    min_separation: float | None = None
+    max_pitch_deg: float | None = 20.0
+    min_tension_fraction: float | None = 0.2
+    max_delta_v: float | None = None
+    max_tether_mass: float | None = None
+    e_max: float = 0.0
+
+    def __post_init__(self) -> None:
+        bounds = {"target_altitude": (LOWEST_PROBE_ALTITUDE, 2e6), "min_separation": (0, 1e6),
+                  "max_pitch_deg": (0, 90), "min_tension_fraction": (0, 1),
+                  "max_delta_v": (0, None), "max_tether_mass": (0, None)}
+        for name, (lo, hi) in bounds.items():
+            v = getattr(self, name)
+            if v is not None:
+                object.__setattr__(self, name, check_range(name, v, lo, hi, lo_open=False,
+                                                           hi_open=False))
+        object.__setattr__(self, "e_max", check_range("e_max", self.e_max, 0.0, 0.5,
+                                                      lo_open=False, hi_open=False))
+
+    def limits(self) -> dict[str, float]:
+        """The given requirements: name -> limit in its output's unit (REQUIREMENTS)."""
+        scale = {"target_altitude": 1e-3, "min_separation": 1e-3}
+        return {n: getattr(self, n) * scale.get(n, 1.0) for n in REQUIREMENTS
+                if getattr(self, n) is not None}
+
+    def meaning(self) -> dict[str, str]:
+        """Each given requirement in words, with its limit."""
+        return {n: f"{REQUIREMENTS[n][3]} {v:g} {REQUIREMENTS[n][0]}".replace(" -", "")
+                for n, v in self.limits().items()}
+
+
+@dataclass(frozen=True)
+class Spec:
+    """What a design search evaluates (hashable, picklable: every task gets it): the
+    space's values, the runs' eccentricities and length, the model and the base mission.
+    The requirements' limits are not part of it (they only read its outputs)."""
+
+    dims: tuple[tuple[str, tuple[float, ...]], ...]
+    es: tuple[float, ...]
+    orbits: int
+    model: str
+    mission: Mission
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(n for n, _ in self.dims)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(len(v) for _, v in self.dims)
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.shape))
+
+    def grid_points(self, lo: int, hi: int) -> np.ndarray:
+        """Designs ``lo``..``hi`` of the grid's flat (C) order, (hi - lo, dims)."""
+        index = np.unravel_index(np.arange(lo, hi), self.shape)
+        return np.column_stack([np.asarray(v)[i] for (_, v), i in zip(self.dims, index,
+                                                                        strict=True)])
+
+    def mission_at(self, point, e: float = 0.0) -> Mission:
+        """The mission of a design (its dims' values, SI) at eccentricity ``e``; the lower
+        probe's perigee stays where the design puts it."""
+        values = dict(zip(self.names, (float(x) for x in point), strict=True))
+        m = self.mission
+        h = values.pop("probe_altitude", m.probe_perigee_altitude)
+        m = replace(m, **values, e=e, perigee_altitude=h + values.get("length", m.length))
+        return m
+
+    def chunk(self) -> int:
+        """Designs per chunk (a task, a Zarr chunk): about CHUNK_SECONDS by the engine's
+        cost model for the costliest design, within HISTORY_BYTES of step-by-step states."""
+        values = dict(self.dims)
+        fields = {"eps_L": min(values.get("eps_L", (self.mission.eps_L,)))}
+        p = replace(self.mission, **fields, e=max(self.es)).params()
+        steps = engine.steps_per_orbit(p, self.model)
+        per_design = len(self.es) * engine.case_seconds(steps, self.orbits, drag=True)
+        k = min(4096, max(1, CHUNK_SECONDS / per_design))
+        return int(max(1, min(k, HISTORY_BYTES // (32 * len(self.es)
+                                                   * (self.orbits * steps + 1)))))
+
+    def to_json(self) -> str:
+        return json.dumps({"dims": [[n, list(v)] for n, v in self.dims], "es": list(self.es),
+                           "orbits": self.orbits, "model": self.model,
+                           "mission": self.mission.to_json_dict()})
+
+
+def _spec(space: dict | None, requirements: Requirements, orbits: int, model: str,
+          mission: Mission | None, eccentricities: int) -> Spec:
+    """A validated Spec (every value and every corner of the space checked before work)."""
+    if model not in NONLINEAR_MODELS:
+        raise ValueError(f"model must be one of {', '.join(NONLINEAR_MODELS)}, got {model!r}")
+    orbits = check_orbits(orbits)
+    mission = Mission() if mission is None else mission
+    check_type("mission", mission, Mission)
+    n_e = int(check_range("eccentricities", eccentricities, 1, 16, lo_open=False,
+                          hi_open=False))
+    if n_e != eccentricities:
+        raise ValueError(f"eccentricities must be a whole number, got {eccentricities!r}")
+    space = dict(SPACE) if space is None else space
+    if not isinstance(space, dict) or not space:
+        raise ValueError("space must be a non-empty dict: dimension -> (lo, hi, count) or "
+                         "a list of values")
+    dims = []
+    for name, spec in space.items():
+        if name not in DIMS:
+            raise ValueError(f"space dimension must be one of {', '.join(DIMS)}, got {name!r}")
+        if isinstance(spec, tuple) and len(spec) == 3:
+            lo, hi = (check_range(f"space[{name!r}] end", x, None, None) for x in spec[:2])
+            count = int(check_range(f"space[{name!r}] count", spec[2], 1, 1000,
+                                    lo_open=False, hi_open=False))
+            values = np.linspace(lo, hi, count)
+        else:
+            values = np.atleast_1d(np.asarray(spec, dtype=float))
+        if values.ndim != 1 or values.size == 0 or not np.all(np.isfinite(values)):
+            raise ValueError(f"space[{name!r}] must be finite numbers")
+        if np.unique(values).size != values.size:
+            raise ValueError(f"space[{name!r}] repeats a value")
+        dims.append((name, tuple(float(x) for x in np.sort(values))))
+    es = tuple(float(x) for x in np.linspace(0.0, requirements.e_max, n_e)) \
+        if requirements.e_max > 0 else (0.0,)
+    out = Spec(tuple(dims), es, orbits, model, mission)
+    if out.size * len(es) > 10_000_000:
+        raise ValueError(f"the space has {out.size} designs x {len(es)} eccentricities; at "
+                         "most 10,000,000 runs")
+    for corner in np.ndindex(*(2,) * len(dims)):  # every corner builds (named if not)
+        point = [v[-1] if c else v[0] for (_, v), c in zip(dims, corner, strict=True)]
+        try:
+            out.mission_at(point, max(es)).params()
+        except (ValueError, TypeError) as exc:
+            where = ", ".join(f"{n} = {x:g}" for n, x in zip(out.names, point, strict=True))
+            raise ValueError(f"the space's design {where}: {exc}") from None
+    return out
+
+
+def steady_batch(missions: list[Mission], model: str) -> np.ndarray:
+    """Drag equilibria (alpha1s, alpha2s) [rad] of many missions on circular orbits at
+    their perigees, (n, 2), NaN where none with |alpha| < 90 deg exists.
+
+    The equations are :func:`tethermodel.steady_pitch`'s (zero accelerations at zero rates),
+    evaluated by the engine's own stages (:func:`tethermodel.engine.rates`) for every
+    mission of one density table at once: Newton's method from zero pitch (its first step
+    is the linearised equilibrium) with a central-difference Jacobian, NEWTON_STEPS at
+    most; a root is accepted when its last correction is below NEWTON_TOL and its residual
+    below RESIDUAL_TOL; the others go to :func:`tethermodel.steady_pitch` (scipy, with its
+    continuation).
+    """
+    out = np.full((len(missions), 2), np.nan)
+    groups: dict[float, list[int]] = {}
+    for i, m in enumerate(missions):
+        groups.setdefault(m.probe_perigee_altitude, []).append(i)
+    for rows in groups.values():
+        cm = [replace(missions[i], e=0.0) for i in rows]
+        ps, ds = [m.params() for m in cm], [m.drag() for m in cm]
+        x = np.zeros((len(rows), 2))  # the first step: the linear equilibrium
+        n, h = len(rows), 1e-6
+        done = np.zeros(n, dtype=bool)
+        for _ in range(NEWTON_STEPS):
+            y = np.zeros((5, n, 4))
+            y[:, :, :2] = x
+            y[1, :, 0] += h
+            y[2, :, 0] -= h
+            y[3, :, 1] += h
+            y[4, :, 1] -= h
+            r = engine.rates(ps * 5, 0.0, y.reshape(-1, 4), model=model,
+                             drags=ds * 5)[:, 2:].reshape(5, n, 2)
+            J = np.stack([(r[1] - r[2]) / (2 * h), (r[3] - r[4]) / (2 * h)], axis=-1)
+            with np.errstate(all="ignore"):
+                dx = np.linalg.solve(J, r[0][..., None])[..., 0]
+            dx[~np.isfinite(dx)] = np.nan
+            # a root is left as it is once accepted: its bits depend on no batch mate
+            x = np.where(done[:, None], x, x - dx)
+            done |= (np.max(np.abs(dx), axis=1) < NEWTON_TOL) & (
+                np.max(np.abs(r[0]), axis=1) < RESIDUAL_TOL)
+            if np.all(done | ~np.isfinite(x[:, 0])):
+                break
+        ok = done & np.all(np.abs(x) < np.pi / 2, axis=1)
+        for k, i in enumerate(rows):
+            if ok[k]:
+                out[i] = x[k]
+                continue
+            try:
+                out[i] = steady_pitch(cm[k], model)
+            except ValueError:
+                pass
+    return out
+
+
+def _empty(n: int) -> dict:
+    out = {name: np.full(n, np.nan) for name in OUTPUTS if name not in FLAGS}
+    out.update({name: np.zeros(n, dtype=bool) for name in FLAGS})
+    return out
+
+
+def evaluate(spec: Spec, points) -> dict:
+    """The :data:`OUTPUTS` of designs (n, dims) [SI, the spec's dims order]: a pure
+    function of its arguments (a design's bits depend on no other design: the engine's
+    batches are case by case, tests/test_engine.py)."""
+    points = np.atleast_2d(np.asarray(points, dtype=float))
+    n = len(points)
+    out = _empty(n)
+    base = [spec.mission_at(pt) for pt in points]
+    pitch = steady_batch(base, spec.model)
+    steady_t = np.full((n, 2), np.nan)
+    for i, m in enumerate(base):
+        m_mass = m.tether_density * math.pi * m.tether_diameter ** 2 / 4 * m.length
+        out["tether_mass"][i] = m_mass
+        if not np.all(np.isfinite(pitch[i])):
+            continue
+        a1, a2 = pitch[i]
+        out["equilibrium"][i] = True
+        out["alpha1_steady"][i], out["alpha2_steady"][i] = a1 * DEG, a2 * DEG
+        out["altitude"][i] = (m.perigee_altitude - m.L1 * math.cos(a1)
+                              - m.L2 * math.cos(a2)) / 1e3  # docs/drag.md Sec. 2
+        out["separation"][i] = m.L2 * math.cos(a2) / 1e3
+        f = steady_forces(m, spec.model, (a1, a2))
+        out["delta_v"][i] = (f.tether + f.probes) / m.M * DAY  # docs/drag.md Sec. 8
+        steady_t[i] = f.tension1, f.tension2
+    # the runs: one engine batch per density table and step count
+    groups: dict = {}
+    for i in np.flatnonzero(out["equilibrium"]):
+        for e in spec.es:
+            m = spec.mission_at(points[i], e)
+            p = m.params()
+            key = (m.probe_perigee_altitude, engine.steps_per_orbit(p, spec.model))
+            groups.setdefault(key, []).append((i, m, p))
+    peaks = np.zeros((n, 2))
+    fraction = np.full(n, np.inf)
+    # the groups two at a time (a small group runs on one thread: run_batch's serial path)
+    with ThreadPoolExecutor(2) as pool:
+        runs = list(pool.map(lambda item: _group(spec, pitch, *item), groups.items()))
+    for cases, tumbled, amax, least in runs:
+        for k, (i, m, _) in enumerate(cases):
+            if tumbled[k]:
+                out["tumbled"][i] = True
+                continue
+            peaks[i] = np.maximum(peaks[i], amax[k] * DEG)
+            fraction[i] = min(fraction[i], least[k, 0] * m.tension_unit / steady_t[i, 0],
+                              least[k, 1] * m.tension_unit / steady_t[i, 1])
+    ran = out["equilibrium"] & ~out["tumbled"]
+    out["peak1"][ran], out["peak2"][ran] = peaks[ran, 0], peaks[ran, 1]
+    out["tension_fraction"][ran] = fraction[ran]
+    return out
+
+
+def _group(spec: Spec, pitch: np.ndarray, key: tuple, cases: list) -> tuple:
+    """One engine batch of runs sharing a density table and a step count (``key``), from
+    the drag equilibria ``pitch``: (cases, tumbled, peaks [rad], least tensions [m1 L1 mu /
+    p^3], NaN for a tumbled case)."""
+    nsteps = key[1]
+    ms, ps = [c[1] for c in cases], [c[2] for c in cases]
+    ds = [m.drag() for m in ms]
+    y0 = np.array([[*pitch[c[0]], 0.0, 0.0] for c in cases])
+    res, hist = engine.run_batch(ps, spec.orbits, model=spec.model, drags=ds, y0=y0,
+                                 history_every=1, shadow=False, nsteps=nsteps)
+    least = np.full((len(cases), 2), np.nan)
+    ran = np.flatnonzero(~res.tumbled)
+    if ran.size:
+        least[ran] = engine.least_tensions([ps[k] for k in ran], hist[ran], nsteps,
+                                           model=spec.model, drags=[ds[k] for k in ran])
+    return cases, res.tumbled, res.amax, least
+
+
+def _chunk(spec: Spec, lo: int, hi: int) -> dict:
+    """Designs ``lo``..``hi`` of the grid's flat order (a task)."""
+    return evaluate(spec, spec.grid_points(lo, hi))
+
+
+def margins(outputs: dict, requirements: Requirements, mission: Mission) -> dict:
+    """Each given requirement's margin (in its unit; >= 0 where it holds) and its margin
+    normalised by its limit (the altitude's by the scale height at the target, a factor e
+    in the density), whether each design is feasible, and the requirement that binds it
+    (the least normalised margin; "no drag equilibrium" or "tumbled" when it has no runs).
+
+    Returns
+    -------
+    dict
+        ``margin_<name>`` and ``relative_<name>`` arrays, ``feasible`` (bool) and
+        ``binding`` (str), over the designs of ``outputs``.
+    """
+    peak = np.fmax(outputs["peak1"], outputs["peak2"])
+    n = peak.shape
+    out: dict = {}
+    rel = []
+    for name, limit in requirements.limits().items():
+        _, output, sense, _ = REQUIREMENTS[name]
+        value = peak if output == "peak" else outputs[output]
+        margin = sense * (value - limit)
+        if name == "target_altitude":
+            scale = float(mission.atmosphere.scale_height(limit * 1e3)) / 1e3
+        else:
+            scale = limit if limit > 0 else 1.0
+        out[f"margin_{name}"] = margin
+        out[f"relative_{name}"] = margin / scale
+        rel.append(margin / scale)
+    ran = outputs["equilibrium"] & ~outputs["tumbled"]
+    binding = np.where(outputs["equilibrium"], "tumbled", "no drag equilibrium").astype(object)
+    if rel:
+        R = np.stack(rel, axis=-1)
+        worst = np.nanmin(np.where(np.isnan(R), -np.inf, R), axis=-1)
+        names = np.array(list(requirements.limits()), dtype=object)
+        binding = np.where(ran, names[np.argmin(np.where(np.isnan(R), -np.inf, R), axis=-1)],
+                           binding)
+        out["feasible"] = ran & (worst >= 0)
+        out["worst"] = np.where(ran, worst, -np.inf)
+    else:
+        out["feasible"] = ran.copy()
+        out["worst"] = np.where(ran, np.inf, -np.inf)
+        binding = np.where(ran, "", binding)
+    out["binding"] = binding.reshape(n)
+    return out
+
+
+def pareto(objectives: np.ndarray, candidates: np.ndarray) -> np.ndarray:
+    """Non-dominated designs among ``candidates`` (bool, n) for ``objectives`` (n, k), all
+    to be lowered: no other candidate is as low in every objective and lower in one."""
+    front = np.zeros(len(objectives), dtype=bool)
+    idx = np.flatnonzero(candidates)
+    X = objectives[idx]
+    for j, x in zip(idx, X, strict=True):
+        dominated = np.any(np.all(X <= x, axis=1) & np.any(X < x, axis=1))
+        front[j] = not dominated
+    return front
+
+
+def _run_points(spec: Spec, points: np.ndarray, client, k: int) -> dict:
+    """:func:`evaluate` of ``points`` in chunks of ``k``, on the cluster if there is one."""
+    parts = [points[lo:lo + k] for lo in range(0, len(points), k)]
+    if not parts:
+        return _empty(0)
+    if client is None:
+        results = [evaluate(spec, part) for part in parts]
+    else:
+        futures = [client.submit(on_one_core, evaluate, spec, part, pure=False)
+                   for part in parts]
+        results = client.gather(futures)
+    return {name: np.concatenate([r[name] for r in results]) for name in OUTPUTS}
+
+
+def _boundary(spec: Spec, requirements: Requirements, feasible: np.ndarray, client,
+              k: int, refine: int) -> dict:
+    """The feasible region's boundary: between each pair of grid neighbours (along one
+    axis) of which one is feasible, ``refine`` bisections along that axis."""
+    grid = dict(spec.dims)
+    lo_pts, hi_pts, axes = [], [], []
+    for a, name in enumerate(spec.names):
+        if spec.shape[a] < 2:
+            continue
+        f = np.moveaxis(feasible, a, -1)
+        flips = np.argwhere(f[..., :-1] != f[..., 1:])
+        for idx in flips:
+            i = list(idx[:-1])
+            i.insert(a, int(idx[-1]))
+            point = np.array([grid[nm][j] for nm, j in zip(spec.names, i, strict=True)])
+            other = point.copy()
+            other[a] = grid[name][int(idx[-1]) + 1]
+            inside = bool(feasible[tuple(i)])
+            lo_pts.append(point if inside else other)  # the feasible end
+            hi_pts.append(other if inside else point)
+            axes.append(a)
+    inside, outside = np.array(lo_pts, float).reshape(-1, len(spec.dims)), \
+        np.array(hi_pts, float).reshape(-1, len(spec.dims))
+    axes = np.array(axes, dtype=int)
+    binding = np.full(len(axes), "", dtype=object)
+    for _ in range(refine):
+        mid = 0.5 * (inside + outside)
+        res = _run_points(spec, mid, client, k)
+        m = margins(res, requirements, spec.mission)
+        ok = m["feasible"]
+        inside[ok], outside[~ok] = mid[ok], mid[~ok]
+        binding[~ok] = m["binding"][~ok]
+    if refine == 0 or np.any(binding == ""):
+        res = _run_points(spec, outside[binding == ""], client, k)
+        binding[binding == ""] = margins(res, requirements, spec.mission)["binding"]
+    rows = np.arange(len(axes))
+    width = np.abs(outside[rows, axes] - inside[rows, axes])
+    return {"point": 0.5 * (inside + outside), "axis": axes, "binding": binding,
+            "width": width}
+
+
+def design(*, target_altitude: float | None = None, min_separation: float | None = None,
+           max_pitch_deg: float | None = 20.0, min_tension_fraction: float | None = 0.2,
+           max_delta_v: float | None = None, max_tether_mass: float | None = None,
+           e_max: float = 0.0, space: dict | None = None, mission: Mission | None = None,
+           model: str = "tidal", orbits: int = 60, eccentricities: int = ECCENTRICITIES,
+           refine: int = REFINE, verify: bool = True, client=None,
+           store: str | Path | None = None,
+           progress: Callable[[int, int], None] | None = None):
+    """Designs that meet the requirements, the boundary of their region, the Pareto front
+    and a recommended design with its margin to every requirement (docs/design.md).
+
+    Parameters
+    ----------
+    target_altitude, min_separation, max_pitch_deg, min_tension_fraction, max_delta_v,
+    max_tether_mass, e_max :
+        The requirements (:class:`Requirements`: [m], [m], [deg], [-], [m/s per day], [kg],
+        [-]); None drops one.
+    space : dict, optional
+        Design dimension (:data:`DIMS`, SI) -> (lo, hi, count) or a list of values; default
+        :data:`SPACE`. Everything else is ``mission``'s.
+    mission : Mission, optional
+        The base design (default ``Mission()``).
+    model : {"tidal", "exact", "note"}
+        Default the consistent model.
+    orbits : int
+        Length of each run from the drag equilibrium [orbits].
+    eccentricities : int
+        Runs per design, e evenly in [0, e_max] (one, e = 0, when e_max is 0).
+    refine : int
+        Bisections of each boundary bracket (the bracket: the grid step / 2^refine).
+    verify : bool
+        Re-run the recommended design alone, with the scipy reference integrator and with
+        the lumped tether (:func:`verify`), into ``attrs["verification"]``.
+    client : dask.distributed.Client, optional
+        Evaluate the chunks as Dask tasks on its cluster.
+    store : path, optional
+        A Zarr store of the grid's designs, written chunk by chunk; a search already there
+        (the same space, runs and mission) resumes. The requirements' limits are not part
+        of it: a search with other limits reuses it.
+    progress : callable, optional
+        Called with (chunks done, chunks) as the grid's chunks finish.
+
+    Returns
+    -------
+    xarray.Dataset
+        Over the space's dimensions (units in ``attrs``): the :data:`OUTPUTS`, each
+        requirement's ``margin_*`` and ``relative_*``, ``feasible``, ``binding`` and
+        ``pareto``; over ``boundary``: the bisected boundary points (``boundary_<dim>``,
+        ``boundary_axis``, ``boundary_binding``, ``boundary_width``); ``attrs``: the
+        requirements in words, ``recommended`` and ``verification`` (JSON).
+    """
+    req = Requirements(target_altitude, min_separation, max_pitch_deg, min_tension_fraction,
+                       max_delta_v, max_tether_mass, e_max)
+    spec = _spec(space, req, orbits, model, mission, eccentricities)
+    refine = int(check_range("refine", refine, 0, 20, lo_open=False, hi_open=False))
+    k = spec.chunk()
+    bounds = [(lo, min(lo + k, spec.size)) for lo in range(0, spec.size, k)]
+    sink = _Sink(spec, k, len(bounds), store)
+    todo = [i for i in range(len(bounds)) if not sink.done(i)]
+    done = len(bounds) - len(todo)
+    if progress is not None:
+        progress(done, len(bounds))
+    if client is None:
+        finished = ((i, _chunk(spec, *bounds[i])) for i in todo)
+    else:
+        from dask.distributed import as_completed
+
+        tag = f"{hash(spec) & 0xffffffff:08x}"
+        futures = {client.submit(on_one_core, _chunk, spec, *bounds[i], pure=False,
+                                 key=f"design-{i}-{tag}"): i for i in todo}
+        finished = ((futures[f], f.result()) for f in as_completed(futures))
+    for i, result in finished:
+        sink.write(i, *bounds[i], result)
+        done += 1
+        if progress is not None:
+            progress(done, len(bounds))
+    data = {name: v.reshape(spec.shape) for name, v in sink.read().items()}
+    m = margins(data, req, spec.mission)
+    objectives = np.stack([data["altitude"], data["delta_v"],
+                           np.fmax(data["peak1"], data["peak2"]), data["tether_mass"]],
+                          axis=-1).reshape(-1, len(OBJECTIVES))
+    front = pareto(objectives, m["feasible"].ravel()).reshape(spec.shape)
+    edge = _boundary(spec, req, m["feasible"], client, k, refine)
+    recommended = _recommended(spec, req, data, m)
+    checks = verify_design(spec, req, recommended, data) if verify and recommended else {}
+    return _dataset(spec, req, data, m, front, edge, recommended, checks)
+
+
+def _recommended(spec: Spec, req: Requirements, data: dict, m: dict) -> dict:
+    """The feasible design of the grid with the largest least normalised margin (the one
+    furthest, in the requirements' own scales, from every limit); {} when none is
+    feasible."""
+    if not np.any(m["feasible"]):
+        return {}
+    worst = np.where(m["feasible"], m["worst"], -np.inf)
+    flat = int(np.argmax(worst))
+    i = np.unravel_index(flat, spec.shape)
+    point = spec.grid_points(flat, flat + 1)[0]
+    mission = spec.mission_at(point)
+    out = {n: float(getattr(mission, n)) for n in ("eps_m", "eps_L", "m1")}
+    out["probe_altitude"] = mission.probe_perigee_altitude / 1e3  # [km]
+    out["length"] = mission.length / 1e3  # [km]
+    out["tether_diameter"] = mission.tether_diameter * 1e3  # [mm]
+    out["point"] = [float(x) for x in point]
+    out["outputs"] = {n: _plain(data[n][i]) for n in OUTPUTS}
+    out["margins"] = {n: {"limit": lim, "unit": REQUIREMENTS[n][0],
+                          "margin": float(m[f"margin_{n}"][i]),
+                          "relative": float(m[f"relative_{n}"][i])}
+                      for n, lim in req.limits().items()}
+    out["binding"] = str(m["binding"][i])
+    return out
+
+
+def _plain(v):
+    return bool(v) if isinstance(v, bool | np.bool_) else float(v)
+
+
+def verify_design(spec: Spec, req: Requirements, recommended: dict, data: dict) -> dict:
+    """The recommended design checked three ways, each with its margins.
+
+    - ``engine``: re-evaluated alone (:func:`evaluate` of that design only); ``same`` when
+      every output equals the grid's bit for bit.
+    - ``reference``: the steady pitch by scipy's root (:func:`tethermodel.steady_pitch`)
+      and the runs at e = 0 and e_max by the adaptive DOP853 reference
+      (:func:`tethermodel.simulate`, 200 points per orbit) with their tensions (an
+      eccentric 60-orbit run with drag costs it about 16 s, so the intermediate
+      eccentricities are the engine's only).
+    - ``lumped``: the lumped-mass tether at its default resolution
+      (:mod:`tethermodel.lumped`): its steady pitch with the resolution estimate of
+      :func:`tethermodel.lumped.steady_figures` (the altitude and separation margins), and
+      LUMPED_ORBITS orbits at e_max from its static drag equilibrium, its peaks' error bar
+      the change at half the beads, beside the rigid model's run over the same span
+      (``rigid_span``; a 60-orbit lumped run costs 20-60 s). Chord angles stand for the
+      links' pitch; the tensions are each link's top one.
+    """
+    point = np.array(recommended["point"])
+    alone = evaluate(spec, point[None])
+    flat = np.ravel_multi_index(tuple(int(np.searchsorted(v, x)) for (_, v), x in
+                                      zip(spec.dims, point, strict=True)), spec.shape)
+    same = all(np.array_equal(alone[n][0], data[n].ravel()[flat], equal_nan=True)
+               for n in OUTPUTS)
+    m0 = spec.mission_at(point)
+    checks = {"engine": {"same": bool(same)}}
+    checks["reference"] = _reference(spec, req, m0)
+    checks["lumped"] = _lumped(spec, req, m0)
+    return checks
+
+
+def _judge(req: Requirements, mission: Mission, values: dict) -> dict:
+    """Margins of one design's outputs (dict of scalars): name -> margin [unit]."""
+    arrays = {n: np.atleast_1d(np.asarray(values.get(n, np.nan), dtype=float))
+              for n in OUTPUTS if n not in FLAGS}
+    arrays.update({n: np.atleast_1d(values.get(n, False)) for n in FLAGS})
+    m = margins(arrays, req, mission)
+    return {n: float(m[f"margin_{n}"][0]) for n in req.limits()}
+
+
+def _reference(spec: Spec, req: Requirements, m0: Mission) -> dict:
+    """The design by scipy: steady_pitch's root, simulate's DOP853 runs at e = 0 and
+    e_max."""
+    try:
+        a1, a2 = steady_pitch(m0, spec.model)
+    except ValueError:
+        return {"equilibrium": False}
+    ys = np.array([a1, a2, 0.0, 0.0])
+    steady_t = np.array(tensions_along(spec.model, m0.params(), 0.0, ys, m0.drag()),
+                        dtype=float) * m0.tension_unit
+    peaks, fraction, tumbled = np.zeros(2), np.inf, False
+    for e in sorted({0.0, max(spec.es)}):
+        m = replace(m0, e=e)
+        try:
+            r = simulate(m.params(), spec.orbits, model=spec.model, y0=ys, drag=m.drag())
+        except IntegrationError:
+            tumbled = True
+            break
+        y = np.vstack([r.alpha1, r.alpha2, r.dalpha1, r.dalpha2])
+        if np.max(np.abs(y[:2])) > np.pi / 2:
+            tumbled = True
+            break
+        peaks = np.maximum(peaks, np.max(np.abs(y[:2]), axis=1) * DEG)
+        t1, t2 = (np.asarray(t, float) * m.tension_unit
+                  for t in tensions_along(spec.model, m.params(), r.theta, y, m.drag()))
+        fraction = min(fraction, t1.min() / steady_t[0], t2.min() / steady_t[1])
+    values = {"altitude": (m0.perigee_altitude - m0.L1 * math.cos(a1)
+                           - m0.L2 * math.cos(a2)) / 1e3,
+              "separation": m0.L2 * math.cos(a2) / 1e3,
+              "peak1": peaks[0] if not tumbled else np.nan,
+              "peak2": peaks[1] if not tumbled else np.nan,
+              "tension_fraction": fraction if not tumbled else np.nan,
+              "delta_v": (lambda f: (f.tether + f.probes) / m0.M * DAY)(
+                  steady_forces(m0, spec.model, (a1, a2))),
+              "tether_mass": m0.tether_density * math.pi * m0.tether_diameter ** 2 / 4
+              * m0.length, "equilibrium": True, "tumbled": tumbled}
+    return {"outputs": {n: _plain(v) for n, v in values.items()},
+            "margins": _judge(req, m0, values)}
+
+
+def _lumped(spec: Spec, req: Requirements, m0: Mission) -> dict:
+    """The design with the lumped tether: its steady figures with their resolution, and
+    LUMPED_ORBITS orbits at e_max from the chain's static drag equilibrium at the default
+    beads and at half (the error bar), beside the rigid model's run over the same span."""
+    e = max(spec.es)
+    m = replace(m0, e=e)
+    try:
+        s = lumped.steady_figures(m0)
+        runs = [lumped.simulate(m, LUMPED_ORBITS, beads=b, start="steady",
+                                steps_per_orbit=lumped.steps_for_drag(m, b))
+                for b in (lumped.BEADS, lumped.BEADS // 2)]
+    except (IntegrationError, ValueError) as exc:  # ChainRefused is a ValueError
+        return {"error": str(exc)}
+    a1, a2 = s.alpha1, s.alpha2
+    peak = [float(np.max(np.abs(getattr(x, f"alpha{j}"))) * DEG) for x in runs
+            for j in (1, 2)]
+    frac = [min(x.tension1.min() / x.tension1[0], x.tension2.min() / x.tension2[0])
+            for x in runs]
+    values = {"alpha1_steady": a1 * DEG, "alpha2_steady": a2 * DEG,
+              "altitude": (m0.perigee_altitude - m0.L1 * math.cos(a1)
+                           - m0.L2 * math.cos(a2)) / 1e3,
+              "separation": m0.L2 * math.cos(a2) / 1e3}
+    span = {"peak1": peak[0], "peak2": peak[1], "tension_fraction": frac[0],
+            "tumbled": bool(runs[0].tumbled)}
+    res = s.resolution
+    errors = {"alpha1_steady": res[0] * DEG, "alpha2_steady": res[1] * DEG,
+              "altitude": (m0.L1 * abs(math.sin(a1)) * res[0]
+                           + m0.L2 * abs(math.sin(a2)) * res[1]) / 1e3,
+              "separation": m0.L2 * abs(math.sin(a2)) * res[1] / 1e3,
+              "peak1": abs(peak[0] - peak[2]), "peak2": abs(peak[1] - peak[3]),
+              "tension_fraction": abs(frac[0] - frac[1])}
+    short = replace(spec, orbits=LUMPED_ORBITS, es=(e,))
+    rigid = evaluate(short, np.array(_point_of(spec, m0))[None])
+    steady_only = {n: values[n] for n in ("altitude", "separation")}
+    return {"beads": lumped.BEADS, "e": e, "orbits": LUMPED_ORBITS,
+            "steady": {n: _plain(v) for n, v in values.items()},
+            "span": {n: _plain(v) for n, v in span.items()},
+            "rigid_span": {n: _plain(rigid[n][0]) for n in ("peak1", "peak2",
+                                                            "tension_fraction")},
+            "resolution": errors,
+            "margins": {n: v for n, v in _judge(req, m0, {**steady_only, **span,
+                                                           "equilibrium": True}).items()
+                        if n in ("target_altitude", "min_separation") or not math.isnan(v)}}
+
+
+def _point_of(spec: Spec, mission: Mission) -> list[float]:
+    """The design-space point of a mission (the inverse of :meth:`Spec.mission_at`)."""
+    return [mission.probe_perigee_altitude if n == "probe_altitude" else getattr(mission, n)
+            for n in spec.names]
+
+
+class _Sink:
+    """The grid's outputs in memory, or in a Zarr store (:class:`tethermodel.studies.Store`)
+    when one is given."""
+
+    def __init__(self, spec: Spec, k: int, chunks: int, store):
+        self.data = _empty(spec.size) if store is None else None
+        self.store = None if store is None else Store(
+            store, spec.to_json(), _empty(spec.size), k, chunks,
+            {"tethermodel": version("tethermodel"), "kind": "design"})
+
+    def done(self, i: int) -> bool:
+        return self.store is not None and self.store.done(i)
+
+    def write(self, i: int, lo: int, hi: int, result: dict) -> None:
+        if self.store is not None:
+            self.store.write(i, lo, hi, result)
+            return
+        for name, v in result.items():
+            self.data[name][lo:hi] = v
+
+    def read(self) -> dict:
+        return self.data if self.store is None else self.store.read()
+
+
+def _dataset(spec: Spec, req: Requirements, data: dict, m: dict, front: np.ndarray,
+             edge: dict, recommended: dict, checks: dict):
+    """The search as an xarray Dataset (units in attrs)."""
+    import xarray as xr
+
+    names = spec.names
+    coords = {n: xr.Variable(n, np.asarray(v), attrs={"units": DIMS[n]}) for n, v in spec.dims}
+    variables = {n: xr.Variable(names, data[n], attrs={"units": u, "long_name": meaning})
+                 for n, (u, meaning) in OUTPUTS.items()}
+    for n, limit in req.limits().items():
+        unit = REQUIREMENTS[n][0]
+        variables[f"margin_{n}"] = xr.Variable(names, m[f"margin_{n}"], attrs={
+            "units": unit, "long_name": f"margin to {n} = {limit:g} (>= 0 holds)"})
+        variables[f"relative_{n}"] = xr.Variable(names, m[f"relative_{n}"], attrs={
+            "units": "-", "long_name": f"margin to {n} over its scale"})
+    variables["feasible"] = xr.Variable(names, m["feasible"], attrs={"units": "-"})
+    variables["binding"] = xr.Variable(names, m["binding"].astype(str), attrs={
+        "long_name": "the requirement with the least normalised margin"})
+    variables["pareto"] = xr.Variable(names, front, attrs={
+        "long_name": f"feasible and non-dominated in {', '.join(OBJECTIVES)} (all lowered)"})
+    for a, n in enumerate(names):
+        variables[f"boundary_{n}"] = xr.Variable("boundary", edge["point"][:, a],
+                                                 attrs={"units": DIMS[n]})
+    variables["boundary_axis"] = xr.Variable("boundary", np.array(
+        [names[a] for a in edge["axis"]], dtype=str))
+    variables["boundary_binding"] = xr.Variable("boundary", edge["binding"].astype(str))
+    variables["boundary_width"] = xr.Variable("boundary", edge["width"], attrs={
+        "units": "the axis' unit", "long_name": "the bisection's final bracket"})
+    attrs = {"spec": spec.to_json(), "model": spec.model, "orbits": spec.orbits,
+             "eccentricities": json.dumps(list(spec.es)),
+             "requirements": json.dumps(req.meaning()),
+             "recommended": json.dumps(recommended),
+             "verification": json.dumps(checks, default=float),
+             "criterion": (f"{spec.model} model, {spec.orbits} orbits from the drag "
+                           f"equilibrium at e = {', '.join(f'{e:g}' for e in spec.es)}: "
+                           + "; ".join(req.meaning().values()))}
+    return xr.Dataset(variables, coords=coords, attrs=attrs)
+
+
+__all__ = ["DIMS", "OUTPUTS", "REQUIREMENTS", "Requirements", "Spec", "design", "evaluate",
+           "margins", "pareto", "steady_batch", "verify_design"]
