@@ -73,7 +73,9 @@ REQUIREMENTS = {
                     "the steady pitch at or below"),
     "max_tether_mass": ("kg", "tether_mass", -1, "the tether's mass at or below"),
 }
+STATIC = ("altitude", "separation", "delta_v", "tether_mass")  # read without a run
 OBJECTIVES = ("altitude", "delta_v", "peak", "tether_mass")  # the Pareto front's, all lowered
+STEP_BUCKET = 16  # runs' step counts rounded up to a multiple (at most a third more steps)
 NEWTON_STEPS = 30
 NEWTON_TOL = 1e-13  # [rad], the last correction of an accepted root
 RESIDUAL_TOL = 1e-9  # the accelerations' residual of an accepted root [-]
@@ -180,7 +182,7 @@ class Spec:
         values = dict(self.dims)
         fields = {"eps_L": min(values.get("eps_L", (self.mission.eps_L,)))}
         p = replace(self.mission, **fields, e=max(self.es)).params()
-        steps = engine.steps_per_orbit(p, self.model)
+        steps = _steps(p, self.model)
         per_design = len(self.es) * engine.case_seconds(steps, self.orbits, drag=True)
         k = min(4096, max(1, CHUNK_SECONDS / per_design))
         return int(max(1, min(k, HISTORY_BYTES // (32 * len(self.es)
@@ -299,10 +301,12 @@ def _empty(n: int) -> dict:
     return out
 
 
-def evaluate(spec: Spec, points) -> dict:
+def evaluate(spec: Spec, points, skip: Requirements | None = None) -> dict:
     """The :data:`OUTPUTS` of designs (n, dims) [SI, the spec's dims order]: a pure
     function of its arguments (a design's bits depend on no other design: the engine's
-    batches are case by case, tests/test_engine.py)."""
+    batches are case by case, tests/test_engine.py). With ``skip``, a design that fails one
+    of its requirements read from the equilibrium alone (:data:`STATIC`) is not run (its
+    peaks and tension NaN): the boundary's bisection needs its verdict only."""
     points = np.atleast_2d(np.asarray(points, dtype=float))
     n = len(points)
     out = _empty(n)
@@ -325,11 +329,17 @@ def evaluate(spec: Spec, points) -> dict:
         steady_t[i] = f.tension1, f.tension2
     # the runs: one engine batch per density table and step count
     groups: dict = {}
-    for i in np.flatnonzero(out["equilibrium"]):
+    run = out["equilibrium"].copy()
+    if skip is not None:
+        limits = {n: v for n, v in skip.limits().items() if REQUIREMENTS[n][1] in STATIC}
+        for name, limit in limits.items():
+            _, output, sense, _ = REQUIREMENTS[name]
+            run &= ~(sense * (out[output] - limit) < 0)
+    for i in np.flatnonzero(run):
         for e in spec.es:
             m = spec.mission_at(points[i], e)
             p = m.params()
-            key = (m.probe_perigee_altitude, engine.steps_per_orbit(p, spec.model))
+            key = (m.probe_perigee_altitude, _steps(p, spec.model))
             groups.setdefault(key, []).append((i, m, p))
     peaks = np.zeros((n, 2))
     fraction = np.full(n, np.inf)
@@ -348,6 +358,13 @@ def evaluate(spec: Spec, points) -> dict:
     out["peak1"][ran], out["peak2"][ran] = peaks[ran, 0], peaks[ran, 1]
     out["tension_fraction"][ran] = fraction[ran]
     return out
+
+
+def _steps(p, model: str) -> int:
+    """A run's steps per orbit: the engine's (:func:`tethermodel.engine.steps_per_orbit`)
+    rounded up to a multiple of STEP_BUCKET, so that designs share few step counts and
+    run in large batches (a function of the design alone: its bits depend on no other)."""
+    return STEP_BUCKET * -(-engine.steps_per_orbit(p, model) // STEP_BUCKET)
 
 
 def _group(spec: Spec, pitch: np.ndarray, key: tuple, cases: list) -> tuple:
@@ -403,13 +420,16 @@ def margins(outputs: dict, requirements: Requirements, mission: Mission) -> dict
     ran = outputs["equilibrium"] & ~outputs["tumbled"]
     binding = np.where(outputs["equilibrium"], "tumbled", "no drag equilibrium").astype(object)
     if rel:
+        # a margin not known (the runs of a design that fails a static requirement are
+        # skipped on the boundary, evaluate's ``skip``) binds nothing and fails the design
         R = np.stack(rel, axis=-1)
-        worst = np.nanmin(np.where(np.isnan(R), -np.inf, R), axis=-1)
+        known = np.where(np.isnan(R), np.inf, R)
+        worst = np.min(known, axis=-1)
         names = np.array(list(requirements.limits()), dtype=object)
-        binding = np.where(ran, names[np.argmin(np.where(np.isnan(R), -np.inf, R), axis=-1)],
-                           binding)
-        out["feasible"] = ran & (worst >= 0)
-        out["worst"] = np.where(ran, worst, -np.inf)
+        binding = np.where(ran, names[np.argmin(known, axis=-1)], binding)
+        out["feasible"] = ran & (worst >= 0) & ~np.any(np.isnan(R), axis=-1)
+        out["worst"] = np.where(ran, np.where(np.any(np.isnan(R), axis=-1), -np.inf, worst),
+                                -np.inf)
     else:
         out["feasible"] = ran.copy()
         out["worst"] = np.where(ran, np.inf, -np.inf)
@@ -430,15 +450,16 @@ def pareto(objectives: np.ndarray, candidates: np.ndarray) -> np.ndarray:
     return front
 
 
-def _run_points(spec: Spec, points: np.ndarray, client, k: int) -> dict:
+def _run_points(spec: Spec, points: np.ndarray, client, k: int,
+                skip: Requirements | None = None) -> dict:
     """:func:`evaluate` of ``points`` in chunks of ``k``, on the cluster if there is one."""
     parts = [points[lo:lo + k] for lo in range(0, len(points), k)]
     if not parts:
         return _empty(0)
     if client is None:
-        results = [evaluate(spec, part) for part in parts]
+        results = [evaluate(spec, part, skip) for part in parts]
     else:
-        futures = [client.submit(on_one_core, evaluate, spec, part, pure=False)
+        futures = [client.submit(on_one_core, evaluate, spec, part, skip, pure=False)
                    for part in parts]
         results = client.gather(futures)
     return {name: np.concatenate([r[name] for r in results]) for name in OUTPUTS}
@@ -471,13 +492,13 @@ def _boundary(spec: Spec, requirements: Requirements, feasible: np.ndarray, clie
     binding = np.full(len(axes), "", dtype=object)
     for _ in range(refine):
         mid = 0.5 * (inside + outside)
-        res = _run_points(spec, mid, client, k)
+        res = _run_points(spec, mid, client, k, requirements)
         m = margins(res, requirements, spec.mission)
         ok = m["feasible"]
         inside[ok], outside[~ok] = mid[ok], mid[~ok]
         binding[~ok] = m["binding"][~ok]
     if refine == 0 or np.any(binding == ""):
-        res = _run_points(spec, outside[binding == ""], client, k)
+        res = _run_points(spec, outside[binding == ""], client, k, requirements)
         binding[binding == ""] = margins(res, requirements, spec.mission)["binding"]
     rows = np.arange(len(axes))
     width = np.abs(outside[rows, axes] - inside[rows, axes])

@@ -1,0 +1,78 @@
+"""A design search's cost: the 40 x 40 grid of issue 29, and what the compiled tensions buy.
+
+Prints, measured in one run on this machine: the evaluation of a 40 x 40 grid (eps_m x
+eps_L, the lower probe at 120 km, 3 eccentricities in [0, 0.01], 60 orbits each, drag) by
+``tethermodel.selection.evaluate``; the whole ``tethermodel.design`` on it (the boundary's
+bisection included, verification off); and the same evaluation with the least tensions
+taken by numpy (``eom.tensions_along`` on every case's history, the code this replaced) as
+the baseline, with the ratio. Then a requirement's change on cached outputs (what the
+dashboard's first answer costs: ``selection.margins`` and the Pareto front).
+
+Run: .venv/bin/python bench/design.py [--n 40] [--orbits 60]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from unittest import mock
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import numpy as np  # noqa: E402
+
+import tethermodel as tm  # noqa: E402
+from tethermodel import engine, selection  # noqa: E402
+from tethermodel.eom import tensions_along  # noqa: E402
+
+
+def numpy_least_tensions(params_list, history, nsteps, *, model="tidal", drags=None):
+    """The baseline: eom.tensions_along over each case's history, its minima."""
+    theta = 2 * np.pi * np.arange(history.shape[1]) / nsteps
+    return np.array([[t.min() for t in tensions_along(model, p, theta, h.T, d)]
+                     for p, h, d in zip(params_list, history, drags, strict=True)])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=40)
+    ap.add_argument("--orbits", type=int, default=60)
+    a = ap.parse_args()
+    space = {"eps_m": (0.25, 2.0, a.n), "eps_L": (0.01, 0.25, a.n), "probe_altitude": [120e3]}
+    req = selection.Requirements(target_altitude=125e3, min_separation=1e3, e_max=0.01)
+    spec = selection._spec(space, req, a.orbits, "tidal", None, 3)
+    selection.evaluate(spec, spec.grid_points(0, 4))  # compile (or load) the kernels
+    t = time.perf_counter()
+    data = selection.evaluate(spec, spec.grid_points(0, spec.size))
+    t_eval = time.perf_counter() - t
+    t = time.perf_counter()
+    ds = tm.design(target_altitude=125e3, min_separation=1e3, e_max=0.01, space=space,
+                   orbits=a.orbits, verify=False)
+    t_design = time.perf_counter() - t
+    with mock.patch.object(engine, "least_tensions", numpy_least_tensions):
+        t = time.perf_counter()
+        base = selection.evaluate(spec, spec.grid_points(0, spec.size))
+        t_base = time.perf_counter() - t
+    assert np.allclose(base["tension_fraction"], data["tension_fraction"], rtol=1e-12,
+                       equal_nan=True), "the compiled tensions differ from numpy's"
+    t = time.perf_counter()
+    strict = selection.Requirements(target_altitude=122e3, min_separation=1.5e3,
+                                    max_pitch_deg=15.0, e_max=0.01)
+    m = selection.margins(data, strict, spec.mission)
+    objectives = np.column_stack([data["altitude"], data["delta_v"],
+                                  np.fmax(data["peak1"], data["peak2"]), data["tether_mass"]])
+    selection.pareto(objectives, m["feasible"])
+    t_limits = time.perf_counter() - t
+    runs = spec.size * len(spec.es)
+    print(f"{a.n} x {a.n} designs x {len(spec.es)} e x {a.orbits} orbits ({runs} runs), drag")
+    print(f"evaluate: {t_eval:.2f} s; with numpy's tensions (baseline): {t_base:.2f} s; "
+          f"ratio {t_base / t_eval:.2f}")
+    print(f"design (evaluate, margins, Pareto front, {ds.sizes['boundary']} boundary points "
+          f"bisected 5 times): {t_design:.2f} s")
+    print(f"a changed limit on cached outputs: {t_limits * 1e3:.1f} ms")
+
+
+if __name__ == "__main__":
+    main()
