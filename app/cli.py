@@ -214,6 +214,8 @@ def _json_value(v):
         return {str(k): _json_value(x) for k, x in v.items()}
     if isinstance(v, list | tuple | np.ndarray):
         return [_json_value(x) for x in v]
+    if isinstance(v, int | np.integer):
+        return int(v)
     f = float(v)
     return f if math.isfinite(f) else None
 

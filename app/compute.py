@@ -393,3 +393,66 @@ def feasibility_verdict(inputs: Inputs) -> str:
     ok = bool(np.isfinite(f.lowest) and here >= f.lowest - 1e-9)
     return (f"{'Feasible' if ok else 'Not feasible'} at {here:g} km ({inputs.model} model): "
             f"the lowest feasible lower-probe perigee is {f.lowest:.0f} km; {f.criterion}.")
+
+
+# The Design tab (tethermodel.selection): its space, and the grid and bisections of each
+# stage (eps_m, eps_L, altitude counts, refine); the limits only read a search's outputs,
+# so a changed limit redraws from the cached search
+DESIGN_SEARCH = ("H", "atmosphere", "models", "e_max")  # what the runs depend on
+DESIGN = DESIGN_SEARCH + ("target_altitude", "min_separation", "max_pitch",
+                          "min_tension_fraction")
+DESIGN_SPACE = {"eps_m": (0.25, 2.0), "eps_L": (0.01, 0.25), "probe_altitude": (100e3, 150e3)}
+DESIGN_LEVELS = ((4, 4, 4, 0), (8, 8, 6, 2), (12, 12, 7, 3))
+DESIGN_ORBITS = 60
+DESIGN_PART = 48  # designs per part of a search (a stale refinement stops between parts)
+
+
+def design_spec(inputs: Inputs, level: int = FINE):
+    """The design search (:class:`tethermodel.selection.Spec`) of stage ``level``: the
+    tab's space on that stage's grid, 3 eccentricities up to e_max, DESIGN_ORBITS orbits,
+    the first chosen model, the inputs' atmosphere."""
+    from tethermodel import selection
+
+    key = inputs.only(*DESIGN_SEARCH)
+    counts = DESIGN_LEVELS[level][:3]
+    space = {n: (*ends, c) for (n, ends), c in zip(DESIGN_SPACE.items(), counts, strict=True)}
+    return selection.make_spec(space, key.requirements(), DESIGN_ORBITS, key.model,
+                               key.mission())
+
+
+def design(inputs: Inputs, *, level: int = FINE, verify: bool = False):
+    """The design search's verdicts (``tethermodel.design``'s Dataset) for the inputs'
+    requirements at the resolution of stage ``level``; ``verify``: the recommended design
+    checked by the scipy reference and the lumped tether too (tens of seconds)."""
+    return _design(inputs.only(*DESIGN).replace(models=(inputs.model,)), level, verify)
+
+
+@functools.lru_cache(maxsize=32)
+def _design(inputs: Inputs, level: int, verify: bool):
+    import json
+
+    from tethermodel import selection
+
+    spec = design_spec(inputs, level)
+    if not verify:
+        return selection.select(spec, inputs.requirements(), _design_search(spec),
+                                refine=DESIGN_LEVELS[level][3], verify=False)
+    ds = _design(inputs, level, False)  # (the verdicts the tab draws, then their checks)
+    rec = json.loads(ds.attrs["recommended"])
+    checks = selection.verify_design(spec, inputs.requirements(), rec,
+                                     _design_search(spec)) if rec else {}
+    return ds.assign_attrs(verification=json.dumps(checks, default=float))
+
+
+@functools.lru_cache(maxsize=8)
+def _design_search(spec) -> dict:
+    """Every design of ``spec`` evaluated, in parts of DESIGN_PART (each design on its own:
+    the parts make ``selection.search``'s bits)."""
+    from tethermodel import selection
+
+    parts = []
+    for lo in range(0, spec.size, DESIGN_PART):
+        check()
+        parts.append(selection.evaluate(spec, spec.grid_points(lo, min(spec.size,
+                                                                       lo + DESIGN_PART))))
+    return {n: np.concatenate([p[n] for p in parts]).reshape(spec.shape) for n in parts[0]}

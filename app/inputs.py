@@ -21,6 +21,8 @@ from tethermodel.atmosphere import ATMOSPHERES
 OVERLAYS = ("eq5", "eq12", "eq13", "eq13-D12", "corrected")
 NONLINEAR = tuple(m for m in tm.MODELS if m != "note-linear")  # models drawn side by side
 TETHER_LENGTH = 100e3  # [m], total, the Note's Sec. II
+# the Design tab's maps: two of its space's dimensions (the third at the recommended design)
+DESIGN_AXES = ("eps_m,eps_L", "eps_m,probe_altitude", "eps_L,probe_altitude")
 
 
 @dataclass(frozen=True)
@@ -66,6 +68,18 @@ class Inputs:
         The air rotates with the Earth (lumped).
     beta0 : float
         Initial out-of-plane angle (roll) of both links [deg] (lumped).
+    target_altitude : float
+        Design requirement: the lower probe's steady perigee altitude at or below [km].
+    min_separation : float
+        Design requirement: the probes' steady vertical separation at or above [km].
+    max_pitch : float
+        Design requirement: peak |alpha1|, |alpha2| at or below [deg].
+    min_tension_fraction : float
+        Design requirement: each link's least tension over its steady value at or above [-].
+    e_max : float
+        Design requirement: the runs' largest eccentricity [-].
+    design_axes : str
+        The two design-space dimensions the Design tab maps (:data:`DESIGN_AXES`).
     """
 
     eps_m: float = 0.5
@@ -88,8 +102,17 @@ class Inputs:
     inclination: float = 0.0
     rotating_air: bool = False
     beta0: float = 0.0
+    target_altitude: float = 125.0
+    min_separation: float = 1.0
+    max_pitch: float = 20.0
+    min_tension_fraction: float = 0.2
+    e_max: float = 0.01
+    design_axes: str = "eps_m,eps_L"
 
     def __post_init__(self):
+        if self.design_axes not in DESIGN_AXES:
+            raise ValueError(f"design_axes must be one of {', '.join(DESIGN_AXES)}, got "
+                             f"{self.design_axes!r}")
         if self.atmosphere not in ATMOSPHERES:
             raise ValueError(f"atmosphere must be one of {', '.join(ATMOSPHERES)}, got "
                              f"{self.atmosphere!r}")
@@ -118,6 +141,15 @@ class Inputs:
                           damping_ratio=self.damping_ratio,
                           inclination=math.radians(self.inclination))
 
+    def requirements(self):
+        """The Design tab's requirements (:class:`tethermodel.selection.Requirements`, SI)."""
+        from tethermodel.selection import Requirements
+
+        return Requirements(target_altitude=self.target_altitude * 1e3,
+                            min_separation=self.min_separation * 1e3,
+                            max_pitch_deg=self.max_pitch,
+                            min_tension_fraction=self.min_tension_fraction, e_max=self.e_max)
+
     def params(self) -> tm.Params:
         """Dimensionless parameters (with lam) of these inputs."""
         return self.mission().params()
@@ -139,3 +171,6 @@ PHYSICS = ("eps_m", "eps_L", "e", "H", "atmosphere", "probe_altitude")  # the Mi
 # the tether material and the lumped model's own controls (the rigid models ignore them)
 TETHER = ("tether_density", "youngs_modulus", "damping_ratio", "beads", "inclination",
           "rotating_air", "beta0")
+# the Design tab's requirements (the search's limits and its runs' span)
+REQUIREMENTS = ("target_altitude", "min_separation", "max_pitch", "min_tension_fraction",
+                "e_max")

@@ -11,6 +11,7 @@ import panel as pn
 import panel.io.location
 import param
 
+from .inputs import REQUIREMENTS
 from .live import text_div
 from .report import report_bytes
 from .state import QUERY, DashboardState
@@ -23,6 +24,7 @@ REST = ("models", "drag", "atmosphere", "probe_altitude", "orbits", "overlays", 
         "alpha2_0", "strobe_orbits")
 LUMPED = ("tether_density", "youngs_modulus", "damping_ratio", "beads", "inclination",
           "rotating_air", "beta0")  # the "Beyond the Note" tab's own controls
+DESIGN = (*REQUIREMENTS, "design_axes")  # the Design tab's
 
 
 class FloatSlider(pn.widgets.FloatSlider):
@@ -59,11 +61,13 @@ def controls(state: DashboardState) -> tuple[pn.viewable.Viewable, pn.viewable.V
     throttled["models"] = {"type": pn.widgets.CheckButtonGroup, "button_type": "primary",
                            "button_style": "outline"}
     throttled["overlays"] = pn.widgets.CheckBoxGroup
-    main, rest, lumped = (explained(state, pn.Param(
+    main, rest, lumped, design = (explained(state, pn.Param(
         state.param, parameters=list(names), widgets=throttled, show_name=False,
-        sizing_mode="stretch_width"), names) for names in (ALWAYS, REST, LUMPED))
+        sizing_mode="stretch_width"), names) for names in (ALWAYS, REST, LUMPED, DESIGN))
     return main, pn.Column(pn.Card(rest, title="More controls", collapsed=False),
                            pn.Card(lumped, title="Tether material and 3-D (Beyond the Note)",
+                                   collapsed=True),
+                           pn.Card(design, title="Design requirements (Design tab)",
                                    collapsed=True), sizing_mode="stretch_width")
 
 

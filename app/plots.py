@@ -451,3 +451,109 @@ def mission_card(rows) -> str:
     """Markdown of the mission card's (label, value, unit) rows."""
     return ("| mission (SI) | value | unit |\n|---|---|---|\n"
             + "\n".join(f"| {cell(a)} | {cell(b)} | {cell(c)} |" for a, b, c in rows))
+
+
+# the Design tab: a design's verdict (feasible, or the requirement that binds it) as a
+# colour, and each design dimension's axis (value scale to the axis' unit, label)
+VERDICTS = {"feasible": "#2ca02c", "target_altitude": "#1f77b4", "min_separation": "#9467bd",
+            "max_pitch_deg": "#ff7f0e", "min_tension_fraction": "#8c564b",
+            "max_delta_v": "#e377c2", "max_tether_mass": "#7f7f7f", "tumbled": "#d62728",
+            "no drag equilibrium": "#000000"}
+DESIGN_DIMS = {"eps_m": (1.0, ("eps_m", f"{EPS_M} = m₂/m₁ [-]")),
+               "eps_L": (1.0, EPS_L_AXIS),
+               "probe_altitude": (1e-3, ("probe_altitude", "lower probe perigee altitude "
+                                                           "(hanging) [km]"))}
+
+
+def design_region(x, y, verdict, axes: tuple[str, str], boundary, recommended,
+                  title: str) -> Plot:
+    """A design map over two design dimensions ``axes`` (SI values x, y of each cell and
+    its ``verdict``: "feasible" or the requirement that binds it): one square marker per
+    design coloured by its verdict, the bisected boundary points (x, y) and the
+    recommended design."""
+    (sx, dx), (sy, dy) = DESIGN_DIMS[axes[0]], DESIGN_DIMS[axes[1]]
+    x, y, verdict = np.asarray(x, float) * sx, np.asarray(y, float) * sy, np.asarray(verdict)
+    dims = (dx, dy)
+    layers = [_xy(hv.Scatter, *_points(x[verdict == v], y[verdict == v]), dims,
+                  "feasible" if v == "feasible" else f"fails {v}", color=c, marker="square",
+                  size=14, fill_alpha=0.85) for v, c in VERDICTS.items()]
+    bx, by = (np.asarray(b, float) * s for b, s in zip(boundary, (sx, sy), strict=True))
+    layers.append(_xy(hv.Scatter, *_points(bx, by), dims, "boundary (bisected)",
+                      color="#000000", marker="x", size=8, line_width=2))
+    rx, ry = ([recommended[0] * sx], [recommended[1] * sy]) if recommended else ([], [])
+    layers.append(_xy(hv.Scatter, *_points(rx, ry), dims, "recommended", color="#e31a1c",
+                      marker="star", size=22))
+    return Plot(tuple(layers), {"height": 420, "responsive": True, "legend_position": "right",
+                                "show_grid": True, "framewise": True, "title": title})
+
+
+def design_front(altitude, delta_v, feasible, front, recommended, title: str) -> Plot:
+    """The feasible designs' steady altitude [km] against the orbiter's delta-v [m/s per
+    day], the Pareto front among them, and the recommended design."""
+    a, v = np.asarray(altitude, float), np.asarray(delta_v, float)
+    f, p = np.asarray(feasible, bool), np.asarray(front, bool)
+    dims = (("altitude", "lower probe's steady perigee altitude [km]"),
+            ("delta_v", "orbiter's make-up Δv [m/s per day]"))
+    rx, ry = ([recommended[0]], [recommended[1]]) if recommended else ([], [])
+    layers = (_xy(hv.Scatter, *_points(a[f & ~p], v[f & ~p]), dims, "feasible",
+                  color="#bbbbbb", size=7),
+              _xy(hv.Scatter, *_points(a[p], v[p]), dims, "Pareto front", color="#1f77b4",
+                  size=9),
+              _xy(hv.Scatter, *_points(rx, ry), dims, "recommended", color="#e31a1c",
+                  marker="star", size=22))
+    return Plot(layers, {"height": 320, "responsive": True, "legend_position": "right",
+                         "show_grid": True, "framewise": True, "title": title})
+
+
+def design_table(recommended: dict, requirements: dict, feasible: int, designs: int,
+                 checks: dict | None = None) -> str:
+    """Markdown: the requirements in words, how many designs meet them, the recommended
+    design with its margin to each requirement (and, with ``checks``, each requirement's
+    margin by the scipy reference and the lumped tether with its resolution)."""
+    lines = [f"**{feasible} of {designs} designs meet every requirement:**", ""]
+    lines += [f"- {cell(text)}" for text in requirements.values()]
+    if not recommended:
+        return "\n".join([*lines, "", "No design of the space meets them all."])
+    out = recommended["outputs"]
+    lines += ["", f"**Recommended** (the largest least margin; binding: "
+                  f"{cell(recommended['binding'])}): {EPS_M} = {recommended['eps_m']:.4g}, "
+                  f"{EPS_L} = {recommended['eps_L']:.4g}, lower probe "
+                  f"{recommended['probe_altitude']:.4g} km hanging, "
+                  f"{out['altitude']:.2f} km steady; steady pitch "
+                  f"{out['alpha1_steady']:.2f}, {out['alpha2_steady']:.2f} deg; peaks "
+                  f"{out['peak1']:.2f}, {out['peak2']:.2f} deg; Δv {out['delta_v']:.3g} m/s "
+                  "per day.", ""]
+    header = "| requirement | limit | margin |"
+    rule = "|---|---|---|"
+    ref = (checks or {}).get("reference", {}).get("margins")
+    lumped = (checks or {}).get("lumped", {})
+    if ref is not None:
+        header += " margin, scipy reference |"
+        rule += "---|"
+    if lumped.get("margins"):
+        header += " margin, lumped tether (± resolution) |"
+        rule += "---|"
+    lines += [header, rule]
+    errors = {"target_altitude": "altitude", "min_separation": "separation",
+              "max_pitch_deg": "peak", "min_tension_fraction": "tension_fraction"}
+    for name, m in recommended["margins"].items():
+        row = f"| {name} | {m['limit']:g} {m['unit']} | {m['margin']:.3g} |"
+        if ref is not None:
+            row += f" {ref[name]:.3g} |"
+        if lumped.get("margins"):
+            res = lumped["resolution"]
+            key = errors.get(name, "")
+            err = (max(res["peak1"], res["peak2"]) if key == "peak" else res.get(key))
+            value = lumped["margins"].get(name)
+            row += (" not evaluated |" if value is None else
+                    f" {value:.3g}" + (f" ± {err:.2g} |" if err is not None else " |"))
+        lines.append(row)
+    if lumped.get("margins"):
+        rigid = lumped["rigid_span"]
+        lines += ["", f"The lumped tether's peaks and tensions are over {lumped['orbits']} "
+                      f"orbits at e = {lumped['e']:g} (the rigid model over the same span: "
+                      f"peaks {rigid['peak1']:.2f}, {rigid['peak2']:.2f} deg, tension "
+                      f"fraction {rigid['tension_fraction']:.3f})."]
+    elif lumped.get("error"):
+        lines += ["", f"Lumped tether: {cell(lumped['error'])}"]
+    return "\n".join(lines)

@@ -8,6 +8,7 @@ import datetime as dt
 import functools
 import html
 import io
+import json
 import math
 import subprocess
 import tempfile
@@ -164,6 +165,7 @@ def _provenance(inputs: Inputs, level: int) -> str:
     n_e, most, chaos = compute.BIFURCATION_LEVELS[level]
     perigees = inputs.strobe_orbits if most is None else min(inputs.strobe_orbits, most)
     n = compute.MAP_LEVELS[level]
+    design = min(level, DESIGN_LEVEL)
     rows = [
         ("time histories", f"{inputs.orbits} orbits from alpha1(0) = {inputs.alpha1_0:g}, "
          f"alpha2(0) = {inputs.alpha2_0:g} deg", "numba engine, fixed steps of "
@@ -174,6 +176,11 @@ def _provenance(inputs: Inputs, level: int) -> str:
          f"numba engine, steps of {engine.STEP_PHASE:g} rad of the fastest mode"),
         ("Fig. 2", f"{n} x {n} grid of (eps_m, eps_L), max over {compute.MAP_ORBITS} orbits "
          "from rest", f"numba engine, steps of {engine.STEP_PHASE:g} rad of the fastest mode"),
+        ("Design selection", " x ".join(str(n) for n in compute.DESIGN_LEVELS[design][:3])
+         + f" designs of (eps_m, eps_L, lower probe altitude), 3 e up to {inputs.e_max:g}, "
+         f"{compute.DESIGN_ORBITS} orbits from the drag equilibrium, boundary bisected "
+         f"{compute.DESIGN_LEVELS[design][3]} times", "numba engine; the recommended design "
+         "re-run by scipy DOP853 and the lumped tether"),
         ("lumped tether", f"{inputs.orbits} orbits, {inputs.beads} beads per link",
          f"trapezoidal rule, {tm.lumped.STEPS_PER_ORBIT} steps per orbit, Newton to "
          f"{tm.lumped.NEWTON_TOL:g} L1"),
@@ -257,10 +264,31 @@ def sections(inputs: Inputs = DEFAULT, level: int = compute.FINE) -> list:
                                               compute.lumped_modes(inputs)[0],
                                               compute.lumped_steady(inputs)),
          figure("lumped", inputs, level)),
+        ("Design selection", _design_text(inputs, min(level, DESIGN_LEVEL)),
+         figure("design", inputs, min(level, DESIGN_LEVEL))),
         ("Where the Note's claims hold", _claims_table(tm.claims(m)), None),
         ("Errata of the printed Note", errata_text().split("\n", 1)[1], None),
     ]
     return out
+
+
+# the Design tab's stage the report shows: its finest costs 10-20 s more than the medium one,
+# beside the 17 s of the recommended design's checks (the report's budget)
+DESIGN_LEVEL = compute.MEDIUM
+
+
+def _design_text(inputs: Inputs, level: int) -> str:
+    """Markdown: the Design tab's search for the inputs' requirements, the recommended
+    design and how each requirement holds by the engine, the scipy reference and the
+    lumped tether (with its resolution)."""
+    ds = compute.design(inputs, level=level, verify=True)
+    return ("Designs over the Design tab's space (docs/design.md): each evaluated from its "
+            "drag equilibrium, the region's boundary bisected, the recommended design the one "
+            "with the largest least margin, re-run alone, by the scipy reference and by the "
+            "lumped tether.\n\n" + plots.design_table(
+                json.loads(ds.attrs["recommended"]), json.loads(ds.attrs["requirements"]),
+                int(ds.feasible.sum()), int(ds.feasible.size),
+                json.loads(ds.attrs["verification"])))
 
 
 TITLE = "Design review: dual-probe tether"

@@ -13,7 +13,7 @@ import tethermodel as tm
 from tethermodel.atmosphere import ATMOSPHERES
 
 from .inputs import DEFAULT as D
-from .inputs import FIELDS, NONLINEAR, OVERLAYS, Inputs
+from .inputs import DESIGN_AXES, FIELDS, NONLINEAR, OVERLAYS, Inputs
 
 # control -> URL query name (the contract of design-review links): the controls' own names
 QUERY = {name: name for name in FIELDS}
@@ -89,6 +89,33 @@ class DashboardState(param.Parameterized):
     beta0 = param.Number(D.beta0, bounds=(-10.0, 10.0), step=0.1, label="initial roll β(0) [deg]",
                          doc="beta(0): both links' out-of-plane angle at release [deg], -10 "
                              "to 10 (lumped tether)")
+
+    target_altitude = param.Number(D.target_altitude, bounds=(90.0, 200.0), step=1.0,
+                                   label="target altitude [km]",
+                                   doc="Requirement: the lower probe's perigee altitude in the "
+                                       "drag equilibrium at or below this [km], 90-200 (the "
+                                       "Design tab)")
+    min_separation = param.Number(D.min_separation, bounds=(0.0, 20.0), step=0.1,
+                                  label="min probe separation [km]",
+                                  doc="Requirement: the probes' vertical separation in the "
+                                      "drag equilibrium at or above this [km], 0-20")
+    max_pitch = param.Number(D.max_pitch, bounds=(1.0, 60.0), step=0.5,
+                             label="max pitch [deg]",
+                             doc="Requirement: peak |alpha1|, |alpha2| over 60 orbits from the "
+                                 "drag equilibrium at every e up to e_max at or below this "
+                                 "[deg], 1-60")
+    min_tension_fraction = param.Number(D.min_tension_fraction, bounds=(0.0, 0.9), step=0.05,
+                                        label="min tension / steady",
+                                        doc="Requirement: each link's least tension over the "
+                                            "runs at or above this fraction of its steady "
+                                            "value [-], 0-0.9")
+    e_max = param.Number(D.e_max, bounds=(0.0, 0.05), step=0.001, label="design e_max",
+                         doc="Requirement: the runs' largest eccentricity [-], 0-0.05 (every "
+                             "e in [0, e_max]: 3 runs per design)")
+    design_axes = param.Selector(default=D.design_axes, objects=list(DESIGN_AXES),
+                                 label="design map axes",
+                                 doc="The two design dimensions the Design tab maps; the "
+                                     "third is held at the recommended design's value")
 
     def __init__(self, **params):
         super().__init__(**params)

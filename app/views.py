@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import io
+import json
 import threading
 from contextlib import nullcontext
 
@@ -592,6 +593,83 @@ class LumpedView(View):
             self.live(self.ladder), sizing_mode="stretch_width")
 
 
+class DesignView(View):
+    """Designs that meet the requirements (:mod:`tethermodel.selection`): the region over
+    two design dimensions, each design coloured by the requirement that binds it, with the
+    bisected boundary; the Pareto front of the feasible designs; the recommended design with
+    its margins, and a button that opens it in every other view (and in the URL)."""
+
+    data = compute.DESIGN + ("design_axes",)
+    levels = (compute.COARSE, compute.MEDIUM, compute.FINE)
+    title, figure = "Design", "design"
+
+    def computed(self):
+        return compute.design(self.state.inputs(), level=level())
+
+    def _grid(self, ds) -> str:
+        counts = " x ".join(str(ds.sizes[n]) for n in ds.peak1.dims)
+        es = json.loads(ds.attrs["eccentricities"])
+        return (f"{counts} designs, {len(es)} e up to {max(es):g}, {ds.attrs['orbits']} "
+                f"orbits, {ds.attrs['model']} model")
+
+    def region(self):
+        ds = self.computed()
+        a, b = self.state.design_axes.split(",")
+        third = next(n for n in ds.peak1.dims if n not in (a, b))
+        rec = json.loads(ds.attrs["recommended"])
+        dims = list(ds.peak1.dims)
+        values = ds[third].values
+        held = rec["point"][dims.index(third)] if rec else values[len(values) // 2]
+        sub = ds[["feasible", "binding"]].sel({third: held}).transpose(a, b)
+        x, y = np.meshgrid(sub[a].values, sub[b].values, indexing="ij")
+        verdict = np.where(sub.feasible.values, "feasible", sub.binding.values)
+        on = (np.isclose(ds[f"boundary_{third}"].values, held)
+              & np.isin(ds.boundary_axis.values, (a, b)))
+        boundary = (ds[f"boundary_{a}"].values[on], ds[f"boundary_{b}"].values[on])
+        point = (rec["point"][dims.index(a)], rec["point"][dims.index(b)]) if rec else None
+        scale, _ = plots.DESIGN_DIMS[third]
+        title = (f"Design region at {third} = {held * scale:g}: {self._grid(ds)}; "
+                 f"boundary bisected {compute.DESIGN_LEVELS[level()][3]} times")
+        return plots.design_region(x.ravel(), y.ravel(), verdict.ravel(), (a, b), boundary,
+                                   point, title)
+
+    def front(self):
+        ds = self.computed()
+        rec = json.loads(ds.attrs["recommended"])
+        point = (rec["outputs"]["altitude"], rec["outputs"]["delta_v"]) if rec else None
+        return plots.design_front(ds.altitude.values.ravel(), ds.delta_v.values.ravel(),
+                                  ds.feasible.values.ravel(), ds.pareto.values.ravel(), point,
+                                  f"Pareto front of the feasible designs: {self._grid(ds)}")
+
+    def table(self) -> str:
+        ds = self.computed()
+        self._recommended = json.loads(ds.attrs["recommended"])
+        return plots.design_table(self._recommended, json.loads(ds.attrs["requirements"]),
+                                  int(ds.feasible.sum()), int(ds.feasible.size))
+
+    def _open(self, *_) -> None:
+        """Set the recommended design's mass ratio, length ratio, altitude and e_max in
+        every view (the URL follows the state)."""
+        rec = getattr(self, "_recommended", None)
+        if rec:
+            self.state.param.update(eps_m=round(rec["eps_m"], 4), eps_L=round(rec["eps_L"], 4),
+                                    probe_altitude=round(rec["probe_altitude"], 3),
+                                    e=self.state.e_max)
+
+    def figures(self) -> list:
+        return [self.region(), self.front()]
+
+    def build(self):
+        button = pn.widgets.Button(label="Open the recommended design in every view",
+                                   button_type="primary",
+                                   description="Set the mass ratio, length ratio, lower "
+                                               "probe altitude and e = e_max of the "
+                                               "recommended design in every tab and the URL")
+        button.on_click(self._open)
+        return pn.Column(self.live_text(self.table), button, self.live(self.region),
+                         self.live(self.front), sizing_mode="stretch_width")
+
+
 # the tabs, in order; the exported figures are those of the views that name one
-VIEWS = (HistoryView, ModesView, BifurcationView, MapView, DragView, LumpedView)
+VIEWS = (HistoryView, ModesView, BifurcationView, MapView, DragView, LumpedView, DesignView)
 FIGURES = {cls.figure: cls for cls in VIEWS if cls.figure}

@@ -6,7 +6,8 @@ eps_L, the lower probe at 120 km, 3 eccentricities in [0, 0.01], 60 orbits each,
 bisection included, verification off); and the same evaluation with the least tensions
 taken by numpy (``eom.tensions_along`` on every case's history, the code this replaced) as
 the baseline, with the ratio. Then a requirement's change on cached outputs (what the
-dashboard's first answer costs: ``selection.margins`` and the Pareto front).
+dashboard's first answer costs: ``selection.margins`` and the Pareto front), and the
+Design tab's first stage after a new e_max (new runs) and after a changed limit.
 
 Run: .venv/bin/python bench/design.py [--n 40] [--orbits 60]
 """
@@ -42,7 +43,7 @@ def main() -> None:
     a = ap.parse_args()
     space = {"eps_m": (0.25, 2.0, a.n), "eps_L": (0.01, 0.25, a.n), "probe_altitude": [120e3]}
     req = selection.Requirements(target_altitude=125e3, min_separation=1e3, e_max=0.01)
-    spec = selection._spec(space, req, a.orbits, "tidal", None, 3)
+    spec = selection.make_spec(space, req, a.orbits, "tidal", None, 3)
     selection.evaluate(spec, spec.grid_points(0, 4))  # compile (or load) the kernels
     t = time.perf_counter()
     data = selection.evaluate(spec, spec.grid_points(0, spec.size))
@@ -65,6 +66,15 @@ def main() -> None:
                                   np.fmax(data["peak1"], data["peak2"]), data["tether_mass"]])
     selection.pareto(objectives, m["feasible"])
     t_limits = time.perf_counter() - t
+    from app import compute  # the dashboard's Design tab: its first stage, no cache
+    from app.inputs import DEFAULT
+
+    t = time.perf_counter()
+    compute.design(DEFAULT.replace(e_max=0.0123), level=compute.COARSE)
+    t_tab = time.perf_counter() - t
+    t = time.perf_counter()
+    compute.design(DEFAULT.replace(e_max=0.0123, max_pitch=15.0), level=compute.COARSE)
+    t_tab_limit = time.perf_counter() - t
     runs = spec.size * len(spec.es)
     print(f"{a.n} x {a.n} designs x {len(spec.es)} e x {a.orbits} orbits ({runs} runs), drag")
     print(f"evaluate: {t_eval:.2f} s; with numpy's tensions (baseline): {t_base:.2f} s; "
@@ -72,6 +82,9 @@ def main() -> None:
     print(f"design (evaluate, margins, Pareto front, {ds.sizes['boundary']} boundary points "
           f"bisected 5 times): {t_design:.2f} s")
     print(f"a changed limit on cached outputs: {t_limits * 1e3:.1f} ms")
+    n = " x ".join(str(c) for c in compute.DESIGN_LEVELS[compute.COARSE][:3])
+    print(f"the Design tab's first stage ({n}): a new e_max {t_tab:.2f} s, then a changed "
+          f"limit {t_tab_limit * 1e3:.0f} ms")
 
 
 if __name__ == "__main__":

@@ -21,7 +21,9 @@ NON_DEFAULT = {"eps_m": 0.3, "eps_L": 0.05, "e": 0.01, "H": 12.5, "models": ["ex
                "overlays": ["eq12", "eq5"], "alpha1_0": 2.5, "alpha2_0": -1.0,
                "strobe_orbits": 40, "tether_density": 1440.0, "youngs_modulus": 60.0,
                "damping_ratio": 0.1, "beads": 6, "inclination": 51.5, "rotating_air": True,
-               "beta0": 1.5}
+               "beta0": 1.5, "target_altitude": 120.0, "min_separation": 2.5,
+               "max_pitch": 12.5, "min_tension_fraction": 0.3, "e_max": 0.02,
+               "design_axes": "eps_L,probe_altitude"}
 
 
 def _curve(y, label: str = "", *more: Layer) -> Plot:
@@ -432,7 +434,7 @@ def test_every_control_shows_its_doc_on_hover():
     """Issue 19 item 8: every control of the sidebar shows its parameter's doc (symbol,
     meaning, range) on hover: as its widget's description, or in a tooltip icon beside it
     (Panel's sliders and checkboxes have no description)."""
-    from app.main import ALWAYS, LUMPED, REST, controls
+    from app.main import ALWAYS, DESIGN, LUMPED, REST, controls
 
     s = DashboardState()
     shown = {}
@@ -445,7 +447,7 @@ def test_every_control_shows_its_doc_on_hover():
         for w in part.select(pn.widgets.Widget):
             if getattr(w, "description", None):
                 shown[w.name] = w.description
-    labels = {s.param[n].label: s.param[n].doc for n in (*ALWAYS, *REST, *LUMPED)}
+    labels = {s.param[n].label: s.param[n].doc for n in (*ALWAYS, *REST, *LUMPED, *DESIGN)}
     assert shown == labels
 
 

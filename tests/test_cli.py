@@ -220,9 +220,9 @@ def test_claims_match_api(capsys):
 REPORT_SECTIONS = ("Provenance", "Parameters", "Mission in SI", "Assumptions", "Time histories",
                    "Tensions", "Eigen-analysis", "Fig. 1 (note model)", "Fig. 1 (tidal model)",
                    "Fig. 2 (note model)", "Fig. 2 (tidal model)", "Steady drag pitch",
-                   "Feasibility", "Uncertainty", "Beyond the Note", "Where the Note",
-                   "Errata of the printed Note")
-REPORT_FIGURES = 8  # histories, tensions, modes, Fig. 1 x 2, Fig. 2 x 2, lumped
+                   "Feasibility", "Uncertainty", "Beyond the Note", "Design selection",
+                   "Where the Note", "Errata of the printed Note")
+REPORT_FIGURES = 9  # histories, tensions, modes, Fig. 1 x 2, Fig. 2 x 2, lumped, design
 
 
 def _pdf_outline(pdf: bytes) -> list[str]:

@@ -121,7 +121,7 @@ _CACHE: dict = {}
 
 def _outputs() -> dict:
     if "data" not in _CACHE:
-        spec = selection._spec({"eps_m": (0.3, 1.5, 3), "eps_L": (0.02, 0.12, 3),
+        spec = selection.make_spec({"eps_m": (0.3, 1.5, 3), "eps_L": (0.02, 0.12, 3),
                                 "probe_altitude": (110e3, 140e3, 3)},
                                selection.Requirements(e_max=0.005), 10, "tidal", None, 2)
         _CACHE["data"] = selection.evaluate(spec, spec.grid_points(0, spec.size))
@@ -259,3 +259,32 @@ def test_a_cluster_search_is_the_local_one_bit_for_bit():
                       dashboard_address=None) as cluster, Client(cluster) as client:
         remote = tm.design(**kwargs, client=client)
     assert remote.identical(local)
+
+
+def test_the_design_tab_redraws_a_changed_limit_from_the_cached_search():
+    """The Design tab: a stricter limit redraws from the cached search (no new run: the
+    engine is not called) and never enlarges the region; the button opens the recommended
+    design in the state (and so in the URL and every view)."""
+    from unittest import mock
+
+    from app.state import DashboardState
+    from app.views import DesignView, at_level
+
+    s = DashboardState()
+    view = DesignView(state=s, visible=False)  # (redrawn here, not by the state's watcher)
+    with at_level(0):
+        loose = view.computed()
+        view.table()
+        s.max_pitch = 8.0
+        with mock.patch.object(engine, "run_batch", side_effect=AssertionError("a run")):
+            strict = view.computed()
+            figures = view.figures()
+    assert not np.any(strict.feasible.values & ~loose.feasible.values)
+    title = figures[0].opts["title"]
+    assert "4 x 4 x 4 designs" in title and "60 orbits" in title
+    rec = json.loads(loose.attrs["recommended"])
+    if rec:  # (the coarse grid of the defaults has feasible designs)
+        view._open()
+        assert (s.eps_m, s.probe_altitude, s.e) == (round(rec["eps_m"], 4),
+                                                     round(rec["probe_altitude"], 3), s.e_max)
+        assert f"eps_m={s.eps_m!r}" in s.query()

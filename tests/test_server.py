@@ -270,7 +270,9 @@ def test_the_report_builds_off_the_loop_and_downloads(server_url, browser, tmp_p
     a = _open(browser, server_url + "/?eps_m=0.37")  # inputs no earlier report used
     b = _open(browser, server_url + "/")
     before = b.evaluate(FINGERPRINT)
-    with a.expect_download(timeout=120_000) as download:
+    # (a bound on a hang: the report's build takes 60-90 s here, its design section's
+    # checks 17 s of it)
+    with a.expect_download(timeout=240_000) as download:
         a.get_by_text("Review report (HTML)").click()
         nudge_slider(b)
         _wait_change(b, before)
@@ -389,6 +391,10 @@ def test_every_view_draws_data_for_each_chosen_model(server_url, browser):
             for j in "₁₂":
                 f = figures(f"α{j}: lumped", 1)[0]
                 assert set(models) | {"lumped"} <= set(f["labels"]) and all(f["glyphs"][:4])
+        elif view.title == "Design":  # each design a square of its verdict's colour
+            region = figures("Design region", 1)[0]  # (a slice of a stage's n x n x n grid)
+            assert sum(region["glyphs"][:-2]) in (4 * 4, 8 * 8, 12 * 12)
+            assert any(x == "feasible" or x.startswith("fails") for x in region["labels"])
         else:  # the drag view: the density profile
             assert figures("probe 1", 1)[0]["glyphs"][0] > 0
     page.close()

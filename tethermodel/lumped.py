@@ -1137,10 +1137,13 @@ class SteadyFigures:
 
 def _steady_angles(mission: Mission, beads: int, drag: bool = True,
                    grading: float = GRADING) -> LumpedResult:
-    """The static equilibrium on the circular orbit at the perigee radius as a one-output
-    result (alpha, bow, stretch at its first point)."""
+    """The static equilibrium on the circular orbit at the perigee radius as a short
+    result (alpha, bow, stretch at its first point). It starts at the default steps per
+    orbit: at fewer, the start's check of the drag against the beads' inertia
+    (:func:`drag_inertia_ratio`) refused low tethers whose statics are fine."""
     return simulate(replace(mission, e=0.0), 0.01, beads=beads, grading=grading,
-                    start="steady", drag=drag, steps_per_orbit=100, points_per_orbit=1)
+                    start="steady", drag=drag, steps_per_orbit=STEPS_PER_ORBIT,
+                    points_per_orbit=100)
 
 
 def steady_figures(mission: Mission, beads: int = BEADS,

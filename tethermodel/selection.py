@@ -194,8 +194,9 @@ class Spec:
                            "mission": self.mission.to_json_dict()})
 
 
-def _spec(space: dict | None, requirements: Requirements, orbits: int, model: str,
-          mission: Mission | None, eccentricities: int) -> Spec:
+def make_spec(space: dict | None, requirements: Requirements, orbits: int = 60,
+              model: str = "tidal", mission: Mission | None = None,
+              eccentricities: int = ECCENTRICITIES) -> Spec:
     """A validated Spec (every value and every corner of the space checked before work)."""
     if model not in NONLINEAR_MODELS:
         raise ValueError(f"model must be one of {', '.join(NONLINEAR_MODELS)}, got {model!r}")
@@ -465,13 +466,15 @@ def _run_points(spec: Spec, points: np.ndarray, client, k: int,
     return {name: np.concatenate([r[name] for r in results]) for name in OUTPUTS}
 
 
-def _boundary(spec: Spec, requirements: Requirements, feasible: np.ndarray, client,
-              k: int, refine: int) -> dict:
+def _boundary(spec: Spec, requirements: Requirements, data: dict, feasible: np.ndarray,
+              client, k: int, refine: int) -> dict:
     """The feasible region's boundary: between each pair of grid neighbours (along one
-    axis) of which one is feasible, ``refine`` bisections along that axis."""
+    axis) of which one is feasible, ``refine`` bisections along that axis; each point's
+    binding requirement is that of the bracket's infeasible end."""
     grid = dict(spec.dims)
-    lo_pts, hi_pts, axes = [], [], []
-    for a, name in enumerate(spec.names):
+    verdicts = margins(data, requirements, spec.mission)["binding"]
+    lo_pts, hi_pts, axes, binding = [], [], [], []
+    for a in range(len(spec.names)):
         if spec.shape[a] < 2:
             continue
         f = np.moveaxis(feasible, a, -1)
@@ -479,17 +482,19 @@ def _boundary(spec: Spec, requirements: Requirements, feasible: np.ndarray, clie
         for idx in flips:
             i = list(idx[:-1])
             i.insert(a, int(idx[-1]))
-            point = np.array([grid[nm][j] for nm, j in zip(spec.names, i, strict=True)])
-            other = point.copy()
-            other[a] = grid[name][int(idx[-1]) + 1]
+            j = list(i)
+            j[a] += 1
+            point = np.array([grid[nm][q] for nm, q in zip(spec.names, i, strict=True)])
+            other = np.array([grid[nm][q] for nm, q in zip(spec.names, j, strict=True)])
             inside = bool(feasible[tuple(i)])
             lo_pts.append(point if inside else other)  # the feasible end
             hi_pts.append(other if inside else point)
+            binding.append(verdicts[tuple(j) if inside else tuple(i)])
             axes.append(a)
     inside, outside = np.array(lo_pts, float).reshape(-1, len(spec.dims)), \
         np.array(hi_pts, float).reshape(-1, len(spec.dims))
     axes = np.array(axes, dtype=int)
-    binding = np.full(len(axes), "", dtype=object)
+    binding = np.array(binding, dtype=object)
     for _ in range(refine):
         mid = 0.5 * (inside + outside)
         res = _run_points(spec, mid, client, k, requirements)
@@ -497,9 +502,6 @@ def _boundary(spec: Spec, requirements: Requirements, feasible: np.ndarray, clie
         ok = m["feasible"]
         inside[ok], outside[~ok] = mid[ok], mid[~ok]
         binding[~ok] = m["binding"][~ok]
-    if refine == 0 or np.any(binding == ""):
-        res = _run_points(spec, outside[binding == ""], client, k, requirements)
-        binding[binding == ""] = margins(res, requirements, spec.mission)["binding"]
     rows = np.arange(len(axes))
     width = np.abs(outside[rows, axes] - inside[rows, axes])
     return {"point": 0.5 * (inside + outside), "axis": axes, "binding": binding,
@@ -559,8 +561,17 @@ def design(*, target_altitude: float | None = None, min_separation: float | None
     """
     req = Requirements(target_altitude, min_separation, max_pitch_deg, min_tension_fraction,
                        max_delta_v, max_tether_mass, e_max)
-    spec = _spec(space, req, orbits, model, mission, eccentricities)
+    spec = make_spec(space, req, orbits, model, mission, eccentricities)
     refine = int(check_range("refine", refine, 0, 20, lo_open=False, hi_open=False))
+    data = search(spec, client=client, store=store, progress=progress)
+    return select(spec, req, data, refine=refine, verify=verify, client=client)
+
+
+def search(spec: Spec, *, client=None, store: str | Path | None = None,
+           progress: Callable[[int, int], None] | None = None) -> dict:
+    """Every design of the spec's grid evaluated (:func:`evaluate`), chunk by chunk, in
+    process or on ``client``'s cluster, into ``store`` if given (resumed): output name ->
+    array over the grid (the spec's shape). No requirement enters it."""
     k = spec.chunk()
     bounds = [(lo, min(lo + k, spec.size)) for lo in range(0, spec.size, k)]
     sink = _Sink(spec, k, len(bounds), store)
@@ -582,13 +593,20 @@ def design(*, target_altitude: float | None = None, min_separation: float | None
         done += 1
         if progress is not None:
             progress(done, len(bounds))
-    data = {name: v.reshape(spec.shape) for name, v in sink.read().items()}
+    return {name: v.reshape(spec.shape) for name, v in sink.read().items()}
+
+
+def select(spec: Spec, req: Requirements, data: dict, *, refine: int = REFINE,
+           verify: bool = True, client=None):
+    """The verdicts of requirements ``req`` on a :func:`search`'s ``data``: margins, the
+    Pareto front, the bisected boundary (``refine`` bisections, runs of its own), the
+    recommended design and its verification, as :func:`design`'s Dataset."""
     m = margins(data, req, spec.mission)
     objectives = np.stack([data["altitude"], data["delta_v"],
                            np.fmax(data["peak1"], data["peak2"]), data["tether_mass"]],
                           axis=-1).reshape(-1, len(OBJECTIVES))
     front = pareto(objectives, m["feasible"].ravel()).reshape(spec.shape)
-    edge = _boundary(spec, req, m["feasible"], client, k, refine)
+    edge = _boundary(spec, req, data, m["feasible"], client, spec.chunk(), refine)
     recommended = _recommended(spec, req, data, m)
     checks = verify_design(spec, req, recommended, data) if verify and recommended else {}
     return _dataset(spec, req, data, m, front, edge, recommended, checks)
@@ -818,4 +836,5 @@ def _dataset(spec: Spec, req: Requirements, data: dict, m: dict, front: np.ndarr
 
 
 __all__ = ["DIMS", "OUTPUTS", "REQUIREMENTS", "Requirements", "Spec", "design", "evaluate",
-           "margins", "pareto", "steady_batch", "verify_design"]
+           "make_spec", "margins", "pareto", "search", "select", "steady_batch",
+           "verify_design"]
