@@ -402,7 +402,7 @@ DESIGN_SEARCH = ("H", "atmosphere", "models", "e_max")  # what the runs depend o
 DESIGN = DESIGN_SEARCH + ("target_altitude", "min_separation", "max_pitch",
                           "min_tension_fraction")
 DESIGN_SPACE = {"eps_m": (0.25, 2.0), "eps_L": (0.01, 0.25), "probe_altitude": (100e3, 150e3)}
-DESIGN_LEVELS = ((4, 4, 4, 0), (8, 8, 6, 2), (12, 12, 7, 3))
+DESIGN_LEVELS = ((4, 4, 3, 0), (8, 8, 6, 2), (12, 12, 7, 3))
 DESIGN_ORBITS = 60
 DESIGN_PART = 48  # designs per part of a search (a stale refinement stops between parts)
 

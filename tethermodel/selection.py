@@ -305,9 +305,11 @@ def _empty(n: int) -> dict:
 def evaluate(spec: Spec, points, skip: Requirements | None = None) -> dict:
     """The :data:`OUTPUTS` of designs (n, dims) [SI, the spec's dims order]: a pure
     function of its arguments (a design's bits depend on no other design: the engine's
-    batches are case by case, tests/test_engine.py). With ``skip``, a design that fails one
-    of its requirements read from the equilibrium alone (:data:`STATIC`) is not run (its
-    peaks and tension NaN): the boundary's bisection needs its verdict only."""
+    batches are case by case, tests/test_engine.py). With ``skip`` (the boundary's
+    bisection, which needs a design's verdict only): a design that fails one of its
+    requirements read from the equilibrium alone (:data:`STATIC`) is not run (its peaks
+    and tension NaN), and one that fails the pitch or tension limit at e_max is not run at
+    the other eccentricities (its peaks and tension those at e_max)."""
     points = np.atleast_2d(np.asarray(points, dtype=float))
     n = len(points)
     out = _empty(n)
@@ -328,23 +330,44 @@ def evaluate(spec: Spec, points, skip: Requirements | None = None) -> dict:
         f = steady_forces(m, spec.model, (a1, a2))
         out["delta_v"][i] = (f.tether + f.probes) / m.M * DAY  # docs/drag.md Sec. 8
         steady_t[i] = f.tension1, f.tension2
-    # the runs: one engine batch per density table and step count
-    groups: dict = {}
     run = out["equilibrium"].copy()
     if skip is not None:
         limits = {n: v for n, v in skip.limits().items() if REQUIREMENTS[n][1] in STATIC}
         for name, limit in limits.items():
             _, output, sense, _ = REQUIREMENTS[name]
             run &= ~(sense * (out[output] - limit) < 0)
+    attempted = run.copy()
+    peaks = np.zeros((n, 2))
+    fraction = np.full(n, np.inf)
+    # with skip, e_max first: a design it fails needs no other run
+    passes = [spec.es] if skip is None or len(spec.es) == 1 else [spec.es[-1:], spec.es[:-1]]
+    for es in passes:
+        _runs(spec, points, pitch, steady_t, run, es, out, peaks, fraction)
+        if skip is not None:
+            run &= ~out["tumbled"]
+            if skip.max_pitch_deg is not None:
+                run &= np.max(peaks, axis=1) <= skip.max_pitch_deg
+            if skip.min_tension_fraction is not None:
+                run &= fraction >= skip.min_tension_fraction
+    ran = attempted & ~out["tumbled"]
+    out["peak1"][ran], out["peak2"][ran] = peaks[ran, 0], peaks[ran, 1]
+    out["tension_fraction"][ran] = fraction[ran]
+    return out
+
+
+def _runs(spec: Spec, points: np.ndarray, pitch: np.ndarray, steady_t: np.ndarray,
+          run: np.ndarray, es, out: dict, peaks: np.ndarray, fraction: np.ndarray) -> None:
+    """The runs of the designs ``run`` at eccentricities ``es`` from their equilibria
+    ``pitch``, into ``out["tumbled"]``, ``peaks`` [deg] (the max so far) and ``fraction``
+    (the least so far): one engine batch per density table and step count, the batches two
+    at a time (a small one runs on one thread: run_batch's serial path)."""
+    groups: dict = {}
     for i in np.flatnonzero(run):
-        for e in spec.es:
+        for e in es:
             m = spec.mission_at(points[i], e)
             p = m.params()
             key = (m.probe_perigee_altitude, _steps(p, spec.model))
             groups.setdefault(key, []).append((i, m, p))
-    peaks = np.zeros((n, 2))
-    fraction = np.full(n, np.inf)
-    # the groups two at a time (a small group runs on one thread: run_batch's serial path)
     with ThreadPoolExecutor(2) as pool:
         runs = list(pool.map(lambda item: _group(spec, pitch, *item), groups.items()))
     for cases, tumbled, amax, least in runs:
@@ -355,10 +378,6 @@ def evaluate(spec: Spec, points, skip: Requirements | None = None) -> dict:
             peaks[i] = np.maximum(peaks[i], amax[k] * DEG)
             fraction[i] = min(fraction[i], least[k, 0] * m.tension_unit / steady_t[i, 0],
                               least[k, 1] * m.tension_unit / steady_t[i, 1])
-    ran = out["equilibrium"] & ~out["tumbled"]
-    out["peak1"][ran], out["peak2"][ran] = peaks[ran, 0], peaks[ran, 1]
-    out["tension_fraction"][ran] = fraction[ran]
-    return out
 
 
 def _steps(p, model: str) -> int:
