@@ -16,9 +16,10 @@ from tqdm import tqdm
 
 import tethermodel as tm
 from tethermodel.atmosphere import ATMOSPHERES
+from tethermodel.params import RATIO_RANGE
 
 from .compute import COARSE, FINE, MEDIUM
-from .files import OutputError, atomic, check_file
+from .files import OutputError, atomic, check_file, output_dir
 from .inputs import DEFAULT, NONLINEAR, Inputs
 
 DEG = 180 / math.pi
@@ -102,8 +103,25 @@ def _nonlinear(a) -> str:
     return a.model
 
 
+# the common options' ranges in their own units (the model's domain: tethermodel.Params'
+# ratios, Mission's eccentricity and lower-probe altitude, the exponential air's H),
+# checked before the inputs are built so that a message names the option, not a field
+OPTION_RANGES = {"eps_m": ("--eps-m", "", RATIO_RANGE), "eps_L": ("--eps-L", "", RATIO_RANGE),
+                 "e": ("-e", "", (0.0, 1.0)), "H": ("-H", "km", (1.0, 100.0)),
+                 "probe_altitude": ("--probe-altitude", "km", (90.0, 1900.0))}
+
+
+def _check_options(a) -> None:
+    for field, (opt, unit, (lo, hi)) in OPTION_RANGES.items():
+        closed = field in ("H", "probe_altitude")
+        tm.params.check_range(f"{opt}{' [' + unit + ']' if unit else ''}", getattr(a, field),
+                              lo, hi, lo_open=field not in ("e", "H", "probe_altitude"),
+                              hi_open=not closed)
+
+
 def _inputs(a) -> Inputs:
     """The review inputs of the command line (validated: a bad value raises ValueError)."""
+    _check_options(a)
     # the chosen model first (the single-model figures), the dashboard's others after it
     models = ((a.model,) if a.model in NONLINEAR else ()) + tuple(
         m for m in DEFAULT.models if m != a.model)
@@ -265,6 +283,7 @@ def cmd_simulate(a) -> None:
     if a.model == "lumped":
         _simulate_lumped(a, m)
         return
+    _reference_orbits(a)
     y0 = np.array([a.alpha1_0, a.alpha2_0, a.dalpha1_0, a.dalpha2_0]) / DEG
     if a.start == "steady":
         if not a.drag:
@@ -335,8 +354,17 @@ def _simulate_lumped(a, m: tm.Mission) -> None:
               f"{r.tumbled}", file=sys.stderr)
 
 
+def _reference_orbits(a) -> None:
+    """Refuse more orbits than the scipy reference's budget surely holds (its evaluations
+    per orbit at the most measured need) before any work."""
+    from tethermodel.simulate import MAX_ORBITS
+
+    tm.params.check_range("--orbits", a.orbits, 0.0, MAX_ORBITS, hi_open=False)
+
+
 def cmd_strobe(a) -> None:
     _out_first(a)
+    _reference_orbits(a)
     b, update = orbit_bar(a, "strobe", a.orbits)
     with b:
         s = tm.strobe(_params(a), a.orbits, model=a.model, drag=_drag(a), progress=update)
@@ -351,6 +379,8 @@ def _grid(name: str, n: int) -> int:
 
 def cmd_bifurcation(a) -> None:
     _out_first(a)
+    lo = tm.params.check_range("--e-min", a.e_min, 0.0, 1.0, lo_open=False)
+    tm.params.check_range("--e-max", a.e_max, lo, 1.0, lo_open=False)
     es = np.linspace(a.e_min, a.e_max, _grid("n_e", a.n_e))
     m = _mission(a)
     p, drag = m.params(), m if a.drag else None
@@ -473,6 +503,7 @@ STUDY_UNITS = {"probe_altitude": ("km", 1e3), "H": ("km", 1e3), "length": ("km",
 
 
 MAX_PRINTED_CASES = 100_000  # a study printed as CSV or JSON (larger ones go to a store)
+MAX_UNSTORED_SECONDS = 600.0  # a study without a store (that a second run would resume)
 
 
 def _grid_option(text: str, names=None, option: str = "--grid") -> tuple[str, np.ndarray]:
@@ -532,11 +563,16 @@ def cmd_study(a) -> None:
     if not a.out and cases > MAX_PRINTED_CASES:
         raise CliError(f"the grid has {cases} cases; more than {MAX_PRINTED_CASES} go to a "
                        "store: give --out DIR.zarr")
-    if a.out:
-        output_dir = Path(a.out)
-        if output_dir.exists() and not output_dir.is_dir():
-            raise CliError(f"--out {a.out}: exists and is not a directory (a Zarr store)")
     mission = _mission(a)
+    seconds = tm.studies.estimate(grid, a.orbits, model=a.model, drag=a.drag, mission=mission)
+    if not a.out and seconds > MAX_UNSTORED_SECONDS:
+        raise CliError(f"the study is estimated at {seconds:.0f} s of one core; more than "
+                       f"{MAX_UNSTORED_SECONDS:.0f} s goes to a store that a second run "
+                       "resumes: give --out DIR.zarr")
+    if seconds > 10:
+        print(f"tethermodel: estimated {seconds:.0f} s of one core", file=sys.stderr)
+    if a.out:
+        output_dir(Path(a.out))  # (a store's folder: made now, or refused in one line)
     ds = _chunked(a, "study", lambda client, update: tm.study(
         grid, a.orbits, model=a.model, drag=a.drag, mission=mission, client=client,
         store=a.out, seed=a.seed, progress=update))
@@ -566,6 +602,8 @@ def cmd_design(a) -> None:
     space = dict(_grid_option(g, DIMS, "--space") for g in a.space) if a.space else dict(SPACE)
     if a.space and len(space) != len(a.space):
         raise CliError("--space names a dimension twice")
+    if a.store:
+        output_dir(Path(a.store), "--store")
     km = {"target_altitude": a.target_altitude, "min_separation": a.min_separation}
     for name, v in km.items():
         if v is not None:
@@ -893,6 +931,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except (CliError, OutputError, ValueError, TypeError) as exc:
         print(f"tethermodel: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a file the command reads or writes (its name, not a traceback)
+        where = f" ({exc.filename})" if exc.filename else ""
+        print(f"tethermodel: error: {exc.strerror or exc}{where}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # the reader left (`| head`): no traceback, and none at exit
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

@@ -45,16 +45,16 @@ def atomic(target: Path) -> Iterator[Path]:
         raise
 
 
-def output_dir(path: Path) -> Path:
+def output_dir(path: Path, option: str = "--out") -> Path:
     """``path`` as an output folder: made if missing (its parent must exist); an existing
-    file there raises :class:`OutputError`."""
+    file there raises :class:`OutputError` (naming ``option``)."""
     path = Path(path)
     if path.exists() and not path.is_dir():
-        raise OutputError(f"--out: {path} is a file; a folder is expected")
+        raise OutputError(f"{option}: {path} is a file; a folder is expected")
     if not path.parent.is_dir():
-        raise OutputError(f"--out: the folder {path.parent} does not exist")
+        raise OutputError(f"{option}: the folder {path.parent} does not exist")
     try:
         path.mkdir(exist_ok=True)
     except OSError as exc:
-        raise OutputError(f"--out: cannot make the folder {path}: {exc.strerror}") from None
+        raise OutputError(f"{option}: cannot make the folder {path}: {exc.strerror}") from None
     return path

@@ -71,13 +71,13 @@ def test_strobe_bifurcation_map_steady_parse(capsys):
 
 
 @pytest.mark.parametrize("args, words", [
-    (["modes", "--eps-L", "-1"], "eps_L must be"),
-    (["simulate", "-e", "1.5"], "e must be"),
-    (["strobe", "--orbits", "0"], "orbits must be"),
+    (["modes", "--eps-L", "-1"], "--eps-L must be"),  # (the option's name, issue 30)
+    (["simulate", "-e", "1.5"], "-e must be"),
+    (["strobe", "--orbits", "0"], "--orbits must be"),
     (["modes", "--model", "warp"], "invalid choice"),
     (["nope"], "invalid choice"),
     (["simulate", "--orbits", "x"], "invalid float"),
-    (["steady", "--probe-altitude", "50"], "perigee_altitude must be"),
+    (["steady", "--probe-altitude", "50"], "--probe-altitude [km] must be in [90.0, 1900.0]"),
     (["figure", "fig9", "--out", "x"], "figure must be one of"),
 ])
 def test_bad_options_one_line_exit_2(args, words):
@@ -119,7 +119,8 @@ def test_chunked_batches_equal_one_batch(capsys):
     (["bifurcation", "--n-e", "100000000"], "n_e must be in [1, 100000]"),
     (["map", "--n", "100000"], "n * n must be in [1, 100000]"),
     (["bifurcation", "--n-e", "100000", "--orbits", "1000"], "GiB of outputs"),
-    (["simulate", "--orbits", "20000", "--points-per-orbit", "1000"], "output points"),
+    (["simulate", "--orbits", "2000", "--points-per-orbit", "10000"], "output points"),
+    (["simulate", "--orbits", "20000"], "--orbits must be in (0.0, 2739]"),
 ])
 def test_work_that_cannot_finish_is_refused_or_stopped(args, words):
     """Near-parabolic orbits and a probe at 90 km in 3 km air stall the integrator: it
@@ -456,3 +457,22 @@ def test_study_command_equals_the_api_in_cli_units(capsys, tmp_path):
     assert (store / "done").exists()
     code, _, err = run("study", "--grid", "e=0:0.1:x")
     assert code == 2 and "--grid e" in err
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["study", "--grid", "eps_m=0.5", "--out", "/proc/x"], "--out"),
+    (["design", "--no-verify", "--space", "eps_m=0.5", "--store", "/proc/y"], "--store"),
+    (["bifurcation", "--e-max", "1.0"], "--e-max"),
+    (["simulate", "-H", "0.5"], "-H [km]"),
+    (["steady", "--probe-altitude", "50"], "--probe-altitude [km]"),
+    (["simulate", "--eps-m", "1e308"], "--eps-m"),
+    (["strobe", "--orbits", "100000"], "--orbits"),
+    (["study", "--grid", "sample=0:99999:100000", "--orbits", "300"], "give --out"),
+])
+def test_edges_fail_in_one_line_naming_the_option_before_any_work(argv, words):
+    """Issue 30 item 8: one line, exit 2, the option's own name and unit; nothing computed
+    first (no warning lines, no traceback), work beyond its bound refused with the
+    estimate."""
+    code, out, err = run(*argv)
+    assert code == 2 and words in err, err
+    assert err.count("\n") == 1 and "Traceback" not in err and not out

@@ -192,3 +192,63 @@ def test_the_cli_parser_accepts_or_names_the_problem(argv):
         assert not isinstance(exc, SystemExit) or exc.code in (0, 2)
         return
     assert callable(args.func)
+
+
+# issue 30 item 8: the public API's array arguments, drawn from what is not a valid one
+NOT_NUMBERS = st.one_of(
+    st.text(max_size=8), st.none(), st.booleans(), st.just(float("nan")),
+    st.just(float("inf")), st.lists(st.text(max_size=3), min_size=1, max_size=3),
+    st.lists(st.lists(st.floats(0, 0.01), min_size=1, max_size=2), min_size=1, max_size=2),
+    st.just([]), st.dictionaries(st.text(max_size=2), st.integers(), max_size=2),
+    st.lists(st.one_of(st.just(float("nan")), st.floats(0, 0.01)), min_size=1, max_size=3)
+    .filter(lambda v: any(x != x for x in v)))
+
+
+def _refuses(call, name: str) -> None:
+    """``call()`` raises ValueError or TypeError and its message names ``name``."""
+    with pytest.raises((ValueError, TypeError)) as info:
+        call()
+    assert name in str(info.value), str(info.value)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(NOT_NUMBERS)
+def test_array_arguments_refuse_what_is_not_finite_numbers(bad):
+    """Every listed API case (issue 30): eccentricities, map axes, release states, altitudes
+    and true anomalies that are not finite real numbers of the right shape are refused by a
+    ValueError or TypeError naming the argument (never NaN returned silently, never a
+    numpy message)."""
+    from tethermodel.atmosphere import USSA1976, Exponential
+
+    _refuses(lambda: tm.bifurcation(P, bad, 2, flag_chaos=False), "e_values")
+    _refuses(lambda: tm.parameter_map(P, ("eps_m", bad), ("e", [0.0]), 2), "x values")
+    _refuses(lambda: tm.parameter_map(P, bad, ("e", [0.0]), 2), "x")
+    _refuses(lambda: tm.history(P, 1, y0=bad), "y0")
+    if not _finite_numbers(bad):  # (any array of finite numbers is altitudes or anomalies)
+        for atm in (USSA1976(), Exponential()):
+            _refuses(lambda atm=atm: atm.density(bad), "h")
+        _refuses(lambda: tm.approximation("eq12", P, bad), "theta")
+
+
+def _finite_numbers(value) -> bool:
+    """Whether ``value`` is an array of finite real numbers (any shape, empty too)."""
+    if isinstance(value, str | bool) or value is None:
+        return False
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (ValueError, TypeError):
+        return False
+    return bool(np.all(np.isfinite(arr)))
+
+
+@pytest.mark.parametrize("call, name", [
+    (lambda: tm.bifurcation(P, "0.01", 5), "e_values"),
+    (lambda: tm.bifurcation(P, [], 5), "e_values"),
+    (lambda: tm.bifurcation(P, [[0.01]], 5), "e_values"),
+    (lambda: tm.bifurcation(P, [1.0], 5), "e_values"),
+    (lambda: tm.parameter_map(P, "eps_m", ("e", [0.0]), 5), "x"),
+    (lambda: tm.history(P, 1, y0=(0, 0, 0)), "y0"),
+    (lambda: tm.Mission(eps_m=1e308), "eps_m"),
+])
+def test_the_issues_cases_are_refused_naming_the_argument(call, name):
+    _refuses(call, name)

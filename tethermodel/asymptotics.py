@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from .linear import modes, modes_approx, stiffness
-from .params import Params, check_type
+from .params import Params, check_numbers, check_type
 from .simulate import simulate
 
 SQ3 = np.sqrt(3.0)
@@ -95,7 +95,7 @@ def approximation(name: str, params: Params, theta) -> tuple[np.ndarray, np.ndar
         [rad].
     """
     check_type("params", params, Params)
-    th = np.asarray(theta, dtype=float)
+    th = check_numbers("theta", theta)
     funcs = {"eq12": _eq12, "eq13": lambda p, t: _eq13(p, t, False),
              "eq13-D12": lambda p, t: _eq13(p, t, True), "corrected": _corrected,
              "eq10": _eq10, "forced": _forced, "dumbbell": _dumbbell}

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .params import check_range
+from .params import check_numbers, check_range
 
 # Altitude grid [m] on which every atmosphere is tabulated for the equations of motion;
 # above its top the density is taken as zero (drag never acts above the atmosphere).
@@ -27,7 +27,7 @@ class Atmosphere:
 
     def scale_height(self, h) -> np.ndarray:
         """Local density scale height H = -rho / (d rho/dh) [m] at altitude h [m]."""
-        h = np.asarray(h, dtype=float)
+        h = check_numbers("h", h)
         dh = 100.0
         return 2 * dh / (np.log(self.density(h - dh)) - np.log(self.density(h + dh)))
 
@@ -70,11 +70,11 @@ class Exponential(Atmosphere):
 
     def density(self, h) -> np.ndarray:
         """Mass density [kg/m^3] at altitude h [m]."""
-        return self.rho_ref * np.exp(-(np.asarray(h, dtype=float) - self.h_ref) / self.H)
+        return self.rho_ref * np.exp(-(check_numbers("h", h) - self.h_ref) / self.H)
 
     def scale_height(self, h) -> np.ndarray:
         """The constant scale height [m]."""
-        return np.full_like(np.asarray(h, dtype=float), self.H)
+        return np.full_like(check_numbers("h", h), self.H)
 
 
 @dataclass(frozen=True)
@@ -87,7 +87,9 @@ class USSA1976(Atmosphere):
         """Mass density [kg/m^3] at altitude h [m] (clipped to 0-1000 km)."""
         import ussa1976
 
-        z = np.clip(np.asarray(h, dtype=float), 0.0, 1000e3)
+        z = np.clip(check_numbers("h", h), 0.0, 1000e3)
+        if z.size == 0:
+            return z
         grid = np.unique(z)
         rho = ussa1976.compute(z=grid, variables=["rho"])["rho"].values
         return np.interp(z, grid, rho)
@@ -137,7 +139,7 @@ class NRLMSIS(Atmosphere):
         """Total mass density [kg/m^3] at altitude h [m]."""
         import pymsis
 
-        h = np.asarray(h, dtype=float)
+        h = check_numbers("h", h)
         out = pymsis.calculate(np.datetime64(self.date), self.lon, self.lat,
                                np.clip(h, 0.0, 1000e3).ravel() / 1e3, f107s=[self.f107],
                                f107as=[self.f107a], aps=[[self.ap] * 7], version=2.1)
@@ -167,7 +169,7 @@ class Scaled(Atmosphere):
 
     def density(self, h) -> np.ndarray:
         """The base's density times the factor [kg/m^3] at altitude h [m]."""
-        return self.factor * self.base.density(h)
+        return self.factor * self.base.density(check_numbers("h", h))
 
     def table(self) -> tuple[np.ndarray, np.ndarray]:
         """The base's table shifted by ln(factor) (the base's density is not recomputed)."""

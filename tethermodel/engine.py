@@ -805,8 +805,13 @@ def run_batch(params_list, orbits: int, *, model: str = "tidal", drags=None, y0=
     if model == "exact" and any(p.lam is None for p in params_list):
         raise ValueError("the 'exact' model needs lam = L1/p in (0, 1/(1+eps_L)); got None")
     P = _case_rows(params_list)
-    y0 = np.asarray(y0, dtype=float)
-    Y0 = np.array([check_y0(v) for v in np.broadcast_to(y0, (n, 4))])
+    if np.ndim(y0) <= 1:  # one state for every case (named when it is not one)
+        Y0 = np.tile(check_y0(y0), (n, 1))
+    elif np.shape(y0) != (n, 4):
+        raise ValueError(f"y0 must be 4 numbers or an array ({n}, 4), got shape "
+                         f"{np.shape(y0)}")
+    else:
+        Y0 = np.array([check_y0(v) for v in y0])
     D, lnf = _drag_arrays(list(drags) if drags is not None else [None] * n, n)
     if nsteps is not None:
         ns = np.full(n, int(nsteps))

@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 
 from .engine import BatchResult, check_batch, run_batch, steps_per_orbit
-from .params import Params, check_orbits, check_range, check_type
+from .params import Params, check_orbits, check_range, check_type, check_values, check_y0
 from .simulate import check_drag
 
 MAP_PARAMETERS = ("eps_m", "eps_L", "e")
@@ -60,7 +60,8 @@ def bifurcation(params: Params, e_values, orbits: int, *, model: str = "tidal", 
     BatchResult
         ``states`` of shape (len(e_values), orbits + 1, 4), with per-case flags.
     """
-    e_values = np.atleast_1d(e_values)
+    e_values = check_values("e_values", e_values, 0.0, 1.0, lo_open=False)
+    check_y0(y0)
     _check_size(params, e_values.size, orbits, model, drag, flag_chaos)
     cases, drags = _batch(drag, [params.replace(e=float(e)) for e in e_values])
     return run_batch(cases, check_orbits(orbits), model=model, drags=drags, y0=y0,
@@ -75,7 +76,8 @@ def bifurcation_drag_pair(params: Params, e_values, orbits: int, drag, *, model:
     Parameters and returns as :func:`bifurcation` (``drag`` required), for
     (no drag, with drag). Without drag, lam is taken from the drag's Mission too.
     """
-    es = np.atleast_1d(np.asarray(e_values, dtype=float))
+    es = check_values("e_values", e_values, 0.0, 1.0, lo_open=False)
+    check_y0(y0)
     _check_size(params, 2 * np.size(es), orbits, model, drag, flag_chaos)
     cases, drags = _batch(drag, [params.replace(e=float(e)) for e in es])
     res, _ = run_batch(cases + cases, check_orbits(orbits), model=model,
@@ -108,14 +110,19 @@ def parameter_map(params: Params, x: tuple[str, np.ndarray], y: tuple[str, np.nd
         ``amax1``, ``amax2``: max |alpha1|, |alpha2| over the run [rad], shape (ny, nx);
         ``tumbled``, ``chaotic``: flags of the same shape; ``x``, ``y``: the axes.
     """
+    for label, axis in (("x", x), ("y", y)):
+        if not isinstance(axis, tuple | list) or len(axis) != 2:
+            raise TypeError(f"{label} must be a (name, values) pair, got a "
+                            f"{type(axis).__name__}")
     (xn, xv), (yn, yv) = x, y
-    for name in (xn, yn):
-        if name not in MAP_PARAMETERS:
-            raise ValueError(f"map parameter must be one of {', '.join(MAP_PARAMETERS)}, "
-                             f"got {name!r}")
+    for label, name in (("x", xn), ("y", yn)):
+        if not isinstance(name, str) or name not in MAP_PARAMETERS:
+            raise ValueError(f"map parameter ({label}) must be one of "
+                             f"{', '.join(MAP_PARAMETERS)}, got {str(name)[:40]!r}")
     if xn == yn:
         raise ValueError("the two map parameters must differ")
-    xv, yv = np.atleast_1d(np.asarray(xv, float)), np.atleast_1d(np.asarray(yv, float))
+    xv, yv = check_values(f"x values ({xn})", xv), check_values(f"y values ({yn})", yv)
+    check_y0(y0)
     _check_size(params, xv.size * yv.size, orbits, model, drag, flag_chaos)
     cases, drags = _batch(drag, [params.replace(**{xn: a, yn: b}) for b in yv for a in xv])
     res, _ = run_batch(cases, check_orbits(orbits), model=model, drags=drags, y0=y0,
@@ -139,6 +146,7 @@ def history(params: Params, orbits: int, *, points_per_orbit: int = 200, model: 
     """
     ppo = int(check_range("points_per_orbit", points_per_orbit, 1, 1e4, lo_open=False))
     check_type("params", params, Params)
+    check_y0(y0)
     p, d = _case(drag, params)
     every = max(1, int(np.ceil(steps_per_orbit(p, model) / ppo)))
     _, hist = run_batch([p], check_orbits(orbits), model=model, drags=[d], y0=y0, history_every=1,

@@ -12,7 +12,7 @@ import numpy as np
 
 from .atmosphere import ATMOSPHERES, TABLE_STEP, Atmosphere, Exponential, Scaled
 from .drag import Drag
-from .params import R_EARTH, BelowSurfaceWarning, Params, check_range
+from .params import R_EARTH, RATIO_RANGE, BelowSurfaceWarning, Params, check_range
 
 MU_EARTH = 3.986004418e14  # [m^3/s^2]
 LOWEST_PROBE_ALTITUDE = 90e3  # [m], bottom of the validity of the drag model
@@ -27,13 +27,13 @@ class Mission:
     m1 : float
         Upper probe mass [kg], in (0, 1e5].
     eps_m : float
-        Probe mass ratio m2/m1 [-], > 0.
+        Probe mass ratio m2/m1 [-], in (1e-6, 1e6) (as Params').
     M : float
         Orbiter mass [kg], > (1 + eps_m) m1 (the orbiter is taken to follow its Kepler orbit).
     length : float
         Total tether length L1 + L2 [m], in (0, 1000 km].
     eps_L : float
-        Length ratio L2/L1 [-], > 0.
+        Length ratio L2/L1 [-], in (1e-6, 1e6).
     perigee_altitude : float
         Orbiter perigee altitude [m]; the lower probe's, perigee_altitude - length, must lie in
         [90 km, perigee_altitude).
@@ -83,10 +83,10 @@ class Mission:
     def __post_init__(self) -> None:
         s = object.__setattr__
         s(self, "m1", check_range("m1", self.m1, 0.0, 1e5, hi_open=False))
-        s(self, "eps_m", check_range("eps_m", self.eps_m, 0.0, None))
+        s(self, "eps_m", check_range("eps_m", self.eps_m, *RATIO_RANGE))
         s(self, "M", check_range("M", self.M, (1 + self.eps_m) * self.m1, None))
         s(self, "length", check_range("length", self.length, 0.0, 1e6, hi_open=False))
-        s(self, "eps_L", check_range("eps_L", self.eps_L, 0.0, None))
+        s(self, "eps_L", check_range("eps_L", self.eps_L, *RATIO_RANGE))
         s(self, "perigee_altitude", check_range(
             "perigee_altitude", self.perigee_altitude, LOWEST_PROBE_ALTITUDE + self.length,
             2e6, lo_open=False, hi_open=False))

@@ -48,6 +48,38 @@ def _short(value) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
+def check_numbers(name: str, values) -> np.ndarray:
+    """``values`` (a number or an array of any shape) as a float array, or raise
+    ``TypeError`` (not real numbers: strings, bools, objects) or ``ValueError`` (NaN or an
+    infinity) naming ``name``."""
+    if isinstance(values, str | bytes):
+        raise TypeError(f"{name} must be numbers, got the string {_short(values)}")
+    try:
+        arr = np.asarray(values)
+    except (ValueError, TypeError):  # ragged nesting
+        raise TypeError(f"{name} must be numbers, got {_short(values)}") from None
+    if arr.dtype.kind not in "iuf" or (arr.dtype.kind == "O"):
+        raise TypeError(f"{name} must be real numbers, got {_short(values)}")
+    arr = arr.astype(float)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite numbers, got {_short(values)}")
+    return arr
+
+
+def check_values(name: str, values, lo: float | None = None, hi: float | None = None, *,
+                 lo_open: bool = True, hi_open: bool = True) -> np.ndarray:
+    """``values`` as a non-empty 1-D float array (a single number counts as one) of finite
+    real numbers in the range (as :func:`check_range`'s), or raise ``ValueError`` /
+    ``TypeError`` naming ``name``."""
+    arr = np.atleast_1d(check_numbers(name, values))
+    if arr.ndim != 1 or arr.size == 0:
+        raise ValueError(f"{name} must be a non-empty 1-D sequence of numbers, got shape "
+                         f"{arr.shape}")
+    for v in (arr.min(), arr.max()):
+        check_range(name, float(v), lo, hi, lo_open=lo_open, hi_open=hi_open)
+    return arr
+
+
 def check_type(name: str, value, cls: type):
     """Return ``value`` if it is a ``cls``, else raise ``TypeError`` naming ``name``."""
     if not isinstance(value, cls):

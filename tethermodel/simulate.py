@@ -21,8 +21,11 @@ ATOL = 1e-13
 # measured needs are 40-7300 (DOP853 at RTOL, e <= 0.1, eps_L >= 0.005, drag at 130 km), and
 # an evaluation takes about 56 us, so a stalled run stops within about 2 s per orbit
 MAX_EVALS_PER_ORBIT = 40_000
+MEASURED_EVALS_PER_ORBIT = 7300  # the most measured (above): what a long run may need
 # evaluations of one integration at most (about 20 minutes): the time budget of a call
 MAX_EVALS = 20_000_000
+# the longest run that surely fits the budget at the most measured need (the CLI's bound)
+MAX_ORBITS = MAX_EVALS // MEASURED_EVALS_PER_ORBIT
 MAX_OUTPUT_POINTS = 10_000_000  # output samples of one history (7 arrays of 8 bytes each)
 PROGRESS_EVERY = 500  # evaluations between two calls of a progress callback
 # the slack check's tension samples per period of the fastest mode, whatever the output

@@ -129,22 +129,32 @@ class Spec:
         return tuple(values[n][i] for n, i in zip(self.order, index, strict=True)
                      if n in TABLE_DIMS)
 
-    def chunk(self) -> int:
-        """Cases per chunk: CHUNK_SECONDS of the engine's cost model for the costliest
-        case (steps per orbit of the fastest eps_L), between 16 and 4096; the lumped model's
-        by its measured cost per step, between 1 and 64."""
+    def case_seconds(self) -> float:
+        """The costliest case's estimated work on one core [s]: the engine's cost model at
+        the steps per orbit of the grid's fastest eps_L and largest e, its shadow included;
+        the lumped model's by its measured cost per step."""
         if self.model == LUMPED:  # measured: 23 us per step with drag (taken as 25), 12 without
-            per_case = self.orbits * lumped.STEPS_PER_ORBIT * (25e-6 if self.drag else 12e-6)
-            return int(max(1, min(64, CHUNK_SECONDS / per_case)))
+            return self.orbits * lumped.STEPS_PER_ORBIT * (25e-6 if self.drag else 12e-6)
         values = dict(self.grid)
         m, _, _ = self.case(0)
         eps_L = min(values.get("eps_L", (m.eps_L,)))
         e = max(values.get("e", (m.e,)))
         p = dataclasses.replace(m, eps_L=eps_L, e=e).params()
+        per_case = 2 * case_seconds(steps_per_orbit(p, self.model), self.orbits, self.drag)
+        return per_case * (2 if self.model == "exact" else 1)
+
+    def chunk(self) -> int:
+        """Cases per chunk: CHUNK_SECONDS of :meth:`case_seconds`, between 16 and 4096
+        (the lumped model's between 1 and 64), within HISTORY_BYTES of step-by-step
+        states."""
+        if self.model == LUMPED:
+            return int(max(1, min(64, CHUNK_SECONDS / self.case_seconds())))
+        values = dict(self.grid)
+        m, _, _ = self.case(0)
+        p = dataclasses.replace(m, eps_L=min(values.get("eps_L", (m.eps_L,))),
+                                e=max(values.get("e", (m.e,)))).params()
         steps = steps_per_orbit(p, self.model)
-        per_case = 2 * case_seconds(steps, self.orbits, self.drag)  # with its shadow
-        per_case *= 2 if self.model == "exact" else 1
-        k = min(4096, max(16, CHUNK_SECONDS / per_case))
+        k = min(4096, max(16, CHUNK_SECONDS / self.case_seconds()))
         # the chunk's histories (for the tensions) within HISTORY_BYTES
         return int(max(1, min(k, HISTORY_BYTES // (32 * (self.orbits * steps + 1)))))
 
@@ -321,6 +331,15 @@ def _spec(grid: dict, orbits: int, model: str, drag: bool, mission: Mission | No
                                                                          strict=True))
             raise ValueError(f"the grid's case {case}: {exc}") from None
     return spec
+
+
+def estimate(grid: dict, orbits: int, *, model: str = "tidal", drag: bool = True,
+             mission: Mission | None = None) -> float:
+    """A study's estimated work on one core [s]: its cases times :meth:`Spec.case_seconds`
+    (an upper estimate: every case at the costliest's steps), validated as :func:`study`
+    validates its arguments."""
+    spec = _spec(grid, orbits, model, drag, mission, 0, None, False)
+    return spec.cases * spec.case_seconds()
 
 
 def study(grid: dict, orbits: int, *, model: str = "tidal", drag: bool = True,
