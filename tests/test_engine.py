@@ -296,7 +296,7 @@ def test_engine_input_errors():
         bifurcation(p, [0.01], 2, y0=(0, 0, np.nan, 0))
     with pytest.raises(ValueError, match="orbits must be an integer"):
         bifurcation(p, [0.01], 2.5)
-    with pytest.raises(ValueError, match="e must be in"):
+    with pytest.raises(ValueError, match="e_values must be in"):  # (named, issue 30)
         bifurcation(p, [1.2], 2)
 
 
