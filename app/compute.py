@@ -274,15 +274,26 @@ def lumped(inputs: Inputs):
 
 
 def _lumped_computed(inputs: Inputs):
-    """The lumped run of :func:`lumped` (on the cluster when there is one)."""
+    """The lumped run of :func:`lumped` (on the cluster when there is one). Where the
+    lumped model cannot follow the chain (dense air, a soft tether going slack: more steps
+    did not help at the sliders' ends, docs/lumped.md) it says so in the dashboard's words,
+    with no option the dashboard does not have."""
     m = inputs.mission()
     y0 = (inputs.alpha1_0 / DEG, inputs.alpha2_0 / DEG, 0.0, 0.0)
     rigid = any(y0)
-    return tm.lumped.simulate(m, inputs.orbits, beads=inputs.beads,
-                              start="rigid" if rigid else "rest",
-                              y0=y0 if rigid else (0.0, 0.0, 0.0, 0.0),
-                              beta0=(inputs.beta0 / DEG,) * 2, drag=inputs.drag,
-                              rotating_air=inputs.rotating_air)
+    try:
+        return tm.lumped.simulate(m, inputs.orbits, beads=inputs.beads,
+                                  start="rigid" if rigid else "rest",
+                                  y0=y0 if rigid else (0.0, 0.0, 0.0, 0.0),
+                                  beta0=(inputs.beta0 / DEG,) * 2, drag=inputs.drag,
+                                  rotating_air=inputs.rotating_air)
+    except tm.IntegrationError as exc:
+        where = getattr(exc, "orbit", None)
+        raise tm.IntegrationError(
+            "the lumped tether cannot be followed at these inputs"
+            + (f": its implicit steps fail near orbit {where:.2f}" if where is not None else "")
+            + " (dense air at the probes, or a soft tether going slack and folding). The "
+            "rigid models of the other tabs have no such limit.") from None
 
 
 _lumped = functools.lru_cache(maxsize=8)(_offloaded(_lumped_computed))

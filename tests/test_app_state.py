@@ -555,3 +555,22 @@ def test_a_release_paints_coarse_then_refines_and_a_newer_release_cancels_the_re
     s.eps_m = 0.61
     doc.run_pending(timeout=60, until=lambda: not view.session.busy)
     assert painted == ([(n, 0.53) for n in stages[:-1]] + [(n, 0.61) for n in stages])
+
+
+@pytest.mark.parametrize("change", [{"probe_altitude": 90.0}, {"youngs_modulus": 1.0}])
+def test_an_in_range_control_the_lumped_tether_cannot_follow_says_so_in_words(change):
+    """Issue 30 item 6: at the sliders' ends the lumped chain cannot be integrated (dense
+    air at 90 km; a 1 GPa tether goes slack and folds; more steps do not help there). The
+    Beyond the Note tab says what the model cannot do, naming no option the dashboard does
+    not have (it used to advise "steps per orbit")."""
+    from app import compute
+    from app.inputs import DEFAULT
+
+    inputs = DEFAULT.replace(**change)
+    s = DashboardState()
+    assert all(s.param[n].bounds[0] <= v <= s.param[n].bounds[1] for n, v in change.items())
+    with pytest.raises(tm.IntegrationError) as info:
+        compute.lumped(inputs)
+    text = str(info.value)
+    assert "cannot be followed" in text and "rigid models" in text
+    assert "steps" not in text.replace("implicit steps", "")

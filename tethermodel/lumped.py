@@ -928,12 +928,14 @@ def integrate(ch: Chain, orbits: float, X0, V0, *, steps_per_orbit: int = STEPS_
                                        nsteps, spo // ppo, ch.mass, ch.rest, ch.stiffness,
                                        ch.damping, ch.cd_tether, ch.cd_probe, ch.orbit, ch.lnf)
     if status:
-        raise IntegrationError(f"the lumped model's implicit steps failed near orbit "
-                               f"{(len(Xs) - 1) / ppo:.2f}, even in {MAX_SUBSTEPS} parts: the "
-                               f"chain changed faster than a step resolves (dense air at the "
-                               f"probes, or a soft tether going slack); more steps per orbit "
-                               f"may help, and the rigid models (tidal, exact) have no such "
-                               f"limit")
+        failed = IntegrationError(f"the lumped model's implicit steps failed near orbit "
+                                  f"{(len(Xs) - 1) / ppo:.2f}, even in {MAX_SUBSTEPS} parts: "
+                                  f"the chain changed faster than a step resolves (dense air "
+                                  f"at the probes, or a soft tether going slack); more steps "
+                                  f"per orbit may help, and the rigid models (tidal, exact) "
+                                  f"have no such limit")
+        failed.orbit = (len(Xs) - 1) / ppo  # [orbits], where it failed
+        raise failed
     return _result(ch, Xs, Vs, Ts, period / spo * (spo // ppo), slack_t,
                    (counts[0] / max(nsteps, 1), int(counts[1])))
 
