@@ -11,7 +11,7 @@ from tethermodel.mission import MU_EARTH
 
 
 def _closed_form(m: tm.Mission, a1: float, a2: float) -> tuple[float, float]:
-    """BEYOND Sec. 4, exponential air, the tether long against H: tether drag
+    """closed-forms.md Sec. 4, exponential air, the tether long against H: tether drag
     1/2 rho0 V^2 C_Dt d H, probe drag 1/2 rho V^2 C_Dp A at each probe [N], with the
     densities at the probes' actual altitudes at the pitch (a1, a2) [rad] (95 m above the
     straight-hanging ones at 2.5 deg: 1% of the density)."""
@@ -61,7 +61,7 @@ def test_the_orbiter_feels_the_whole_drag():
 
 def test_delta_v_propellant_and_decay_follow_the_force():
     """delta-v per day F/M day, propellant F day/(Isp g0), Gauss's circular decay
-    2F/(M n) (BEYOND Sec. 4); twice the orbiter mass halves all three."""
+    2F/(M n) (closed-forms.md Sec. 4); twice the orbiter mass halves all three."""
     m = tm.Mission()
     b, b2 = tm.drag_budget(m, isp=220.0), tm.drag_budget(tm.Mission(M=2 * m.M), isp=220.0)
     n = math.sqrt(MU_EARTH / m.p**3)

@@ -111,4 +111,5 @@ def test_released_assumptions_rows_follow_from_their_numbers(rows):
     assert roll[next(k for k in roll if k.endswith("inclination 0 deg"))] == 0
     assert all(v > 0 for k, v in roll.items() if not k.endswith("inclination 0 deg"))
     stretch = _row(rows, "inelastic tether: static stretch")[0]["lumped"]
-    assert 100 < stretch < 250  # BEYOND Sec. 3: 150-200 m under about 125 N (plus the tether)
+    # closed-forms.md Sec. 3: 150-200 m under about 125 N (plus the tether)
+    assert 100 < stretch < 250

@@ -17,7 +17,7 @@ from tethermodel.steady import (
 )
 
 rng = np.random.default_rng(3)
-MISSION = Mission(eps_L=2 / 98)  # NOTES Sec. 5: L2 = 2 km of 100 km
+MISSION = Mission(eps_L=2 / 98)  # docs/drag.md Sec. 6: L2 = 2 km of 100 km
 
 
 def _drag_power_direct(m: Mission, theta, y):
@@ -75,7 +75,7 @@ def test_phi_series_continuous():
 
 
 def test_q_small_angle_closed_forms():
-    """At alpha = 0 the forces reduce to q1 = bp f2 D and q2 = eps_L bp f2 N (NOTES Sec. 5)."""
+    """At alpha = 0 the forces reduce to q1 = bp f2 D and q2 = eps_L bp f2 N (drag.md Sec. 6)."""
     m = MISSION
     p, d = m.params(), m.drag()
     q1, q2, _, _ = d.forces(p, 0.0, np.zeros(4))
@@ -87,7 +87,7 @@ def test_q_small_angle_closed_forms():
     f2 = 1.0  # rho_ref is the density at the lower probe
     assert q1 == pytest.approx(d.bp * f2 * D, rel=1e-9)
     assert q2 == pytest.approx(p.eps_L * d.bp * f2 * N, rel=1e-9)
-    # NOTES Sec. 5 mission numbers: q1 ~ 0.19, q2 ~ 5e-4
+    # docs/drag.md Sec. 4's mission numbers (q1 = 0.20, q2 = 5.2e-4), to their order
     assert q1 == pytest.approx(0.19, rel=0.1) and q2 == pytest.approx(5e-4, rel=0.1)
 
 
@@ -107,7 +107,7 @@ def test_printed_ratio_is_note_formula_truncated():
 
 
 def test_steady_pitch_mission_numbers():
-    """NOTES Sec. 5: about 2.4 / 0.9 deg consistent vs 2.4 / 5.2 deg for the Note."""
+    """docs/drag.md Sec. 6: about 2.4 / 0.9 deg consistent vs 2.4 / 5.2 deg for the Note."""
     c, n = np.degrees(steady_pitch(MISSION, "tidal")), np.degrees(steady_pitch(MISSION, "note"))
     assert c[0] == pytest.approx(2.4, abs=0.2) and c[1] == pytest.approx(0.9, abs=0.1)
     assert n[0] == pytest.approx(2.4, abs=0.2) and n[1] == pytest.approx(5.2, abs=0.3)
@@ -150,7 +150,7 @@ def test_drag_changes_the_motion_and_runs_through_models():
 
 
 def test_ussa1976_table_values():
-    """NOTES Sec. 5 / USSA 1976 tables: rho(120, 130, 140, 150 km)."""
+    """The USSA 1976 tables: rho(120, 130, 140, 150 km)."""
     rho = USSA1976().density(np.array([120e3, 130e3, 140e3, 150e3]))
     np.testing.assert_allclose(rho, [2.24e-8, 8.24e-9, 3.88e-9, 2.11e-9], rtol=0.01)
     H = USSA1976().scale_height(np.array([125e3, 135e3]))

@@ -180,7 +180,7 @@ def orbits_cost(chunk):
 
 def test_chaotic_and_tumbling_cases_flagged():
     """The Note's model from rest at e = 0.1 tumbles and is chaotic; small e stays regular,
-    and the consistent model stays regular throughout (NOTES Sec. 3)."""
+    and the consistent model stays regular throughout (docs/model.md Sec. 5)."""
     p = tm.Params(0.5, 0.05)
     b = bifurcation(p, [0.001, 0.01, 0.1], 100, model="note")
     assert list(b.regular) == [True, True, False]

@@ -25,7 +25,7 @@ def test_small_amplitude_numerics_follow_each_mode(model, j):
 
 
 def test_tidal_modes_closed_form():
-    """NOTES Sec. 3: omega1 = sqrt(3), mode (1, 1); omega2^2 = 3 (1+eL)(1+eps+eps eL)/eL."""
+    """docs/model.md Sec. 5: omega1 = sqrt(3), mode (1, 1); omega2^2 = 3 (1+eL)(1+eps+eps eL)/eL."""
     for eps, eL in [(0.2, 0.01), (0.5, 0.05), (1.0, 0.3), (2.0, 1.0)]:
         m = modes(tm.Params(eps, eL), "tidal")
         assert m.omega[0] == pytest.approx(np.sqrt(3), rel=1e-12)
@@ -62,7 +62,7 @@ def test_note_slow_mode_ratio_is_four():
     assert modes(tm.Params(0.5, 0.01), "note").ratio[0] == pytest.approx(4.0, rel=0.05)
 
 
-@pytest.mark.xfail(reason="NOTES D16/Sec. 3: with consistent gravity the slow mode is a rigid "
+@pytest.mark.xfail(reason="model.md D16: with consistent gravity the slow mode is a rigid "
                    "(1, 1) swing at exactly sqrt(3); the Note's 4:1 and omega1 < sqrt(3) are "
                    "artefacts of its truncated potential (D4)", strict=True)
 def test_note_claim_ratio_four_in_consistent_model():
@@ -75,11 +75,11 @@ def test_resonance_exact_root_is_det_zero():
         x = resonance_eps_L(eps)
         w = modes(tm.Params(eps, x), "note-linear").omega
         assert min(abs(w - 1)) < 1e-10
-    assert resonance_eps_L(1.0) == pytest.approx(0.531, abs=1e-3)  # NOTES D14
+    assert resonance_eps_L(1.0) == pytest.approx(0.531, abs=1e-3)  # docs/model.md Sec. 5, D14
     assert resonance_eps_L(1.0, order="first") == pytest.approx(4 / 15)
 
 
-@pytest.mark.xfail(reason="NOTES D14: the Note's 0.26 is a first-order expansion artefact; the "
+@pytest.mark.xfail(reason="model.md D14: the Note's 0.26 is a first-order expansion artefact; the "
                    "exact root of its own linear model is eps_L = 0.531 at eps_m = 1", strict=True)
 def test_note_resonance_value():
     assert resonance_eps_L(1.0) == pytest.approx(0.26, abs=0.01)
@@ -131,7 +131,7 @@ def test_zero_initial_conditions_of_solutions():
     assert abs(_initial_rates("eq13-D12", p)[0]) < 10 * p.e * p.eps_L**2
 
 
-@pytest.mark.xfail(reason="NOTES D12: Eq. (13) as printed lacks a factor eps_m in alpha1's "
+@pytest.mark.xfail(reason="model.md D12: Eq. (13) as printed lacks a factor eps_m in alpha1's "
                    "eps_L term and violates alpha1'(0) = 0", strict=True)
 def test_eq13_as_printed_starts_at_rest():
     p = tm.Params(0.5, 0.05, 0.01)
@@ -139,7 +139,7 @@ def test_eq13_as_printed_starts_at_rest():
 
 
 def test_forced_response_expands_to_corrected_sin_amplitudes():
-    """The sin(theta) amplitudes of the corrected solution (NOTES Sec. 4) are the O(eps_L)
+    """The sin(theta) amplitudes of the corrected solution (docs/model.md Sec. 6) are the O(eps_L)
     expansion of the exact forced response of Eq. (5): difference O(eps_L^2)."""
     d = []
     eps = 0.5
@@ -155,7 +155,7 @@ def test_forced_response_expands_to_corrected_sin_amplitudes():
 
 @pytest.mark.parametrize("eL", [0.05, 0.025])
 def test_corrected_solution_error_as_stated(eL):
-    """NOTES Sec. 4: over 10 orbits at e = 0.01 the corrected solution is within 1-2% of the
+    """docs/model.md Sec. 6: over 10 orbits at e = 0.01 the corrected solution is within 1-2% of the
     numerics of Eq. (5), while (12) is off by tens of percent."""
     p = tm.Params(0.5, eL, 0.01)
     c = approximation_error("corrected", p, 10)
@@ -171,7 +171,7 @@ def test_corrected_error_falls_with_e():
     assert r[1] < 0.6 * r[0]
 
 
-@pytest.mark.xfail(reason="NOTES D13: the numerators of Eq. (10) are not reproducible with the "
+@pytest.mark.xfail(reason="model.md D13: the numerators of Eq. (10) are not reproducible with the "
                    "normalisation of Eq. (9)", strict=True)
 def test_eq10_is_the_forced_response():
     p = tm.Params(0.5, 0.05, 0.01)

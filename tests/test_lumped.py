@@ -52,12 +52,12 @@ def test_tether_mass_is_the_material_times_the_volume():
     total = ch.mass.sum() * ch.mass_unit
     assert total == pytest.approx(MISSION.m1 * (1 + MISSION.eps_m) + tether - top_half,
                                   rel=1e-12)
-    assert 70 < tether < 80  # BEYOND Sec. 3: about 76 kg of polyethylene fibre
+    assert 70 < tether < 80  # closed-forms.md Sec. 3: about 76 kg of polyethylene fibre
 
 
 def _continuous_hanging(m: tm.Mission):
     """Depth of the lower probe and the top tension of a continuous massive elastic tether at
-    rest on the circular orbit (BEYOND Sec. 3), by shooting from the bottom with scipy:
+    rest on the circular orbit (closed-forms.md Sec. 3), by shooting from the bottom with scipy:
     dT/dsigma = -lambda g(s), ds/dsigma = 1 + T/EA over the material coordinate sigma, with
     exact gravity g(s) = mu/(r0 - s)^2 - n^2 (r0 - s) and the probes' weights as jumps."""
     r0 = R_EARTH + m.perigee_altitude
@@ -83,7 +83,8 @@ def _continuous_hanging(m: tm.Mission):
 
 
 def test_static_hanging_tension_and_stretch_match_the_continuous_integral():
-    """BEYOND Sec. 3 within 0.1 %: the lumping is a trapezoid rule of the weight integral."""
+    """closed-forms.md Sec. 3 within 0.1 %: the lumping is a trapezoid rule of the weight
+    integral."""
     m = dataclasses.replace(MISSION, tether_density=1440.0)  # the heavier (aramid) tether
     ch = lumped.chain(m, drag=False, grading=1.0)  # equal segments (graded: the next test)
     X = lumped.steady_state(ch)
@@ -93,7 +94,8 @@ def test_static_hanging_tension_and_stretch_match_the_continuous_integral():
     bottom, top_ref = _continuous_hanging(m)
     assert top == pytest.approx(top_ref, rel=1e-3)
     assert stretch == pytest.approx(bottom - m.length, rel=1e-3)
-    assert 140 < top < 170  # BEYOND Sec. 3: about 125 N massless plus 20-30 N for the tether
+    # closed-forms.md Sec. 3: about 125 N massless plus 20-30 N for the tether
+    assert 140 < top < 170
     assert np.all(np.abs(X[:, 1:]) < 1e-12)  # hanging straight down
 
 
@@ -264,8 +266,8 @@ def _single_link(beads=4):
 
 
 def test_single_link_librates_at_sqrt3_in_plane_and_2_out_of_plane():
-    """Hill's equations (BEYOND Sec. 1): omega_in = sqrt(3) n, omega_out = 2 n, within 0.5 %
-    (the exact gravity of a 10 km link shifts both by about 1e-3)."""
+    """Hill's equations (closed-forms.md Sec. 1): omega_in = sqrt(3) n, omega_out = 2 n,
+    within 0.5 % (the exact gravity of a 10 km link shifts both by about 1e-3)."""
     ch = _single_link()
     lengths = _segment_lengths(lumped.steady_state(ch))
     X0, V0 = lumped.straight(ch, (0.01, 0.0), (0.01,), (0.0,), lengths)
@@ -277,7 +279,8 @@ def test_single_link_librates_at_sqrt3_in_plane_and_2_out_of_plane():
 
 def test_linear_modes_converge_to_the_rigid_exact_model():
     """The two slowest in-plane (pendulum) modes tend to the rigid exact omega1, omega2 as EA
-    grows and the tether's mass shrinks; the roll modes sit near omega^2 + 1 (BEYOND Sec. 1)."""
+    grows and the tether's mass shrinks; the roll modes sit near omega^2 + 1
+    (closed-forms.md Sec. 1)."""
     rigid = tm.modes(dataclasses.replace(MISSION, e=0.0).params(), "exact").omega
     errors = []
     for E, rho in ((1e10, 97.0), (1e11, 9.7), (1e12, 0.97)):
@@ -295,7 +298,8 @@ def test_modes_of_the_massive_tether_show_the_bounce_and_string_modes():
     md = lumped.modes(MISSION)
     axial = md.omega[md.kind == "axial"]
     n = MISSION.orbital_rate
-    # the probes bouncing on link 1: omega_b^2 ~ EA / (L1 (m1 + m2)) + O(n^2) (BEYOND Sec. 2)
+    # the probes bouncing on link 1: omega_b^2 ~ EA / (L1 (m1 + m2)) + O(n^2)
+    # (closed-forms.md Sec. 2)
     ea = MISSION.youngs_modulus * math.pi * MISSION.tether_diameter**2 / 4
     wb = math.sqrt(ea / (MISSION.L1 * MISSION.m1 * (1 + MISSION.eps_m))) / n
     assert axial[0] == pytest.approx(wb, rel=0.15)  # the tether's own mass lowers it

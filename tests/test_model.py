@@ -83,8 +83,8 @@ def test_single_tether_limit_small_mass_ratio():
 
 @pytest.mark.parametrize("y0", [(0, 0), (0.6, 0.1)])
 def test_tidal_rigid_chain_is_single_tether(y0):
-    """Tidal model: alpha1 = alpha2 is invariant and obeys the dumbbell equation (NOTES Sec. 3),
-    at large amplitude and e > 0."""
+    """Tidal model: alpha1 = alpha2 is invariant and obeys the dumbbell equation
+    (docs/model.md Sec. 5), at large amplitude and e > 0."""
     p = tm.Params(0.5, 0.05, 0.05)
     r = tm.simulate(p, 10, model="tidal", y0=(y0[0], y0[0], y0[1], y0[1]))
     th, a = tm.dumbbell(0.05, 10, y0=y0)
@@ -140,7 +140,8 @@ def test_tension_at_rest_is_gravity_gradient_textbook(model):
 
 
 def test_flags_tumbling_and_slack():
-    """Started straight at 0.2 rad the Note's model makes the lower link tumble (NOTES Sec. 3)."""
+    """Started straight at 0.2 rad the Note's model makes the lower link tumble
+    (docs/model.md Sec. 5)."""
     p = tm.Params(0.5, 0.05, 0.01)
     r = tm.simulate(p, 10, model="note", y0=(0.2, 0.2, 0, 0))
     assert r.tumbled and not r.regular

@@ -1,4 +1,4 @@
-"""Analytic approximations of the Note's linear model (Note Sec. III.A, NOTES Sec. 4).
+"""Analytic approximations of the Note's linear model (Note Sec. III.A, docs/model.md Sec. 6).
 
 Every approximation is a function of the true anomaly theta [rad] and returns
 (alpha1, alpha2) [rad] for zero initial conditions at perigee.
@@ -34,7 +34,7 @@ def _eq13(p: Params, th, d12: bool):
     k = 1 + e * np.cos(th)
     w = SQ3 * (1 - 2 * eps * (4 + eps) / (3 * (1 + eps)) * eL)  # Eq. (13), printed omega
     s, sw = np.sin(th), np.sin(w * th)
-    c1 = eps * eL / (1 + eps) if d12 else eL / (1 + eps)  # NOTES D12: factor eps missing
+    c1 = eps * eL / (1 + eps) if d12 else eL / (1 + eps)  # model.md D12: factor eps missing
     a1 = e / k * (s - sw / SQ3  # Eq. (13), alpha1
                   + c1 * ((5 + 2 * eps) * s - (23 + 8 * eps) * sw / (3 * SQ3)))
     a2 = e / k**2 * ((4 + e * np.cos(th)) * (s - sw / SQ3)  # Eq. (13), alpha2
@@ -80,7 +80,7 @@ def approximation(name: str, params: Params, theta) -> tuple[np.ndarray, np.ndar
     ----------
     name : {"eq12", "eq13", "eq13-D12", "corrected", "eq10", "forced", "dumbbell"}
         ``eq12``: Eq. (12); ``eq13``: Eq. (13) as printed; ``eq13-D12``: Eq. (13) with the
-        missing eps of NOTES D12; ``corrected``: the O(e, eps_L) solution of docs/model.md
+        missing eps of model.md D12; ``corrected``: the O(e, eps_L) solution of docs/model.md
         Sec. 6; ``eq10``: the forced response (10) through the modal matrix of (9);
         ``forced``: the exact O(e) forced (particular) response of Eq. (5);
         ``dumbbell``: the single-tether O(e) solution (both angles equal, as the

@@ -8,7 +8,7 @@ plus the shear S1 across it (S1 cos alpha1) that a rigid link under a distribute
 passes to its pin: S1 = (moment of link 1's tether drag about probe 1) / L1, about H/L1 of
 that drag (8% at the Note's mission). The orbiter must make the force up (every fixed-orbit
 run assumes it does); otherwise the orbit decays at the Gauss rate da/dt = -2 F / (M n)
-(BEYOND Sec. 4).
+(closed-forms.md Sec. 4).
 """
 
 from __future__ import annotations

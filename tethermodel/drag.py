@@ -1,4 +1,4 @@
-"""Generalised drag forces on tether and probes (docs/drag.md; NOTES Sec. 5).
+"""Generalised drag forces on tether and probes (docs/drag.md).
 
 Everything here is dimensionless: lengths in units of L1, densities relative to rho_ref,
 forces as q_j = (r^3/mu) Q_j / (m1 L1^2). :class:`tethermodel.Mission` builds a :class:`Drag`

@@ -26,7 +26,7 @@ def check_model(model: str) -> str:
 
 
 def gravity(model: str, p: Params, a1, a2, k):
-    """Gravity-gradient generalised forces (G1, G2), docs/model.md Sec. 2 (NOTES Sec. 2).
+    """Gravity-gradient generalised forces (G1, G2), docs/model.md Sec. 2.
 
     Parameters
     ----------
@@ -90,7 +90,7 @@ def accelerations(model: str, p: Params, theta, y, q1=0.0, q2=0.0):
     y : array_like, shape (4, ...)
         State [alpha1, alpha2, alpha1', alpha2'].
     q1, q2 : array_like
-        Generalised forces, q_j = (r^3/mu) Q_j / (m1 L1^2) [-] (NOTES notation).
+        Generalised forces, q_j = (r^3/mu) Q_j / (m1 L1^2) [-] (docs/drag.md Sec. 4).
 
     Returns
     -------

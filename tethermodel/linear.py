@@ -107,7 +107,7 @@ def resonance_eps_L(eps_m: float, *, order: str = "exact") -> float:
         Mass ratio [-], > 0.
     order : {"exact", "first"}
         ``"exact"``: root of det(A - I) = 0 of Eq. (5) at e = 0, i.e.
-        2 (1+eps) - (2 + 5 eps) eps_L - eps eps_L^2 = 0 (NOTES D14);
+        2 (1+eps) - (2 + 5 eps) eps_L - eps eps_L^2 = 0 (model.md D14);
         ``"first"``: the Note's first-order condition 2 (1+eps) - 15 eps eps_L = 0.
 
     Returns
@@ -120,5 +120,5 @@ def resonance_eps_L(eps_m: float, *, order: str = "exact") -> float:
         return 2 * (1 + eps) / (15 * eps)  # Note Sec. III.A, resonance text
     if order != "exact":
         raise ValueError(f"order must be 'exact' or 'first', got {order!r}")
-    b = 2 + 5 * eps  # NOTES D14: eps x^2 + b x - 2 (1 + eps) = 0, positive root
+    b = 2 + 5 * eps  # model.md Sec. 5, D14: eps x^2 + b x - 2 (1 + eps) = 0, positive root
     return (-b + np.sqrt(b * b + 8 * eps * (1 + eps))) / (2 * eps)

@@ -29,7 +29,7 @@ from .mission import MU_EARTH, Mission
 from .params import R_EARTH, check_range, check_type, check_y0
 from .simulate import IntegrationError
 
-OMEGA_EARTH = 7.2921159e-5  # [rad/s], the Earth's sidereal rotation rate (BEYOND Sec. 5)
+OMEGA_EARTH = 7.2921159e-5  # [rad/s], the Earth's sidereal rotation rate (closed-forms.md Sec. 5)
 BEADS = 10  # default interior beads per link
 # default ratio of link 1's top segment to its bottom one (link j: GRADING^(L_j/L1)):
 # segments shrink geometrically toward each probe, where the air is densest and the tether
@@ -149,7 +149,7 @@ def build(lengths, masses, areas, *, beads: int = BEADS, grading: float = GRADIN
     e, inclination : float
         Orbit eccentricity [-] and inclination [rad].
     rotating_air : bool
-        The air co-rotates with the Earth (BEYOND Sec. 5).
+        The air co-rotates with the Earth (closed-forms.md Sec. 5).
     drag : tethermodel.drag.Drag or None
         Density table (from :meth:`Mission.drag`); None: no drag.
     rho_ref : float
@@ -302,7 +302,7 @@ def _accelerations(t, X, V, mass, rest, ks, cs, cdt, cdp, orbit, lnf, A, T):
 @numba.njit(**_JIT)
 def _wind(sth, cth, w, R0, x, y, z, vx, vy, vz, orbit):
     """Relative wind [L1/tau]: the body's inertial velocity minus the air's, in the rotating
-    frame (lumped.md Sec. 3, BEYOND Sec. 5); sth, cth: sin and cos of the true anomaly."""
+    frame (lumped.md Sec. 3, closed-forms.md Sec. 5); sth, cth: sin and cos of the true anomaly."""
     e, lam = orbit[0], orbit[2]
     rdot = e * sth / lam  # sqrt(mu/p) e sin(theta) in L1/tau
     wx = rdot + vx - w * y
@@ -816,7 +816,7 @@ def simulate(mission: Mission, orbits: float, *, beads: int = BEADS, grading: fl
     drag : bool
         Drag on tether and probes from the mission's atmosphere.
     rotating_air : bool
-        The air co-rotates with the Earth at the mission's inclination (BEYOND Sec. 5);
+        The air co-rotates with the Earth at the mission's inclination (closed-forms.md Sec. 5);
         the argument of perigee is 0 (perigee at the ascending node).
     steps_per_orbit, points_per_orbit : int
         Integration steps and output points per orbit; steps must be a multiple of points.

@@ -20,7 +20,7 @@ LOWEST_PROBE_ALTITUDE = 90e3  # [m], bottom of the validity of the drag model
 
 @dataclass(frozen=True)
 class Mission:
-    """A dual-probe mission (the Note's typical values as defaults, Sec. II and NOTES Sec. 5).
+    """A dual-probe mission (the Note's typical values as defaults, Sec. II; docs/drag.md).
 
     Parameters
     ----------
@@ -49,18 +49,19 @@ class Mission:
         Density model; default the Note's exponential air with H = 10 km.
     tether_density : float
         Tether material density [kg/m^3], in (0, 20000]; default 970, ultra-high-molecular-
-        weight polyethylene fibre (Spectra, Dyneema: 970-980 kg/m^3, BEYOND Sec. 3). Used only
-        by the lumped-mass model (:mod:`tethermodel.lumped`); the rigid models are massless.
+        weight polyethylene fibre (Spectra, Dyneema: 970-980 kg/m^3, docs/closed-forms.md
+        Sec. 3). Used only by the lumped-mass model (:mod:`tethermodel.lumped`); the rigid
+        models are massless.
     youngs_modulus : float
         Tether axial modulus E [Pa], in [1e8, 1e12]; default 110 GPa (the same fibres:
-        manufacturers give about 100-120 GPa; a braid is softer, BEYOND Sec. 3).
+        manufacturers give about 100-120 GPa; a braid is softer, closed-forms.md Sec. 3).
     damping_ratio : float
         Kelvin-Voigt internal damping [-], in [0, 1], as the damping ratio of the probes'
         bounce on link 1 (docs/lumped.md Sec. 2); default 0.05, an assumption (fibre loss
         factors are of order 1e-2 to 1e-1).
     inclination : float
         Orbit inclination i [rad], in [0, pi]; default 0. Sets the cross-track wind of air
-        rotating with the Earth (BEYOND Sec. 5) when the lumped model asks for it.
+        rotating with the Earth (closed-forms.md Sec. 5) when the lumped model asks for it.
     """
 
     m1: float = 200.0

@@ -48,7 +48,7 @@ def steady_pitch_small(mission: Mission, model: str = "tidal") -> Pitch:
 
 
 def steady_ratio(mission: Mission, formula: str = "consistent") -> float:
-    """Small-angle steady pitch ratio alpha2s/alpha1s from the closed forms (NOTES Sec. 5).
+    """Small-angle steady pitch ratio alpha2s/alpha1s from the closed forms (docs/drag.md Sec. 6).
 
     Parameters
     ----------
