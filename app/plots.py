@@ -466,11 +466,11 @@ DESIGN_DIMS = {"eps_m": (1.0, ("eps_m", f"{EPS_M} = m₂/m₁ [-]")),
 
 
 def design_region(x, y, verdict, axes: tuple[str, str], boundary, recommended,
-                  title: str) -> Plot:
+                  title: str, bisections: int) -> Plot:
     """A design map over two design dimensions ``axes`` (SI values x, y of each cell and
     its ``verdict``: "feasible" or the requirement that binds it): one square marker per
-    design coloured by its verdict, the bisected boundary points (x, y) and the
-    recommended design."""
+    design coloured by its verdict, the boundary points (x, y) after ``bisections``
+    bisections and the recommended design."""
     (sx, dx), (sy, dy) = DESIGN_DIMS[axes[0]], DESIGN_DIMS[axes[1]]
     x, y, verdict = np.asarray(x, float) * sx, np.asarray(y, float) * sy, np.asarray(verdict)
     dims = (dx, dy)
@@ -478,7 +478,8 @@ def design_region(x, y, verdict, axes: tuple[str, str], boundary, recommended,
                   "feasible" if v == "feasible" else f"fails {v}", color=c, marker="square",
                   size=14, fill_alpha=0.85) for v, c in VERDICTS.items()]
     bx, by = (np.asarray(b, float) * s for b, s in zip(boundary, (sx, sy), strict=True))
-    layers.append(_xy(hv.Scatter, *_points(bx, by), dims, "boundary (bisected)",
+    layers.append(_xy(hv.Scatter, *_points(bx, by), dims,
+                      f"boundary, bisected {bisections}x" if bisections else "boundary",
                       color="#000000", marker="x", size=8, line_width=2))
     rx, ry = ([recommended[0] * sx], [recommended[1] * sy]) if recommended else ([], [])
     layers.append(_xy(hv.Scatter, *_points(rx, ry), dims, "recommended", color="#e31a1c",

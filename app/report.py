@@ -273,7 +273,7 @@ def sections(inputs: Inputs = DEFAULT, level: int = compute.FINE) -> list:
 
 
 # the Design tab's stage the report shows: its finest costs 10-20 s more than the medium one,
-# beside the 17 s of the recommended design's checks (the report's budget)
+# beside the 35 s of the recommended design's checks (the report's budget)
 DESIGN_LEVEL = compute.MEDIUM
 
 

@@ -628,10 +628,10 @@ class DesignView(View):
         boundary = (ds[f"boundary_{a}"].values[on], ds[f"boundary_{b}"].values[on])
         point = (rec["point"][dims.index(a)], rec["point"][dims.index(b)]) if rec else None
         scale, _ = plots.DESIGN_DIMS[third]
-        title = (f"Design region at {third} = {held * scale:g}: {self._grid(ds)}; "
-                 f"boundary bisected {compute.DESIGN_LEVELS[level()][3]} times")
+        unit = " km" if third == "probe_altitude" else ""
+        title = f"Design region at {third} = {held * scale:g}{unit}: {self._grid(ds)}"
         return plots.design_region(x.ravel(), y.ravel(), verdict.ravel(), (a, b), boundary,
-                                   point, title)
+                                   point, title, compute.DESIGN_LEVELS[level()][3])
 
     def front(self):
         ds = self.computed()

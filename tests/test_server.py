@@ -270,8 +270,8 @@ def test_the_report_builds_off_the_loop_and_downloads(server_url, browser, tmp_p
     a = _open(browser, server_url + "/?eps_m=0.37")  # inputs no earlier report used
     b = _open(browser, server_url + "/")
     before = b.evaluate(FINGERPRINT)
-    # (a bound on a hang: the report's build takes 60-90 s here, its design section's
-    # checks 17 s of it)
+    # (a bound on a hang: the report's build takes 90-130 s here, its design section's
+    # checks about 35 s of it)
     with a.expect_download(timeout=240_000) as download:
         a.get_by_text("Review report (HTML)").click()
         nudge_slider(b)

@@ -666,10 +666,9 @@ def verify_design(spec: Spec, req: Requirements, recommended: dict, data: dict) 
     - ``engine``: re-evaluated alone (:func:`evaluate` of that design only); ``same`` when
       every output equals the grid's bit for bit.
     - ``reference``: the steady pitch by scipy's root (:func:`tethermodel.steady_pitch`)
-      and the runs at e = 0 and e_max by the adaptive DOP853 reference
-      (:func:`tethermodel.simulate`, 200 points per orbit) with their tensions (an
-      eccentric 60-orbit run with drag costs it about 16 s, so the intermediate
-      eccentricities are the engine's only).
+      and the run at every e of the search by the adaptive DOP853 reference
+      (:func:`tethermodel.simulate`, 200 points per orbit) with its tensions (an eccentric
+      60-orbit run with drag costs it about 16 s).
     - ``lumped``: the lumped-mass tether at its default resolution
       (:mod:`tethermodel.lumped`): its steady pitch with the resolution estimate of
       :func:`tethermodel.lumped.steady_figures` (the altitude and separation margins), and
@@ -701,8 +700,7 @@ def _judge(req: Requirements, mission: Mission, values: dict) -> dict:
 
 
 def _reference(spec: Spec, req: Requirements, m0: Mission) -> dict:
-    """The design by scipy: steady_pitch's root, simulate's DOP853 runs at e = 0 and
-    e_max."""
+    """The design by scipy: steady_pitch's root, simulate's DOP853 run at every e."""
     try:
         a1, a2 = steady_pitch(m0, spec.model)
     except ValueError:
@@ -711,7 +709,7 @@ def _reference(spec: Spec, req: Requirements, m0: Mission) -> dict:
     steady_t = np.array(tensions_along(spec.model, m0.params(), 0.0, ys, m0.drag()),
                         dtype=float) * m0.tension_unit
     peaks, fraction, tumbled = np.zeros(2), np.inf, False
-    for e in sorted({0.0, max(spec.es)}):
+    for e in spec.es:
         m = replace(m0, e=e)
         try:
             r = simulate(m.params(), spec.orbits, model=spec.model, y0=ys, drag=m.drag())
