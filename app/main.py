@@ -170,10 +170,11 @@ def busy_spinner() -> pn.indicators.LoadingSpinner:
 
 
 def _report_download(state: DashboardState, session: Session):
-    """The report button's callback: the report (seconds of work) is built on a worker
-    thread as a refinement (one thread at most, after every slider's first stage), never
-    on the event loop that serves every session; the session's spinner turns meanwhile
-    (``spin``: a refinement does not turn it otherwise)."""
+    """The report button's callback: the report (minutes of work) is built in a process of
+    its own (:func:`app.report.report_bytes`), waited for on a worker thread as a
+    refinement (one thread at most, after every slider's first stage), never on the event
+    loop that serves every session; the session's spinner turns meanwhile (``spin``: a
+    refinement does not turn it otherwise)."""
     waiting: list = []  # the clicks still waiting (a newer click's build serves them all)
 
     def apply(result) -> None:

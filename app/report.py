@@ -11,6 +11,7 @@ import io
 import json
 import math
 import subprocess
+import sys
 import tempfile
 from importlib.metadata import version
 from pathlib import Path
@@ -391,6 +392,9 @@ def save_report(out_dir: Path, inputs: Inputs = DEFAULT, level: int = compute.FI
     return [path, save_pdf(secs, out / "report.pdf")] if pdf else [path]
 
 
+REPORT_TIMEOUT = 900  # [s] for the dashboard's report (its build measured at 90-130 s)
+
+
 def report_bytes(inputs: Inputs) -> io.BytesIO:
     """The report HTML in memory (the dashboard's download button; the last few are kept,
     so a second click on the same inputs costs nothing)."""
@@ -399,6 +403,30 @@ def report_bytes(inputs: Inputs) -> io.BytesIO:
 
 @functools.lru_cache(maxsize=4)
 def _report_html(inputs: Inputs) -> bytes:
+    """The report's self-contained HTML, built in a process of its own: Panel's save of
+    inline resources switches Panel's resource mode for the whole process while it runs,
+    and every other session's page then fetched its stylesheets from Panel's CDN (an
+    air-gapped review room reaches no CDN; a browser test holds it)."""
+    fields = json.dumps(dataclasses.asdict(inputs))
+    try:
+        done = subprocess.run([sys.executable, "-m", "app.report", fields], capture_output=True,
+                              timeout=REPORT_TIMEOUT, check=False)
+    except subprocess.TimeoutExpired:
+        raise RuntimeError(f"the report took longer than {REPORT_TIMEOUT} s") from None
+    if done.returncode != 0:
+        lines = done.stderr.decode(errors="replace").strip().splitlines()
+        raise RuntimeError(lines[-1] if lines else "the report's process failed")
+    return done.stdout
+
+
+def report_html(inputs: Inputs) -> bytes:
+    """The report's self-contained HTML built in this process (``python -m app.report``)."""
     buf = io.StringIO()
     report(inputs).save(buf, resources="inline", title="tethermodel design review")
     return buf.getvalue().encode()
+
+
+if __name__ == "__main__":  # the dashboard's report process: inputs as JSON, HTML out
+    given = json.loads(sys.argv[1])
+    sys.stdout.buffer.write(report_html(Inputs(**{
+        k: tuple(v) if isinstance(v, list) else v for k, v in given.items()})))

@@ -264,19 +264,29 @@ def test_busy_indicator_spins_while_a_release_computes(server_url, browser):
 
 
 def test_the_report_builds_off_the_loop_and_downloads(server_url, browser, tmp_path):
-    """The report button's work (seconds: every figure, the feasibility sweeps, the claims)
-    runs on a worker thread: while page A's report builds, page B's slider release is
-    redrawn, and A then receives the whole report as a file."""
+    """The report button's work (minutes: every figure, the feasibility sweeps, the claims,
+    the design search) runs off the loop, in a process of its own that a worker thread
+    waits for: while page A's report builds, page B's slider release is redrawn, B's new
+    panes fetch nothing outside the server, and A then receives the whole report as a
+    file."""
     a = _open(browser, server_url + "/?eps_m=0.37")  # inputs no earlier report used
     b = _open(browser, server_url + "/")
+    requests: list[str] = []  # B's, while A's report builds (its save once switched
+    b.on("request", lambda r: requests.append(r.url))  # every page's styles to a CDN)
     before = b.evaluate(FINGERPRINT)
-    # (a bound on a hang: the report's build takes 90-130 s here, its design section's
-    # checks about 35 s of it)
-    with a.expect_download(timeout=240_000) as download:
+    # (a bound on a hang: the report's build, in a process of its own, takes 150-250 s
+    # here, its design section's checks about 35 s of it)
+    with a.expect_download(timeout=600_000) as download:
         a.get_by_text("Review report (HTML)").click()
         nudge_slider(b)
         _wait_change(b, before)
         assert not download.is_done()  # B was redrawn while A's report was still building
+        for title in ("Eigenmodes", "Drag", "Design"):  # new panes on B meanwhile
+            b.get_by_text(title, exact=True).first.click()
+            b.wait_for_timeout(1000)
+    host = server_url.split("//")[1].split("/")[0]
+    assert not [u for u in requests if not u.startswith(("data:", "blob:"))
+                and u.split("//")[1].split("/")[0] != host]
     path = tmp_path / "report.html"
     download.value.save_as(path)
     text = path.read_text()
