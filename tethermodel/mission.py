@@ -119,6 +119,11 @@ class Mission:
         return self.length - self.L1
 
     @property
+    def tether_mass(self) -> float:
+        """The tether's mass, tether_density pi d^2 / 4 (L1 + L2) [kg]."""
+        return self.tether_density * math.pi * self.tether_diameter ** 2 / 4 * self.length
+
+    @property
     def p(self) -> float:
         """Semi-latus rectum of the orbiter's orbit [m]."""
         return (R_EARTH + self.perigee_altitude) * (1 + self.e)

@@ -296,6 +296,13 @@ def steady_batch(missions: list[Mission], model: str) -> np.ndarray:
     return out
 
 
+def _steady_geometry(m: Mission, a1: float, a2: float) -> tuple[float, float]:
+    """(the lower probe's perigee altitude, the probes' vertical separation) [km] with the
+    links at the steady pitch a1, a2 [rad] (docs/drag.md Sec. 2)."""
+    return ((m.perigee_altitude - m.L1 * math.cos(a1) - m.L2 * math.cos(a2)) / 1e3,
+            m.L2 * math.cos(a2) / 1e3)
+
+
 def _empty(n: int) -> dict:
     out = {name: np.full(n, np.nan) for name in OUTPUTS if name not in FLAGS}
     out.update({name: np.zeros(n, dtype=bool) for name in FLAGS})
@@ -317,16 +324,13 @@ def evaluate(spec: Spec, points, skip: Requirements | None = None) -> dict:
     pitch = steady_batch(base, spec.model)
     steady_t = np.full((n, 2), np.nan)
     for i, m in enumerate(base):
-        m_mass = m.tether_density * math.pi * m.tether_diameter ** 2 / 4 * m.length
-        out["tether_mass"][i] = m_mass
+        out["tether_mass"][i] = m.tether_mass
         if not np.all(np.isfinite(pitch[i])):
             continue
         a1, a2 = pitch[i]
         out["equilibrium"][i] = True
         out["alpha1_steady"][i], out["alpha2_steady"][i] = a1 * DEG, a2 * DEG
-        out["altitude"][i] = (m.perigee_altitude - m.L1 * math.cos(a1)
-                              - m.L2 * math.cos(a2)) / 1e3  # docs/drag.md Sec. 2
-        out["separation"][i] = m.L2 * math.cos(a2) / 1e3
+        out["altitude"][i], out["separation"][i] = _steady_geometry(m, a1, a2)
         f = steady_forces(m, spec.model, (a1, a2))
         out["delta_v"][i] = (f.tether + f.probes) / m.M * DAY  # docs/drag.md Sec. 8
         steady_t[i] = f.tension1, f.tension2
@@ -706,8 +710,8 @@ def _reference(spec: Spec, req: Requirements, m0: Mission) -> dict:
     except ValueError:
         return {"equilibrium": False}
     ys = np.array([a1, a2, 0.0, 0.0])
-    steady_t = np.array(tensions_along(spec.model, m0.params(), 0.0, ys, m0.drag()),
-                        dtype=float) * m0.tension_unit
+    f = steady_forces(m0, spec.model, (a1, a2))
+    steady_t = (f.tension1, f.tension2)
     peaks, fraction, tumbled = np.zeros(2), np.inf, False
     for e in spec.es:
         m = replace(m0, e=e)
@@ -724,16 +728,13 @@ def _reference(spec: Spec, req: Requirements, m0: Mission) -> dict:
         t1, t2 = (np.asarray(t, float) * m.tension_unit
                   for t in tensions_along(spec.model, m.params(), r.theta, y, m.drag()))
         fraction = min(fraction, t1.min() / steady_t[0], t2.min() / steady_t[1])
-    values = {"altitude": (m0.perigee_altitude - m0.L1 * math.cos(a1)
-                           - m0.L2 * math.cos(a2)) / 1e3,
-              "separation": m0.L2 * math.cos(a2) / 1e3,
+    altitude, separation = _steady_geometry(m0, a1, a2)
+    values = {"altitude": altitude, "separation": separation,
               "peak1": peaks[0] if not tumbled else np.nan,
               "peak2": peaks[1] if not tumbled else np.nan,
               "tension_fraction": fraction if not tumbled else np.nan,
-              "delta_v": (lambda f: (f.tether + f.probes) / m0.M * DAY)(
-                  steady_forces(m0, spec.model, (a1, a2))),
-              "tether_mass": m0.tether_density * math.pi * m0.tether_diameter ** 2 / 4
-              * m0.length, "equilibrium": True, "tumbled": tumbled}
+              "delta_v": (f.tether + f.probes) / m0.M * DAY,
+              "tether_mass": m0.tether_mass, "equilibrium": True, "tumbled": tumbled}
     return {"outputs": {n: _plain(v) for n, v in values.items()},
             "margins": _judge(req, m0, values)}
 
@@ -757,9 +758,8 @@ def _lumped(spec: Spec, req: Requirements, m0: Mission) -> dict:
     frac = [min(x.tension1.min() / x.tension1[0], x.tension2.min() / x.tension2[0])
             for x in runs]
     values = {"alpha1_steady": a1 * DEG, "alpha2_steady": a2 * DEG,
-              "altitude": (m0.perigee_altitude - m0.L1 * math.cos(a1)
-                           - m0.L2 * math.cos(a2)) / 1e3,
-              "separation": m0.L2 * math.cos(a2) / 1e3}
+              **dict(zip(("altitude", "separation"), _steady_geometry(m0, a1, a2),
+                         strict=True))}
     span = {"peak1": peak[0], "peak2": peak[1], "tension_fraction": frac[0],
             "tumbled": bool(runs[0].tumbled)}
     res = s.resolution
