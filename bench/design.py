@@ -1,13 +1,14 @@
-"""A design search's cost: the 40 x 40 grid of issue 29, and what the compiled tensions buy.
+"""A design search's cost: the 40 x 40 grid of issue 29, and what the tracked tensions buy.
 
 Prints, measured in one run on this machine: the evaluation of a 40 x 40 grid (eps_m x
 eps_L, the lower probe at 120 km, 3 eccentricities in [0, 0.01], 60 orbits each, drag) by
 ``tethermodel.selection.evaluate``; the whole ``tethermodel.design`` on it (the boundary's
-bisection included, verification off); and the same evaluation with the least tensions
-taken by numpy (``eom.tensions_along`` on every case's history, the code this replaced) as
-the baseline, with the ratio. Then a requirement's change on cached outputs (what the
-dashboard's first answer costs: ``selection.margins`` and the Pareto front), and the
-Design tab's first stage after a new e_max (new runs) and after a changed limit.
+bisection included, verification off); and the same evaluation with every step's state
+stored and the least tensions taken by numpy (``eom.tensions_along`` on every case's
+history, the code the kernel's tracking replaced) as the baseline, with the ratio. Then
+a requirement's change on cached outputs (what the dashboard's first answer costs:
+``selection.margins`` and the Pareto front), and the Design tab's first stage after a new
+e_max (new runs) and after a changed limit.
 
 Run: .venv/bin/python bench/design.py [--n 40] [--orbits 60]
 """
@@ -29,11 +30,19 @@ from tethermodel import engine, selection  # noqa: E402
 from tethermodel.eom import tensions_along  # noqa: E402
 
 
-def numpy_least_tensions(params_list, history, nsteps, *, model="tidal", drags=None):
-    """The baseline: eom.tensions_along over each case's history, its minima."""
-    theta = 2 * np.pi * np.arange(history.shape[1]) / nsteps
-    return np.array([[t.min() for t in tensions_along(model, p, theta, h.T, d)]
-                     for p, h, d in zip(params_list, history, drags, strict=True)])
+def history_group(spec, pitch, key, cases):
+    """The baseline for selection._group: every step's state stored, the least tensions
+    taken by numpy (eom.tensions_along on each case's history, the code the kernel's
+    tracking replaced)."""
+    nsteps = key[1]
+    ps, ds = [c[2] for c in cases], [c[1].drag() for c in cases]
+    y0 = np.array([[*pitch[c[0]], 0.0, 0.0] for c in cases])
+    res, hist = engine.run_batch(ps, spec.orbits, model=spec.model, drags=ds, y0=y0,
+                                 history_every=1, shadow=False, nsteps=nsteps)
+    theta = 2 * np.pi * np.arange(hist.shape[1]) / nsteps
+    least = np.array([[t.min() for t in tensions_along(spec.model, p, theta, h.T, d)]
+                      for p, h, d in zip(ps, hist, ds, strict=True)])
+    return cases, res.tumbled, res.amax, np.where(res.tumbled[:, None], np.nan, least)
 
 
 def main() -> None:
@@ -52,12 +61,12 @@ def main() -> None:
     ds = tm.design(target_altitude=125e3, min_separation=1e3, e_max=0.01, space=space,
                    orbits=a.orbits, verify=False)
     t_design = time.perf_counter() - t
-    with mock.patch.object(engine, "least_tensions", numpy_least_tensions):
+    with mock.patch.object(selection, "_group", history_group):
         t = time.perf_counter()
         base = selection.evaluate(spec, spec.grid_points(0, spec.size))
         t_base = time.perf_counter() - t
     assert np.allclose(base["tension_fraction"], data["tension_fraction"], rtol=1e-12,
-                       equal_nan=True), "the compiled tensions differ from numpy's"
+                       equal_nan=True), "the tracked tensions differ from numpy's"
     t = time.perf_counter()
     strict = selection.Requirements(target_altitude=122e3, min_separation=1.5e3,
                                     max_pitch_deg=15.0, e_max=0.01)
@@ -77,8 +86,8 @@ def main() -> None:
     t_tab_limit = time.perf_counter() - t
     runs = spec.size * len(spec.es)
     print(f"{a.n} x {a.n} designs x {len(spec.es)} e x {a.orbits} orbits ({runs} runs), drag")
-    print(f"evaluate: {t_eval:.2f} s; with numpy's tensions (baseline): {t_base:.2f} s; "
-          f"ratio {t_base / t_eval:.2f}")
+    print(f"evaluate: {t_eval:.2f} s; with stored histories and numpy's tensions "
+          f"(baseline): {t_base:.2f} s; ratio {t_base / t_eval:.2f}")
     print(f"design (evaluate, margins, Pareto front, {ds.sizes['boundary']} boundary points "
           f"bisected 5 times): {t_design:.2f} s")
     print(f"a changed limit on cached outputs: {t_limits * 1e3:.1f} ms")

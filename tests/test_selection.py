@@ -44,15 +44,18 @@ def test_batched_equilibria_equal_scipy_roots():
 
 @pytest.mark.parametrize("model", ["tidal", "exact", "note"])
 def test_engine_least_tensions_equal_eom_tensions(model):
-    """engine.least_tensions (rhs.tensions compiled, the stage code's accelerations and
-    drag) equals the minimum of eom.tensions_along over the same history to 1e-12."""
+    """The kernel's least tensions (run_batch(tensions=True): rhs.tensions compiled, the
+    stage code's accelerations and drag, tracked at every step) equal the minimum of
+    eom.tensions_along over the run's history stored at every step to 1e-12, with and
+    without shadows (a shadow's tensions are its own)."""
     m0 = tm.Mission().with_probe_altitude(120e3)
     ms = [replace(m0, eps_m=a, e=e) for a in (0.3, 1.0, 1.7) for e in (0.0, 0.01)]
     ps, ds = [m.params() for m in ms], [m.drag() for m in ms]
-    for drags in (ds, None):
-        _, hist = engine.run_batch(ps, 4, model=model, drags=drags, y0=(0.05, 0.02, 0, 0),
-                                   history_every=1, shadow=False, nsteps=100)
-        least = engine.least_tensions(ps, hist, 100, model=model, drags=drags)
+    for drags, shadow in ((ds, False), (None, False), (ds, True)):
+        res, hist = engine.run_batch(ps, 4, model=model, drags=drags, y0=(0.05, 0.02, 0, 0),
+                                     history_every=1, shadow=shadow, nsteps=100,
+                                     tensions=True)
+        least = res.least_tensions
         theta = 2 * np.pi * np.arange(hist.shape[1]) / 100
         ref = np.array([[t.min() for t in tensions_along(
             model, p, theta, h.T, None if drags is None else d)]

@@ -18,7 +18,6 @@ model's gravity calls libm.
 from __future__ import annotations
 
 import math
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numba
@@ -247,7 +246,8 @@ def _stage_rates_drag(model, Q, D, lnf, S, K, s, st, ct, W):
     """As _stage_rates with drag (D (7, n): drag coefficients per case; lnf: the density
     table). Three loops, so that the two that do the arithmetic vectorise: sin/cos and the
     table positions; the table lookups (a gather, which LLVM does not vectorise from an
-    argument array); densities, forces and rates. W (11, n) is work space."""
+    argument array); densities, forces and rates. W (11, n) is work space (the tensions'
+    tracking reads the table positions and values it leaves)."""
     n, m = S.shape[1], lnf.size
     for i in range(n):
         s1, c1 = _sincos(S[0, i])
@@ -283,40 +283,58 @@ def _drag_at(eL, ik, s1, c1, s2, c2, D, lnf, i):
     return q1, q2, f1, f2
 
 
+@numba.njit(inline="always", **_JIT)
+def _case_tensions(model, Q, D, i, st, ct, s1, c1, s2, c2, d1, d2, dd1, f1, f2):
+    """(T1, T2) of case i at one state (theta's sin/cos st, ct; the angles' s1, c1, s2,
+    c2), given its alpha1'' dd1 and the densities f1, f2 at the probes over the reference
+    density (zero without drag): the tensions of :mod:`tethermodel.rhs` with the probes'
+    drag forces (drag.md Sec. 5) [m1 L1 mu / p^3]."""
+    eps, eL, e = Q[0, i], Q[1, i], Q[2, i]
+    k = 1 + e * ct
+    F1, F2 = D[1, i] * k * k * f1, D[1, i] * D[2, i] * k * k * f2  # drag.md Sec. 5
+    sd, cd = _angle_difference(s1, c1, s2, c2)
+    if model == 2:
+        g1, g2 = _tension_gravity_exact(eL, Q[3, i], k, s1, c1, s2, c2)
+    else:
+        g1, g2 = _tension_gravity_tidal(eL, k, c1, c2, cd)
+    return _tensions(eps, eL, k, 2 * e * st, d1, d2, sd, cd, dd1, g1, g2, F1, F2, s1, s2)
+
+
 @numba.njit(**_JIT)
-def _least_tensions(model, drag, Q, D, lnf, H, nsteps, sc, cc, out):
-    """out[i] = the least (T1, T2) of case i over its history H[i] (states at every step
-    from a perigee; sc, cc: sin and cos of theta at the steps of one orbit), the tensions of
-    :mod:`tethermodel.rhs` from the state, its rates (the stage code's accelerations) and
-    the probes' drag forces (drag.md Sec. 5) [m1 L1 mu / p^3]."""
-    for i in range(H.shape[0]):
-        eps, eL, e = Q[0, i], Q[1, i], Q[2, i]
-        t1, t2 = np.inf, np.inf
-        for j in range(H.shape[1]):
-            st, ct = sc[j % nsteps], cc[j % nsteps]
-            a1, a2, d1, d2 = H[i, j, 0], H[i, j, 1], H[i, j, 2], H[i, j, 3]
-            s1, c1 = _sincos(a1)
-            s2, c2 = _sincos(a2)
-            k = 1 + e * ct
-            ik = 1 / k
-            q1, q2, F1, F2 = 0.0, 0.0, 0.0, 0.0
-            if drag:
-                q1, q2, f1, f2 = _drag_at(eL, ik, s1, c1, s2, c2, D, lnf, i)
-                F1, F2 = D[1, i] * k * k * f1, D[1, i] * D[2, i] * k * k * f2  # drag.md 5
-            G1, G2 = 0.0, 0.0
-            if model == 2:
-                G1, G2 = _gravity_exact(eps, eL, Q[3, i], k, s1, c1, s2, c2)
-            dd1, _ = _accel(model, Q, i, st, ct, ik, a1, a2, d1, d2, s1, c1, s2, c2, G1, G2,
-                            q1, q2)
-            sd, cd = _angle_difference(s1, c1, s2, c2)
-            if model == 2:
-                g1, g2 = _tension_gravity_exact(eL, Q[3, i], k, s1, c1, s2, c2)
-            else:
-                g1, g2 = _tension_gravity_tidal(eL, k, c1, c2, cd)
-            T1, T2 = _tensions(eps, eL, k, 2 * e * st, d1, d2, sd, cd, dd1, g1, g2, F1, F2,
-                               s1, s2)
-            t1, t2 = min(t1, T1), min(t2, T2)
-        out[i, 0], out[i, 1] = t1, t2
+def _track_tensions(model, drag, Q, D, lnf, Y, K, W, st, ct, least):
+    """least[i] = min(least[i], (T1, T2) of case i at its state Y[:, i]), alpha1'' taken
+    from the stage rates K[0] at that state (theta's sin/cos st, ct) and, with drag, the
+    densities at the table positions and values the drag stage left in W (the exact
+    model's stage leaves none: its densities are looked up again, in scalar code). One
+    loop per case, so that the common one (no library calls) vectorises."""
+    n, m = Y.shape[1], lnf.size
+    if drag and model == 2:
+        for i in range(n):
+            s1, c1 = _sincos(Y[0, i])
+            s2, c2 = _sincos(Y[1, i])
+            _, _, f1, f2 = _drag_at(Q[1, i], 1 / (1 + Q[2, i] * ct), s1, c1, s2, c2, D, lnf, i)
+            _least(model, Q, D, i, st, ct, s1, c1, s2, c2, Y, K, f1, f2, least)
+    elif drag:
+        for i in range(n):
+            s1, c1 = _sincos(Y[0, i])
+            s2, c2 = _sincos(Y[1, i])
+            f1 = _density(W[4, i], W[6, i], W[7, i], D[6, i], m)[0]
+            f2 = _density(W[5, i], W[8, i], W[9, i], D[6, i], m)[0]
+            _least(model, Q, D, i, st, ct, s1, c1, s2, c2, Y, K, f1, f2, least)
+    else:
+        for i in range(n):
+            s1, c1 = _sincos(Y[0, i])
+            s2, c2 = _sincos(Y[1, i])
+            _least(model, Q, D, i, st, ct, s1, c1, s2, c2, Y, K, 0.0, 0.0, least)
+
+
+@numba.njit(inline="always", **_JIT)
+def _least(model, Q, D, i, st, ct, s1, c1, s2, c2, Y, K, f1, f2, least):
+    """least[i] = min(least[i], case i's tensions at its state Y[:, i])."""
+    T1, T2 = _case_tensions(model, Q, D, i, st, ct, s1, c1, s2, c2, Y[2, i], Y[3, i],
+                            K[0, 2, i], f1, f2)
+    least[i, 0] = min(least[i, 0], T1)
+    least[i, 1] = min(least[i, 1], T2)
 
 
 @numba.njit(**_JIT)
@@ -389,12 +407,14 @@ def _peaks(Yp, Y, h, M):
 
 @numba.njit(**_JIT)
 def _chunk(model, drag, P, D, lnf, Y, orbits, nsteps, every, sc, cc, A, B, strobe, hist,
-           amax, pairs, logs):
+           amax, pairs, logs, track, least):
     """Integrate a chunk of cases, the cases in the inner loops (each loop is its own
     function, so that LLVM vectorises it). Y (4, n) is advanced in place; strobe
     (n, orbits + 1, 4), hist (n, m, 4) (every > 0) and amax (n, 2) are filled. With
     ``pairs``, cases 2k + 1 are the shadows of cases 2k, renormalised at every perigee
-    (:func:`_renormalise`) with the logs of their separation summed into logs[2k]."""
+    (:func:`_renormalise`) with the logs of their separation summed into logs[2k]. With
+    ``track``, least (n, 2) holds the least tensions over the states at every step (the
+    first stage's rates are the state's; the last state gets a rates call of its own)."""
     n = Y.shape[1]
     h = 2 * math.pi / nsteps
     hA = h * A
@@ -412,6 +432,8 @@ def _chunk(model, drag, P, D, lnf, Y, orbits, nsteps, every, sc, cc, A, B, strob
             for s in range(12):
                 _stage_state(S, Y, K, hA[s], s)
                 _rates(model, drag, Q, DT, lnf, S, K, s, sc[j, s], cc[j, s], W)
+                if track and s == 0:
+                    _track_tensions(model, drag, Q, DT, lnf, S, K, W, sc[j, 0], cc[j, 0], least)
             _advance(Y, Yp, K, hB)
             _peaks(Yp, Y, h, M)
             if every > 0 and (o * nsteps + j + 1) % every == 0:
@@ -424,6 +446,9 @@ def _chunk(model, drag, P, D, lnf, Y, orbits, nsteps, every, sc, cc, A, B, strob
                 strobe[i, o + 1, c] = Y[c, i]
         if pairs:
             _renormalise(Y, logs)
+    if track:  # the state at the last perigee
+        _rates(model, drag, Q, DT, lnf, Y, K, 0, sc[0, 0], cc[0, 0], W)
+        _track_tensions(model, drag, Q, DT, lnf, Y, K, W, sc[0, 0], cc[0, 0], least)
     for c in range(2):
         for i in range(n):
             amax[i, c] = M[c, i]
@@ -453,7 +478,8 @@ def _renormalise(Y, logs):
 
 @numba.njit(**_JIT)
 def _outputs(Y0, orbits, hlen):
-    """The kernel's outputs (strobe, hist, amax, logs), the initial states in place."""
+    """The kernel's outputs (strobe, hist, amax, logs, least), the initial states in
+    place."""
     n = Y0.shape[0]
     strobe = np.empty((n, orbits + 1, 4))
     hist = np.empty((n, hlen, 4))
@@ -461,12 +487,12 @@ def _outputs(Y0, orbits, hlen):
     for i in range(n):
         strobe[i, 0] = Y0[i]
         hist[i, 0] = Y0[i]
-    return strobe, hist, amax, np.zeros(n)
+    return strobe, hist, amax, np.zeros(n), np.full((n, 2), np.inf)
 
 
 @numba.njit(**_JIT)
-def _thread(t, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, pairs, strobe, hist, amax,
-            logs):
+def _thread(t, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, pairs, track, strobe,
+            hist, amax, logs, least):
     """Run thread t's chunks of plan (threads, chunks, 4), each (lo, hi, steps per orbit,
     drag), in turn (with ``pairs``, every chunk holds whole case-shadow pairs)."""
     for q in range(plan.shape[1]):
@@ -475,29 +501,30 @@ def _thread(t, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, pairs, strobe
             sc, cc = _theta_table(nsteps, C)
             Y = np.ascontiguousarray(Y0[lo:hi].T)
             _chunk(model, drag != 0, P[lo:hi], D[lo:hi], lnf, Y, orbits, nsteps, every,
-                   sc, cc, A, B, strobe[lo:hi], hist[lo:hi], amax[lo:hi], pairs, logs[lo:hi])
+                   sc, cc, A, B, strobe[lo:hi], hist[lo:hi], amax[lo:hi], pairs, logs[lo:hi],
+                   track, least[lo:hi])
 
 
 @numba.njit(parallel=True, **_JIT)
-def _run(model, P, Y0, D, lnf, orbits, every, hlen, A, B, C, plan, pairs):
+def _run(model, P, Y0, D, lnf, orbits, every, hlen, A, B, C, plan, pairs, track):
     """Integrate a batch, one thread per row of plan (see _thread). (strobe, hist, amax,
-    logs)."""
-    strobe, hist, amax, logs = _outputs(Y0, orbits, hlen)
+    logs, least)."""
+    strobe, hist, amax, logs, least = _outputs(Y0, orbits, hlen)
     for t in numba.prange(plan.shape[0]):
-        _thread(t, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, pairs, strobe, hist,
-                amax, logs)
-    return strobe, hist, amax, logs
+        _thread(t, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, pairs, track, strobe,
+                hist, amax, logs, least)
+    return strobe, hist, amax, logs, least
 
 
 @numba.njit(**_JIT)
-def _run_serial(model, P, Y0, D, lnf, orbits, every, hlen, A, B, C, plan, pairs):
+def _run_serial(model, P, Y0, D, lnf, orbits, every, hlen, A, B, C, plan, pairs, track):
     """As _run for a plan of one thread, in the calling thread: no launch. A launch for
     one thread's work made the caller wait for the idle worker thread to wake up and
     finish, which on a busy machine took longer than the work (docs/engine.md)."""
-    strobe, hist, amax, logs = _outputs(Y0, orbits, hlen)
-    _thread(0, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, pairs, strobe, hist, amax,
-            logs)
-    return strobe, hist, amax, logs
+    strobe, hist, amax, logs, least = _outputs(Y0, orbits, hlen)
+    _thread(0, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, pairs, track, strobe, hist,
+            amax, logs, least)
+    return strobe, hist, amax, logs, least
 
 
 # Cost of a chunk in the kernel, to share a batch's work evenly among the threads (measured
@@ -637,6 +664,10 @@ class BatchResult:
         shadow trajectory's separation, renormalised to SHADOW at every perigee (0 without
         shadows; NaN for a diverged case).
     steps_per_orbit : ndarray of int, shape (n,)
+    least_tensions : ndarray, shape (n, 2), or None
+        With ``run_batch(..., tensions=True)``: the least (T1, T2) over the states at every
+        step, the perigees' included [m1 L1 mu / p^3] (:mod:`tethermodel.rhs`'s tensions,
+        the stage code's accelerations and drag); else None.
     """
 
     states: np.ndarray
@@ -645,6 +676,7 @@ class BatchResult:
     chaotic: np.ndarray
     lyapunov: np.ndarray
     steps_per_orbit: np.ndarray
+    least_tensions: np.ndarray | None = None
 
     @property
     def shape(self) -> tuple:
@@ -720,57 +752,9 @@ def rates(params_list, theta: float, states, *, model: str = "tidal", drags=None
     return K.T.copy()
 
 
-def least_tensions(params_list, history, nsteps: int, *, model: str = "tidal",
-                   drags=None) -> np.ndarray:
-    """The least tensions (T1, T2) of each case over a history of :func:`run_batch` stored
-    at every step (``history_every=1``) [m1 L1 mu / p^3], (n, 2): :mod:`tethermodel.rhs`'s
-    tensions, accelerations and drag compiled (tests hold them to
-    :func:`tethermodel.eom.tensions_along`). Work is split between the numba threads.
-
-    Parameters
-    ----------
-    params_list : sequence of Params
-    history : ndarray (n, m, 4)
-        States at every step from a perigee.
-    nsteps : int
-        The history's steps per orbit.
-    model : str
-    drags : sequence of Drag or None, optional
-        One per case (all of one density table), or None for no drag.
-    """
-    check_model(model)
-    n = len(params_list)
-    H = np.ascontiguousarray(history, dtype=float)
-    if H.ndim != 3 or H.shape[0] != n or H.shape[2] != 4:
-        raise ValueError(f"history must be (n, m, 4) with n = {n}, got {H.shape}")
-    D, lnf = _drag_arrays(list(drags) if drags is not None else [None] * n, n)
-    Q = np.ascontiguousarray(_case_rows(params_list).T)
-    D = np.ascontiguousarray(D.T)
-    theta = 2 * np.pi * np.arange(nsteps) / nsteps
-    sc, cc = np.sin(theta), np.cos(theta)
-    out = np.empty((n, 2))
-    drag = bool(np.any(D != 0))
-    parts = np.array_split(np.arange(n), max(1, min(n, numba.get_num_threads())))
-
-    def work(rows) -> None:
-        if rows.size:
-            lo, hi = rows[0], rows[-1] + 1
-            part = np.empty((hi - lo, 2))
-            _least_tensions(_MODEL_ID[model], drag, np.ascontiguousarray(Q[:, lo:hi]),
-                            np.ascontiguousarray(D[:, lo:hi]), lnf, H[lo:hi], nsteps, sc, cc,
-                            part)
-            out[lo:hi] = part
-
-    if len(parts) == 1:
-        work(parts[0])
-    else:  # the kernel releases the GIL: one Python thread per numba thread
-        with ThreadPoolExecutor(len(parts)) as pool:
-            list(pool.map(work, parts))
-    return out
-
-
 def run_batch(params_list, orbits: int, *, model: str = "tidal", drags=None, y0=(0, 0, 0, 0),
-              history_every: int = 0, shadow: bool = True, nsteps: int | None = None):
+              history_every: int = 0, shadow: bool = True, nsteps: int | None = None,
+              tensions: bool = False):
     """Integrate a batch of cases with the fixed-step RK8 kernel.
 
     Parameters
@@ -789,6 +773,9 @@ def run_batch(params_list, orbits: int, *, model: str = "tidal", drags=None, y0=
         Integrate a shadow trajectory per case for the chaos flag.
     nsteps : int, optional
         Steps per orbit for every case (default: :func:`steps_per_orbit` of each case).
+    tensions : bool
+        Track each case's least tensions over the states at every step
+        (``BatchResult.least_tensions``).
 
     Returns
     -------
@@ -837,17 +824,18 @@ def run_batch(params_list, orbits: int, *, model: str = "tidal", drags=None, y0=
     if not plan[1:, :, 1].any():  # one thread's work: run it here
         kernel, plan = _run_serial, plan[:1]
     runs = kernel(_MODEL_ID[model], P[order], Y0[order], D[order], lnf, orbits, every, hlen,
-                  _A, _B, _C, plan, bool(shadow))
-    st, hist, amax, logs = (np.empty_like(r) for r in runs)
-    for out, r in zip((st, hist, amax, logs), runs, strict=True):
+                  _A, _B, _C, plan, bool(shadow), bool(tensions))
+    st, hist, amax, logs, least = (np.empty_like(r) for r in runs)
+    for out, r in zip((st, hist, amax, logs, least), runs, strict=True):
         out[order] = r
     st, hist, amax = st[::unit], hist[::unit] if every else None, amax[::unit]
+    least = least[::unit] if tensions else None
     lyapunov = logs[::unit] / orbits if shadow else np.zeros(n)
     bad = ~np.all(np.isfinite(st), axis=(1, 2))
     amax[bad] = np.nan
     tumbled = bad | np.any(amax > np.pi / 2, axis=1)
     chaotic = lyapunov > chaos_threshold(orbits)
-    return BatchResult(st, amax, tumbled, chaotic, lyapunov, ns), hist
+    return BatchResult(st, amax, tumbled, chaotic, lyapunov, ns, least), hist
 
 
 def chaos_threshold(orbits: int) -> float:

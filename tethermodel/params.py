@@ -26,11 +26,14 @@ def check_range(name: str, value: float, lo: float | None, hi: float | None, *,
     lo_open, hi_open : bool
         Whether each bound is excluded.
     """
-    left = "(" if lo_open or lo is None else "["
-    right = ")" if hi_open or hi is None else "]"
-    rng = f"{left}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{right}"
-    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
-        raise ValueError(f"{name} must be a number in {rng}, got {_short(value)}")
+    def rng() -> str:  # written only for a message: formatting it costs more than the check
+        left = "(" if lo_open or lo is None else "["
+        right = ")" if hi_open or hi is None else "]"
+        return f"{left}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{right}"
+
+    if type(value) is not float and (isinstance(value, bool | np.bool_)
+                                     or not isinstance(value, numbers.Real)):
+        raise ValueError(f"{name} must be a number in {rng()}, got {_short(value)}")
     v = float(value)
     ok = math.isfinite(v)
     if ok and lo is not None:
@@ -38,7 +41,7 @@ def check_range(name: str, value: float, lo: float | None, hi: float | None, *,
     if ok and hi is not None:
         ok = v < hi if hi_open else v <= hi
     if not ok:
-        raise ValueError(f"{name} must be in {rng}, got {_short(value)}")
+        raise ValueError(f"{name} must be in {rng()}, got {_short(value)}")
     return v
 
 

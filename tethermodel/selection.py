@@ -395,17 +395,12 @@ def _group(spec: Spec, pitch: np.ndarray, key: tuple, cases: list) -> tuple:
     """One engine batch of runs sharing a density table and a step count (``key``), from
     the drag equilibria ``pitch``: (cases, tumbled, peaks [rad], least tensions [m1 L1 mu /
     p^3], NaN for a tumbled case)."""
-    nsteps = key[1]
     ms, ps = [c[1] for c in cases], [c[2] for c in cases]
     ds = [m.drag() for m in ms]
     y0 = np.array([[*pitch[c[0]], 0.0, 0.0] for c in cases])
-    res, hist = engine.run_batch(ps, spec.orbits, model=spec.model, drags=ds, y0=y0,
-                                 history_every=1, shadow=False, nsteps=nsteps)
-    least = np.full((len(cases), 2), np.nan)
-    ran = np.flatnonzero(~res.tumbled)
-    if ran.size:
-        least[ran] = engine.least_tensions([ps[k] for k in ran], hist[ran], nsteps,
-                                           model=spec.model, drags=[ds[k] for k in ran])
+    res, _ = engine.run_batch(ps, spec.orbits, model=spec.model, drags=ds, y0=y0,
+                              shadow=False, nsteps=key[1], tensions=True)
+    least = np.where(res.tumbled[:, None], np.nan, res.least_tensions)
     return cases, res.tumbled, res.amax, least
 
 
