@@ -836,7 +836,7 @@ def parser() -> Parser:
     p.add_argument("--eccentricities", type=int, default=3,
                    help="runs per design, e evenly in [0, e_max] (3)")
     p.add_argument("--refine", type=int, default=5,
-                   help="bisections of each boundary bracket (5: 1/32 of the grid step)")
+                   help="each boundary bracket narrowed to the grid step / 2^N (5: 1/32)")
     p.add_argument("--verify", action=argparse.BooleanOptionalAction, default=True,
                    help="re-run the recommended design alone, with the scipy reference and "
                         "the lumped tether (default on; tens of seconds)")

@@ -3,7 +3,7 @@
 Prints, measured in one run on this machine: the evaluation of a 40 x 40 grid (eps_m x
 eps_L, the lower probe at 120 km, 3 eccentricities in [0, 0.01], 60 orbits each, drag) by
 ``tethermodel.selection.evaluate``; the whole ``tethermodel.design`` on it (the boundary's
-bisection included, verification off); and the same evaluation with every step's state
+boundary's location included, verification off); and the same evaluation with every step's state
 stored and the least tensions taken by numpy (``eom.tensions_along`` on every case's
 history, the code the kernel's tracking replaced) as the baseline, with the ratio. Then
 a requirement's change on cached outputs (what the dashboard's first answer costs:
@@ -30,19 +30,25 @@ from tethermodel import engine, selection  # noqa: E402
 from tethermodel.eom import tensions_along  # noqa: E402
 
 
-def history_group(spec, pitch, key, cases):
-    """The baseline for selection._group: every step's state stored, the least tensions
-    taken by numpy (eom.tensions_along on each case's history, the code the kernel's
-    tracking replaced)."""
-    nsteps = key[1]
-    ps, ds = [c[2] for c in cases], [c[1].drag() for c in cases]
-    y0 = np.array([[*pitch[c[0]], 0.0, 0.0] for c in cases])
-    res, hist = engine.run_batch(ps, spec.orbits, model=spec.model, drags=ds, y0=y0,
-                                 history_every=1, shadow=False, nsteps=nsteps)
-    theta = 2 * np.pi * np.arange(hist.shape[1]) / nsteps
-    least = np.array([[t.min() for t in tensions_along(spec.model, p, theta, h.T, d)]
-                      for p, h, d in zip(ps, hist, ds, strict=True)])
-    return cases, res.tumbled, res.amax, np.where(res.tumbled[:, None], np.nan, least)
+def history_group(spec, pitch, cases):
+    """The baseline for selection._group: one batch per step count with every step's
+    state stored, the least tensions taken by numpy (eom.tensions_along on each case's
+    history, the code the kernel's tracking replaced)."""
+    n = len(cases)
+    tumbled, amax, least = np.zeros(n, bool), np.zeros((n, 2)), np.full((n, 2), np.nan)
+    ps = [m.params() for _, m in cases]
+    steps = np.array([engine.steps_per_orbit(p, spec.model) for p in ps])
+    for nsteps in np.unique(steps):
+        rows = np.flatnonzero(steps == nsteps)
+        qs, ds = [ps[k] for k in rows], [cases[k][1].drag() for k in rows]
+        y0 = np.array([[*pitch[cases[k][0]], 0.0, 0.0] for k in rows])
+        res, hist = engine.run_batch(qs, spec.orbits, model=spec.model, drags=ds, y0=y0,
+                                     history_every=1, shadow=False, nsteps=int(nsteps))
+        theta = 2 * np.pi * np.arange(hist.shape[1]) / nsteps
+        tumbled[rows], amax[rows] = res.tumbled, res.amax
+        least[rows] = [[t.min() for t in tensions_along(spec.model, p, theta, h.T, d)]
+                       for p, h, d in zip(qs, hist, ds, strict=True)]
+    return tumbled, amax, np.where(tumbled[:, None], np.nan, least)
 
 
 def main() -> None:
@@ -89,7 +95,7 @@ def main() -> None:
     print(f"evaluate: {t_eval:.2f} s; with stored histories and numpy's tensions "
           f"(baseline): {t_base:.2f} s; ratio {t_base / t_eval:.2f}")
     print(f"design (evaluate, margins, Pareto front, {ds.sizes['boundary']} boundary points "
-          f"bisected 5 times): {t_design:.2f} s")
+          f"to 1/{2**selection.REFINE} of the grid step): {t_design:.2f} s")
     print(f"a changed limit on cached outputs: {t_limits * 1e3:.1f} ms")
     n = " x ".join(str(c) for c in compute.DESIGN_LEVELS[compute.COARSE][:3])
     print(f"the Design tab's first stage ({n}): a new e_max {t_tab:.2f} s, then a changed "

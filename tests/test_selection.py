@@ -43,11 +43,11 @@ def test_batched_equilibria_equal_scipy_roots():
 
 
 @pytest.mark.parametrize("model", ["tidal", "exact", "note"])
-def test_engine_least_tensions_equal_eom_tensions(model):
-    """The kernel's least tensions (run_batch(tensions=True): rhs.tensions compiled, the
-    stage code's accelerations and drag, tracked at every step) equal the minimum of
-    eom.tensions_along over the run's history stored at every step to 1e-12, with and
-    without shadows (a shadow's tensions are its own)."""
+def test_engine_tension_range_equals_eom_tensions(model):
+    """The kernel's tension range (run_batch(tensions=True): rhs.tensions compiled, the
+    stage code's accelerations and drag, tracked at every step) equals the least and the
+    greatest of eom.tensions_along over the run's history stored at every step to 1e-12,
+    with and without shadows (a shadow's tensions are its own)."""
     m0 = tm.Mission().with_probe_altitude(120e3)
     ms = [replace(m0, eps_m=a, e=e) for a in (0.3, 1.0, 1.7) for e in (0.0, 0.01)]
     ps, ds = [m.params() for m in ms], [m.drag() for m in ms]
@@ -55,18 +55,80 @@ def test_engine_least_tensions_equal_eom_tensions(model):
         res, hist = engine.run_batch(ps, 4, model=model, drags=drags, y0=(0.05, 0.02, 0, 0),
                                      history_every=1, shadow=shadow, nsteps=100,
                                      tensions=True)
-        least = res.least_tensions
         theta = 2 * np.pi * np.arange(hist.shape[1]) / 100
-        ref = np.array([[t.min() for t in tensions_along(
-            model, p, theta, h.T, None if drags is None else d)]
-            for p, h, d in zip(ps, hist, ds, strict=True)])
-        assert np.max(np.abs(least - ref) / np.abs(ref)) < 1e-12
+        along = [tensions_along(model, p, theta, h.T, None if drags is None else d)
+                 for p, h, d in zip(ps, hist, ds, strict=True)]
+        for got, pick in ((res.tension_min, np.min), (res.tension_max, np.max)):
+            ref = np.array([[pick(t) for t in ts] for ts in along])
+            assert np.max(np.abs(got - ref) / np.abs(ref)) < 1e-12
 
 
-def test_the_separation_boundary_is_the_closed_form():
+def test_the_linearised_motion_without_drag_has_the_modes_frequencies():
+    """High above the air (drag vanishes) the tidal model's equilibrium is alpha = 0 and its
+    linearisation a centre: linear_growth (eigenvalues of the engine's rates' Jacobian) is
+    zero to the finite differences' error, and the imaginary parts are linear.modes'
+    frequencies (an independent eigenproblem of the stiffness matrix)."""
+    m = tm.Mission(eps_m=0.8, eps_L=0.07).with_probe_altitude(1500e3)
+    pitch = selection.steady_batch([m], "tidal")
+    assert np.max(np.abs(pitch)) < 1e-9
+    assert abs(selection.linear_growth([m], pitch, "tidal")[0]) < 1e-6
+    p = m.params()
+    y = np.zeros((9, 4))
+    for j in range(4):
+        y[1 + 2 * j, j], y[2 + 2 * j, j] = 1e-6, -1e-6
+    r = engine.rates([p] * 9, 0.0, y, model="tidal")
+    J = np.stack([(r[1 + 2 * j] - r[2 + 2 * j]) / 2e-6 for j in range(4)], axis=-1)
+    omega = np.sort(np.abs(np.linalg.eigvals(J).imag))[::2]
+    assert np.allclose(omega, np.sort(tm.modes(p).omega), rtol=1e-8)
+
+
+def test_a_circular_orbits_design_is_its_equilibrium_without_a_run(monkeypatch):
+    """At e = 0 a design whose equilibrium is stable is not run: its peaks are the steady
+    angles and its tension fraction 1. The same designs run from their equilibria (the
+    shortcut switched off) agree to 1e-7 deg and 1e-8, the unstable one too (it departs
+    from its equilibrium by rounding errors grown e-fold a few times only)."""
+    req = selection.Requirements(e_max=0.0)
+    spec = selection.make_spec({"eps_m": (0.3, 1.8, 3), "eps_L": (0.02, 0.2, 3),
+                                "probe_altitude": [118e3]}, req, 20, "tidal", None, 1)
+    points = spec.grid_points(0, spec.size)
+    short = selection.evaluate(spec, points)
+    base = [spec.mission_at(pt) for pt in points]
+    growth = selection.linear_growth(base, selection.steady_batch(base, "tidal"), "tidal")
+    still = growth * 2 * np.pi * spec.orbits < 1
+    assert 0 < still.sum() < len(still)  # both kinds here: 1 of 9 equilibria is unstable
+    monkeypatch.setattr(selection, "linear_growth", lambda ms, *a: np.full(len(ms), np.inf))
+    ran = selection.evaluate(spec, points)
+    assert np.all(short["equilibrium"]) and not np.any(ran["tumbled"])
+    steady = np.abs(np.column_stack([short["alpha1_steady"], short["alpha2_steady"]]))
+    peaks = np.column_stack([short["peak1"], short["peak2"]])
+    assert np.array_equal(peaks[still], steady[still])
+    assert np.all(short["tension_fraction"][still] == 1.0)
+    for name in ("peak1", "peak2"):
+        assert np.max(np.abs(short[name] - ran[name])) < 1e-7
+    assert np.max(np.abs(ran["tension_fraction"] - 1.0)) < 1e-8
+
+
+def _counting_points(monkeypatch) -> list:
+    """selection._run_points (the boundary's evaluations; the grid runs in search) wrapped
+    to record how many points each call evaluates."""
+    calls: list = []
+    run = selection._run_points
+
+    def counted(spec, points, *args, **kwargs):
+        calls.append(len(points))
+        return run(spec, points, *args, **kwargs)
+
+    monkeypatch.setattr(selection, "_run_points", counted)
+    return calls
+
+
+def test_the_separation_boundary_is_the_closed_form(monkeypatch):
     """With the separation the only requirement, high in thin air, the boundary in eps_L
-    is L2 = s: eps_L = s / (L - s), bisected to the stated bracket. The pitch's cos moves it
-    by at most alpha2s^2 / 2 relative (alpha2s < 0.3 deg here: 1.4e-5 x 0.02 = 3e-7)."""
+    is L2 = s: eps_L = s / (L - s), found within the stated bracket. The pitch's cos moves
+    it by at most alpha2s^2 / 2 relative (alpha2s < 0.3 deg here: 1.4e-5 x 0.02 = 3e-7).
+    The margin is nearly linear in eps_L, so the regula-falsi point and the straddle of
+    the next estimate bracket it in 3 points, where bisection takes 8."""
+    calls = _counting_points(monkeypatch)
     s, length = 2e3, 100e3
     ds = tm.design(min_separation=s, max_pitch_deg=None, min_tension_fraction=None,
                    space={"eps_L": (0.01, 0.05, 5), "probe_altitude": [150e3]}, orbits=5,
@@ -74,9 +136,10 @@ def test_the_separation_boundary_is_the_closed_form():
     assert float(ds.alpha2_steady.max()) < 0.3
     (k,) = np.flatnonzero(ds.boundary_axis.values == "eps_L")
     found, width = float(ds.boundary_eps_L[k]), float(ds.boundary_width[k])
-    assert width == pytest.approx(0.01 / 2**8)
+    assert width <= 0.01 / 2**8 * (1 + 1e-9)
     assert abs(found - s / (length - s)) <= width / 2 + 3e-7
     assert ds.boundary_binding.values[k] == "min_separation"
+    assert 0 < sum(calls) <= 3
 
 
 def test_the_pitch_boundary_is_where_the_steady_pitch_meets_the_limit():
@@ -95,7 +158,7 @@ def test_the_pitch_boundary_is_where_the_steady_pitch_meets_the_limit():
                    refine=10)
     (k,) = np.flatnonzero(ds.boundary_axis.values == "probe_altitude")
     width = float(ds.boundary_width[k])
-    assert width == pytest.approx(10e3 / 2**10)
+    assert width <= 10e3 / 2**10 * (1 + 1e-9)
     assert abs(float(ds.boundary_probe_altitude[k]) - h_star) <= width / 2 + 1.0
     assert ds.boundary_binding.values[k] == "max_pitch_deg"
 

@@ -301,8 +301,9 @@ def _case_tensions(model, Q, D, i, st, ct, s1, c1, s2, c2, d1, d2, dd1, f1, f2):
 
 
 @numba.njit(**_JIT)
-def _track_tensions(model, drag, Q, D, lnf, Y, K, W, st, ct, least):
-    """least[i] = min(least[i], (T1, T2) of case i at its state Y[:, i]), alpha1'' taken
+def _track_tensions(model, drag, Q, D, lnf, Y, K, W, st, ct, T):
+    """T[i] = the range so far (least T1, least T2, greatest T1, greatest T2) of case i's
+    tensions, with those at its state Y[:, i]; alpha1'' taken
     from the stage rates K[0] at that state (theta's sin/cos st, ct) and, with drag, the
     densities at the table positions and values the drag stage left in W (the exact
     model's stage leaves none: its densities are looked up again, in scalar code). One
@@ -313,28 +314,30 @@ def _track_tensions(model, drag, Q, D, lnf, Y, K, W, st, ct, least):
             s1, c1 = _sincos(Y[0, i])
             s2, c2 = _sincos(Y[1, i])
             _, _, f1, f2 = _drag_at(Q[1, i], 1 / (1 + Q[2, i] * ct), s1, c1, s2, c2, D, lnf, i)
-            _least(model, Q, D, i, st, ct, s1, c1, s2, c2, Y, K, f1, f2, least)
+            _widen(model, Q, D, i, st, ct, s1, c1, s2, c2, Y, K, f1, f2, T)
     elif drag:
         for i in range(n):
             s1, c1 = _sincos(Y[0, i])
             s2, c2 = _sincos(Y[1, i])
             f1 = _density(W[4, i], W[6, i], W[7, i], D[6, i], m)[0]
             f2 = _density(W[5, i], W[8, i], W[9, i], D[6, i], m)[0]
-            _least(model, Q, D, i, st, ct, s1, c1, s2, c2, Y, K, f1, f2, least)
+            _widen(model, Q, D, i, st, ct, s1, c1, s2, c2, Y, K, f1, f2, T)
     else:
         for i in range(n):
             s1, c1 = _sincos(Y[0, i])
             s2, c2 = _sincos(Y[1, i])
-            _least(model, Q, D, i, st, ct, s1, c1, s2, c2, Y, K, 0.0, 0.0, least)
+            _widen(model, Q, D, i, st, ct, s1, c1, s2, c2, Y, K, 0.0, 0.0, T)
 
 
 @numba.njit(inline="always", **_JIT)
-def _least(model, Q, D, i, st, ct, s1, c1, s2, c2, Y, K, f1, f2, least):
-    """least[i] = min(least[i], case i's tensions at its state Y[:, i])."""
+def _widen(model, Q, D, i, st, ct, s1, c1, s2, c2, Y, K, f1, f2, T):
+    """T[i]: the range of case i's tensions widened to hold those at its state Y[:, i]."""
     T1, T2 = _case_tensions(model, Q, D, i, st, ct, s1, c1, s2, c2, Y[2, i], Y[3, i],
                             K[0, 2, i], f1, f2)
-    least[i, 0] = min(least[i, 0], T1)
-    least[i, 1] = min(least[i, 1], T2)
+    T[i, 0] = min(T[i, 0], T1)
+    T[i, 1] = min(T[i, 1], T2)
+    T[i, 2] = max(T[i, 2], T1)
+    T[i, 3] = max(T[i, 3], T2)
 
 
 @numba.njit(**_JIT)
@@ -407,13 +410,13 @@ def _peaks(Yp, Y, h, M):
 
 @numba.njit(**_JIT)
 def _chunk(model, drag, P, D, lnf, Y, orbits, nsteps, every, sc, cc, A, B, strobe, hist,
-           amax, pairs, logs, track, least):
+           amax, pairs, logs, track, T):
     """Integrate a chunk of cases, the cases in the inner loops (each loop is its own
     function, so that LLVM vectorises it). Y (4, n) is advanced in place; strobe
     (n, orbits + 1, 4), hist (n, m, 4) (every > 0) and amax (n, 2) are filled. With
     ``pairs``, cases 2k + 1 are the shadows of cases 2k, renormalised at every perigee
     (:func:`_renormalise`) with the logs of their separation summed into logs[2k]. With
-    ``track``, least (n, 2) holds the least tensions over the states at every step (the
+    ``track``, T (n, 4) holds the range of the tensions over the states at every step (the
     first stage's rates are the state's; the last state gets a rates call of its own)."""
     n = Y.shape[1]
     h = 2 * math.pi / nsteps
@@ -433,7 +436,7 @@ def _chunk(model, drag, P, D, lnf, Y, orbits, nsteps, every, sc, cc, A, B, strob
                 _stage_state(S, Y, K, hA[s], s)
                 _rates(model, drag, Q, DT, lnf, S, K, s, sc[j, s], cc[j, s], W)
                 if track and s == 0:
-                    _track_tensions(model, drag, Q, DT, lnf, S, K, W, sc[j, 0], cc[j, 0], least)
+                    _track_tensions(model, drag, Q, DT, lnf, S, K, W, sc[j, 0], cc[j, 0], T)
             _advance(Y, Yp, K, hB)
             _peaks(Yp, Y, h, M)
             if every > 0 and (o * nsteps + j + 1) % every == 0:
@@ -448,7 +451,7 @@ def _chunk(model, drag, P, D, lnf, Y, orbits, nsteps, every, sc, cc, A, B, strob
             _renormalise(Y, logs)
     if track:  # the state at the last perigee
         _rates(model, drag, Q, DT, lnf, Y, K, 0, sc[0, 0], cc[0, 0], W)
-        _track_tensions(model, drag, Q, DT, lnf, Y, K, W, sc[0, 0], cc[0, 0], least)
+        _track_tensions(model, drag, Q, DT, lnf, Y, K, W, sc[0, 0], cc[0, 0], T)
     for c in range(2):
         for i in range(n):
             amax[i, c] = M[c, i]
@@ -478,7 +481,7 @@ def _renormalise(Y, logs):
 
 @numba.njit(**_JIT)
 def _outputs(Y0, orbits, hlen):
-    """The kernel's outputs (strobe, hist, amax, logs, least), the initial states in
+    """The kernel's outputs (strobe, hist, amax, logs, tensions), the initial states in
     place."""
     n = Y0.shape[0]
     strobe = np.empty((n, orbits + 1, 4))
@@ -487,12 +490,14 @@ def _outputs(Y0, orbits, hlen):
     for i in range(n):
         strobe[i, 0] = Y0[i]
         hist[i, 0] = Y0[i]
-    return strobe, hist, amax, np.zeros(n), np.full((n, 2), np.inf)
+    T = np.empty((n, 4))
+    T[:, :2], T[:, 2:] = np.inf, -np.inf
+    return strobe, hist, amax, np.zeros(n), T
 
 
 @numba.njit(**_JIT)
 def _thread(t, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, pairs, track, strobe,
-            hist, amax, logs, least):
+            hist, amax, logs, T):
     """Run thread t's chunks of plan (threads, chunks, 4), each (lo, hi, steps per orbit,
     drag), in turn (with ``pairs``, every chunk holds whole case-shadow pairs)."""
     for q in range(plan.shape[1]):
@@ -502,18 +507,18 @@ def _thread(t, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, pairs, track,
             Y = np.ascontiguousarray(Y0[lo:hi].T)
             _chunk(model, drag != 0, P[lo:hi], D[lo:hi], lnf, Y, orbits, nsteps, every,
                    sc, cc, A, B, strobe[lo:hi], hist[lo:hi], amax[lo:hi], pairs, logs[lo:hi],
-                   track, least[lo:hi])
+                   track, T[lo:hi])
 
 
 @numba.njit(parallel=True, **_JIT)
 def _run(model, P, Y0, D, lnf, orbits, every, hlen, A, B, C, plan, pairs, track):
     """Integrate a batch, one thread per row of plan (see _thread). (strobe, hist, amax,
-    logs, least)."""
-    strobe, hist, amax, logs, least = _outputs(Y0, orbits, hlen)
+    logs, T)."""
+    strobe, hist, amax, logs, T = _outputs(Y0, orbits, hlen)
     for t in numba.prange(plan.shape[0]):
         _thread(t, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, pairs, track, strobe,
-                hist, amax, logs, least)
-    return strobe, hist, amax, logs, least
+                hist, amax, logs, T)
+    return strobe, hist, amax, logs, T
 
 
 @numba.njit(**_JIT)
@@ -521,10 +526,10 @@ def _run_serial(model, P, Y0, D, lnf, orbits, every, hlen, A, B, C, plan, pairs,
     """As _run for a plan of one thread, in the calling thread: no launch. A launch for
     one thread's work made the caller wait for the idle worker thread to wake up and
     finish, which on a busy machine took longer than the work (docs/engine.md)."""
-    strobe, hist, amax, logs, least = _outputs(Y0, orbits, hlen)
+    strobe, hist, amax, logs, T = _outputs(Y0, orbits, hlen)
     _thread(0, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, pairs, track, strobe, hist,
-            amax, logs, least)
-    return strobe, hist, amax, logs, least
+            amax, logs, T)
+    return strobe, hist, amax, logs, T
 
 
 # Cost of a chunk in the kernel, to share a batch's work evenly among the threads (measured
@@ -664,10 +669,11 @@ class BatchResult:
         shadow trajectory's separation, renormalised to SHADOW at every perigee (0 without
         shadows; NaN for a diverged case).
     steps_per_orbit : ndarray of int, shape (n,)
-    least_tensions : ndarray, shape (n, 2), or None
-        With ``run_batch(..., tensions=True)``: the least (T1, T2) over the states at every
-        step, the perigees' included [m1 L1 mu / p^3] (:mod:`tethermodel.rhs`'s tensions,
-        the stage code's accelerations and drag); else None.
+    tension_min, tension_max : ndarray, shape (n, 2), or None
+        With ``run_batch(..., tensions=True)``: the least and the greatest (T1, T2) over the
+        states at every step, the perigees' included [m1 L1 mu / p^3]
+        (:mod:`tethermodel.rhs`'s tensions, the stage code's accelerations and drag; NaN
+        for a diverged case); else None.
     """
 
     states: np.ndarray
@@ -676,7 +682,8 @@ class BatchResult:
     chaotic: np.ndarray
     lyapunov: np.ndarray
     steps_per_orbit: np.ndarray
-    least_tensions: np.ndarray | None = None
+    tension_min: np.ndarray | None = None
+    tension_max: np.ndarray | None = None
 
     @property
     def shape(self) -> tuple:
@@ -774,8 +781,8 @@ def run_batch(params_list, orbits: int, *, model: str = "tidal", drags=None, y0=
     nsteps : int, optional
         Steps per orbit for every case (default: :func:`steps_per_orbit` of each case).
     tensions : bool
-        Track each case's least tensions over the states at every step
-        (``BatchResult.least_tensions``).
+        Track the range of each case's tensions over the states at every step
+        (``BatchResult.tension_min``, ``tension_max``).
 
     Returns
     -------
@@ -825,17 +832,21 @@ def run_batch(params_list, orbits: int, *, model: str = "tidal", drags=None, y0=
         kernel, plan = _run_serial, plan[:1]
     runs = kernel(_MODEL_ID[model], P[order], Y0[order], D[order], lnf, orbits, every, hlen,
                   _A, _B, _C, plan, bool(shadow), bool(tensions))
-    st, hist, amax, logs, least = (np.empty_like(r) for r in runs)
-    for out, r in zip((st, hist, amax, logs, least), runs, strict=True):
+    st, hist, amax, logs, T = (np.empty_like(r) for r in runs)
+    for out, r in zip((st, hist, amax, logs, T), runs, strict=True):
         out[order] = r
     st, hist, amax = st[::unit], hist[::unit] if every else None, amax[::unit]
-    least = least[::unit] if tensions else None
     lyapunov = logs[::unit] / orbits if shadow else np.zeros(n)
     bad = ~np.all(np.isfinite(st), axis=(1, 2))
     amax[bad] = np.nan
+    tmin = tmax = None
+    if tensions:
+        T = T[::unit]
+        T[bad] = np.nan
+        tmin, tmax = T[:, :2], T[:, 2:]
     tumbled = bad | np.any(amax > np.pi / 2, axis=1)
     chaotic = lyapunov > chaos_threshold(orbits)
-    return BatchResult(st, amax, tumbled, chaotic, lyapunov, ns, least), hist
+    return BatchResult(st, amax, tumbled, chaotic, lyapunov, ns, tmin, tmax), hist
 
 
 def chaos_threshold(orbits: int) -> float:

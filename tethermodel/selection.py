@@ -8,7 +8,7 @@ on a circular orbit at its perigee (a batched Newton solve on the engine's own r
 side), the steady tensions, the orbiter's drag budget, the tether's mass, and one run per
 eccentricity of the :class:`Spec` from the drag equilibrium (the engine, with every step's
 tensions). The requirements only read those outputs (:func:`margins`), so a changed limit
-costs no new run. The feasible region's boundary is then bisected along each axis of the
+costs no new run. The feasible region's boundary is then located along each axis of the
 grid between neighbours that differ, to a stated bracket.
 """
 
@@ -17,7 +17,6 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from importlib.metadata import version
 from pathlib import Path
@@ -31,7 +30,7 @@ from .mission import LOWEST_PROBE_ALTITUDE, Mission
 from .params import check_orbits, check_range, check_type
 from .simulate import IntegrationError, simulate
 from .steady import steady_pitch
-from .studies import HISTORY_BYTES, Store, on_one_core
+from .studies import Store, on_one_core
 
 DEG = 180 / math.pi
 # design-space dimension -> unit (SI, as the Mission's fields; probe_altitude: the lower
@@ -43,7 +42,7 @@ SPACE = {"eps_m": (0.25, 2.0, 8), "eps_L": (0.01, 0.25, 8),
 ECCENTRICITIES = 3  # runs per design: e = 0, ..., e_max evenly
 CHUNK_SECONDS = 4.0  # a chunk's estimated work on one core: large batches (Dask: < 10 s)
 LUMPED_ORBITS = 10  # the lumped tether's check of a recommended design [orbits]
-REFINE = 5  # bisections of each boundary bracket: 1/32 of the grid step
+REFINE = 5  # each boundary bracket narrowed to the grid step / 2^REFINE (1/32)
 # per design: name -> (unit, meaning)
 OUTPUTS = {
     "alpha1_steady": ("deg", "alpha1 of the drag equilibrium, circular orbit at the perigee"),
@@ -75,7 +74,6 @@ REQUIREMENTS = {
 }
 STATIC = ("altitude", "separation", "delta_v", "tether_mass")  # read without a run
 OBJECTIVES = ("altitude", "delta_v", "peak", "tether_mass")  # the Pareto front's, all lowered
-STEP_BUCKET = 16  # runs' step counts rounded up to a multiple (at most a third more steps)
 NEWTON_STEPS = 30
 NEWTON_TOL = 1e-13  # [rad], the last correction of an accepted root
 RESIDUAL_TOL = 1e-9  # the accelerations' residual of an accepted root [-]
@@ -178,15 +176,13 @@ class Spec:
 
     def chunk(self) -> int:
         """Designs per chunk (a task, a Zarr chunk): about CHUNK_SECONDS by the engine's
-        cost model for the costliest design, within HISTORY_BYTES of step-by-step states."""
+        cost model for the costliest design."""
         values = dict(self.dims)
         fields = {"eps_L": min(values.get("eps_L", (self.mission.eps_L,)))}
         p = replace(self.mission, **fields, e=max(self.es)).params()
-        steps = _steps(p, self.model)
+        steps = engine.steps_per_orbit(p, self.model)
         per_design = len(self.es) * engine.case_seconds(steps, self.orbits, drag=True)
-        k = min(4096, max(1, CHUNK_SECONDS / per_design))
-        return int(max(1, min(k, HISTORY_BYTES // (32 * len(self.es)
-                                                   * (self.orbits * steps + 1)))))
+        return int(min(4096, max(1, CHUNK_SECONDS / per_design)))
 
     def to_json(self) -> str:
         return json.dumps({"dims": [[n, list(v)] for n, v in self.dims], "es": list(self.es),
@@ -296,6 +292,37 @@ def steady_batch(missions: list[Mission], model: str) -> np.ndarray:
     return out
 
 
+def linear_growth(missions: list[Mission], pitch: np.ndarray, model: str) -> np.ndarray:
+    """The largest real part of the eigenvalues of the motion linearised about each drag
+    equilibrium ``pitch`` (n, 2) [rad] on its circular orbit at the perigee [per rad of
+    true anomaly], (n,), NaN where ``pitch`` is. At e = 0 the equations do not depend on
+    theta, so the linearisation is one constant 4 x 4 matrix: the Jacobian of the
+    engine's own rates (:func:`tethermodel.engine.rates`) by central differences (step
+    1e-6: the eigenvalues of a centre come out within about 1e-9 of the axis)."""
+    out = np.full(len(missions), np.nan)
+    groups: dict[float, list[int]] = {}
+    for i, m in enumerate(missions):
+        if np.all(np.isfinite(pitch[i])):
+            groups.setdefault(m.probe_perigee_altitude, []).append(i)
+    h = 1e-6
+    for rows in groups.values():
+        cm = [replace(missions[i], e=0.0) for i in rows]
+        ps, ds = [m.params() for m in cm], [m.drag() for m in cm]
+        n = len(rows)
+        y = np.zeros((9, n, 4))
+        y[:, :, :2] = pitch[rows]
+        for j in range(4):
+            y[1 + 2 * j, :, j] += h
+            y[2 + 2 * j, :, j] -= h
+        r = engine.rates(ps * 9, 0.0, y.reshape(-1, 4), model=model,
+                         drags=ds * 9).reshape(9, n, 4)
+        J = np.stack([(r[1 + 2 * j] - r[2 + 2 * j]) / (2 * h) for j in range(4)], axis=-1)
+        with np.errstate(all="ignore"):
+            ok = np.all(np.isfinite(J), axis=(1, 2))
+            out[np.array(rows)[ok]] = np.linalg.eigvals(J[ok]).real.max(axis=1)
+    return out
+
+
 def _steady_geometry(m: Mission, a1: float, a2: float) -> tuple[float, float]:
     """(the lower probe's perigee altitude, the probes' vertical separation) [km] with the
     links at the steady pitch a1, a2 [rad] (docs/drag.md Sec. 2)."""
@@ -313,10 +340,14 @@ def evaluate(spec: Spec, points, skip: Requirements | None = None) -> dict:
     """The :data:`OUTPUTS` of designs (n, dims) [SI, the spec's dims order]: a pure
     function of its arguments (a design's bits depend on no other design: the engine's
     batches are case by case, tests/test_engine.py). With ``skip`` (the boundary's
-    bisection, which needs a design's verdict only): a design that fails one of its
+    location, which needs a design's verdict only): a design that fails one of its
     requirements read from the equilibrium alone (:data:`STATIC`) is not run (its peaks
     and tension NaN), and one that fails the pitch or tension limit at e_max is not run at
-    the other eccentricities (its peaks and tension those at e_max)."""
+    the other eccentricities (its peaks and tension those at e_max). At e = 0 a design
+    whose equilibrium is linearly stable (:func:`linear_growth` below one e-folding over
+    the run) is not run either: a run released at an equilibrium of equations that do not
+    depend on theta stays there, so its peaks are the steady angles and its least tensions
+    the steady ones (tests hold this shortcut to the runs)."""
     points = np.atleast_2d(np.asarray(points, dtype=float))
     n = len(points)
     out = _empty(n)
@@ -335,6 +366,10 @@ def evaluate(spec: Spec, points, skip: Requirements | None = None) -> dict:
         out["delta_v"][i] = (f.tether + f.probes) / m.M * DAY  # docs/drag.md Sec. 8
         steady_t[i] = f.tension1, f.tension2
     run = out["equilibrium"].copy()
+    still = np.zeros(n, dtype=bool)
+    if 0.0 in spec.es:
+        growth = linear_growth(base, pitch, spec.model)
+        still = growth * 2 * math.pi * spec.orbits < 1.0  # NaN: False
     if skip is not None:
         limits = {n: v for n, v in skip.limits().items() if REQUIREMENTS[n][1] in STATIC}
         for name, limit in limits.items():
@@ -346,7 +381,7 @@ def evaluate(spec: Spec, points, skip: Requirements | None = None) -> dict:
     # with skip, e_max first: a design it fails needs no other run
     passes = [spec.es] if skip is None or len(spec.es) == 1 else [spec.es[-1:], spec.es[:-1]]
     for es in passes:
-        _runs(spec, points, pitch, steady_t, run, es, out, peaks, fraction)
+        _runs(spec, points, pitch, steady_t, run, still, es, out, peaks, fraction)
         if skip is not None:
             run &= ~out["tumbled"]
             if skip.max_pitch_deg is not None:
@@ -360,22 +395,25 @@ def evaluate(spec: Spec, points, skip: Requirements | None = None) -> dict:
 
 
 def _runs(spec: Spec, points: np.ndarray, pitch: np.ndarray, steady_t: np.ndarray,
-          run: np.ndarray, es, out: dict, peaks: np.ndarray, fraction: np.ndarray) -> None:
+          run: np.ndarray, still: np.ndarray, es, out: dict, peaks: np.ndarray,
+          fraction: np.ndarray) -> None:
     """The runs of the designs ``run`` at eccentricities ``es`` from their equilibria
     ``pitch``, into ``out["tumbled"]``, ``peaks`` [deg] (the max so far) and ``fraction``
-    (the least so far): one engine batch per density table and step count, the batches two
-    at a time (a small one runs on one thread: run_batch's serial path)."""
+    (the least so far): one engine batch per density table (the lower probe's altitude),
+    which shares its cases' step counts among the numba threads by its cost model. At
+    e = 0 the designs ``still`` (a stable equilibrium) stay at their equilibria: no run."""
     groups: dict = {}
     for i in np.flatnonzero(run):
         for e in es:
+            if e == 0.0 and still[i]:
+                peaks[i] = np.maximum(peaks[i], np.abs(pitch[i]) * DEG)
+                fraction[i] = min(fraction[i], 1.0)
+                continue
             m = spec.mission_at(points[i], e)
-            p = m.params()
-            key = (m.probe_perigee_altitude, _steps(p, spec.model))
-            groups.setdefault(key, []).append((i, m, p))
-    with ThreadPoolExecutor(2) as pool:
-        runs = list(pool.map(lambda item: _group(spec, pitch, *item), groups.items()))
-    for cases, tumbled, amax, least in runs:
-        for k, (i, m, _) in enumerate(cases):
+            groups.setdefault(m.probe_perigee_altitude, []).append((i, m))
+    for cases in groups.values():
+        tumbled, amax, least = _group(spec, pitch, cases)
+        for k, (i, m) in enumerate(cases):
             if tumbled[k]:
                 out["tumbled"][i] = True
                 continue
@@ -384,24 +422,16 @@ def _runs(spec: Spec, points: np.ndarray, pitch: np.ndarray, steady_t: np.ndarra
                               least[k, 1] * m.tension_unit / steady_t[i, 1])
 
 
-def _steps(p, model: str) -> int:
-    """A run's steps per orbit: the engine's (:func:`tethermodel.engine.steps_per_orbit`)
-    rounded up to a multiple of STEP_BUCKET, so that designs share few step counts and
-    run in large batches (a function of the design alone: its bits depend on no other)."""
-    return STEP_BUCKET * -(-engine.steps_per_orbit(p, model) // STEP_BUCKET)
-
-
-def _group(spec: Spec, pitch: np.ndarray, key: tuple, cases: list) -> tuple:
-    """One engine batch of runs sharing a density table and a step count (``key``), from
-    the drag equilibria ``pitch``: (cases, tumbled, peaks [rad], least tensions [m1 L1 mu /
-    p^3], NaN for a tumbled case)."""
-    ms, ps = [c[1] for c in cases], [c[2] for c in cases]
-    ds = [m.drag() for m in ms]
-    y0 = np.array([[*pitch[c[0]], 0.0, 0.0] for c in cases])
+def _group(spec: Spec, pitch: np.ndarray, cases: list) -> tuple:
+    """One engine batch of runs (design index, mission) sharing a density table, from the
+    drag equilibria ``pitch``, each at its own steps per orbit: (tumbled, peaks [rad],
+    least tensions [m1 L1 mu / p^3], NaN for a tumbled case)."""
+    ps = [m.params() for _, m in cases]
+    ds = [m.drag() for _, m in cases]
+    y0 = np.array([[*pitch[i], 0.0, 0.0] for i, _ in cases])
     res, _ = engine.run_batch(ps, spec.orbits, model=spec.model, drags=ds, y0=y0,
-                              shadow=False, nsteps=key[1], tensions=True)
-    least = np.where(res.tumbled[:, None], np.nan, res.least_tensions)
-    return cases, res.tumbled, res.amax, least
+                              shadow=False, tensions=True)
+    return res.tumbled, res.amax, np.where(res.tumbled[:, None], np.nan, res.tension_min)
 
 
 def _chunk(spec: Spec, lo: int, hi: int) -> dict:
@@ -484,14 +514,36 @@ def _run_points(spec: Spec, points: np.ndarray, client, k: int,
     return {name: np.concatenate([r[name] for r in results]) for name in OUTPUTS}
 
 
+def _least_margin(m: dict) -> np.ndarray:
+    """The least known normalised margin of each design (>= 0 where it is feasible), NaN
+    where none is known or the sign would mislead (a design with no runs, or one whose
+    known margins all hold while its verdict is infeasible): the root-finding's function."""
+    names = [k for k in m if k.startswith("relative_")]
+    if not names:
+        return np.where(m["feasible"], np.inf, np.nan)
+    R = np.stack([m[k] for k in names], axis=-1)
+    known = np.isfinite(R).any(axis=-1)
+    g = np.min(np.where(np.isnan(R), np.inf, R), axis=-1)
+    g = np.where(known & np.isfinite(g), g, np.nan)
+    return np.where(~m["feasible"] & ~(g < 0), np.nan, g)
+
+
+STRADDLE = 0.45  # the straddle's points sit this many tolerances either side of the estimate
+
+
 def _boundary(spec: Spec, requirements: Requirements, data: dict, feasible: np.ndarray,
               client, k: int, refine: int) -> dict:
     """The feasible region's boundary: between each pair of grid neighbours (along one
-    axis) of which one is feasible, ``refine`` bisections along that axis; each point's
-    binding requirement is that of the bracket's infeasible end."""
+    axis) of which one is feasible, the crossing along that axis to a bracket of the grid
+    step / 2^refine. Each bracket is narrowed by one regula-falsi point on the least
+    normalised margin, then by two points STRADDLE tolerances either side of the next
+    estimate (a bracket within tolerance if the estimate is that close), then by
+    bisection until it is within tolerance. Each point's binding requirement is that of
+    the bracket's infeasible end."""
     grid = dict(spec.dims)
-    verdicts = margins(data, requirements, spec.mission)["binding"]
-    lo_pts, hi_pts, axes, binding = [], [], [], []
+    m0 = margins(data, requirements, spec.mission)
+    verdicts, g0 = m0["binding"], _least_margin(m0)
+    lo_pts, hi_pts, axes, binding, g_in, g_out = [], [], [], [], [], []
     for a in range(len(spec.names)):
         if spec.shape[a] < 2:
             continue
@@ -502,28 +554,71 @@ def _boundary(spec: Spec, requirements: Requirements, data: dict, feasible: np.n
             i.insert(a, int(idx[-1]))
             j = list(i)
             j[a] += 1
-            point = np.array([grid[nm][q] for nm, q in zip(spec.names, i, strict=True)])
-            other = np.array([grid[nm][q] for nm, q in zip(spec.names, j, strict=True)])
-            inside = bool(feasible[tuple(i)])
-            lo_pts.append(point if inside else other)  # the feasible end
-            hi_pts.append(other if inside else point)
-            binding.append(verdicts[tuple(j) if inside else tuple(i)])
+            i_in, i_out = (tuple(i), tuple(j)) if feasible[tuple(i)] else (tuple(j), tuple(i))
+            lo_pts.append([grid[nm][q] for nm, q in zip(spec.names, i_in, strict=True)])
+            hi_pts.append([grid[nm][q] for nm, q in zip(spec.names, i_out, strict=True)])
+            binding.append(verdicts[i_out])
+            g_in.append(g0[i_in])
+            g_out.append(g0[i_out])
             axes.append(a)
-    inside, outside = np.array(lo_pts, float).reshape(-1, len(spec.dims)), \
-        np.array(hi_pts, float).reshape(-1, len(spec.dims))
+    dims = len(spec.dims)
+    inside = np.array(lo_pts, float).reshape(-1, dims)
+    outside = np.array(hi_pts, float).reshape(-1, dims)
     axes = np.array(axes, dtype=int)
     binding = np.array(binding, dtype=object)
-    for _ in range(refine):
-        mid = 0.5 * (inside + outside)
-        res = _run_points(spec, mid, client, k, requirements)
-        m = margins(res, requirements, spec.mission)
-        ok = m["feasible"]
-        inside[ok], outside[~ok] = mid[ok], mid[~ok]
-        binding[~ok] = m["binding"][~ok]
+    g_in, g_out = np.array(g_in, float), np.array(g_out, float)
     rows = np.arange(len(axes))
-    width = np.abs(outside[rows, axes] - inside[rows, axes])
+    tol = np.abs(outside[rows, axes] - inside[rows, axes]) / 2.0**refine
+    stage = np.zeros(len(axes), dtype=int)  # 0: regula falsi; 1: straddle; 2: bisection
+    while True:
+        width = np.abs(outside[rows, axes] - inside[rows, axes])
+        active = np.flatnonzero(width > tol * (1 + 1e-9))
+        if not active.size:
+            break
+        fractions = _fractions(stage[active], g_in[active], g_out[active],
+                               width[active] / tol[active])
+        owner = np.repeat(active, [len(f) for f in fractions])
+        t = np.concatenate(fractions)
+        points = inside[owner] + t[:, None] * (outside[owner] - inside[owner])
+        m = margins(_run_points(spec, points, client, k, requirements), requirements,
+                    spec.mission)
+        ok, g = m["feasible"], _least_margin(m)
+        at = 0
+        for b, f in zip(active, fractions, strict=True):
+            n = len(f)
+            pts, oks, gs = points[at:at + n], ok[at:at + n], g[at:at + n]
+            binds = m["binding"][at:at + n]
+            at += n
+            first_out = next((q for q in range(n) if not oks[q]), n)  # the lowest crossing
+            if first_out > 0:
+                inside[b], g_in[b] = pts[first_out - 1], gs[first_out - 1]
+            if first_out < n:
+                outside[b], g_out[b] = pts[first_out], gs[first_out]
+                binding[b] = binds[first_out]
+        stage[active] = np.minimum(stage[active] + 1, 2)
     return {"point": 0.5 * (inside + outside), "axis": axes, "binding": binding,
-            "width": width}
+            "width": np.abs(outside[rows, axes] - inside[rows, axes])}
+
+
+def _fractions(stage: np.ndarray, g_in: np.ndarray, g_out: np.ndarray,
+               widths: np.ndarray) -> list[np.ndarray]:
+    """The next points of each active bracket, as fractions of the way from its feasible
+    end to its infeasible one (ascending), by its stage (see :func:`_boundary`), from the
+    least normalised margins at its ends (``g_in`` >= 0 > ``g_out``; NaN: unknown) and its
+    width in tolerances. A bracket with an end's margin unknown, or within three
+    bisections of its tolerance, is bisected."""
+    out = []
+    for s, gi, go, w in zip(stage, g_in, g_out, widths, strict=True):
+        t = gi / (gi - go) if np.isfinite(gi) and np.isfinite(go) and gi > go else np.nan
+        if s == 2 or not np.isfinite(t) or w <= 8:
+            out.append(np.array([0.5]))
+        elif s == 0:
+            out.append(np.array([min(max(t, 1 / w), 1 - 1 / w)]))
+        else:
+            d = STRADDLE / w
+            c = min(max(t, d + 1 / w), 1 - d - 1 / w)
+            out.append(np.array([c - d, c + d]))
+    return out
 
 
 def design(*, target_altitude: float | None = None, min_separation: float | None = None,
@@ -555,7 +650,8 @@ def design(*, target_altitude: float | None = None, min_separation: float | None
     eccentricities : int
         Runs per design, e evenly in [0, e_max] (one, e = 0, when e_max is 0).
     refine : int
-        Bisections of each boundary bracket (the bracket: the grid step / 2^refine).
+        Each boundary bracket is narrowed to the grid step / 2^refine (:func:`_boundary`:
+        regula falsi and bisection).
     verify : bool
         Re-run the recommended design alone, with the scipy reference integrator and with
         the lumped tether (:func:`verify`), into ``attrs["verification"]``.
@@ -573,7 +669,7 @@ def design(*, target_altitude: float | None = None, min_separation: float | None
     xarray.Dataset
         Over the space's dimensions (units in ``attrs``): the :data:`OUTPUTS`, each
         requirement's ``margin_*`` and ``relative_*``, ``feasible``, ``binding`` and
-        ``pareto``; over ``boundary``: the bisected boundary points (``boundary_<dim>``,
+        ``pareto``; over ``boundary``: the located boundary points (``boundary_<dim>``,
         ``boundary_axis``, ``boundary_binding``, ``boundary_width``); ``attrs``: the
         requirements in words, ``recommended`` and ``verification`` (JSON).
     """
@@ -617,7 +713,7 @@ def search(spec: Spec, *, client=None, store: str | Path | None = None,
 def select(spec: Spec, req: Requirements, data: dict, *, refine: int = REFINE,
            verify: bool = True, client=None):
     """The verdicts of requirements ``req`` on a :func:`search`'s ``data``: margins, the
-    Pareto front, the bisected boundary (``refine`` bisections, runs of its own), the
+    Pareto front, the boundary located to the grid step / 2^refine (runs of its own), the
     recommended design and its verification, as :func:`design`'s Dataset."""
     m = margins(data, req, spec.mission)
     objectives = np.stack([data["altitude"], data["delta_v"],
@@ -835,7 +931,7 @@ def _dataset(spec: Spec, req: Requirements, data: dict, m: dict, front: np.ndarr
         [names[a] for a in edge["axis"]], dtype=str))
     variables["boundary_binding"] = xr.Variable("boundary", edge["binding"].astype(str))
     variables["boundary_width"] = xr.Variable("boundary", edge["width"], attrs={
-        "units": "the axis' unit", "long_name": "the bisection's final bracket"})
+        "units": "the axis' unit", "long_name": "the boundary's final bracket"})
     attrs = {"spec": spec.to_json(), "model": spec.model, "orbits": spec.orbits,
              "eccentricities": json.dumps(list(spec.es)),
              "requirements": json.dumps(req.meaning()),

@@ -27,7 +27,7 @@ from . import lumped
 from .atmosphere import Exponential
 from .drag import Drag
 from .engine import STEP_PHASE, case_seconds, run_batch, steps_per_orbit
-from .eom import check_model, tensions_along
+from .eom import check_model
 from .mission import Mission
 from .params import check_orbits, check_range, check_type
 from .simulate import IntegrationError
@@ -54,7 +54,6 @@ FLAGS = ("tumbled", "slack", "chaotic")
 # the density, both drag coefficients and the tether diameter, normal release offsets
 SIGMAS = {"density": 0.3, "cd": 0.1, "diameter": 0.05, "angle_deg": 1.0, "rate_deg": 1.0}
 CHUNK_SECONDS = 1.0  # a chunk's estimated work on one core (Dask: 0.2-2 s per task)
-HISTORY_BYTES = 512 * 2**20  # a chunk's step-by-step states, from which its tensions come
 MAX_CASES = 10_000_000
 LUMPED = "lumped"  # the lumped-mass tether (tethermodel.lumped), case by case
 
@@ -145,18 +144,10 @@ class Spec:
 
     def chunk(self) -> int:
         """Cases per chunk: CHUNK_SECONDS of :meth:`case_seconds`, between 16 and 4096
-        (the lumped model's between 1 and 64), within HISTORY_BYTES of step-by-step
-        states."""
+        (the lumped model's between 1 and 64)."""
         if self.model == LUMPED:
             return int(max(1, min(64, CHUNK_SECONDS / self.case_seconds())))
-        values = dict(self.grid)
-        m, _, _ = self.case(0)
-        p = dataclasses.replace(m, eps_L=min(values.get("eps_L", (m.eps_L,))),
-                                e=max(values.get("e", (m.e,)))).params()
-        steps = steps_per_orbit(p, self.model)
-        k = min(4096, max(16, CHUNK_SECONDS / self.case_seconds()))
-        # the chunk's histories (for the tensions) within HISTORY_BYTES
-        return int(max(1, min(k, HISTORY_BYTES // (32 * (self.orbits * steps + 1)))))
+        return int(min(4096, max(16, CHUNK_SECONDS / self.case_seconds())))
 
     def to_json(self) -> str:
         """The spec as JSON (stored with the study; a resumed study must match it)."""
@@ -189,14 +180,14 @@ def run_chunk(spec: Spec, lo: int, hi: int) -> dict:
             _lumped_case(spec, m, y0, f, k, out)
         return out
     params = [b[0].params() for b in built]
-    # one batch per density table and step count: a case runs on its own steps whatever
-    # its batch mates (its bits do not depend on them: tests/test_engine.py)
+    # one batch per density table, its step counts shared among the numba threads by the
+    # engine's plan: a case runs on its own steps whatever its batch mates (its bits do not
+    # depend on them: tests/test_engine.py)
     groups: dict = {}
     for k in range(n):
-        key = (spec.table_key(lo + k), steps_per_orbit(params[k], spec.model))
-        groups.setdefault(key, []).append(k)
-    for (_, nsteps), rows in groups.items():
-        _batch(spec, [built[k] for k in rows], [params[k] for k in rows], nsteps, rows, out)
+        groups.setdefault(spec.table_key(lo + k), []).append(k)
+    for rows in groups.values():
+        _batch(spec, [built[k] for k in rows], [params[k] for k in rows], rows, out)
     return out
 
 
@@ -212,31 +203,27 @@ def on_one_core(fn, *args):
     return fn(*args)
 
 
-def _batch(spec: Spec, built: list, params: list, nsteps: int, rows: list[int],
-           out: dict) -> None:
-    """One engine batch of cases sharing a density table and a step count, written into
-    ``out[rows]``."""
+def _batch(spec: Spec, built: list, params: list, rows: list[int], out: dict) -> None:
+    """One engine batch of cases sharing a density table, written into ``out[rows]``."""
     missions = [b[0] for b in built]
     drags = [case_drag(m, f) for m, (_, _, f) in zip(missions, built, strict=True)] \
         if spec.drag else None
     y0 = np.array([b[1] for b in built])
-    res, hist = run_batch(params, spec.orbits, model=spec.model, drags=drags, y0=y0,
-                          history_every=1, nsteps=nsteps)
-    theta = 2 * np.pi * np.arange(hist.shape[1]) / nsteps
+    res, _ = run_batch(params, spec.orbits, model=spec.model, drags=drags, y0=y0,
+                       tensions=True)
     for k, row in enumerate(rows):
         out["peak1"][row], out["peak2"][row] = res.amax[k] * DEG
         out["lyapunov"][row] = res.lyapunov[k]
         out["tumbled"][row], out["chaotic"][row] = res.tumbled[k], res.chaotic[k]
         if spec.states:
             out["states"][row] = res.states[k]
-        y = hist[k].T
-        if not np.all(np.isfinite(y)):
+        lo, hi = res.tension_min[k] * missions[k].tension_unit, \
+            res.tension_max[k] * missions[k].tension_unit
+        if not np.all(np.isfinite(lo)):  # a diverged run
             continue
-        t1, t2 = (np.asarray(t, float) * missions[k].tension_unit for t in tensions_along(
-            spec.model, params[k], theta, y, drags[k] if drags is not None else None))
-        out["tension1_min"][row], out["tension1_max"][row] = t1.min(), t1.max()
-        out["tension2_min"][row], out["tension2_max"][row] = t2.min(), t2.max()
-        out["slack"][row] = bool(min(t1.min(), t2.min()) <= 0)
+        out["tension1_min"][row], out["tension1_max"][row] = lo[0], hi[0]
+        out["tension2_min"][row], out["tension2_max"][row] = lo[1], hi[1]
+        out["slack"][row] = bool(lo.min() <= 0)
 
 
 def lumped_mission(mission: Mission, factors) -> Mission:
@@ -374,7 +361,7 @@ def study(grid: dict, orbits: int, *, model: str = "tidal", drag: bool = True,
         Keep every case's perigee states too.
     chunk : int, optional
         Cases per chunk (a task, a Zarr chunk); default: about CHUNK_SECONDS of work by the
-        engine's cost model (within HISTORY_BYTES of step-by-step states).
+        engine's cost model.
     progress : callable, optional
         Called with (chunks done, chunks) as chunks finish.
 
