@@ -284,7 +284,7 @@ def _design_text(inputs: Inputs, level: int) -> str:
     lumped tether (with its resolution)."""
     ds = compute.design(inputs, level=level, verify=True)
     return ("Designs over the Design tab's space (docs/design.md): each evaluated from its "
-            "drag equilibrium, the region's boundary bisected, the recommended design the one "
+            "drag equilibrium, the region's boundary located, the recommended design the one "
             "with the largest least margin, re-run alone, by the scipy reference and by the "
             "lumped tether.\n\n" + plots.design_table(
                 json.loads(ds.attrs["recommended"]), json.loads(ds.attrs["requirements"]),

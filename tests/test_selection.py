@@ -243,6 +243,10 @@ def test_the_recommended_design_is_verified_three_ways(search):
     assert "error" not in lumped, lumped.get("error")
     assert set(lumped["resolution"]) >= {"alpha1_steady", "peak1", "peak2"}
     assert lumped["steady"]["alpha1_steady"] < rec["outputs"]["alpha1_steady"]
+    # its runs span the search's orbits at e_max, beside the rigid run at e_max alone
+    assert lumped["orbits"] == search.attrs["orbits"]
+    for name in ("peak1", "peak2"):
+        assert lumped["rigid_span"][name] <= rec["outputs"][name]
 
 
 def test_an_interrupted_search_resumes_and_other_limits_reuse_its_store(tmp_path):

@@ -41,7 +41,6 @@ SPACE = {"eps_m": (0.25, 2.0, 8), "eps_L": (0.01, 0.25, 8),
          "probe_altitude": (110e3, 150e3, 9)}  # the default space: (lo, hi, count)
 ECCENTRICITIES = 3  # runs per design: e = 0, ..., e_max evenly
 CHUNK_SECONDS = 4.0  # a chunk's estimated work on one core: large batches (Dask: < 10 s)
-LUMPED_ORBITS = 10  # the lumped tether's check of a recommended design [orbits]
 REFINE = 5  # each boundary bracket narrowed to the grid step / 2^REFINE (1/32)
 # per design: name -> (unit, meaning)
 OUTPUTS = {
@@ -767,9 +766,9 @@ def verify_design(spec: Spec, req: Requirements, recommended: dict, data: dict) 
     - ``lumped``: the lumped-mass tether at its default resolution
       (:mod:`tethermodel.lumped`): its steady pitch with the resolution estimate of
       :func:`tethermodel.lumped.steady_figures` (the altitude and separation margins), and
-      LUMPED_ORBITS orbits at e_max from its static drag equilibrium, its peaks' error bar
+      the search's orbits at e_max from its static drag equilibrium, its peaks' error bar
       the change at half the beads, beside the rigid model's run over the same span
-      (``rigid_span``; a 60-orbit lumped run costs 20-60 s). Chord angles stand for the
+      (``rigid_span``; a 60-orbit lumped run costs 2-5 s). Chord angles stand for the
       links' pitch; the tensions are each link's top one.
     """
     point = np.array(recommended["point"])
@@ -832,13 +831,13 @@ def _reference(spec: Spec, req: Requirements, m0: Mission) -> dict:
 
 def _lumped(spec: Spec, req: Requirements, m0: Mission) -> dict:
     """The design with the lumped tether: its steady figures with their resolution, and
-    LUMPED_ORBITS orbits at e_max from the chain's static drag equilibrium at the default
+    the search's orbits at e_max from the chain's static drag equilibrium at the default
     beads and at half (the error bar), beside the rigid model's run over the same span."""
     e = max(spec.es)
     m = replace(m0, e=e)
     try:
         s = lumped.steady_figures(m0)
-        runs = [lumped.simulate(m, LUMPED_ORBITS, beads=b, start="steady",
+        runs = [lumped.simulate(m, spec.orbits, beads=b, start="steady",
                                 steps_per_orbit=lumped.steps_for_drag(m, b))
                 for b in (lumped.BEADS, lumped.BEADS // 2)]
     except (IntegrationError, ValueError) as exc:  # ChainRefused is a ValueError
@@ -860,10 +859,10 @@ def _lumped(spec: Spec, req: Requirements, m0: Mission) -> dict:
               "separation": m0.L2 * abs(math.sin(a2)) * res[1] / 1e3,
               "peak1": abs(peak[0] - peak[2]), "peak2": abs(peak[1] - peak[3]),
               "tension_fraction": abs(frac[0] - frac[1])}
-    short = replace(spec, orbits=LUMPED_ORBITS, es=(e,))
+    short = replace(spec, es=(e,))
     rigid = evaluate(short, np.array(_point_of(spec, m0))[None])
     steady_only = {n: values[n] for n in ("altitude", "separation")}
-    return {"beads": lumped.BEADS, "e": e, "orbits": LUMPED_ORBITS,
+    return {"beads": lumped.BEADS, "e": e, "orbits": spec.orbits,
             "steady": {n: _plain(v) for n, v in values.items()},
             "span": {n: _plain(v) for n, v in span.items()},
             "rigid_span": {n: _plain(rigid[n][0]) for n in ("peak1", "peak2",
