@@ -447,7 +447,8 @@ def _design(inputs: Inputs, level: int, verify: bool):
     spec = design_spec(inputs, level)
     if not verify:
         return selection.select(spec, inputs.requirements(), _design_search(spec),
-                                refine=DESIGN_LEVELS[level][3], verify=False)
+                                refine=DESIGN_LEVELS[level][3], verify=False,
+                                between=check, part=DESIGN_PART)
     ds = _design(inputs, level, False)  # (the verdicts the tab draws, then their checks)
     rec = json.loads(ds.attrs["recommended"])
     checks = selection.verify_design(spec, inputs.requirements(), rec,

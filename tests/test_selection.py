@@ -249,6 +249,30 @@ def test_the_recommended_design_is_verified_three_ways(search):
         assert lumped["rigid_span"][name] <= rec["outputs"][name]
 
 
+def test_a_caller_stops_the_boundary_between_its_parts(monkeypatch):
+    """select's ``between`` runs before each part of the boundary's runs, and what it
+    raises stops the search there (the dashboard's cancellation of a stale stage): the
+    part after the raise is never evaluated."""
+    req = selection.Requirements(max_pitch_deg=6.0, e_max=0.004)
+    spec = selection.make_spec({"eps_m": (0.3, 1.5, 4), "eps_L": (0.02, 0.12, 4),
+                                "probe_altitude": [125e3]}, req, 5, "tidal", None, 2)
+    data = selection.search(spec)
+    evaluated = []
+    run = selection.evaluate
+    monkeypatch.setattr(selection, "evaluate",
+                        lambda *a, **k: evaluated.append(1) or run(*a, **k))
+    calls = []
+
+    def between():
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        selection.select(spec, req, data, verify=False, between=between, part=1)
+    assert len(calls) == 2 and len(evaluated) == 1
+
+
 def test_an_interrupted_search_resumes_and_other_limits_reuse_its_store(tmp_path):
     """A store whose last chunk never finished recomputes that chunk only; a search with
     other limits (same space and runs) reads the store and computes nothing."""

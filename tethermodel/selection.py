@@ -499,13 +499,19 @@ def pareto(objectives: np.ndarray, candidates: np.ndarray) -> np.ndarray:
 
 
 def _run_points(spec: Spec, points: np.ndarray, client, k: int,
-                skip: Requirements | None = None) -> dict:
-    """:func:`evaluate` of ``points`` in chunks of ``k``, on the cluster if there is one."""
+                skip: Requirements | None = None,
+                between: Callable[[], None] | None = None) -> dict:
+    """:func:`evaluate` of ``points`` in chunks of ``k``, on the cluster if there is one
+    (in process, ``between`` called before each chunk)."""
     parts = [points[lo:lo + k] for lo in range(0, len(points), k)]
     if not parts:
         return _empty(0)
     if client is None:
-        results = [evaluate(spec, part, skip) for part in parts]
+        results = []
+        for part in parts:
+            if between is not None:
+                between()
+            results.append(evaluate(spec, part, skip))
     else:
         futures = [client.submit(on_one_core, evaluate, spec, part, skip, pure=False)
                    for part in parts]
@@ -531,7 +537,7 @@ STRADDLE = 0.45  # the straddle's points sit this many tolerances either side of
 
 
 def _boundary(spec: Spec, requirements: Requirements, data: dict, feasible: np.ndarray,
-              client, k: int, refine: int) -> dict:
+              client, k: int, refine: int, between: Callable[[], None] | None = None) -> dict:
     """The feasible region's boundary: between each pair of grid neighbours (along one
     axis) of which one is feasible, the crossing along that axis to a bracket of the grid
     step / 2^refine. Each bracket is narrowed by one regula-falsi point on the least
@@ -579,8 +585,8 @@ def _boundary(spec: Spec, requirements: Requirements, data: dict, feasible: np.n
         owner = np.repeat(active, [len(f) for f in fractions])
         t = np.concatenate(fractions)
         points = inside[owner] + t[:, None] * (outside[owner] - inside[owner])
-        m = margins(_run_points(spec, points, client, k, requirements), requirements,
-                    spec.mission)
+        m = margins(_run_points(spec, points, client, k, requirements, between),
+                    requirements, spec.mission)
         ok, g = m["feasible"], _least_margin(m)
         at = 0
         for b, f in zip(active, fractions, strict=True):
@@ -710,16 +716,21 @@ def search(spec: Spec, *, client=None, store: str | Path | None = None,
 
 
 def select(spec: Spec, req: Requirements, data: dict, *, refine: int = REFINE,
-           verify: bool = True, client=None):
+           verify: bool = True, client=None, between: Callable[[], None] | None = None,
+           part: int | None = None):
     """The verdicts of requirements ``req`` on a :func:`search`'s ``data``: margins, the
     Pareto front, the boundary located to the grid step / 2^refine (runs of its own), the
-    recommended design and its verification, as :func:`design`'s Dataset."""
+    recommended design and its verification, as :func:`design`'s Dataset. ``between``,
+    if given, is called before each part of the boundary's runs (``part`` designs,
+    default :meth:`Spec.chunk`): a caller's cancellation point, whatever it raises
+    propagates."""
     m = margins(data, req, spec.mission)
     objectives = np.stack([data["altitude"], data["delta_v"],
                            np.fmax(data["peak1"], data["peak2"]), data["tether_mass"]],
                           axis=-1).reshape(-1, len(OBJECTIVES))
     front = pareto(objectives, m["feasible"].ravel()).reshape(spec.shape)
-    edge = _boundary(spec, req, data, m["feasible"], client, spec.chunk(), refine)
+    edge = _boundary(spec, req, data, m["feasible"], client, part or spec.chunk(), refine,
+                     between)
     recommended = _recommended(spec, req, data, m)
     checks = verify_design(spec, req, recommended, data) if verify and recommended else {}
     return _dataset(spec, req, data, m, front, edge, recommended, checks)
