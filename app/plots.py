@@ -54,6 +54,36 @@ def caption(inputs, *extra: str) -> str:
     return ", ".join(parts)
 
 
+# A title's line lengths [characters]: a plot of a two-column row and a full-width one. At a
+# 1280 px window they leave about 316 and 700-740 px between the frame's left edge and the
+# toolbar; the titles (bold, 1.15 em) average 7.9 px a character (tests/test_server.py
+# measures every title in the browser)
+NARROW, WIDE = 38, 84
+
+
+def wrap_title(text: str, chars: int) -> str:
+    """``text`` in lines of at most ``chars`` characters, broken after the first ": " (the
+    headline) and after ", " between parameters; a part longer than ``chars`` is broken
+    between words, and a word longer than ``chars`` keeps a line of its own. A text that
+    fits stays one line."""
+    if len(text) <= chars:
+        return text
+    head, sep, rest = text.partition(": ")
+    lines = [head + sep.rstrip()] if sep else []
+    pieces = (rest if sep else text).split(", ")
+    line = ""
+    for k, piece in enumerate(pieces):
+        piece += "," if k < len(pieces) - 1 else ""
+        for word in [piece] if len(piece) <= chars else piece.split(" "):
+            if line and len(line) + 1 + len(word) > chars:
+                lines.append(line)
+                line = word
+            else:
+                line = f"{line} {word}" if line else word
+    lines.append(line)
+    return "\n".join(lines)
+
+
 MESHES = (hv.QuadMesh, hv.Image)  # layers of (x, y, z): cells coloured by z
 
 
@@ -119,7 +149,8 @@ def history(curves: dict, j: int, title: str = "") -> Plot:
                           color=COLORS[name],
                           line_dash="dashed" if name in LABELS else "solid"))
     return Plot(tuple(layers), {"height": 220, "responsive": True, "legend_position": "right",
-                                "show_grid": True, "framewise": True, "title": title})
+                                "show_grid": True, "framewise": True,
+                                "title": wrap_title(title, WIDE)})
 
 
 CHAIN = (("along-track", "along-track [L₁]"), ("radial", "radial [L₁]"))
@@ -204,8 +235,9 @@ def bifurcation(data: dict, j: int, e: float | None, title: str = "",
     if e is not None:
         layers.append(Layer(hv.VLine, float(e), style={"color": "black", "line_dash": "dotted",
                                                         "line_width": 1, "alpha": 0.6}))
-    opts = {"height": 260, "responsive": True, "show_grid": True, "title": title,
-            "legend_position": "right", "framewise": True, "show_legend": legend}
+    opts = {"height": 260, "responsive": True, "show_grid": True,
+            "title": wrap_title(title, NARROW), "legend_position": "right", "framewise": True,
+            "show_legend": legend}
     if ylim is not None:  # (the columns of Fig. 1 share it)
         opts["ylim"] = ylim
     return Plot(tuple(layers), opts)
@@ -224,7 +256,8 @@ def phase(data: dict, j: int, title: str = "") -> Plot:
         layers.append(_xy(hv.Scatter, *_points(x[ok], y[ok]), dims,
                           "with drag" if drag else "no drag", **style))
     return Plot(tuple(layers), {"height": 260, "responsive": True, "show_grid": True,
-                                "title": title, "framewise": True, "show_legend": False})
+                                "title": wrap_title(title, NARROW), "framewise": True,
+                                "show_legend": False})
 
 
 # the parameter map's frame
@@ -266,7 +299,7 @@ def parameter_map(xs, ys, amax, model: str, title: str,
     if current is not None:
         layers.append(_xy(hv.Scatter, [current[0]], [current[1]], MAP, "current",
                           color="red", size=16, marker="x", line_width=3))
-    return Plot(tuple(layers), {"title": title, **MAP_OPTS})
+    return Plot(tuple(layers), {"title": wrap_title(title, NARROW), **MAP_OPTS})
 
 
 @functools.lru_cache(maxsize=1)
@@ -388,7 +421,8 @@ def series(x, ys: dict, xlabel, ylabel, title: str = "") -> Plot:
     layers = tuple(_xy(hv.Curve, x, y, (xlabel, ylabel), name, color=color)
                    for name, (y, color) in ys.items())
     return Plot(layers, {"height": 220, "responsive": True, "legend_position": "right",
-                         "show_grid": True, "framewise": True, "title": title})
+                         "show_grid": True, "framewise": True,
+                         "title": wrap_title(title, WIDE)})
 
 
 def chain(across: np.ndarray, radial: np.ndarray, probes, xlabel) -> Plot:
@@ -485,7 +519,8 @@ def design_region(x, y, verdict, axes: tuple[str, str], boundary, recommended,
     layers.append(_xy(hv.Scatter, *_points(rx, ry), dims, "recommended", color="#e31a1c",
                       marker="star", size=22))
     return Plot(tuple(layers), {"height": 420, "responsive": True, "legend_position": "right",
-                                "show_grid": True, "framewise": True, "title": title})
+                                "show_grid": True, "framewise": True,
+                                "title": wrap_title(title, WIDE)})
 
 
 def design_front(altitude, delta_v, feasible, front, recommended, title: str) -> Plot:
@@ -503,7 +538,8 @@ def design_front(altitude, delta_v, feasible, front, recommended, title: str) ->
               _xy(hv.Scatter, *_points(rx, ry), dims, "recommended", color="#e31a1c",
                   marker="star", size=22))
     return Plot(layers, {"height": 320, "responsive": True, "legend_position": "right",
-                         "show_grid": True, "framewise": True, "title": title})
+                         "show_grid": True, "framewise": True,
+                         "title": wrap_title(title, WIDE)})
 
 
 def design_table(recommended: dict, requirements: dict, feasible: int, designs: int,

@@ -9,10 +9,12 @@ import holoviews as hv
 import numpy as np
 import panel as pn
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 import tethermodel as tm
 from app.live import LivePlot, draw
-from app.plots import Layer, Plot
+from app.plots import Layer, Plot, wrap_title
 from app.state import QUERY, DashboardState
 from app.views import BifurcationView, DragView, HistoryView, MapView, ModesView, _guard
 
@@ -503,7 +505,7 @@ def test_fig1_draws_every_chosen_model_and_its_phase_portrait():
     s = DashboardState(models=["exact", "tidal", "note"], strobe_orbits=10)
     view = BifurcationView(state=s)
     view._build()
-    titles = [item.compute().opts["title"] for item in view._items]
+    titles = [item.compute().opts["title"].replace("\n", " ") for item in view._items]
     for model in ("exact", "tidal", "note"):
         assert any(t.startswith(f"Fig. 1, {model} model") for t in titles)
         assert any(t.startswith(f"{model}: perigee states at e = ") for t in titles)
@@ -542,7 +544,7 @@ def test_a_release_paints_coarse_then_refines_and_a_newer_release_cancels_the_re
     painted = []
 
     def record(result):  # what the view would paint (a fake document has no plots)
-        title = result[1][0].opts["title"]
+        title = result[1][0].opts["title"].replace("\n", " ")
         n_e = int(re.search(r"(\d+) e x", title).group(1))
         painted.append((n_e, float(re.search(r"εₘ = ([\d.]+)", title).group(1))))
 
@@ -574,3 +576,15 @@ def test_an_in_range_control_the_lumped_tether_cannot_follow_says_so_in_words(ch
     text = str(info.value)
     assert "cannot be followed" in text and "rigid models" in text
     assert "steps" not in text.replace("implicit steps", "")
+
+
+@given(st.lists(st.text(st.sampled_from("abε₁ =.|"), min_size=1, max_size=30), min_size=1,
+                max_size=12), st.booleans(), st.integers(10, 90))
+def test_a_wrapped_title_keeps_its_words_within_the_line_length(parts, headline, chars):
+    """wrap_title only turns spaces into line breaks, and every line is within ``chars``
+    unless it is a single word longer than that."""
+    text = ("Fig. 9: " if headline else "") + ", ".join(parts)
+    wrapped = wrap_title(text, chars)
+    assert wrapped.replace("\n", " ") == text
+    for line in wrapped.split("\n"):
+        assert len(line) <= chars or " " not in line

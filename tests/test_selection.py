@@ -374,7 +374,7 @@ def test_the_design_tab_redraws_a_changed_limit_from_the_cached_search():
             strict = view.computed()
             figures = view.figures()
     assert not np.any(strict.feasible.values & ~loose.feasible.values)
-    title = figures[0].opts["title"]
+    title = figures[0].opts["title"].replace("\n", " ")
     assert "4 x 4 x 3 designs" in title and "60 orbits" in title
     rec = json.loads(loose.attrs["recommended"])
     if rec:  # (the coarse grid of the defaults has feasible designs)

@@ -221,6 +221,57 @@ def test_hidden_tab_catches_up_when_shown(server_url, browser):
     page.close()
 
 
+# Every drawn figure's title on screen: (tab text, title, its widest line as the browser
+# lays it out in the figure's own font [px], the room from the frame's left edge to the
+# toolbar [px]); the width measured on a hidden span styled as the title, inside the
+# figure's shadow root so that the theme's font variables resolve as they do for the title
+TITLES = """() => {
+  const out = [];
+  for (const doc of Bokeh.documents) for (const m of doc.all_models) {
+    if (m.type !== 'Figure' || !m.title || !m.title.text) continue;
+    const v = Bokeh.index.find_one(m);
+    if (!v || !v.el.isConnected || v.el.getBoundingClientRect().width === 0) continue;
+    const t = m.title, host = v.shadow_el || v.el;
+    const span = document.createElement('span');
+    span.style.cssText = 'position:absolute;visibility:hidden;white-space:pre;' +
+      `font-family:${t.text_font};font-size:${t.text_font_size};font-weight:${t.text_font_style}`;
+    host.appendChild(span);
+    let w = 0;
+    for (const line of t.text.split('\\n')) {
+      span.textContent = line;
+      w = Math.max(w, span.getBoundingClientRect().width);
+    }
+    span.remove();
+    const tb = Bokeh.index.find_one(m.toolbar);
+    const bar = tb && tb.el ? tb.el.getBoundingClientRect().width : 0;
+    out.push([t.text, w, v.el.getBoundingClientRect().width - v.frame.bbox.left - bar]);
+  }
+  return out;
+}"""
+
+
+def test_every_title_fits_its_figure_at_1280_px(server_url, browser):
+    """Issue 27: at a 1280 px wide window every figure's title, on every tab, is readable
+    in full: each of its lines (plots.wrap_title) fits between the frame's left edge and
+    the toolbar, measured in the browser in the title's own font."""
+    from app.views import VIEWS
+
+    page = browser.new_page(viewport={"width": 1280, "height": 1000})
+    page.goto(server_url + "/")
+    page.wait_for_function(FINGERPRINT, timeout=60_000)
+    seen = 0
+    for view in VIEWS:
+        page.locator(".bk-tab", has_text=view.title).first.click()
+        page.wait_for_timeout(4000)
+        titles = page.evaluate(TITLES)
+        assert titles, f"no figure drawn on {view.title}"
+        for text, width, room in titles:
+            assert width <= room, f"{view.title}: {text!r} is {width:.0f} px in {room:.0f}"
+        seen += len(titles)
+    assert seen >= 20
+    page.close()
+
+
 BUSY = """() => [...Bokeh.documents[0].all_models]
   .filter(m => m.type === 'panel.models.markup.HTML' && (m.css_classes || []).includes('loader'))
   .some(m => m.css_classes.includes('spin'))"""
@@ -336,8 +387,8 @@ def test_the_study_view_in_the_browser(browser, tmp_path):
         page.close()
 
 
-# every figure of the page: its title, its legend's listed labels and, per glyph, the count
-# of finite numbers in its y column (a quad mesh: its value column)
+# every figure of the page: its title (its lines joined), its legend's listed labels and,
+# per glyph, the count of finite numbers in its y column (a quad mesh: its value column)
 FIGURES = """() => {
   const out = [];
   const finite = (col) => {
@@ -356,7 +407,7 @@ FIGURES = """() => {
     for (const side of [m.center, m.right, m.left, m.above, m.below])
       for (const c of side || []) if (c.type === 'Legend') for (const it of c.items)
         if (it.visible) labels.push(it.label.value);
-    out.push({title: m.title ? m.title.text : '', labels, glyphs});
+    out.push({title: m.title ? m.title.text.replaceAll('\\n', ' ') : '', labels, glyphs});
   }
   return out;
 }"""
