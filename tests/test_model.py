@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -183,8 +184,22 @@ def test_integration_failure_is_a_clear_error():
         tm.simulate(tm.Params(0.5, 0.05), 1, drag=Broken())
 
 
+EXTRAS = ("panel", "param", "bokeh", "holoviews", "selenium", "tqdm", "xarray", "zarr", "dask",
+          "distributed", "pandas")
+
+
 def test_model_does_not_import_ui_stack():
-    code = ("import sys, tethermodel, tethermodel.asymptotics, tethermodel.linear;"
-            "bad = [m for m in ('panel', 'param', 'bokeh', 'holoviews') if m in sys.modules];"
+    """Every module of tethermodel imports without the extras (the web stack, the
+    studies' xarray / Zarr / Dask): each is in a package extra, not a dependency of the
+    model (pyproject.toml), so `pip install .` gives a model that works."""
+    import tomllib
+
+    with open(Path(__file__).resolve().parents[1] / "pyproject.toml", "rb") as f:
+        core = tomllib.load(f)["project"]["dependencies"]
+    assert not [d for d in core if d.split("[")[0].split(">")[0].strip() in EXTRAS]
+    code = ("import sys, pkgutil, importlib, tethermodel;"
+            "[importlib.import_module(m.name) for m in "
+            "pkgutil.walk_packages(tethermodel.__path__, 'tethermodel.')];"
+            f"bad = [m for m in {EXTRAS!r} if m in sys.modules];"
             "print(bad); sys.exit(1 if bad else 0)")
     subprocess.run([sys.executable, "-c", code], check=True)
