@@ -64,24 +64,31 @@ NARROW, WIDE = 38, 84
 def wrap_title(text: str, chars: int) -> str:
     """``text`` in lines of at most ``chars`` characters, broken after the first ": " (the
     headline) and after ", " between parameters; a part longer than ``chars`` is broken
-    between words, and a word longer than ``chars`` keeps a line of its own. A text that
-    fits stays one line."""
+    between words, and a word longer than ``chars`` keeps a line of its own. Only spaces
+    become line breaks; a text that fits stays one line."""
     if len(text) <= chars:
         return text
     head, sep, rest = text.partition(": ")
-    lines = [head + sep.rstrip()] if sep else []
-    pieces = (rest if sep else text).split(", ")
-    line = ""
+    if not sep:
+        return "\n".join(_fill(text.split(", "), chars))
+    return "\n".join(_fill([head + ":"], chars) + _fill(rest.split(", "), chars))
+
+
+def _fill(pieces: list[str], chars: int) -> list[str]:
+    """The lines of ``pieces`` (joined by ", " in the text), filled greedily."""
+    lines: list[str] = []
+    line = None
     for k, piece in enumerate(pieces):
         piece += "," if k < len(pieces) - 1 else ""
         for word in [piece] if len(piece) <= chars else piece.split(" "):
-            if line and len(line) + 1 + len(word) > chars:
+            if line is None:
+                line = word
+            elif len(line) + 1 + len(word) > chars:
                 lines.append(line)
                 line = word
             else:
-                line = f"{line} {word}" if line else word
-    lines.append(line)
-    return "\n".join(lines)
+                line = f"{line} {word}"
+    return [*lines, line or ""]
 
 
 MESHES = (hv.QuadMesh, hv.Image)  # layers of (x, y, z): cells coloured by z

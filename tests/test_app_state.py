@@ -579,11 +579,12 @@ def test_an_in_range_control_the_lumped_tether_cannot_follow_says_so_in_words(ch
 
 
 @given(st.lists(st.text(st.sampled_from("abε₁ =.|"), min_size=1, max_size=30), min_size=1,
-                max_size=12), st.booleans(), st.integers(10, 90))
+                max_size=12), st.text(st.sampled_from("Fig 9."), max_size=30),
+       st.integers(10, 90))
 def test_a_wrapped_title_keeps_its_words_within_the_line_length(parts, headline, chars):
     """wrap_title only turns spaces into line breaks, and every line is within ``chars``
     unless it is a single word longer than that."""
-    text = ("Fig. 9: " if headline else "") + ", ".join(parts)
+    text = (f"{headline}: " if headline else "") + ", ".join(parts)
     wrapped = wrap_title(text, chars)
     assert wrapped.replace("\n", " ") == text
     for line in wrapped.split("\n"):
