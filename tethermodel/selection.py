@@ -42,6 +42,7 @@ SPACE = {"eps_m": (0.25, 2.0, 8), "eps_L": (0.01, 0.25, 8),
 ECCENTRICITIES = 3  # runs per design: e = 0, ..., e_max evenly
 CHUNK_SECONDS = 4.0  # a chunk's estimated work on one core: large batches (Dask: < 10 s)
 REFINE = 5  # each boundary bracket narrowed to the grid step / 2^REFINE (1/32)
+STRADDLE = 0.45  # the straddle's points sit this many tolerances either side of the estimate
 # per design: name -> (unit, meaning)
 OUTPUTS = {
     "alpha1_steady": ("deg", "alpha1 of the drag equilibrium, circular orbit at the perigee"),
@@ -297,7 +298,7 @@ def linear_growth(missions: list[Mission], pitch: np.ndarray, model: str) -> np.
     true anomaly], (n,), NaN where ``pitch`` is. At e = 0 the equations do not depend on
     theta, so the linearisation is one constant 4 x 4 matrix: the Jacobian of the
     engine's own rates (:func:`tethermodel.engine.rates`) by central differences (step
-    1e-6: the eigenvalues of a centre come out within about 1e-9 of the axis)."""
+    1e-6; without drag, a centre's eigenvalues come out within 1e-6 of the axis, tested)."""
     out = np.full(len(missions), np.nan)
     groups: dict[float, list[int]] = {}
     for i, m in enumerate(missions):
@@ -531,9 +532,6 @@ def _least_margin(m: dict) -> np.ndarray:
     g = np.min(np.where(np.isnan(R), np.inf, R), axis=-1)
     g = np.where(known & np.isfinite(g), g, np.nan)
     return np.where(~m["feasible"] & ~(g < 0), np.nan, g)
-
-
-STRADDLE = 0.45  # the straddle's points sit this many tolerances either side of the estimate
 
 
 def _boundary(spec: Spec, requirements: Requirements, data: dict, feasible: np.ndarray,
