@@ -262,9 +262,16 @@ def test_every_title_fits_its_figure_at_1280_px(server_url, browser):
     seen = 0
     for view in VIEWS:
         page.locator(".bk-tab", has_text=view.title).first.click()
-        page.wait_for_timeout(4000)
-        titles = page.evaluate(TITLES)
-        assert titles, f"no figure drawn on {view.title}"
+        # the tab drawn and its titles settled (its refinements restate their grid):
+        # the same titles in two looks 1.5 s apart, however long the stages take
+        titles, deadline = None, time.time() + 180
+        while True:
+            page.wait_for_timeout(1500)
+            now = page.evaluate(TITLES)
+            if now and now == titles:
+                break
+            assert time.time() < deadline, f"the titles of {view.title} never settled"
+            titles = now
         for text, width, room in titles:
             assert width <= room, f"{view.title}: {text!r} is {width:.0f} px in {room:.0f}"
         seen += len(titles)
