@@ -2,7 +2,7 @@
 
 Prints, measured in one run on this machine: the evaluation of a 40 x 40 grid (eps_m x
 eps_L, the lower probe at 120 km, 3 eccentricities in [0, 0.01], 60 orbits each, drag) by
-``tethermodel.selection.evaluate``; the whole ``tethermodel.design`` on it (the boundary's
+``tethermodel.selection.evaluate``; the whole ``tethermodel.design`` on it (the
 boundary's location included, verification off); and the same evaluation with every step's state
 stored and the least tensions taken by numpy (``eom.tensions_along`` on every case's
 history, the code the kernel's tracking replaced) as the baseline, with the ratio. Then

@@ -96,17 +96,20 @@ def test_thread_count_does_not_change_results():
 
 def test_one_launch_runs_every_group_as_alone():
     """All groups of a batch (step counts, drag and no drag, shadows) share one launch,
-    cut into chunks over the threads: each case still gives the bits it gives alone."""
+    cut into chunks over the threads: each case still gives the bits it gives alone, its
+    tracked tension range too."""
     m = Mission(eps_L=0.05, e=0.004)
     ps = [replace(m, eps_m=a, eps_L=b) for a in (0.3, 1.0) for b in (0.01, 0.02, 0.1)]
     cases = [(q.params(), q.drag()) for q in ps] * 50 + [(q.params(), None) for q in ps]
     P, D = [c[0] for c in cases], [c[1] for c in cases]
-    batch, _ = run_batch(P, 3, drags=D)
+    batch, _ = run_batch(P, 3, drags=D, tensions=True)
     assert len(set(batch.steps_per_orbit)) >= 3 and len(P) > BLOCK
     for i in (0, 1, 2, 5, len(P) - 6, len(P) - 4, len(P) - 1):
-        alone, _ = run_batch(P[i:i + 1], 3, drags=D[i:i + 1])
+        alone, _ = run_batch(P[i:i + 1], 3, drags=D[i:i + 1], tensions=True)
         assert np.array_equal(batch.states[i], alone.states[0])
         assert batch.lyapunov[i] == alone.lyapunov[0]
+        assert np.array_equal(batch.tension_min[i], alone.tension_min[0])
+        assert np.array_equal(batch.tension_max[i], alone.tension_max[0])
 
 
 def test_one_thread_of_work_runs_in_the_calling_thread(monkeypatch):

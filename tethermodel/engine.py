@@ -45,6 +45,9 @@ BLOCK = 256  # cases per block of the batch kernel: its stage arrays stay in the
 # cases vectorise; every kernel uses the same flags, so a case gives the same bits anywhere;
 # the kernels release the GIL, so the dashboard computes two sessions at once (app.work)
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy", "fastmath": {"contract"}}
+# The tension tracker fuses none: with fusion, a freshly compiled kernel and one loaded from
+# numba's disk cache gave tensions an ulp apart (docs/engine.md); it is not the hot loop
+_TRACK = {**_JIT, "fastmath": set()}
 
 
 _LOG2E = 1.4426950408889634
@@ -300,7 +303,7 @@ def _case_tensions(model, Q, D, i, st, ct, s1, c1, s2, c2, d1, d2, dd1, f1, f2):
     return _tensions(eps, eL, k, 2 * e * st, d1, d2, sd, cd, dd1, g1, g2, F1, F2, s1, s2)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**_TRACK)
 def _track_tensions(model, drag, Q, D, lnf, Y, K, W, st, ct, T):
     """T[i] = the range so far (least T1, least T2, greatest T1, greatest T2) of case i's
     tensions, with those at its state Y[:, i]; alpha1'' taken
