@@ -10,6 +10,7 @@ import urllib.parse
 import panel as pn
 import panel.io.location
 import param
+from panel.io.resources import LOCAL_DIST
 
 from .inputs import REQUIREMENTS
 from .live import text_div
@@ -58,8 +59,8 @@ def controls(state: DashboardState) -> tuple[pn.viewable.Viewable, pn.viewable.V
             if p.step is not None and p.step < 0.01:  # steps of 0.005, 0.001: three decimals
                 throttled[n]["format"] = "0.000"
     # the chosen models filled, the others outlined: their state shows at a glance
-    throttled["models"] = {"type": pn.widgets.CheckButtonGroup, "button_type": "primary",
-                           "button_style": "outline"}
+    throttled["models"] = {"type": pn.widgets.CheckButtonGroup, "color": "primary",
+                           "variant": "outline"}
     throttled["overlays"] = pn.widgets.CheckBoxGroup
     main, rest, lumped, design = (explained(state, pn.Param(
         state.param, parameters=list(names), widgets=throttled, show_name=False,
@@ -203,8 +204,14 @@ def create_app() -> None:
     """Build one session's page (one DashboardState and one work Session per session) into
     Panel's current document; the document's model graph is computed once at the end
     instead of after every root added (about 60 ms of a page's 0.4 s)."""
-    page = build_page()
     doc = pn.state.curdoc
+    # the page's stylesheets from this server from the first model on: Panel sets the
+    # document's dist_url only when it renders the page, and a model built for a document
+    # without it (or one attached after the render) keeps Panel's CDN address (once, a
+    # browser test saw loading.css and markdown.css fetched from the CDN)
+    rel = pn.state.rel_path
+    doc._template_variables["dist_url"] = f"{rel}/{LOCAL_DIST}" if rel else LOCAL_DIST
+    page = build_page()
     with doc.models.freeze():
         page.server_doc(doc, title=page.title)
 
@@ -228,12 +235,12 @@ def build_page() -> pn.template.FastListTemplate:
                     for cls in (HistoryView, BifurcationView))
     downloads = pn.Row(
         pn.widgets.FileDownload(callback=history.csv, filename="time_histories.csv",
-                                label="Time histories (CSV)", button_type="primary"),
+                                label="Time histories (CSV)", color="primary"),
         pn.widgets.FileDownload(callback=bif.csv, filename="perigee_samples.csv",
-                                label="Perigee samples (CSV)", button_type="primary"),
+                                label="Perigee samples (CSV)", color="primary"),
         pn.widgets.FileDownload(callback=_report_download(state, session),
                                 filename="tether_review_report.html",
-                                label="Review report (HTML)", button_type="success"))
+                                label="Review report (HTML)", color="success"))
     tabs = pn.Tabs(*((v.title, v) for v in views), dynamic=True, sizing_mode="stretch_width")
     if Studies.directory is not None:  # tether-dashboard --studies DIR
         tabs.append((StudyView.title, StudyView(session=session)))

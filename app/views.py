@@ -467,8 +467,8 @@ class MissionCard(View):
             self._verdict.text = ""
 
     def build(self):
-        button = pn.widgets.Button(name="Steady pitch, drag budget, feasibility",
-                                   button_type="default", sizing_mode="stretch_width",
+        button = pn.widgets.Button(label="Steady pitch, drag budget, feasibility",
+                                   color="default", sizing_mode="stretch_width",
                                    description="Solve the steady drag pitch, the orbiter's "
                                                "drag budget and the altitude sweep of the "
                                                "feasibility verdict for these inputs (a "
@@ -661,7 +661,7 @@ class DesignView(View):
 
     def build(self):
         button = pn.widgets.Button(label="Open the recommended design in every view",
-                                   button_type="primary",
+                                   color="primary",
                                    description="Set the mass ratio, length ratio, lower "
                                                "probe altitude and e = e_max of the "
                                                "recommended design in every tab and the URL")

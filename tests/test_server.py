@@ -374,6 +374,24 @@ def test_the_page_needs_nothing_outside_the_server(server_url, browser):
     page.close()
 
 
+def test_a_page_is_built_with_the_servers_own_stylesheets():
+    """The air gap from the first model on: every stylesheet of a freshly built page names
+    the server's copy before Panel renders the page (which patched only the models attached
+    by then; a model built or attached later could keep Panel's CDN address)."""
+    from bokeh.document import Document
+    from bokeh.models import ImportedStyleSheet
+    from panel.io.resources import CDN_DIST
+    from panel.io.state import set_curdoc
+
+    from app.main import create_app
+
+    doc = Document()
+    with set_curdoc(doc):
+        create_app()
+    urls = [m.url for m in doc.models if isinstance(m, ImportedStyleSheet)]
+    assert urls and not [u for u in urls if u.startswith(CDN_DIST)]
+
+
 def test_the_study_view_in_the_browser(browser, tmp_path):
     """tether-dashboard --studies DIR: the Study tab maps a stored study, and a click on a
     cell draws that case's time history below it."""
