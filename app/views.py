@@ -19,6 +19,7 @@ import panel as pn
 import param
 
 from . import compute, plots
+from .inputs import Inputs
 from .live import KEEP, LivePlot, LiveText, text_div
 from .plots import LABELS
 from .state import DashboardState
@@ -105,20 +106,30 @@ class View(pn.viewable.Viewer):
         items = list(self._items)
         return [items, [item.compute() for item in items]]
 
-    def _stage(self, lv: int, first: bool = False):
-        """The redraw's stage at resolution ``lv`` (``first``: the first stage)."""
+    def inputs(self) -> Inputs:
+        """The controls drawn: in a redraw's stage those of the release that queued it (one
+        value for every plot, text and title of the stage, however the controls move while
+        it computes), elsewhere the current ones."""
+        inputs = getattr(_LEVEL, "inputs", None)
+        return self.state.inputs() if inputs is None else inputs
+
+    def _stage(self, lv: int, inputs: Inputs, first: bool = False):
+        """The redraw's stage at resolution ``lv`` for ``inputs`` (``first``: the first
+        stage)."""
         def stage() -> list:
-            _LEVEL.level, _LEVEL.first = lv, first
+            _LEVEL.level, _LEVEL.first, _LEVEL.inputs = lv, first, inputs
             try:
                 return self._compute()
             finally:
-                del _LEVEL.level, _LEVEL.first
+                del _LEVEL.level, _LEVEL.first, _LEVEL.inputs
         return stage
 
     def _redraw(self) -> None:
         """Compute every plot and text off the loop and push them, stage by stage."""
         self._stale = False
-        self.session.run(id(self), [self._stage(lv, i == 0) for i, lv in enumerate(self.levels)],
+        inputs = self.state.inputs()
+        self.session.run(id(self), [self._stage(lv, inputs, i == 0)
+                                    for i, lv in enumerate(self.levels)],
                          self._apply)
 
     def _apply(self, result) -> None:
@@ -191,21 +202,21 @@ class HistoryView(View):
 
     def curves(self) -> dict:
         """Numerical curves: name -> (orbits, alpha1 [deg], alpha2 [deg])."""
-        inputs = self.state.inputs()
+        inputs = self.inputs()
         out = {model: compute.history(inputs, model) for model in inputs.models}
         if "eq5" in inputs.overlays:
             out["eq5"] = compute.history(inputs, "note-linear")
         return out
 
     def approximations(self) -> dict:
-        inputs = self.state.inputs()
+        inputs = self.inputs()
         return {name: compute.approx(inputs, name) for name in inputs.overlays
                 if name != "eq5"}
 
     def angle(self, j: int):
         curves = dict(self.curves())
         curves.update({n: v[:3] for n, v in self.approximations().items()})
-        inputs = self.state.inputs()
+        inputs = self.inputs()
         return plots.history(curves, j, f"{plots.ANGLES[j][1].split(' [')[0]}: " + plots.caption(
             inputs, f"{inputs.orbits} orbits", f"{'with' if inputs.drag else 'no'} drag"))
 
@@ -243,15 +254,15 @@ class ModesView(View):
     title, figure, columns = "Eigenmodes", "modes", 2
 
     def rows(self):
-        return compute.modes_rows(self.state.inputs())
+        return compute.modes_rows(self.inputs())
 
     def table(self) -> str:
         return plots.modes_table(self.rows())
 
     def omegas(self):
-        inputs = self.state.inputs()
+        inputs = self.inputs()
         grid, curves = compute.omega_curves(inputs)
-        plot = plots.omegas(grid, curves, self.state.eps_L, self.rows())
+        plot = plots.omegas(grid, curves, self.inputs().eps_L, self.rows())
         title = (f"eigenfrequencies at e = 0: {plots.EPS_M} = {inputs.eps_m:g}, current "
                  f"{plots.EPS_L} = {inputs.eps_L:g}, lower probe {inputs.probe_altitude:g} km")
         return dataclasses.replace(plot, opts={**plot.opts, "title": title})
@@ -281,11 +292,11 @@ class BifurcationView(View):
     title, figure = "Bifurcation (Fig. 1)", "fig1"
 
     def computed(self, model: str):
-        inputs = self.state.inputs().replace(models=(model,))
+        inputs = self.inputs().replace(models=(model,))
         return compute.bifurcation(inputs, level=level())
 
     def _title(self, model: str, data: dict) -> str:
-        s = self.state
+        s = self.inputs()
         es, states, _ = data[False]
         return (f"Fig. 1, {model} model, from rest: {len(es)} e x {states.shape[1] - 1} perigees, "
                 f"{plots.EPS_M} = {s.eps_m:g}, {plots.EPS_L} = {s.eps_L:g}, H = {s.H:g} km, "
@@ -295,7 +306,7 @@ class BifurcationView(View):
         """alpha_{j+1}'s axis [deg], shared by the models' columns: every drawn sample of
         the models computed at this stage (the first stage: the first model's), padded by
         a tenth of the span on each side (HoloViews' padding of a scatter)."""
-        inputs = self.state.inputs()
+        inputs = self.inputs()
         ys = [st[:, :, j].ravel() * compute.DEG
               for m in ((inputs.model,) if first_stage() else inputs.models)
               for _, st, _ in self.computed(m).values()]
@@ -308,27 +319,27 @@ class BifurcationView(View):
         return lo - pad, hi + pad
 
     def angle(self, model: str, j: int):
-        if first_stage() and model != self.state.inputs().model:
+        if first_stage() and model != self.inputs().model:
             return KEEP
-        first = model == self.state.inputs().model and j == 0  # one legend for all panels
+        first = model == self.inputs().model and j == 0  # one legend for all panels
         data = self.computed(model)
-        return plots.bifurcation(data, j, self.state.e,
+        return plots.bifurcation(data, j, self.inputs().e,
                                  self._title(model, data) if j == 0 else "", legend=first,
                                  ylim=self._ylim(j))
 
     def phase(self, model: str):
-        if first_stage() and model != self.state.inputs().model:
+        if first_stage() and model != self.inputs().model:
             return KEEP
-        data = compute.phase(self.state.inputs(), model, level=level())
-        return plots.phase(data, 1, f"{model}: perigee states at e = {self.state.e:g} "
+        data = compute.phase(self.inputs(), model, level=level())
+        return plots.phase(data, 1, f"{model}: perigee states at e = {self.inputs().e:g} "
                                     f"({len(data[False]) - 1} perigees)")
 
     @property
     def columns(self) -> int:
-        return len(self.state.models)
+        return len(self.inputs().models)
 
     def figures(self) -> list:
-        models = self.state.inputs().models
+        models = self.inputs().models
         return ([self.angle(m, 0) for m in models] + [self.angle(m, 1) for m in models]
                 + [self.phase(m) for m in models])
 
@@ -337,14 +348,14 @@ class BifurcationView(View):
                                             self.live(lambda m=m: self.angle(m, 1)),
                                             self.live(lambda m=m: self.phase(m)),
                                             sizing_mode="stretch_width")
-                                  for m in self.state.inputs().models),
+                                  for m in self.inputs().models),
                                 sizing_mode="stretch_width"), sizing_mode="stretch_width")
 
     def csv(self) -> io.StringIO:
         """Perigee samples of every chosen model as CSV."""
         buf = io.StringIO()
         buf.write("model,drag,e,perigee,alpha1,alpha2,dalpha1,dalpha2,irregular\n")
-        for model in self.state.inputs().models:
+        for model in self.inputs().models:
             for drag, (es, st, bad) in self.computed(model).items():
                 for i, e in enumerate(es):
                     for k, y in enumerate(st[i]):
@@ -367,27 +378,27 @@ class MapView(View):
     title, figure, columns = "Parameter map (Fig. 2)", "fig2", 2
 
     def computed(self, drag: bool):
-        return compute.parameter_map(self.state.inputs(), drag, level=level())
+        return compute.parameter_map(self.inputs(), drag, level=level())
 
     def plot(self, j: int, drag: bool):
-        if first_stage() and drag != self.state.drag:
+        if first_stage() and drag != self.inputs().drag:
             return KEEP
         xs, ys, a1, a2, tumbled = self.computed(drag)
-        s = self.state
+        s = self.inputs()
         n = compute.MAP_LEVELS[level()]
-        title = (f"Fig. 2, {s.inputs().model} model, max |{plots.ALPHA[j]}|, "
+        title = (f"Fig. 2, {s.model} model, max |{plots.ALPHA[j]}|, "
                  f"{'with' if drag else 'no'} drag, e = {s.e:g}, H = {s.H:g} km, lower probe "
                  f"{s.probe_altitude:g} km, {n} x {n} grid, {compute.MAP_ORBITS} orbits")
-        return plots.parameter_map(xs, ys, a1 if j == 1 else a2, s.inputs().model, title,
+        return plots.parameter_map(xs, ys, a1 if j == 1 else a2, s.model, title,
                                    (s.eps_m, s.eps_L), tumbled, j)
 
     def caption(self) -> str:
         if first_stage():  # (it counts both drag settings' tumbled cells)
             return KEEP
-        s = self.state
+        s = self.inputs()
         tumbled = [int(self.computed(d)[4].sum()) for d in (False, True)]
         lo, hi = plots.MAP_CLIM
-        return (f"**{s.inputs().model} model, e = {s.e:g}**: max over {compute.MAP_ORBITS} "
+        return (f"**{s.model} model, e = {s.e:g}**: max over {compute.MAP_ORBITS} "
                 f"orbits from rest, without drag (top) and with it (bottom); one log colour "
                 f"scale, {lo:g}-{hi:g} deg (smaller values drawn at {lo:g}); tumbled cells "
                 f"marked: {tumbled[0]} without drag, {tumbled[1]} with.")
@@ -410,12 +421,12 @@ class DragView(View):
     title = "Drag"
 
     def summary(self):
-        return compute.drag_summary(self.state.inputs())
+        return compute.drag_summary(self.inputs())
 
     def plot(self):
         h, rho, alts, *_ = self.summary()
         plot = plots.density(h, rho, alts)
-        s = self.state
+        s = self.inputs()
         title = (f"{plot.opts['title']}: {s.atmosphere}, H = {s.H:g} km, lower probe "
                  f"{s.probe_altitude:g} km")
         return dataclasses.replace(plot, opts={**plot.opts, "title": title})
@@ -439,10 +450,10 @@ class MissionCard(View):
     levels = (compute.COARSE,)
 
     def card(self) -> str:
-        return plots.mission_card(compute.mission_card(self.state.inputs(), full=False))
+        return plots.mission_card(compute.mission_card(self.inputs(), full=False))
 
     def _check(self, *_) -> None:
-        inputs = self.state.inputs()
+        inputs = self.inputs()
         self._answer.object = ""
         self._verdict.text = "Computing the steady pitch, the drag budget and the altitude sweep..."
 
@@ -495,20 +506,20 @@ class LumpedView(View):
     FRAMES = 200  # positions of the time player
 
     def run(self):
-        return compute.lumped(self.state.inputs())
+        return compute.lumped(self.inputs())
 
     def _orbits(self, r):
         return r.theta / (2 * np.pi)
 
     def angle(self, j: int):
-        inputs = self.state.inputs()
+        inputs = self.inputs()
         r = self.run()
         curves = {m: compute.history(inputs, m) for m in inputs.models}
         curves["lumped"] = (self._orbits(r), r.alpha1 * compute.DEG, r.alpha2 * compute.DEG)
         return plots.history(curves, j, self._title(plots.ANGLES[j][1].split(" [")[0]))
 
     def _title(self, what: str) -> str:
-        i = self.state.inputs()
+        i = self.inputs()
         return (f"{what}: lumped tether ({i.beads} beads per link, E = {i.youngs_modulus:g} "
                 f"GPa, {i.tether_density:g} kg/m³) and " + plots.caption(
                     i, f"{i.orbits} orbits", f"{'with' if i.drag else 'no'} drag"))
@@ -554,11 +565,11 @@ class LumpedView(View):
         return plots.chain(P[:, axis], P[:, 0] / 1e3, probes, label[axis])
 
     def ladder(self):
-        md, rigid = compute.lumped_modes(self.state.inputs())
+        md, rigid = compute.lumped_modes(self.inputs())
         return plots.ladder(md.omega, md.kind, rigid)
 
     def table(self) -> str:
-        inputs = self.state.inputs()
+        inputs = self.inputs()
         return plots.lumped_table(self.run(), compute.lumped_modes(inputs)[0],
                                   compute.lumped_steady(inputs))
 
@@ -604,7 +615,7 @@ class DesignView(View):
     title, figure = "Design", "design"
 
     def computed(self):
-        return compute.design(self.state.inputs(), level=level())
+        return compute.design(self.inputs(), level=level())
 
     def _grid(self, ds) -> str:
         counts = " x ".join(str(ds.sizes[n]) for n in ds.peak1.dims)
@@ -614,7 +625,7 @@ class DesignView(View):
 
     def region(self):
         ds = self.computed()
-        a, b = self.state.design_axes.split(",")
+        a, b = self.inputs().design_axes.split(",")
         third = next(n for n in ds.peak1.dims if n not in (a, b))
         rec = json.loads(ds.attrs["recommended"])
         dims = list(ds.peak1.dims)

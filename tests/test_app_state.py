@@ -8,6 +8,7 @@ import urllib.parse
 import holoviews as hv
 import numpy as np
 import panel as pn
+import param
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -16,7 +17,15 @@ import tethermodel as tm
 from app.live import LivePlot, draw
 from app.plots import Layer, Plot, wrap_title
 from app.state import QUERY, DashboardState
-from app.views import BifurcationView, DragView, HistoryView, MapView, ModesView, _guard
+from app.views import (
+    VIEWS,
+    BifurcationView,
+    DragView,
+    HistoryView,
+    MapView,
+    ModesView,
+    _guard,
+)
 
 NON_DEFAULT = {"eps_m": 0.3, "eps_L": 0.05, "e": 0.01, "H": 12.5, "models": ["exact", "note"],
                "drag": False, "atmosphere": "ussa1976", "probe_altitude": 140.0, "orbits": 7,
@@ -589,3 +598,29 @@ def test_a_wrapped_title_keeps_its_words_within_the_line_length(parts, headline,
     assert wrapped.replace("\n", " ") == text
     for line in wrapped.split("\n"):
         assert len(line) <= chars or " " not in line
+
+
+def _drawn(result) -> list:
+    """What a stage's result shows in words: each plot's title, each text (KEEP and an
+    exception by name)."""
+    from app.live import KEEP
+
+    return [v.opts.get("title") if isinstance(v, Plot) else "KEEP" if v is KEEP
+            else repr(v) if isinstance(v, Exception) else v for v in result[1]]
+
+
+@pytest.mark.parametrize("cls", VIEWS, ids=lambda c: c.__name__)
+def test_a_stage_draws_the_values_of_the_release_that_queued_it(cls):
+    """Issue 30 item 4: a stage's plots, titles and texts are those of the controls when
+    its release queued it, however the controls move while it computes (a title once
+    stated one release's eps_m over another's data)."""
+    s = DashboardState()
+    view = cls(state=s)
+    view.build()
+    released, lv = s.inputs(), view.levels[0]
+    drawn = _drawn(view._stage(lv, released, True)())
+    assert any(isinstance(t, str) and t != "KEEP" for t in drawn)
+    with param.parameterized.discard_events(s):  # the controls move on, unwatched
+        s.param.update(**{n: v for n, v in NON_DEFAULT.items() if n in cls.data})
+    assert s.inputs() != released
+    assert _drawn(view._stage(lv, released, True)()) == drawn
