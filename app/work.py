@@ -18,7 +18,11 @@ and a queue of one session's releases held up everyone (issue 14). Here:
   the refinement: its first stage starts at once, and the stale refinement stops at its
   next :func:`check` (a long refinement computes in parts and checks between them);
 - results are applied on the session's own document (``add_next_tick_callback``, Bokeh's
-  thread-safe entry), and the session's busy flag counts only its own jobs.
+  thread-safe entry), and the session's busy flag counts only its own jobs;
+- a closed session (its page gone) queues nothing more on its document: a stage stopped
+  by the close (its :class:`Cancelled` passes through every :func:`attempt`) or finishing
+  after it is dropped in its thread. A callback queued on a destroyed document never runs,
+  and what it held (the results, the session's views and state) was never freed.
 
 Without a server session (tests, the CLI, the report) a job runs at once in the calling
 thread, every stage in turn.
@@ -231,6 +235,8 @@ class Session:
         _RUNNING.refining = i > 0
         try:
             result = attempt(stages[i])
+        except Cancelled:  # superseded or closed: nothing to apply (a newer job acts)
+            return
         finally:
             _RUNNING.stale, _RUNNING.refining = None, False
         self._later(lambda: self._done(key, ticket, gen, i, result))
@@ -267,6 +273,8 @@ class Session:
         from panel.io.state import set_curdoc
 
         doc = self._doc
+        if self._closed:  # a callback queued on a destroyed document is never run, and
+            return  # what it holds (the session's views and state) is never freed
 
         def callback() -> None:
             with set_curdoc(doc):
@@ -279,8 +287,11 @@ class Session:
 
 
 def attempt(stage: Callable[[], object]):
-    """``stage()``, or the exception it raised (shown by the view instead of a plot)."""
+    """``stage()``, or the exception it raised (shown by the view instead of a plot);
+    :class:`Cancelled` goes on up, so that a superseded stage stops at once."""
     try:
         return stage()
+    except Cancelled:
+        raise
     except Exception as exc:  # noqa: BLE001 - a view must never break the session
         return exc

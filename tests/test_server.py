@@ -189,20 +189,33 @@ def _wait_live_states(server_url, n: int, timeout: float = 60) -> int:
 
 
 def test_closed_sessions_free_their_memory(server_url, browser):
-    """Issue 5: per-session memory is released when a session closes. Every session has one
-    DashboardState, which holds its views and plots; /sessions counts those still alive.
-    The earlier tests closed all their pages, so their sessions must be freed too."""
+    """Issues 5 and 30 (item 5): per-session memory is released within seconds when a
+    session closes, on every tab, stages running. Every session has one DashboardState,
+    which holds its views and plots; /sessions counts those still alive. The earlier tests
+    closed all their pages, so their sessions must be freed too. First the case that
+    failed: the only session, closed while Fig. 2 refines (a stage stopped by the close
+    returned its Cancelled exceptions as results, and the callback that would have
+    dropped them, queued on the destroyed document, kept the state alive: 45 s and
+    more); then one session per tab, closed together."""
+    from app.views import VIEWS, MapView
+
     assert _wait_live_states(server_url, 0) == 0
-    ctx = browser.new_context(viewport={"width": 1400, "height": 1000})
-    pages = [ctx.new_page() for _ in range(3)]
-    for p in pages:
-        p.goto(server_url + "/")
-        p.wait_for_function(FINGERPRINT, timeout=60_000)
-        p.locator(".bk-tab", has_text="Bifurcation").first.click()  # build more plots
-    assert _live_states(server_url) == 3
-    pages[0].wait_for_timeout(3000)
-    ctx.close()
-    assert _wait_live_states(server_url, 0) == 0
+    for views in ([MapView], VIEWS):
+        ctx = browser.new_context(viewport={"width": 1400, "height": 1000})
+        pages = [ctx.new_page() for _ in views]
+        for k, (p, view) in enumerate(zip(pages, views, strict=True)):
+            p.goto(server_url + f"/?eps_L={0.1 + 0.01 * k:.2f}")
+            p.wait_for_function(FINGERPRINT, timeout=60_000)
+            p.get_by_text(view.title, exact=True).first.click()
+        pages[0].wait_for_timeout(3000)
+        for p in pages:  # eps_m: releases whose stages still run when the pages close
+            nudge_slider(p, 0)
+        pages[0].wait_for_timeout(1500)
+        assert _live_states(server_url) == len(views)
+        ctx.close()
+        # Bokeh destroys a session SESSION_CLEANUP_MS after its connection closed, checked
+        # as often (4 s at most); a stage stops at its next check()
+        assert _wait_live_states(server_url, 0, timeout=20) == 0, views
 
 
 def test_hidden_tab_catches_up_when_shown(server_url, browser):

@@ -3,7 +3,7 @@
 import threading
 import time
 
-from app.work import Pool, Session, check
+from app.work import POOL, Pool, Session, attempt, check
 
 
 class FakeDoc:
@@ -216,3 +216,33 @@ def test_a_newer_release_stops_a_stale_refinement_at_its_next_check():
     time.sleep(0.05)
     assert len(parts) == stopped  # it does no more parts
     check()  # outside a stage (the CLI, the report): nothing to stop
+
+
+def test_a_closed_session_queues_nothing_on_its_document():
+    """Issue 30 item 5: neither a stage stopped by its session's close (at its next check)
+    nor one that finishes after the close queues a callback on the document (one queued on
+    a destroyed document is never run, and it held the session's views and state), and a
+    view's item, which shows other exceptions, does not swallow the Cancelled."""
+    doc, reached = FakeDoc(), []
+    s = Session(doc)
+    started, gate = threading.Event(), threading.Event()
+
+    def item():  # a view's plot in a stage (attempt() as LivePlot.compute)
+        started.set()
+        gate.wait(10)
+        check()
+        return 1
+
+    def stage():
+        reached.append(attempt(item))  # never reached: the Cancelled goes on up
+        return reached
+
+    s.run("map", [stage], lambda _: None)
+    s.run("fig1", [lambda: gate.wait(10) and 2], lambda _: None)
+    assert started.wait(10)
+    s.close()
+    gate.set()
+    deadline = time.time() + 10
+    while POOL.pending and time.time() < deadline:
+        time.sleep(0.01)
+    assert POOL.pending == 0 and doc.callbacks == [] and reached == []
