@@ -262,7 +262,7 @@ class ModesView(View):
     def omegas(self):
         inputs = self.inputs()
         grid, curves = compute.omega_curves(inputs)
-        plot = plots.omegas(grid, curves, self.inputs().eps_L, self.rows())
+        plot = plots.omegas(grid, curves, inputs.eps_L, self.rows())
         title = (f"eigenfrequencies at e = 0: {plots.EPS_M} = {inputs.eps_m:g}, current "
                  f"{plots.EPS_L} = {inputs.eps_L:g}, lower probe {inputs.probe_altitude:g} km")
         return dataclasses.replace(plot, opts={**plot.opts, "title": title})
