@@ -49,7 +49,7 @@ def running_server(*args: str, env: dict | None = None, startup: float = 120,
     log = open(log_path, "w+") if log_path else tempfile.TemporaryFile(mode="w+")  # noqa: SIM115
     proc = subprocess.Popen([exe, "--port", str(port), "--address", "127.0.0.1", *args],
                             stdout=log, stderr=subprocess.STDOUT, text=True,
-                            env={**os.environ, **(env or {})})
+                            env={**os.environ, "PYTHONFAULTHANDLER": "1", **(env or {})})
     url = f"http://127.0.0.1:{port}"
     deadline = time.time() + startup
     while True:
@@ -67,6 +67,7 @@ def running_server(*args: str, env: dict | None = None, startup: float = 120,
     try:
         yield url
     finally:
+        died = proc.poll()  # None while it serves: a code here means it ended on its own
         proc.terminate()
         try:
             proc.wait(timeout=10)
@@ -76,6 +77,8 @@ def running_server(*args: str, env: dict | None = None, startup: float = 120,
         log.seek(0)
         tail = log.read()[-4000:]
         log.close()
+        if died is not None:  # an error, with what it printed last (a segfault's traceback)
+            raise RuntimeError(f"tether-dashboard ended on its own (exit code {died}):\n" + tail)
         if "Traceback" in tail or "Warning" in tail:
             print("tether-dashboard log (tail):\n" + tail)
 
