@@ -86,9 +86,12 @@ class SocketHandler(WSHandler):
 
 
 def warm() -> None:
-    """Compile (or load from the disk cache) the engine's kernels before serving, and build
-    the default mission's density table."""
+    """Compile (or load from the disk cache) every kernel before serving (the rigid
+    models' and the lumped tether's), and build the default mission's density table. A
+    compile cannot stop at a check(): left to the first release, the lumped tether's (30 s
+    on a fresh checkout) held that session's stage, and the page it came from, that long."""
     engine.warm()
+    tm.lumped.warm()
     m = tm.Mission()
     tm.history(m.params(), 1, drag=m)
 

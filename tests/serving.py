@@ -25,7 +25,7 @@ def free_port() -> int:
 
 
 @contextlib.contextmanager
-def running_server(*args: str, env: dict | None = None, startup: float = 120,
+def running_server(*args: str, env: dict | None = None, startup: float = 360,
                    log_path: Path | None = None) -> Iterator[str]:
     """``tether-dashboard`` (the installed command) on 127.0.0.1 and a free port, as a
     subprocess, until the block ends; yields its URL.
@@ -37,7 +37,8 @@ def running_server(*args: str, env: dict | None = None, startup: float = 120,
     env : dict, optional
         Environment variables added to this process's.
     startup : float
-        Seconds to wait for ``/liveness`` [s].
+        Seconds to wait for ``/liveness`` [s] (on a fresh checkout the server compiles
+        every kernel first: two minutes here).
     log_path : Path, optional
         File for the server's output (default: a temporary file, its tail printed when it
         holds a traceback or a warning).

@@ -405,6 +405,38 @@ def test_a_page_is_built_with_the_servers_own_stylesheets():
     assert urls and not [u for u in urls if u.startswith(CDN_DIST)]
 
 
+WARM_THEN_VIEWS = """
+import numba, tethermodel.engine as e, tethermodel.lumped as l
+from app import compute as c, server
+from app.inputs import Inputs
+
+def kernels():
+    return {f"{m.__name__}.{k}": len(d.signatures) for m in (e, l)
+            for k, d in vars(m).items() if isinstance(d, numba.core.registry.CPUDispatcher)}
+
+server.warm()
+warmed, i = kernels(), Inputs()
+for model in i.models:
+    c.history(i, model)
+c.lumped(i), c.lumped_steady(i), c.lumped_modes(i), c.drag_summary(i), c.feasibility(i)
+c.bifurcation(i, level=0), c.parameter_map(i, level=0), c.design(i, level=0)
+print({k: (n, kernels()[k]) for k, n in warmed.items() if kernels()[k] != n})
+"""
+
+
+def test_the_server_compiles_every_kernel_before_serving():
+    """A numba compile cannot stop at a stage's check(): a kernel first compiled by a
+    release held that stage (the lumped tether's: 30 s on a fresh checkout) and kept a
+    closed session alive as long. After the server's warm-up, the views' results at the
+    defaults (each view's first stage) add no kernel signature, in a fresh interpreter."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", WARM_THEN_VIEWS], capture_output=True,
+                         text=True, timeout=600, check=True).stdout
+    assert out.strip().splitlines()[-1] == "{}"
+
+
 def test_the_study_view_in_the_browser(browser, tmp_path):
     """tether-dashboard --studies DIR: the Study tab maps a stored study, and a click on a
     cell draws that case's time history below it."""

@@ -703,11 +703,13 @@ class BatchResult:
 
 
 def warm() -> None:
-    """Compile (or load from the disk cache) both batch kernels: the parallel one, and the
-    one that runs a single thread's work in the calling thread."""
+    """Compile (or load from the disk cache) the engine's kernels: both batch kernels (the
+    parallel one, and the one that runs a single thread's work in the calling thread) and
+    the rates of :func:`rates` (design selection's linearisation)."""
     p = Params(0.5, 0.05, 0.01)
     run_batch([p], 1, shadow=False)
     run_batch([p] * (2 * MIN_CHUNK), 1, shadow=False)  # work for two threads, if numba has two
+    rates([p], 0.0, np.zeros((1, 4)))
 
 
 def _drag_arrays(drags, n):

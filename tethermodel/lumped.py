@@ -865,6 +865,15 @@ def simulate(mission: Mission, orbits: float, *, beads: int = BEADS, grading: fl
     return integrate(ch, orbits, X0, V0, steps_per_orbit=spo, points_per_orbit=ppo)
 
 
+def warm() -> None:
+    """Compile (or load from the disk cache) the chain's kernels: the static equilibrium,
+    the implicit step (a few steps of the default mission with drag; the kernels take
+    drag's coefficients as arrays, so a run without drag uses the same ones) and the
+    linearisation of :func:`modes`."""
+    simulate(Mission(), 10 / STEPS_PER_ORBIT)
+    modes(Mission())
+
+
 def drag_inertia_ratio(ch: Chain, X, steps_per_orbit: int = STEPS_PER_ORBIT) -> float:
     """The largest ratio over the bodies of the drag's rate term to the inertia in the
     Newton matrix of a step, (h/2) |d F_drag / d v| / m [-], at positions X [L1] and the
