@@ -6,11 +6,13 @@ import asyncio
 import concurrent.futures
 import contextlib
 import os
+import random
 import shutil
 import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import urllib.request
 from collections.abc import Iterator
@@ -119,3 +121,111 @@ def _loop_running() -> bool:
     except RuntimeError:
         return False
     return True
+
+
+# tab -> (index of the tab, the slider's title prefix, its grid: lo, hi, step)
+TABS = {"histories": (0, "mass ratio", (0.05, 2.0, 0.01)),
+        "modes": (1, "mass ratio", (0.05, 2.0, 0.01)),
+        "fig1": (2, "mass ratio", (0.05, 2.0, 0.01)),
+        "map": (3, "eccentricity", (0.0, 0.1, 0.001)),
+        "drag": (4, "scale height", (3.0, 30.0, 0.5))}
+
+
+class User:
+    """One simulated user of the server at ``url`` (started with
+    ``BOKEH_SECRET_KEY=secret``): a Bokeh client session of a page with the URL query
+    ``query``, on its own IO loop and thread; it shows tabs, releases sliders and records
+    each release's latency (the time until new plot data arrive)."""
+
+    def __init__(self, url: str, secret: str, query: str = ""):
+        self.url, self.secret, self.query = url, secret, query
+        self.latencies: list[float] = []
+        self._sent: list[float] = []  # releases still without data (send times)
+        self._ready = threading.Event()
+        self.open_time = float("nan")
+        self.plots_time = float("nan")
+        self._t0 = 0.0
+
+    def open(self) -> None:
+        from bokeh.document.events import MessageSentEvent
+        from bokeh.events import DocumentReady
+        from tornado.ioloop import IOLoop
+
+        t0 = self._t0 = time.perf_counter()
+        self.loop = IOLoop()
+        self.session = pull_signed(self.url, self.secret, self.query, io_loop=self.loop)
+        self.open_time = time.perf_counter() - t0
+        self.doc = self.session.document
+        self.doc.on_change(self._changed)
+        # as a browser does once it has rendered the page (Panel holds some events until)
+        ready = MessageSentEvent(self.doc, "bokeh_event", DocumentReady())
+        self.loop.add_callback(lambda: self.doc.callbacks.trigger_on_change(ready))
+        # the connection reads messages only inside its own loop_until (it stops the loop
+        # when done): this one runs until the session closes
+        self.thread = threading.Thread(target=self.session._loop_until_closed,
+                                       daemon=True)
+        self.thread.start()
+
+    def _changed(self, event) -> None:
+        model = getattr(event, "model", None)
+        if self.plots_time != self.plots_time and self._models("ColumnDataSource"):
+            self.plots_time = time.perf_counter() - self._t0  # the first plot arrived
+        if not self._sent or model is None or type(model).__name__ != "ColumnDataSource":
+            return
+        now = time.perf_counter()  # a release superseded by a newer one waits for its data
+        self.latencies += [now - t for t in self._sent]
+        self._sent = []
+        self._ready.set()
+
+    def _models(self, kind: str) -> list:
+        return [m for m in self.doc.models if type(m).__name__ == kind]
+
+    def show(self, tab: str) -> float:
+        """Switch to ``tab`` and wait for its plots; the seconds that took."""
+        index = TABS[tab][0]
+        tabs = self._models("Tabs")[0]
+        before = {m.id for m in self._models("figure")} if index else set()
+        t0 = time.perf_counter()
+        if index:
+            self.loop.add_callback(lambda: setattr(tabs, "active", index))
+        deadline = time.time() + 60
+        while time.time() < deadline:  # the tab's figures are built when it is shown
+            time.sleep(0.1)
+            if {m.id for m in self._models("figure")} - before:
+                break
+        return time.perf_counter() - t0
+
+    def release(self, tab: str, rng: random.Random) -> None:
+        """Set the tab's slider to a random grid value (value and value_throttled)."""
+        _, title, (lo, hi, step) = TABS[tab]
+        slider = next(m for m in self._models("Slider") if str(m.title).startswith(title))
+        value = slider.value
+        while value == slider.value:
+            value = round(lo + step * rng.randrange(int(round((hi - lo) / step)) + 1), 6)
+        self._ready.clear()
+
+        def send():
+            self._sent.append(time.perf_counter())
+            slider.value = value
+            slider.set_from_json("value_throttled", value)  # readonly in Python
+
+        self.loop.add_callback(send)
+
+    def on_loop(self, fn):
+        """``fn()`` run on the session's loop, between two of the server's messages (the
+        document as a page shows it), and its result."""
+        done = concurrent.futures.Future()
+
+        def call():
+            try:
+                done.set_result(fn())
+            except Exception as exc:  # (raised in the caller)
+                done.set_exception(exc)
+
+        self.loop.add_callback(call)
+        return done.result(timeout=60)
+
+    def close(self) -> None:
+        self.loop.add_callback(self.session.close)
+        self.loop.add_callback(self.loop.stop)
+        self.thread.join(timeout=10)

@@ -1,8 +1,11 @@
 """The served dashboard: HTTP endpoints and a real browser (issue 5)."""
 
+import sys
+import threading
 import time
 import urllib.request
 
+import numpy as np
 import pytest
 
 import tethermodel as tm
@@ -174,11 +177,16 @@ def test_ten_simultaneous_sessions(server_url, browser):
         assert r.status == 200
 
 
-def _live_states(server_url) -> int:
+def _sessions(server_url) -> dict:
+    """The server's ``/sessions``: states alive, jobs queued or running."""
     import json
 
     with urllib.request.urlopen(server_url + "/sessions", timeout=30) as r:
-        return json.load(r)["states"]
+        return json.load(r)
+
+
+def _live_states(server_url) -> int:
+    return _sessions(server_url)["states"]
 
 
 def _wait_live_states(server_url, n: int, timeout: float = 60) -> int:
@@ -529,3 +537,106 @@ def test_every_view_draws_data_for_each_chosen_model(server_url, browser):
         else:  # the drag view: the density profile
             assert figures("probe 1", 1)[0]["glyphs"][0] > 0
     page.close()
+
+
+def _fig1_panels(doc) -> list[tuple[str, bytes]]:
+    """(title, every alpha1 sample it draws) of each Fig. 1 alpha1 panel of ``doc``, the
+    title's line breaks undone and the samples sorted (finite only, as float64 bytes)."""
+    out = []
+    for fig in doc.models:
+        if type(fig).__name__ != "figure" or fig.title is None:
+            continue
+        title = str(fig.title.text).replace("\n", " ")
+        if title.startswith("Fig. 1,"):
+            y = np.concatenate([np.asarray(r.data_source.data["alpha1"], float)
+                                for r in fig.renderers if "alpha1" in getattr(
+                                    getattr(r, "data_source", None), "data", {})])
+            out.append((title, np.sort(y[np.isfinite(y)]).tobytes()))
+    return out
+
+
+def _fig1_drawn(base, title: str) -> tuple[int, bytes]:
+    """What a Fig. 1 alpha1 panel with ``title`` draws, computed here: the perigees per e
+    and the sorted samples of the model, stage (its count of e) and mass ratio the title
+    states, every other input ``base``'s."""
+    import re
+
+    from app import compute, plots
+
+    m = re.match(rf"Fig\. 1, ([\w-]+) model, from rest: (\d+) e x (\d+) perigees, "
+                 rf"{plots.EPS_M} = ([0-9.e+-]+),", title)
+    assert m, title
+    model, n_e, eps_m = m[1], int(m[2]), float(m[4])
+    level = [n for n, _, _ in compute.BIFURCATION_LEVELS].index(n_e)
+    inputs = base.replace(eps_m=eps_m)
+    data = compute.bifurcation(inputs.replace(models=(model,)), level=level)
+    plot = plots.bifurcation(data, 0, inputs.e)
+    y = np.concatenate([np.asarray(layer.data[1], float) for layer in plot.layers
+                        if isinstance(layer.data, tuple)])
+    return data[False][1].shape[1] - 1, np.sort(y[np.isfinite(y)]).tobytes()
+
+
+def test_a_title_states_the_data_it_is_drawn_over_under_load():
+    """Issue 30 (item 4): a panel's title and its data change in one push, so that a
+    title's stage and values are those of the data drawn. Three users of one server
+    release the mass ratio every 0.1-0.3 s for 10 s on Fig. 1 (two models, 20 perigees;
+    the stages' 17, 50 and 200 e); every 0.2 s each user's document is read between two
+    of the server's messages, and every Fig. 1 panel seen must draw exactly the samples
+    that its title's model, stage and mass ratio give, computed here (with the title and
+    the data pushed apart, this failed). When every job is done, each panel states its
+    user's last mass ratio at the finest stage (every view caught up)."""
+    import random
+    import secrets
+
+    from app import compute
+    from app.inputs import Inputs
+    from tests.serving import User, running_server
+
+    secret, query = secrets.token_urlsafe(32), "strobe_orbits=20&models=tidal,exact"
+    base = Inputs().replace(strobe_orbits=20, models=("tidal", "exact"))
+    seen: set[tuple[str, bytes]] = set()
+    depth = sys.getrecursionlimit()
+    # Bokeh's client handles each message one coroutine deeper than the last
+    sys.setrecursionlimit(20_000)
+    with running_server(env={"BOKEH_SECRET_KEY": secret}) as url:
+        users = [User(url, secret, query) for _ in range(3)]
+        for u in users:
+            u.open()
+            u.show("fig1")
+        stop = time.time() + 10
+
+        def act(u, seed):
+            rng = random.Random(seed)
+            while time.time() < stop:
+                u.release("fig1", rng)
+                time.sleep(rng.uniform(0.1, 0.3))
+
+        threads = [threading.Thread(target=act, args=(u, k)) for k, u in enumerate(users)]
+        for t in threads:
+            t.start()
+        while any(t.is_alive() for t in threads):
+            for u in users:
+                seen.update(u.on_loop(lambda u=u: _fig1_panels(u.doc)))
+            time.sleep(0.2)
+        for t in threads:
+            t.join()
+        deadline = time.time() + 300
+        while _sessions(url)["jobs"] and time.time() < deadline:
+            time.sleep(0.5)
+        last = [u.on_loop(lambda u=u: (_fig1_panels(u.doc), next(
+            m.value for m in u.doc.models if type(m).__name__ == "Slider"
+            and str(m.title).startswith("mass ratio")))) for u in users]
+        for u in users:
+            u.close()
+    sys.setrecursionlimit(depth)
+    for panels, _ in last:
+        seen.update(panels)
+    assert len({title for title, _ in seen}) > 2  # (the load drew panels of several values)
+    for title, samples in seen:
+        perigees, expected = _fig1_drawn(base, title)
+        assert f"x {perigees} perigees" in title and samples == expected, title
+    fine = compute.BIFURCATION_LEVELS[compute.FINE][0]
+    for panels, eps_m in last:
+        assert len(panels) == 2, panels  # one alpha1 panel per model
+        for title, _ in panels:
+            assert f"{fine} e x 20 perigees" in title and f"= {eps_m:g}," in title, title
