@@ -200,6 +200,13 @@ def _report_download(state: DashboardState, session: Session):
     return build
 
 
+def local_dist() -> str:
+    """The address of the server's own copy of Panel's files, for the current session's
+    page (behind the session's relative path, if any)."""
+    rel = pn.state.rel_path
+    return f"{rel}/{LOCAL_DIST}" if rel else LOCAL_DIST
+
+
 def create_app() -> None:
     """Build one session's page (one DashboardState and one work Session per session) into
     Panel's current document; the document's model graph is computed once at the end
@@ -207,10 +214,8 @@ def create_app() -> None:
     doc = pn.state.curdoc
     # the page's stylesheets from this server from the first model on: Panel sets the
     # document's dist_url only when it renders the page, and a model built for a document
-    # without it (or one attached after the render) keeps Panel's CDN address (once, a
-    # browser test saw loading.css and markdown.css fetched from the CDN)
-    rel = pn.state.rel_path
-    doc._template_variables["dist_url"] = f"{rel}/{LOCAL_DIST}" if rel else LOCAL_DIST
+    # without it (or one attached after the render) keeps Panel's CDN address
+    doc._template_variables["dist_url"] = local_dist()
     page = build_page()
     with doc.models.freeze():
         page.server_doc(doc, title=page.title)

@@ -25,7 +25,7 @@ from panel.io.server import DocHandler, WSHandler
 import tethermodel as tm
 from tethermodel import engine
 
-from .main import create_app
+from .main import create_app, local_dist
 from .report import errata_text
 from .state import LIVE_STATES
 from .work import POOL
@@ -83,6 +83,30 @@ class SocketHandler(WSHandler):
         except ProtocolError as exc:
             print(f"tether-dashboard: websocket refused: {exc}", file=sys.stderr, flush=True)
             return None
+
+
+def serve_stylesheets_locally() -> None:
+    """Send Panel's CDN fallback for stylesheet addresses to the server's own copy.
+
+    Panel restyles a model that no document holds (a root built outside the session, or
+    one of a destroyed session) for its CDN, and does so in place on the stylesheet
+    objects that the current session's models share: that session's loading.css and
+    markdown.css then came from cdn.holoviz.org (a browser test saw it once in a CI run;
+    reproduced in a test). This server serves every file itself (an air-gapped review room
+    reaches no CDN), so the fallback is its own copy. Panel's two callers of its
+    ``patch_stylesheet`` get the wrapper; a second call changes nothing."""
+    from panel import reactive
+    from panel.io import resources
+
+    patch = resources.patch_stylesheet
+    if getattr(patch, "local", False):
+        return
+
+    def local(stylesheet, dist_url: str) -> None:
+        patch(stylesheet, local_dist() if dist_url == resources.CDN_DIST else dist_url)
+
+    local.local = True
+    resources.patch_stylesheet = reactive.patch_stylesheet = local
 
 
 def warm() -> None:
@@ -186,6 +210,7 @@ def main(argv: list[str] | None = None) -> None:
             raise SystemExit(f"tether-dashboard: no Dask scheduler at {args.scheduler}: "
                              f"{exc}") from None
     warm()
+    serve_stylesheets_locally()
     server = pn.serve({"/": create_app}, **server_options(args))
     if install_handlers(server) != 2:
         raise RuntimeError("tether-dashboard: Panel's page and websocket routes not found")

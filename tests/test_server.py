@@ -413,6 +413,41 @@ def test_a_page_is_built_with_the_servers_own_stylesheets():
     assert urls and not [u for u in urls if u.startswith(CDN_DIST)]
 
 
+@pytest.mark.parametrize("local", [False, True])
+def test_a_model_restyled_outside_every_document_leaves_the_page_local(monkeypatch, local):
+    """The air gap under Panel's fallback: a pane whose model no document holds, changed
+    while a session's page is the current document, had Panel patch the stylesheets that
+    the page's models share to its CDN (loading.css and markdown.css, as a browser test
+    once saw). With the server's patch (``local``) the page keeps the server's copies;
+    without it the same steps put the CDN in the page (the fault the patch is for; a
+    Panel without it skips that case)."""
+    import panel as pn
+    from bokeh.document import Document
+    from bokeh.models import ImportedStyleSheet
+    from panel import reactive
+    from panel.io import resources
+    from panel.io.state import set_curdoc
+
+    from app.main import create_app
+    from app.server import serve_stylesheets_locally
+
+    for module in (resources, reactive):  # (restored after the test)
+        monkeypatch.setattr(module, "patch_stylesheet", module.patch_stylesheet)
+    if local:
+        serve_stylesheets_locally()
+    doc = Document()
+    with set_curdoc(doc):
+        create_app()
+        outside = pn.pane.Markdown("outside")
+        outside.get_root(Document())  # a root no document holds
+        outside.object, outside.loading = "restyled", True
+    cdn = [m.url for m in doc.models if isinstance(m, ImportedStyleSheet)
+           and m.url.startswith(resources.CDN_DIST)]
+    if not local and not cdn:
+        pytest.skip("this Panel no longer falls back to its CDN: the server's patch can go")
+    assert not cdn if local else cdn
+
+
 WARM_THEN_VIEWS = """
 import numba, tethermodel.engine as e, tethermodel.lumped as l
 from app import compute as c, server
@@ -600,8 +635,10 @@ def test_a_title_states_the_data_it_is_drawn_over_under_load():
     sys.setrecursionlimit(20_000)
     with running_server(env={"BOKEH_SECRET_KEY": secret}) as url:
         users = [User(url, secret, query) for _ in range(3)]
-        for u in users:
-            u.open()
+        for u in users:  # (in a thread: Playwright's loop may run in this one)
+            opening = threading.Thread(target=u.open)
+            opening.start()
+            opening.join()
             u.show("fig1")
         stop = time.time() + 10
 
