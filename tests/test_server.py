@@ -633,39 +633,41 @@ def test_a_title_states_the_data_it_is_drawn_over_under_load():
     depth = sys.getrecursionlimit()
     # Bokeh's client handles each message one coroutine deeper than the last
     sys.setrecursionlimit(20_000)
-    with running_server(env={"BOKEH_SECRET_KEY": secret}) as url:
-        users = [User(url, secret, query) for _ in range(3)]
-        for u in users:  # (in a thread: Playwright's loop may run in this one)
-            opening = threading.Thread(target=u.open)
-            opening.start()
-            opening.join()
-            u.show("fig1")
-        stop = time.time() + 10
+    try:
+        with running_server(env={"BOKEH_SECRET_KEY": secret}) as url:
+            users = [User(url, secret, query) for _ in range(3)]
+            for u in users:  # (in a thread: Playwright's loop may run in this one)
+                opening = threading.Thread(target=u.open)
+                opening.start()
+                opening.join()
+                u.show("fig1")
+            stop = time.time() + 10
 
-        def act(u, seed):
-            rng = random.Random(seed)
-            while time.time() < stop:
-                u.release("fig1", rng)
-                time.sleep(rng.uniform(0.1, 0.3))
+            def act(u, seed):
+                rng = random.Random(seed)
+                while time.time() < stop:
+                    u.release("fig1", rng)
+                    time.sleep(rng.uniform(0.1, 0.3))
 
-        threads = [threading.Thread(target=act, args=(u, k)) for k, u in enumerate(users)]
-        for t in threads:
-            t.start()
-        while any(t.is_alive() for t in threads):
+            threads = [threading.Thread(target=act, args=(u, k)) for k, u in enumerate(users)]
+            for t in threads:
+                t.start()
+            while any(t.is_alive() for t in threads):
+                for u in users:
+                    seen.update(u.on_loop(lambda u=u: _fig1_panels(u.doc)))
+                time.sleep(0.2)
+            for t in threads:
+                t.join()
+            deadline = time.time() + 300
+            while _sessions(url)["jobs"] and time.time() < deadline:
+                time.sleep(0.5)
+            last = [u.on_loop(lambda u=u: (_fig1_panels(u.doc), next(
+                m.value for m in u.doc.models if type(m).__name__ == "Slider"
+                and str(m.title).startswith("mass ratio")))) for u in users]
             for u in users:
-                seen.update(u.on_loop(lambda u=u: _fig1_panels(u.doc)))
-            time.sleep(0.2)
-        for t in threads:
-            t.join()
-        deadline = time.time() + 300
-        while _sessions(url)["jobs"] and time.time() < deadline:
-            time.sleep(0.5)
-        last = [u.on_loop(lambda u=u: (_fig1_panels(u.doc), next(
-            m.value for m in u.doc.models if type(m).__name__ == "Slider"
-            and str(m.title).startswith("mass ratio")))) for u in users]
-        for u in users:
-            u.close()
-    sys.setrecursionlimit(depth)
+                u.close()
+    finally:
+        sys.setrecursionlimit(depth)
     for panels, _ in last:
         seen.update(panels)
     assert len({title for title, _ in seen}) > 2  # (the load drew panels of several values)
