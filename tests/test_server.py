@@ -463,7 +463,8 @@ for model in i.models:
     c.history(i, model)
 c.lumped(i), c.lumped_steady(i), c.lumped_modes(i), c.drag_summary(i), c.feasibility(i)
 c.bifurcation(i, level=0), c.parameter_map(i, level=0), c.design(i, level=0)
-print({k: (n, kernels()[k]) for k, n in warmed.items() if kernels()[k] != n})
+after = kernels()
+print({k: (n, after[k]) for k, n in warmed.items() if after[k] != n})
 """
 
 
