@@ -43,7 +43,8 @@ def running_server(*args: str, env: dict | None = None, startup: float = 360,
         every kernel first: two minutes here).
     log_path : Path, optional
         File for the server's output (default: a temporary file, its tail printed when it
-        holds a traceback or a warning).
+        holds a traceback or a warning, and raised with the exit code when the server
+        ended before the block did).
     """
     exe = Path(sys.executable).parent / "tether-dashboard"
     exe = str(exe) if exe.exists() else shutil.which("tether-dashboard")
