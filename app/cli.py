@@ -20,7 +20,7 @@ from tethermodel.params import RATIO_RANGE
 
 from .compute import COARSE, FINE, MEDIUM
 from .files import OutputError, atomic, check_file, output_dir
-from .inputs import DEFAULT, NONLINEAR, Inputs
+from .inputs import DEFAULT, Inputs
 
 DEG = 180 / math.pi
 CHUNK_CASES = 256  # cases per engine batch of the batched commands (the bar's steps)
@@ -97,9 +97,9 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 def _nonlinear(a) -> str:
     """``--model`` for a command that needs a nonlinear model (refused otherwise)."""
-    if a.model not in NONLINEAR:
+    if a.model not in tm.NONLINEAR_MODELS:
         raise CliError(f"--model {a.model} does not apply to '{a.cmd}': it needs one of "
-                       f"{', '.join(NONLINEAR)}")
+                       f"{', '.join(tm.NONLINEAR_MODELS)}")
     return a.model
 
 
@@ -123,7 +123,7 @@ def _inputs(a) -> Inputs:
     """The review inputs of the command line (validated: a bad value raises ValueError)."""
     _check_options(a)
     # the chosen model first (the single-model figures), the dashboard's others after it
-    models = ((a.model,) if a.model in NONLINEAR else ()) + tuple(
+    models = ((a.model,) if a.model in tm.NONLINEAR_MODELS else ()) + tuple(
         m for m in DEFAULT.models if m != a.model)
     # (only `figure` has the history's orbits and Fig. 1's perigee passes)
     extra = ({"orbits": a.orbits, "strobe_orbits": a.strobe_orbits}
@@ -261,7 +261,7 @@ def _emit(a, rows: list[dict], out=None) -> None:
 def cmd_modes(a) -> None:
     p = _params(a)
     rows = []
-    for model in ("note", "tidal", "exact", "note-linear"):
+    for model in tm.MODELS:
         m = tm.modes(p, model)
         rows.append({"model": model, "omega1": m.omega[0], "omega2": m.omega[1],
                      "ratio1": m.ratio[0], "ratio2": m.ratio[1]})
@@ -419,7 +419,8 @@ def cmd_steady(a) -> None:
     m = _mission(a)
     printed = tm.steady_ratio(m, "printed")
     rows = []
-    for model, formula in (("note", "note"), ("tidal", "consistent"), ("exact", "consistent")):
+    for model in tm.NONLINEAR_MODELS:
+        formula = tm.models.REGISTRY[model].ratio_formula
         eq, small = tm.steady_pitch(m, model), tm.steady_pitch_small(m, model)
         rows.append({"model": model, "alpha1_deg": eq.alpha1 * DEG, "alpha2_deg": eq.alpha2 * DEG,
                      "alpha1_small_deg": small.alpha1 * DEG,

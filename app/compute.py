@@ -13,7 +13,7 @@ from tethermodel.asymptotics import approximation, approximation_error
 from tethermodel.maps import bifurcation_drag_pair
 from tethermodel.studies import on_one_core
 
-from .inputs import NONLINEAR, PHYSICS, TETHER, Inputs
+from .inputs import PHYSICS, TETHER, Inputs
 from .work import check
 
 DEG = 180 / np.pi
@@ -66,7 +66,7 @@ def modes_rows(inputs: Inputs):
 def _modes_rows(eps_m: float, eps_L: float, lam: float):
     p = tm.Params(eps_m, eps_L, lam=lam)
     rows = []
-    for model in NONLINEAR:
+    for model in tm.NONLINEAR_MODELS:
         m = tm.modes(p, model)
         rows.append((model, *m.omega, *m.ratio))
     a = tm.modes_approx(p)
@@ -83,7 +83,7 @@ def omega_curves(inputs: Inputs):
 def _omega_curves(eps_m: float, lam: float):
     grid = np.geomspace(0.005, 0.5, 40)
     out = {}
-    for model in NONLINEAR:
+    for model in tm.NONLINEAR_MODELS:
         w = np.array([tm.modes(tm.Params(eps_m, x, lam=lam), model).omega for x in grid])
         out[model] = (w[:, 0], w[:, 1])
     a = np.array([tm.modes_approx(tm.Params(eps_m, x)).omega for x in grid])

@@ -19,7 +19,6 @@ from tethermodel.atmosphere import ATMOSPHERES
 
 # curves drawn over the time histories: the linear Eq. (5) numerics, then approximations
 OVERLAYS = ("eq5", "eq12", "eq13", "eq13-D12", "corrected")
-NONLINEAR = tuple(m for m in tm.MODELS if m != "note-linear")  # models drawn side by side
 TETHER_LENGTH = 100e3  # [m], total, the Note's Sec. II
 # the Design tab's maps: two of its space's dimensions (the third at the recommended design)
 DESIGN_AXES = ("eps_m,eps_L", "eps_m,probe_altitude", "eps_L,probe_altitude")
@@ -116,7 +115,7 @@ class Inputs:
         if self.atmosphere not in ATMOSPHERES:
             raise ValueError(f"atmosphere must be one of {', '.join(ATMOSPHERES)}, got "
                              f"{self.atmosphere!r}")
-        for name, allowed in (("models", NONLINEAR), ("overlays", OVERLAYS)):
+        for name, allowed in (("models", tm.NONLINEAR_MODELS), ("overlays", OVERLAYS)):
             value = tuple(getattr(self, name))
             object.__setattr__(self, name, value)
             if any(v not in allowed for v in value) or len(set(value)) != len(value):

@@ -18,6 +18,7 @@ import holoviews as hv
 import holoviews.plotting.bokeh  # noqa: F401 - registers the bokeh renderer
 import numpy as np
 
+import tethermodel as tm
 from tethermodel.linear import resonance_eps_L
 
 from .compute import DEG
@@ -26,7 +27,11 @@ from .compute import DEG
 # WebGL canvas took ~380 ms of a ~500 ms redraw of the histories (docs/dashboard.md)
 hv.renderer("bokeh").webgl = False
 
-COLORS = {"note": "#d62728", "tidal": "#1f77b4", "exact": "#2ca02c", "eq5": "#9467bd",
+# the models drawn side by side, in the registry's order (tethermodel.models), then the
+# overlays; a model added to the registry takes the next colour of MODEL_PALETTE
+MODEL_PALETTE = ("#d62728", "#1f77b4", "#2ca02c", "#bcbd22", "#393b79")
+COLORS = {**{m: MODEL_PALETTE[i % len(MODEL_PALETTE)] for i, m in enumerate(tm.NONLINEAR_MODELS)},
+          "eq5": "#9467bd",
           "eq12": "#8c564b", "eq13": "#e377c2", "eq13-D12": "#7f7f7f", "corrected": "#ff7f0e",
           "Note (8)": "#000000", "lumped": "#17becf"}
 # the lumped tether's mode kinds (tethermodel.lumped.ChainModes.kind)
@@ -173,7 +178,7 @@ def mode_chain(rows, j: int) -> Plot:
     """Mode j (0 slow, 1 fast) drawn as the chain orbiter - probe 1 - probe 2 per model;
     rows as :func:`app.compute.modes_rows` (model, w1, w2, ratio1, ratio2)."""
     layers, nodes = [], []
-    for r in rows[:3]:
+    for r in _model_rows(rows):
         a1, a2 = 1.0, r[3 + j]
         scale = 0.3 / max(abs(a1), abs(a2))
         a1, a2 = a1 * scale, a2 * scale
@@ -192,6 +197,12 @@ def mode_chain(rows, j: int) -> Plot:
                                 "ylim": (-1.3, 0.05), "data_aspect": 1})
 
 
+def _model_rows(rows) -> list:
+    """The rows of :func:`app.compute.modes_rows` that are the models' (not the Note's
+    closed forms)."""
+    return [r for r in rows if r[0] in tm.NONLINEAR_MODELS]
+
+
 def omegas(grid, curves: dict, eps_L: float, rows) -> Plot:
     """omega1, omega2 vs eps_L per model with the current point."""
     layers = []
@@ -201,7 +212,7 @@ def omegas(grid, curves: dict, eps_L: float, rows) -> Plot:
         layers.append(_xy(hv.Curve, np.r_[grid, np.nan, grid], np.r_[w1, np.nan, w2],
                           (EPS_L_AXIS, OMEGA), name, color=COLORS[name], line_dash=dash,
                           line_width=WIDTHS.get(name, 2)))
-    now = np.array([r[k] for r in rows[:3] for k in (1, 2)])
+    now = np.array([r[k] for r in _model_rows(rows) for k in (1, 2)])
     layers.append(_xy(hv.Scatter, np.full(now.size, eps_L), now, (EPS_L_AXIS, OMEGA),
                       "current", color="black", size=8))
     layers.append(Layer(hv.HLine, 1.0, style={"color": "gray", "line_dash": "dotted"}))

@@ -13,7 +13,7 @@ import tethermodel as tm
 from tethermodel.atmosphere import ATMOSPHERES
 
 from .inputs import DEFAULT as D
-from .inputs import DESIGN_AXES, FIELDS, NONLINEAR, OVERLAYS, Inputs
+from .inputs import DESIGN_AXES, FIELDS, OVERLAYS, Inputs
 
 # control -> URL query name (the contract of design-review links): the controls' own names
 QUERY = {name: name for name in FIELDS}
@@ -38,7 +38,7 @@ class DashboardState(param.Parameterized):
     H = param.Number(D.H, bounds=(3.0, 30.0), step=0.5, label="scale height H [km]",
                      doc="H: scale height of the exponential atmosphere [km], 3-30 (the "
                          "density at 130 km stays USSA 1976's)")
-    models = param.ListSelector(default=list(D.models), objects=list(NONLINEAR),
+    models = param.ListSelector(default=list(D.models), objects=list(tm.NONLINEAR_MODELS),
                                 doc="Nonlinear models drawn side by side (the first for Fig. 1 "
                                     "and Fig. 2): tidal = consistent gravity gradient, exact = "
                                     "inverse-square gravity, note = the Note's Eqs. (3)-(4)")

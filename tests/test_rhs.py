@@ -36,7 +36,7 @@ def _cases(rng, n, lam: bool):
     return ps, ys
 
 
-@pytest.mark.parametrize("model", ["note", "tidal", "exact", "note-linear"])
+@pytest.mark.parametrize("model", tm.MODELS)
 def test_engine_rates_equal_eom_without_drag(model):
     rng = np.random.default_rng(15)
     for theta in rng.uniform(-math.pi, math.pi, 10):  # 10 anomalies x 100 states
@@ -47,7 +47,7 @@ def test_engine_rates_equal_eom_without_drag(model):
         np.testing.assert_allclose(fast[:, 2:], ref, rtol=TOL, atol=TOL)
 
 
-@pytest.mark.parametrize("model", ["note", "tidal", "exact", "note-linear"])
+@pytest.mark.parametrize("model", tm.MODELS)
 def test_engine_rates_equal_eom_with_drag(model):
     """With drag, the engine's table lookup, exponential and phi integrals against
     Drag.forces: one mission (one density table), probes from 90 to 250 km."""
@@ -75,6 +75,48 @@ def test_an_unknown_model_is_refused_everywhere():
                  lambda: tm.eom.tensions("tidal2", p, 0.0, np.zeros(4), (0.0, 0.0))):
         with pytest.raises(ValueError, match="model"):
             call()
+
+
+def test_the_kernels_refuse_an_id_that_no_branch_handles():
+    """The kernels' branches name each id of the registry (tethermodel.models); any other
+    id stops a kernel before it starts, instead of falling through to some field."""
+    known = {m.kernel_id for m in tm.models.REGISTRY.values()}
+    assert known == set(range(len(tm.models.GRAVITIES) + 1))  # every field, and Eq. (5)
+    for model in known:
+        engine._known(model)
+    n = 1
+    D, lnf = engine._drag_arrays([None], n)
+    Q = np.ascontiguousarray(engine._case_rows([tm.Params(0.5, 0.05, 0.01, lam=0.01)]).T)
+    for model in (-1, max(known) + 1):
+        with pytest.raises(ValueError, match="no model of this id"):
+            engine._known(model)
+        with pytest.raises(ValueError, match="no model of this id"):
+            engine._rates_at(model, False, Q, np.ascontiguousarray(D.T), lnf,
+                             np.zeros((4, n)), 0.0, 1.0)
+
+
+def test_a_model_added_to_the_registry_is_one_entry(monkeypatch):
+    """A new model of an existing field is one entry of the registry: the reference, the
+    engine, the tensions and the integrators then give it that field's numbers, bit for
+    bit (here a copy of the tidal model under another name)."""
+    copy = tm.models.Model("tidal-copy", "a copy", "copy", "tidal", "nonlinear", "consistent")
+    monkeypatch.setitem(tm.models.REGISTRY, copy.name, copy)
+    m = tm.Mission(e=0.01)
+    p, d = m.params(), m.drag()
+    y = np.array([0.3, -0.2, 0.1, 0.4])
+    for theta in (0.0, 1.0, 2.5):
+        assert accelerations(copy.name, p, theta, y) == accelerations("tidal", p, theta, y)
+        np.testing.assert_array_equal(tm.eom.tensions_along(copy.name, p, theta, y, d),
+                                      tm.eom.tensions_along("tidal", p, theta, y, d))
+        np.testing.assert_array_equal(engine.rates([p], theta, [y], model=copy.name, drags=[d]),
+                                      engine.rates([p], theta, [y], model="tidal", drags=[d]))
+    np.testing.assert_array_equal(tm.strobe(p, 3, model=copy.name, drag=d),
+                                  tm.strobe(p, 3, model="tidal", drag=d))
+    np.testing.assert_array_equal(tm.modes(p, copy.name).omega, tm.modes(p, "tidal").omega)
+    runs = [engine.run_batch([p], 3, model=k, drags=[d], tensions=True)[0]
+            for k in (copy.name, "tidal")]
+    for field in ("states", "amax", "lyapunov", "tension_min", "tension_max"):
+        np.testing.assert_array_equal(getattr(runs[0], field), getattr(runs[1], field))
 
 
 def _phi_exact(x: float) -> tuple[float, float]:

@@ -17,12 +17,13 @@ from .linear import modes, resonance_eps_L
 from .lumped import RELEASE_E, RIGID_ERROR, release
 from .maps import bifurcation, bifurcation_drag_pair, parameter_map
 from .mission import Mission
+from .models import NONLINEAR_MODELS, REGISTRY
 from .params import check_type
 from .steady import steady_pitch
 
 DEG = 180 / math.pi
-MODELS = ("note", "tidal", "exact")  # the number columns: the Note's model, consistent, exact
-COLUMNS = ("claim", "stated", "note_model", "consistent", "exact_gravity", "lumped", "unit",
+MODELS = NONLINEAR_MODELS  # the models of the number columns, then the lumped tether's
+COLUMNS = ("claim", "stated", *(REGISTRY[k].column for k in MODELS), "lumped", "unit",
            "verdict")
 # the runs behind the amplitude claims: from rest, over this many orbits
 TREND_ORBITS = 40
@@ -36,8 +37,7 @@ TREND_BAND = 0.05  # a Fig. 2 trend: an amplitude change of more than 5% either 
 def _row(claim: str, stated: str, values: dict, unit: str, verdict: str, **extra) -> dict:
     """A claims row: ``values`` {model: number} in the columns of MODELS and "lumped"
     (the lumped-mass tether, :mod:`tethermodel.lumped`)."""
-    cols = dict(zip((*MODELS, "lumped"), ("note_model", "consistent", "exact_gravity",
-                                          "lumped"), strict=True))
+    cols = {**{k: REGISTRY[k].column for k in MODELS}, "lumped": "lumped"}
     row = {"claim": claim, "stated": stated, "unit": unit, "verdict": verdict, **extra}
     row.update({cols[k]: float(values.get(k, math.nan)) for k in cols})
     return {k: row[k] for k in COLUMNS} | extra
@@ -50,8 +50,7 @@ def _holds(flags: dict) -> str:
         return "holds for every model"
     if not yes:
         return "does not hold for any model"
-    names = {"note": "the Note's model", "tidal": "consistent gravity", "exact": "exact gravity"}
-    return "holds for " + " and ".join(names[k] for k in yes) + " only"
+    return "holds for " + " and ".join(REGISTRY[k].label for k in yes) + " only"
 
 
 def _peak_ratio(f: Feasibility, low: bool) -> float:

@@ -24,12 +24,15 @@ import numba
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-from . import rhs
-from .eom import check_model
+from . import models, rhs
 from .linear import fastest_mode
+from .models import GRAVITIES, PRINTED_ID
 from .params import Params, check_orbits, check_type, check_y0
 
-_MODEL_ID = {"note": 0, "tidal": 1, "exact": 2, "note-linear": 3}
+# the kernels' model ids: the gravity field's number, or Eq. (5) as printed (models.Model);
+# numba compiles the module's integers in as constants
+_NOTE, _TIDAL, _EXACT = (GRAVITIES.index(g) for g in ("note", "tidal", "exact"))
+_PRINTED = PRINTED_ID
 _A = np.ascontiguousarray(_dop.A[:12, :12])
 _B = np.ascontiguousarray(_dop.B)
 _C = np.ascontiguousarray(_dop.C[:12])
@@ -182,20 +185,21 @@ def _drag_q(eL, ik, s1, c1, s2, c2, D, i, f1, sl1, f2, sl2):
 def _accel(model, Q, i, st, ct, ik, a1, a2, d1, d2, s1, c1, s2, c2, G1, G2, q1, q2):
     """(alpha1'', alpha2'') of case i (Q (6, n): eps, eps_L, e, lam, 1/eps_L,
     1/(eps eps_L)) from the sin/cos of the angles, ik = 1 / (1 + e cos theta) and, for the
-    exact model (id 2), its gravity (G1, G2); the pieces are :mod:`tethermodel.rhs`'s.
-    Model ids: 0 note, 1 tidal, 2 exact, 3 note-linear (:data:`_MODEL_ID`; the kernels
-    refuse any other before they start)."""
+    exact model, its gravity (G1, G2); the pieces are :mod:`tethermodel.rhs`'s. Model
+    ids as :attr:`tethermodel.models.Model.kernel_id` (the kernels refuse any other before
+    they start: :func:`_known`)."""
     eps, eL, e, iL, ieL = Q[0, i], Q[1, i], Q[2, i], Q[4, i], Q[5, i]
-    if model == 3:
+    if model == _PRINTED:
         return _note_linear(eps, eL, e, iL, ieL, st, ct, ik, a1, a2, d1, d2, q1, q2)
     k = 1 + e * ct
     es = 2 * e * st
     sd, cd = _angle_difference(s1, c1, s2, c2)
-    if model != 2:  # 0 or 1
+    if model == _NOTE or model == _TIDAL:
         G1, G2 = _gravity_note(eps, s1, c1)
-        if model == 1:
+        if model == _TIDAL:
             dG1, G2 = _tidal_terms(eps, eL, s1, c1, s2, c2)
             G1 += dG1
+    # (_EXACT: the caller's G1, G2)
     return _second_derivatives(eps, eL, k, es, iL, ieL, ik, d1, d2, sd, cd, G1, G2, q1, q2)
 
 
@@ -296,7 +300,7 @@ def _case_tensions(model, Q, D, i, st, ct, s1, c1, s2, c2, d1, d2, dd1, f1, f2):
     k = 1 + e * ct
     F1, F2 = D[1, i] * k * k * f1, D[1, i] * D[2, i] * k * k * f2  # drag.md Sec. 5
     sd, cd = _angle_difference(s1, c1, s2, c2)
-    if model == 2:
+    if model == _EXACT:  # models.Model.field: inverse-square for the exact model, else tidal
         g1, g2 = _tension_gravity_exact(eL, Q[3, i], k, s1, c1, s2, c2)
     else:
         g1, g2 = _tension_gravity_tidal(eL, k, c1, c2, cd)
@@ -312,7 +316,7 @@ def _track_tensions(model, drag, Q, D, lnf, Y, K, W, st, ct, T):
     model's stage leaves none: its densities are looked up again, in scalar code). One
     loop per case, so that the common one (no library calls) vectorises."""
     n, m = Y.shape[1], lnf.size
-    if drag and model == 2:
+    if drag and model == _EXACT:
         for i in range(n):
             s1, c1 = _sincos(Y[0, i])
             s2, c2 = _sincos(Y[1, i])
@@ -358,7 +362,7 @@ def _stage_rates_exact(drag, Q, D, lnf, S, K, s, st, ct):
         if drag:
             q1, q2, _, _ = _drag_at(eL, ik, s1, c1, s2, c2, D, lnf, i)
         G1, G2 = _gravity_exact(eps, eL, Q[3, i], k, s1, c1, s2, c2)
-        dd1, dd2 = _accel(2, Q, i, st, ct, ik, S[0, i], S[1, i], S[2, i], S[3, i],
+        dd1, dd2 = _accel(_EXACT, Q, i, st, ct, ik, S[0, i], S[1, i], S[2, i], S[3, i],
                           s1, c1, s2, c2, G1, G2, q1, q2)
         _store_rates(K, s, i, S, dd1, dd2)
 
@@ -367,7 +371,7 @@ def _stage_rates_exact(drag, Q, D, lnf, S, K, s, st, ct):
 def _rates(model, drag, Q, D, lnf, S, K, s, st, ct, W):
     """K[s] = rates of every case at the stage states S (theta's sin/cos st, ct): the
     stage kernel for the model, with or without drag."""
-    if model == 2:
+    if model == _EXACT:
         _stage_rates_exact(drag, Q, D, lnf, S, K, s, st, ct)
     elif drag:
         _stage_rates_drag(model, Q, D, lnf, S, K, s, st, ct, W)
@@ -376,9 +380,18 @@ def _rates(model, drag, Q, D, lnf, S, K, s, st, ct, W):
 
 
 @numba.njit(**_JIT)
+def _known(model):
+    """Refuse a model id that the kernels' branches do not handle (one of
+    :attr:`tethermodel.models.Model.kernel_id`)."""
+    if model != _NOTE and model != _TIDAL and model != _EXACT and model != _PRINTED:
+        raise ValueError("the engine has no model of this id")
+
+
+@numba.njit(**_JIT)
 def _rates_at(model, drag, Q, D, lnf, S, st, ct):
     """(4, n) rates of the states S at one true anomaly, as a kernel's stage computes
     them (for :func:`rates`)."""
+    _known(model)
     K = np.empty((1, 4, S.shape[1]))
     _rates(model, drag, Q, D, lnf, S, K, 0, st, ct, np.empty((11, S.shape[1])))
     return K[0]
@@ -517,6 +530,7 @@ def _thread(t, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, pairs, track,
 def _run(model, P, Y0, D, lnf, orbits, every, hlen, A, B, C, plan, pairs, track):
     """Integrate a batch, one thread per row of plan (see _thread). (strobe, hist, amax,
     logs, T)."""
+    _known(model)
     strobe, hist, amax, logs, T = _outputs(Y0, orbits, hlen)
     for t in numba.prange(plan.shape[0]):
         _thread(t, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, pairs, track, strobe,
@@ -529,6 +543,7 @@ def _run_serial(model, P, Y0, D, lnf, orbits, every, hlen, A, B, C, plan, pairs,
     """As _run for a plan of one thread, in the calling thread: no launch. A launch for
     one thread's work made the caller wait for the idle worker thread to wake up and
     finish, which on a busy machine took longer than the work (docs/engine.md)."""
+    _known(model)
     strobe, hist, amax, logs, T = _outputs(Y0, orbits, hlen)
     _thread(0, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, pairs, track, strobe, hist,
             amax, logs, T)
@@ -754,11 +769,11 @@ def rates(params_list, theta: float, states, *, model: str = "tidal", drags=None
     -------
     ndarray, shape (n, 4)
     """
-    check_model(model)
+    models.get(model)
     n = len(params_list)
     D, lnf = _drag_arrays(list(drags) if drags is not None else [None] * n, n)
     S = np.ascontiguousarray(np.asarray(states, dtype=float).reshape(n, 4).T)
-    K = _rates_at(_MODEL_ID[model], bool(np.any(D != 0)),
+    K = _rates_at(models.get(model).kernel_id, bool(np.any(D != 0)),
                   np.ascontiguousarray(_case_rows(params_list).T), np.ascontiguousarray(D.T),
                   lnf, S, math.sin(theta), math.cos(theta))
     return K.T.copy()
@@ -794,15 +809,15 @@ def run_batch(params_list, orbits: int, *, model: str = "tidal", drags=None, y0=
     BatchResult, history ndarray (n, m, 4)
         (None when ``history_every`` is 0.)
     """
-    check_model(model)
+    spec = models.get(model)
     n = len(params_list)
     if n == 0:
         raise ValueError("a batch needs at least one case")
     for p in params_list:
         check_type("params", p, Params)
     orbits = check_orbits(orbits)
-    if model == "exact" and any(p.lam is None for p in params_list):
-        raise ValueError("the 'exact' model needs lam = L1/p in (0, 1/(1+eps_L)); got None")
+    if spec.needs_lam and any(p.lam is None for p in params_list):
+        raise ValueError(f"the {model!r} model needs lam = L1/p in (0, 1/(1+eps_L)); got None")
     P = _case_rows(params_list)
     if np.ndim(y0) <= 1:  # one state for every case (named when it is not one)
         Y0 = np.tile(check_y0(y0), (n, 1))
@@ -835,7 +850,7 @@ def run_batch(params_list, orbits: int, *, model: str = "tidal", drags=None, y0=
     kernel = _run
     if not plan[1:, :, 1].any():  # one thread's work: run it here
         kernel, plan = _run_serial, plan[:1]
-    runs = kernel(_MODEL_ID[model], P[order], Y0[order], D[order], lnf, orbits, every, hlen,
+    runs = kernel(spec.kernel_id, P[order], Y0[order], D[order], lnf, orbits, every, hlen,
                   _A, _B, _C, plan, bool(shadow), bool(tensions))
     st, hist, amax, logs, T = (np.empty_like(r) for r in runs)
     for out, r in zip((st, hist, amax, logs, T), runs, strict=True):

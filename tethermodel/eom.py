@@ -11,18 +11,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import rhs
+from . import models, rhs
 from .params import Params
 
-MODELS = ("note", "tidal", "exact", "note-linear")
-NONLINEAR_MODELS = ("note", "tidal", "exact")
 
-
-def check_model(model: str) -> str:
-    """Return ``model`` if it is a known model name, else raise ``ValueError``."""
-    if model not in MODELS:
-        raise ValueError(f"model must be one of {', '.join(MODELS)}, got {model!r}")
-    return model
+def _lam(model: models.Model, p: Params) -> float | None:
+    """p.lam, which a model of inverse-square gravity needs (else ``ValueError``)."""
+    if model.needs_lam and p.lam is None:
+        raise ValueError(f"the {model.name!r} model needs lam = L1/p in (0, 1/(1+eps_L)); "
+                         "got None")
+    return p.lam
 
 
 def gravity(model: str, p: Params, a1, a2, k):
@@ -30,7 +28,9 @@ def gravity(model: str, p: Params, a1, a2, k):
 
     Parameters
     ----------
-    model : {"note", "tidal", "exact"}
+    model : str
+        One of :data:`tethermodel.models.MODELS` (its gravity field:
+        :attr:`tethermodel.models.Model.gravity`).
     p : Params
     a1, a2 : array_like
         Pitch angles [rad].
@@ -42,19 +42,18 @@ def gravity(model: str, p: Params, a1, a2, k):
     G1, G2 : ndarray
         In units of m1 L1^2 mu / r^3; G_j = dU/dalpha_j with U from :func:`potential`.
     """
-    eps, eL = p.eps_m, p.eps_L
+    spec = models.get(model)
+    eps, eL, lam = p.eps_m, p.eps_L, _lam(spec, p)
     s1, c1, s2, c2 = np.sin(a1), np.cos(a1), np.sin(a2), np.cos(a2)
-    if model == "note":
+    if spec.gravity == "note":
         return rhs.gravity_note(eps, s1, c1)  # Eq. (3), last term of the left side
-    if model == "tidal":
+    if spec.gravity == "tidal":
         G1, _ = rhs.gravity_note(eps, s1, c1)
         dG1, G2 = rhs.tidal_terms(eps, eL, s1, c1, s2, c2)
         return G1 + dG1, G2
-    if model == "exact":
-        if p.lam is None:
-            raise ValueError("the 'exact' model needs lam = L1/p in (0, 1/(1+eps_L)); got None")
-        return rhs.gravity_exact(eps, eL, p.lam, k, s1, c1, s2, c2)
-    raise ValueError(f"gravity is defined for 'note', 'tidal', 'exact', got {model!r}")
+    if spec.gravity == "exact":
+        return rhs.gravity_exact(eps, eL, lam, k, s1, c1, s2, c2)
+    raise ValueError(f"no gravity field {spec.gravity!r} (model {model!r})")
 
 
 def potential(model: str, p: Params, a1, a2, k=1.0):
@@ -62,19 +61,20 @@ def potential(model: str, p: Params, a1, a2, k=1.0):
 
     The constant part is dropped; G_j = dU/dalpha_j.
     """
-    eps, eL = p.eps_m, p.eps_L
+    spec = models.get(model)
+    eps, eL, lam = p.eps_m, p.eps_L, _lam(spec, p)
     c1, c2, s1, s2 = np.cos(a1), np.cos(a2), np.sin(a1), np.sin(a2)
     U = -0.5 * (1 + eps) * (3 * c1**2 - 1)  # model.md Sec. 3, U_note
-    if model == "note":
+    if spec.gravity == "note":
         return U
-    if model == "tidal":
+    if spec.gravity == "tidal":
         return U - 0.5 * eps * eL * (4 * c1 * c2 - 2 * s1 * s2 + eL * (3 * c2**2 - 1))
-    if model == "exact":
-        l = p.lam * k
+    if spec.gravity == "exact":
+        l = lam * k
         r1 = np.sqrt(1 - 2 * l * c1 + l**2)
         r2 = np.sqrt(1 - 2 * l * (c1 + eL * c2) + l**2 * (1 + eL**2 + 2 * eL * np.cos(a1 - a2)))
         return -(1 / r1 + eps / r2) / l**2 + ((1 + eps) * c1 + eps * eL * c2) / l
-    raise ValueError(f"potential is defined for 'note', 'tidal', 'exact', got {model!r}")
+    raise ValueError(f"no gravity field {spec.gravity!r} (model {model!r})")
 
 
 def accelerations(model: str, p: Params, theta, y, q1=0.0, q2=0.0):
@@ -83,7 +83,7 @@ def accelerations(model: str, p: Params, theta, y, q1=0.0, q2=0.0):
     Parameters
     ----------
     model : str
-        One of :data:`MODELS`.
+        One of :data:`tethermodel.models.MODELS`.
     p : Params
     theta : array_like
         True anomaly [rad].
@@ -97,18 +97,20 @@ def accelerations(model: str, p: Params, theta, y, q1=0.0, q2=0.0):
     dd1, dd2 : ndarray
         alpha1'', alpha2'' [rad].
     """
-    check_model(model)
+    spec = models.get(model)
     a1, a2, d1, d2 = y[0], y[1], y[2], y[3]
     eps, eL, e = p.eps_m, p.eps_L, p.e
     st, ct = np.sin(theta), np.cos(theta)
     k = 1 + e * ct
     iL, ieL = 1 / eL, 1 / (eps * eL)
-    if model == "note-linear":  # Eq. (5) as printed
+    if spec.form == "eq5":  # Eq. (5) as printed
         return rhs.note_linear(eps, eL, e, iL, ieL, st, ct, 1 / k, a1, a2, d1, d2, q1, q2)
-    G1, G2 = gravity(model, p, a1, a2, k)
-    sd, cd = np.sin(a1 - a2), np.cos(a1 - a2)
-    return rhs.second_derivatives(eps, eL, k, 2 * e * st, iL, ieL, 1 / k, d1, d2, sd, cd,
-                                  G1, G2, q1, q2)
+    if spec.form == "nonlinear":
+        G1, G2 = gravity(model, p, a1, a2, k)
+        sd, cd = np.sin(a1 - a2), np.cos(a1 - a2)
+        return rhs.second_derivatives(eps, eL, k, 2 * e * st, iL, ieL, 1 / k, d1, d2, sd, cd,
+                                      G1, G2, q1, q2)
+    raise ValueError(f"no equation form {spec.form!r} (model {model!r})")
 
 
 def jacobi(model: str, p: Params, y):
@@ -132,8 +134,9 @@ def tensions(model: str, p: Params, theta, y, dd, fd=(0.0, 0.0)):
     Parameters
     ----------
     model : str
-        Model whose gravity field is used ("note" and "note-linear" use the tidal field,
-        the consistent field of the Note's own expansion order).
+        Model whose tension field is used (:attr:`tethermodel.models.Model.field`: the
+        Note's models use the tidal field, the consistent field of the Note's own
+        expansion order).
     theta : array_like
         True anomaly [rad].
     y : array_like, shape (4, ...)
@@ -154,11 +157,13 @@ def tensions(model: str, p: Params, theta, y, dd, fd=(0.0, 0.0)):
     es = 2 * e * np.sin(theta)
     s1, c1, s2, c2 = np.sin(a1), np.cos(a1), np.sin(a2), np.cos(a2)
     sd, cd = np.sin(a1 - a2), np.cos(a1 - a2)
-    check_model(model)
-    if model == "exact":
-        g1, g2 = rhs.tension_gravity_exact(eL, p.lam, k, s1, c1, s2, c2)
-    else:  # "note", "note-linear" and "tidal": the tidal field
+    spec = models.get(model)
+    if spec.field == "exact":
+        g1, g2 = rhs.tension_gravity_exact(eL, _lam(spec, p), k, s1, c1, s2, c2)
+    elif spec.field == "tidal":
         g1, g2 = rhs.tension_gravity_tidal(eL, k, c1, c2, cd)
+    else:
+        raise ValueError(f"no tension field {spec.field!r} (model {model!r})")
     return rhs.tensions(eps, eL, k, es, d1, d2, sd, cd, dd[0], g1, g2, fd[0], fd[1], s1, s2)
 
 

@@ -14,10 +14,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .eom import NONLINEAR_MODELS, tensions_along
+from . import models
+from .eom import tensions_along
 from .linear import modes
 from .maps import history
 from .mission import LOWEST_PROBE_ALTITUDE, R_EARTH, Mission
+from .models import NONLINEAR_MODELS
 from .params import check_orbits, check_range, check_type
 from .steady import steady_pitch
 
@@ -172,8 +174,7 @@ def feasibility(mission: Mission, model: str = "tidal", *, max_pitch_deg: float 
     Feasibility
     """
     check_type("mission", mission, Mission)
-    if model not in NONLINEAR_MODELS:
-        raise ValueError(f"model must be one of {', '.join(NONLINEAR_MODELS)}, got {model!r}")
+    models.get(model, NONLINEAR_MODELS)
     if start not in ("steady", "rest"):
         raise ValueError(f"start must be 'steady' or 'rest', got {start!r}")
     max_pitch = check_range("max_pitch_deg", max_pitch_deg, 0.0, 90.0, hi_open=False)

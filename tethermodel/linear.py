@@ -8,7 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .eom import accelerations, check_model
+from . import models
+from .eom import accelerations
 from .params import Params, check_range, check_type
 
 
@@ -38,7 +39,7 @@ def stiffness(params: Params, model: str = "tidal") -> np.ndarray:
     -------
     ndarray, shape (2, 2)
     """
-    check_model(model)
+    models.get(model)
     check_type("params", params, Params)
     p = params.replace(e=0.0)
     h = 1e-30
@@ -74,7 +75,7 @@ def modes(params: Params, model: str = "tidal") -> Modes:
 def fastest_mode(params: Params, model: str = "tidal") -> float:
     """Highest linear eigenfrequency at e = 0 [orbital rate n] of the chosen model (the
     tidal one for ``"exact"``, which needs no lam for it); e is ignored."""
-    check_model(model)
+    models.get(model)
     check_type("params", params, Params)
     return _fastest(params.eps_m, params.eps_L, model)
 
@@ -82,7 +83,7 @@ def fastest_mode(params: Params, model: str = "tidal") -> float:
 @functools.lru_cache(maxsize=1 << 16)
 def _fastest(eps_m: float, eps_L: float, model: str) -> float:
     """(cached: maps repeat cases)"""
-    A = stiffness(Params(eps_m, eps_L), "tidal" if model == "exact" else model)
+    A = stiffness(Params(eps_m, eps_L), "tidal" if models.get(model).needs_lam else model)
     return float(np.sqrt(np.max(np.abs(np.linalg.eigvals(A)))))
 
 

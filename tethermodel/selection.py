@@ -23,10 +23,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import engine, lumped
+from . import engine, lumped, models
 from .budget import DAY, steady_forces
-from .eom import NONLINEAR_MODELS, tensions_along
+from .eom import tensions_along
 from .mission import LOWEST_PROBE_ALTITUDE, Mission
+from .models import NONLINEAR_MODELS
 from .params import check_orbits, check_range, check_type
 from .simulate import IntegrationError, simulate
 from .steady import steady_pitch
@@ -194,8 +195,7 @@ def make_spec(space: dict | None, requirements: Requirements, orbits: int = 60,
               model: str = "tidal", mission: Mission | None = None,
               eccentricities: int = ECCENTRICITIES) -> Spec:
     """A validated Spec (every value and every corner of the space checked before work)."""
-    if model not in NONLINEAR_MODELS:
-        raise ValueError(f"model must be one of {', '.join(NONLINEAR_MODELS)}, got {model!r}")
+    models.get(model, NONLINEAR_MODELS)
     orbits = check_orbits(orbits)
     mission = Mission() if mission is None else mission
     check_type("mission", mission, Mission)

@@ -8,7 +8,8 @@ from typing import Protocol
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .eom import accelerations, check_model, dumbbell_acceleration, tensions_along
+from . import models
+from .eom import accelerations, dumbbell_acceleration, tensions_along
 from .linear import fastest_mode
 from .params import Params, check_orbits, check_range, check_type, check_y0
 
@@ -173,7 +174,7 @@ def _solve(fun, y0, theta_end, t_eval, rtol, atol, context: str = "", progress=N
 
 def rhs(model: str, p: Params, drag=None):
     """Return f(theta, y) -> y' for the chosen model (first-order form)."""
-    check_model(model)
+    models.get(model)
     check_type("params", p, Params)
     drag = check_drag(drag)
 
@@ -221,7 +222,7 @@ def simulate(params: Params, orbits: float, *, model: str = "tidal",
         orbit: near-parabolic orbits, very low probes in thin air), or the tensions are not
         finite.
     """
-    check_model(model)
+    models.get(model)
     check_type("params", params, Params)
     orbits = check_range("orbits", orbits, 0.0, 1e5)
     ppo = int(check_range("points_per_orbit", points_per_orbit, 1, 1e6, lo_open=False))
@@ -284,7 +285,7 @@ def strobe(params: Params, orbits: int, *, model: str = "tidal", y0=(0.0, 0.0, 0
     ndarray, shape (orbits + 1, 4)
         [alpha1, alpha2, alpha1', alpha2'] at each perigee [rad, rad, -, -].
     """
-    check_model(model)
+    models.get(model)
     n = check_orbits(orbits)
     y0 = check_y0(y0)
     drag = check_drag(drag)

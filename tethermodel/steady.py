@@ -9,9 +9,11 @@ from typing import NamedTuple
 import numpy as np
 from scipy.optimize import root
 
-from .eom import NONLINEAR_MODELS, accelerations, tensions_along
+from . import models
+from .eom import accelerations, tensions_along
 from .maps import history
 from .mission import LOWEST_PROBE_ALTITUDE, Mission
+from .models import NONLINEAR_MODELS
 from .params import check_range, check_type
 
 
@@ -35,16 +37,18 @@ def steady_pitch_small(mission: Mission, model: str = "tidal") -> Pitch:
     ``"tidal"``/``"exact"``: alpha1 = q1/(3 (1+eps+eps eps_L)), alpha2 = q2/(3 eps eps_L (1+eps_L)),
     with q_j the drag forces at alpha = 0.
     """
+    spec = models.get(model, NONLINEAR_MODELS)
     p, d = _circular(mission)
     eps, eL = p.eps_m, p.eps_L
     q1, q2, _, _ = d.forces(p, 0.0, np.zeros(4))
-    if model == "note":
+    if spec.gravity == "note":
         a1 = (q1 + q2) / (3 * (1 + eps))  # drag.md Sec. 6, note model
         return Pitch(float(a1), float(a1 + q2 / (eps * eL)))
-    if model in ("tidal", "exact"):
+    if spec.gravity in ("tidal", "exact"):  # (the same to first order in the angles)
         return Pitch(float(q1 / (3 * (1 + eps + eps * eL))),  # drag.md Sec. 6, consistent
                      float(q2 / (3 * eps * eL * (1 + eL))))
-    raise ValueError(f"model must be one of note, tidal, exact, got {model!r}")
+    raise ValueError(f"no small-angle steady pitch for gravity {spec.gravity!r} (model "
+                     f"{model!r})")
 
 
 def steady_ratio(mission: Mission, formula: str = "consistent") -> float:
@@ -98,8 +102,7 @@ def steady_pitch(mission: Mission, model: str = "tidal") -> Pitch:
     ValueError
         No equilibrium with |alpha| < pi/2 was found.
     """
-    if model not in NONLINEAR_MODELS:
-        raise ValueError(f"model must be one of {', '.join(NONLINEAR_MODELS)}, got {model!r}")
+    models.get(model, NONLINEAR_MODELS)
     p, d = _circular(mission)
 
     def residual(a, scale=1.0):

@@ -23,11 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import lumped
+from . import lumped, models
 from .atmosphere import Exponential
 from .drag import Drag
 from .engine import STEP_PHASE, case_seconds, run_batch, steps_per_orbit
-from .eom import check_model
 from .mission import Mission
 from .params import check_orbits, check_range, check_type
 from .simulate import IntegrationError
@@ -140,7 +139,8 @@ class Spec:
         e = max(values.get("e", (m.e,)))
         p = dataclasses.replace(m, eps_L=eps_L, e=e).params()
         per_case = 2 * case_seconds(steps_per_orbit(p, self.model), self.orbits, self.drag)
-        return per_case * (2 if self.model == "exact" else 1)
+        # inverse-square gravity's stage calls the library (engine._stage_rates_exact)
+        return per_case * (2 if models.get(self.model).gravity == "exact" else 1)
 
     def chunk(self) -> int:
         """Cases per chunk: CHUNK_SECONDS of :meth:`case_seconds`, between 16 and 4096
@@ -275,7 +275,7 @@ def _spec(grid: dict, orbits: int, model: str, drag: bool, mission: Mission | No
     if not isinstance(grid, dict) or not grid:
         raise ValueError("grid must be a non-empty dict: parameter name -> values")
     if model != LUMPED:
-        check_model(model)
+        models.get(model)
     orbits = check_orbits(orbits)
     if mission is None:
         mission = Mission()

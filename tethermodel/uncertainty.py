@@ -14,9 +14,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from . import models
 from .atmosphere import Exponential, Scaled
-from .feasibility import NONLINEAR_MODELS, _run
+from .feasibility import _run
 from .mission import Mission
+from .models import NONLINEAR_MODELS
 from .params import check_orbits, check_range, check_type
 from .steady import steady_pitch
 
@@ -69,7 +71,7 @@ def sensitivities(mission: Mission, model: str = "tidal") -> Sensitivities:
     Sensitivities
     """
     check_type("mission", mission, Mission)
-    _check_model(model)
+    models.get(model, NONLINEAR_MODELS)
     m = mission
     base = steady_pitch(m, model)
     h = SENSITIVITY_STEP
@@ -186,7 +188,7 @@ def monte_carlo(mission: Mission, model: str = "tidal", *, samples: int = 200,
     MonteCarlo
     """
     check_type("mission", mission, Mission)
-    _check_model(model)
+    models.get(model, NONLINEAR_MODELS)
     if start not in ("steady", "rest"):
         raise ValueError(f"start must be 'steady' or 'rest', got {start!r}")
     orbits = check_orbits(orbits)
@@ -237,6 +239,3 @@ def monte_carlo(mission: Mission, model: str = "tidal", *, samples: int = 200,
     return MonteCarlo(metrics, draws, passed, criterion)
 
 
-def _check_model(model: str) -> None:
-    if model not in NONLINEAR_MODELS:
-        raise ValueError(f"model must be one of {', '.join(NONLINEAR_MODELS)}, got {model!r}")
