@@ -17,7 +17,7 @@ import panel as pn
 import param
 from bokeh.events import Tap
 
-from tethermodel.studies import FLAGS, GRID, OUTPUTS, Spec, _dataset
+from tethermodel.studies import FLAGS, GRID, OUTPUTS, Spec, dataset
 
 from . import plots
 from .compute import study_case
@@ -48,7 +48,7 @@ def _load(path: str, stamp: float):
     group = zarr.open_group(path, mode="r")
     spec = Spec.from_json(str(group.attrs["spec"]))
     data = {name: np.asarray(group[name][:]) for name in group.array_keys() if name != "done"}
-    return spec, _dataset(spec, data)
+    return spec, dataset(spec, data)
 
 
 def load(name: str):

@@ -48,7 +48,7 @@ def rhs(ch: lumped.Chain):
     def f(t, y):
         calls[0] += 1
         X, V = y[:3 * nb].reshape(nb, 3), y[3 * nb:].reshape(nb, 3)
-        lumped._accelerations(t, np.ascontiguousarray(X), np.ascontiguousarray(V), ch.mass,
+        lumped.physics.accelerations(t, np.ascontiguousarray(X), np.ascontiguousarray(V), ch.mass,
                               ch.rest, ch.stiffness, ch.damping, ch.cd_tether, ch.cd_probe,
                               ch.orbit, ch.lnf, A, T)
         return np.concatenate([V.ravel(), A.ravel()])
@@ -103,7 +103,7 @@ def main() -> None:
     L, tau = ch.length_unit, ch.time_unit
     y0 = np.concatenate([(r.positions[0, 1:] / L).ravel(),
                          (r.velocities[0, 1:] / (L / tau)).ravel()])
-    period = 2 * math.pi / ch.orbit[1]
+    period = 2 * math.pi / ch.orbit[lumped.chain.O_MEAN_MOTION]
     f, calls = rhs(ch)
     n_ref = int(REF_ORBITS * (len(r.t) - 1) / ORBITS) + 1
     t_eval = r.t[:n_ref] / tau

@@ -220,7 +220,7 @@ def test_feasibility_bisection_brackets_the_tumble():
         assert not is_bounded(m.with_probe_altitude(h - 2e3), 2, "note")
 
 
-@pytest.mark.parametrize("model", ["note", "tidal", "exact"])
+@pytest.mark.parametrize("model", tm.NONLINEAR_MODELS)
 def test_steady_pitch_exists_and_is_continuous_from_150_down_to_100_km(model):
     """Issue 16: a 1 km scan of the lower probe's altitude finds the equilibrium at every
     step (it failed at 107 and 113-119 km when the residual check was stricter than the

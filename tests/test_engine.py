@@ -21,7 +21,7 @@ from tethermodel.mission import Mission
 from .conftest import LAM
 
 
-@pytest.mark.parametrize("model", ["note", "tidal", "exact", "note-linear"])
+@pytest.mark.parametrize("model", tm.MODELS)
 def test_engine_matches_dop853_200_orbits_small_eps_L(model):
     """Issue 4: perigee states within 1e-6 rad of DOP853 at rtol 1e-11, eps_L = 0.01."""
     p = tm.Params(0.5, 0.01, 0.01, lam=LAM)
@@ -31,7 +31,7 @@ def test_engine_matches_dop853_200_orbits_small_eps_L(model):
     assert np.max(np.abs(res.states[0, :, :2] - ref[:, :2])) < 1e-6
 
 
-@pytest.mark.parametrize("model", ["note", "tidal", "exact"])
+@pytest.mark.parametrize("model", tm.NONLINEAR_MODELS)
 def test_engine_matches_reference_with_drag(model):
     m = Mission(eps_L=0.05, e=0.002)
     p, d = m.params(), m.drag()
@@ -315,10 +315,11 @@ def test_polynomial_sincos_matches_libm():
 def test_polynomial_exp_and_expm1_match_numpy():
     """The vectorisable exp/expm1 of the drag stage: a few ulp (the Taylor truncations are
     below 5e-18, so only rounding of the Horner sums remains)."""
-    from tethermodel.engine import _exp, _expm1
+    from tethermodel.engine import _expm1
+    from tethermodel.jit import exp
 
     for x in np.r_[np.linspace(-700, 700, 20001), np.linspace(-1, 1, 2001), [1e-300, 0.0]]:
-        assert abs(_exp(x) - np.exp(x)) <= 4e-16 * np.exp(x)
+        assert abs(exp(x) - np.exp(x)) <= 4e-16 * np.exp(x)
         assert abs(_expm1(x) - np.expm1(x)) <= 4e-16 * abs(np.expm1(x))
 
 

@@ -10,7 +10,7 @@ from tethermodel.linear import modes, modes_approx, resonance_eps_L
 from .conftest import LAM
 
 
-@pytest.mark.parametrize("model", ["note", "tidal", "exact", "note-linear"])
+@pytest.mark.parametrize("model", tm.MODELS)
 @pytest.mark.parametrize("j", [0, 1])
 def test_small_amplitude_numerics_follow_each_mode(model, j):
     """Started on mode j with 1e-5 rad, the motion is v_j cos(omega_j theta) to O(amp^2)."""

@@ -1,4 +1,4 @@
-"""The lumped-mass tether (tethermodel/lumped.py, docs/lumped.md): limits, invariants and
+"""The lumped-mass tether (tethermodel/lumped/, docs/lumped.md): limits, invariants and
 independent re-derivations (issue 17)."""
 
 from __future__ import annotations

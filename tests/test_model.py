@@ -39,7 +39,7 @@ def test_note_model_satisfies_printed_eqs_3_4():
         assert abs(r3) < 1e-12 and abs(r4) < 1e-12
 
 
-@pytest.mark.parametrize("model", ["note", "tidal", "exact"])
+@pytest.mark.parametrize("model", tm.NONLINEAR_MODELS)
 def test_gravity_is_gradient_of_independent_potential(model):
     """G_j = dU/dalpha_j, U derived independently (docs/model.md Sec. 3), by complex step."""
     p = tm.Params(0.7, 0.2, 0.1, lam=0.05)
@@ -53,7 +53,7 @@ def test_gravity_is_gradient_of_independent_potential(model):
         np.testing.assert_allclose(G, [dU1, dU2], rtol=1e-10, atol=1e-12)
 
 
-@pytest.mark.parametrize("model", ["note", "tidal", "exact"])
+@pytest.mark.parametrize("model", tm.NONLINEAR_MODELS)
 def test_jacobi_integral_conserved_circular_orbit(model):
     p = tm.Params(0.5, 0.1, 0.0, lam=LAM)
     r = tm.simulate(p, 20, model=model, y0=(0.3, -0.2, 0.05, 0.1))
@@ -129,7 +129,7 @@ def test_strobe_matches_simulate_at_perigees(typical):
     np.testing.assert_allclose(s[:, 0], r.alpha1[::10], atol=1e-9)
 
 
-@pytest.mark.parametrize("model", ["note", "tidal", "exact"])
+@pytest.mark.parametrize("model", tm.NONLINEAR_MODELS)
 def test_tension_at_rest_is_gravity_gradient_textbook(model):
     """Hanging straight on a circular orbit: T2 = 3 n^2 m2 (L1 + L2), T1 = 3 n^2 m1 L1 + T2."""
     p = tm.Params(0.5, 0.05, 0.0, lam=1e-6)

@@ -42,7 +42,7 @@ def test_batched_equilibria_equal_scipy_roots():
         assert np.max(np.abs(batch - alone)) < 1e-10
 
 
-@pytest.mark.parametrize("model", ["tidal", "exact", "note"])
+@pytest.mark.parametrize("model", tm.NONLINEAR_MODELS)
 def test_engine_tension_range_equals_eom_tensions(model):
     """The kernel's tension range (run_batch(tensions=True): rhs.tensions compiled, the
     stage code's accelerations and drag, tracked at every step) equals the least and the

@@ -7,7 +7,7 @@ import pytest
 
 import tethermodel as tm
 from tethermodel.atmosphere import USSA1976
-from tethermodel.feasibility import _run
+from tethermodel.feasibility import altitude_run
 
 M = tm.Mission(e=0.005)
 
@@ -52,7 +52,7 @@ def test_without_spread_every_sample_is_the_feasibility_run():
     envelope is that run's numbers)."""
     mc = tm.monte_carlo(M, samples=3, density_sigma=0, cd_sigma=0, diameter_sigma=0,
                         angle_sigma_deg=0, rate_sigma_deg=0)
-    row = _run(M, "tidal", 20, "steady", 20.0, 0.2)
+    row = altitude_run(M, "tidal", 20, "steady", 20.0, 0.2)
     expected = (row.peak1, row.peak2, *row.tension1, *row.tension2, *row.altitude2[1:])
     for name, value in zip(mc.metrics, expected, strict=True):
         assert np.all(mc.metrics[name] == value), name

@@ -14,11 +14,11 @@ import numpy as np
 
 from .feasibility import Feasibility, feasibility
 from .linear import modes, resonance_eps_L
-from .lumped import RELEASE_E, RIGID_ERROR, release
 from .maps import bifurcation, bifurcation_drag_pair, parameter_map
 from .mission import Mission
 from .models import NONLINEAR_MODELS, REGISTRY
 from .params import check_type
+from .release import RELEASE_E, RIGID_ERROR, release
 from .steady import steady_pitch
 
 DEG = 180 / math.pi
@@ -148,7 +148,7 @@ def claims(mission: Mission, *, feasibility_orbits: int = 20) -> list[dict]:
 def released_rows(m: Mission) -> list[dict]:
     """The Note's "releasing these assumptions has small effects for small librations and
     tethers of suitable stiffness" (Sec. II) decided by the lumped-mass tether
-    (:func:`tethermodel.lumped.release`): the rigid tidal and exact numbers beside the
+    (:func:`tethermodel.release.release`): the rigid tidal and exact numbers beside the
     lumped model's, each lumped figure with its resolution estimate, and a verdict row that
     compares like with like (the lumped tether has exact gravity: the rigid exact model)."""
     r = release(m)

@@ -25,6 +25,7 @@ import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from . import models, rhs
+from .jit import JIT, density, exp, table_row
 from .linear import fastest_mode
 from .models import GRAVITIES, PRINTED_ID
 from .params import Params, check_orbits, check_type, check_y0
@@ -44,49 +45,26 @@ CHAOS_LYAPUNOV = 0.02
 REGULAR_LOG_GROWTH = 6.0
 STEP_PHASE = 1.0  # [rad] of the fastest mode per step; tests hold perigee states to 1e-6
 BLOCK = 256  # cases per block of the batch kernel: its stage arrays stay in the core's cache
-# numpy's error model (no zero-division checks) and fused multiply-adds let the loops over
-# cases vectorise; every kernel uses the same flags, so a case gives the same bits anywhere;
-# the kernels release the GIL, so the dashboard computes two sessions at once (app.work)
-_JIT = {"cache": True, "nogil": True, "error_model": "numpy", "fastmath": {"contract"}}
 # The tension tracker fuses none: with fusion, a freshly compiled kernel and one loaded from
 # numba's disk cache gave tensions an ulp apart (docs/engine.md); it is not the hot loop
-_TRACK = {**_JIT, "fastmath": set()}
+_TRACK = {**JIT, "fastmath": set()}
 
 
-_LOG2E = 1.4426950408889634
-_LN2_HI = 6.93147180369123816490e-01  # ln 2 in two parts (Cody-Waite reduction)
-_LN2_LO = 1.90821492927058770002e-10
-_POW2 = 2.0 ** np.arange(-1022.0, 1024.0)  # 2^k for the k that |x| <= 708 needs
-_EXP_LIMIT = 708.0
 
 
-@numba.njit(inline="always", **_JIT)
-def _exp(x):
-    """exp without library calls (vectorises): x = k ln2 + r with |r| <= ln2/2, a Taylor
-    polynomial to r^13 (truncation < 5e-18), 2^k from a table. x is clamped to
-    [-708, 708] (exp there: 3e-308 and 3e307); tests hold it to numpy."""
-    x = min(max(x, -_EXP_LIMIT), _EXP_LIMIT)
-    k = np.floor(x * _LOG2E + 0.5)
-    r = (x - k * _LN2_HI) - k * _LN2_LO
-    p = 1 + r * (1 + r * (1 / 2 + r * (1 / 6 + r * (1 / 24 + r * (1 / 120 + r * (
-        1 / 720 + r * (1 / 5040 + r * (1 / 40320 + r * (1 / 362880 + r * (
-            1 / 3628800 + r * (1 / 39916800 + r * (1 / 479001600 + r * (1 / 6227020800)))))))))))))
-    return p * _POW2[int(k) + 1022]
-
-
-@numba.njit(inline="always", **_JIT)
+@numba.njit(inline="always", **JIT)
 def _expm1(x):
     """exp(x) - 1 without cancellation: Taylor to x^18 for |x| < 1/2 (truncation
-    < 1e-22 |x|), else _exp(x) - 1."""
+    < 1e-22 |x|), else exp(x) - 1."""
     t = x * (1 + x * (1 / 2 + x * (1 / 6 + x * (1 / 24 + x * (1 / 120 + x * (1 / 720 + x * (
         1 / 5040 + x * (1 / 40320 + x * (1 / 362880 + x * (1 / 3628800 + x * (
             1 / 39916800 + x * (1 / 479001600 + x * (1 / 6227020800 + x * (
                 1 / 87178291200 + x * (1 / 1307674368000 + x * (1 / 20922789888000 + x * (
                     1 / 355687428096000 + x * (1 / 6402373705728000))))))))))))))))))
-    return t if abs(x) < 0.5 else _exp(x) - 1
+    return t if abs(x) < 0.5 else exp(x) - 1
 
 
-@numba.njit(inline="always", **_JIT)
+@numba.njit(inline="always", **JIT)
 def _phis(x):
     """(drag.phi1(x), drag.phi2(x)) from one expm1 and one division (docs/drag.md Sec. 3),
     branch-free."""
@@ -97,28 +75,11 @@ def _phis(x):
     return p1, p2
 
 
-@numba.njit(inline="always", **_JIT)
+@numba.njit(inline="always", **JIT)
 def _table_x(h, D, i):
     """Position of height h in case i's density table, in table steps (D: drag
     coefficients bt, bp, a23, 1/lam, re, h0, 1/dh per case, shape (7, n))."""
     return (h - D[5, i]) * D[6, i]
-
-
-@numba.njit(inline="always", **_JIT)
-def _table_row(x, n):
-    """Index of the table interval that holds x (clamped to the table's n points)."""
-    return int(min(max(np.floor(x), 0.0), n - 2.0))
-
-
-@numba.njit(inline="always", **_JIT)
-def _density(x, l0, l1, idh, n):
-    """(density / reference density, d ln(density)/dh) at table position x: piecewise
-    exponential through the table values l0, l1 = lnf[j], lnf[j + 1], j = _table_row(x, n),
-    idh = 1 / table step (zero above the table's top)."""
-    slope = (l1 - l0) * idh
-    f = _exp(l0 + (x - _table_row(x, n)) * (l1 - l0))
-    above = x > n - 1
-    return (0.0 if above else f), (0.0 if above else slope)
 
 
 _PIO2_HI = 1.57079632673412561417  # pi/2 in two parts (Cody-Waite reduction)
@@ -126,7 +87,7 @@ _PIO2_LO = 6.07710050650619224932e-11
 _TWO_OVER_PI = 0.63661977236758134308
 
 
-@numba.njit(inline="always", **_JIT)
+@numba.njit(inline="always", **JIT)
 def _sincos(x):
     """sin and cos without library calls (vectorisable): reduction to |r| <= pi/4, then
     Taylor polynomials to r^15 / r^16 (truncation < 5e-17; tests hold it to 1e-15)."""
@@ -148,7 +109,7 @@ def _sincos(x):
     return s, c
 
 
-@numba.njit(inline="always", **_JIT)
+@numba.njit(inline="always", **JIT)
 def _heights(eL, ik, c1, c2, D, i):
     """Heights of the two probes above the table's reference radius (drag.md Sec. 4);
     ik = 1 / (1 + e cos theta)."""
@@ -157,7 +118,7 @@ def _heights(eL, ik, c1, c2, D, i):
 
 
 # (inlined into the cached kernels: not cached on their own)
-_LEAF = {**_JIT, "cache": False, "inline": "always"}
+_LEAF = {**JIT, "cache": False, "inline": "always"}
 _drag_terms = numba.njit(**_LEAF)(rhs.drag_q)
 _gravity_note = numba.njit(**_LEAF)(rhs.gravity_note)
 _tidal_terms = numba.njit(**_LEAF)(rhs.tidal_terms)
@@ -170,7 +131,7 @@ _tension_gravity_exact = numba.njit(**_LEAF)(rhs.tension_gravity_exact)
 _tensions = numba.njit(**_LEAF)(rhs.tensions)
 
 
-@numba.njit(inline="always", **_JIT)
+@numba.njit(inline="always", **JIT)
 def _drag_q(eL, ik, s1, c1, s2, c2, D, i, f1, sl1, f2, sl2):
     """Generalised drag forces (q1, q2) of case i (:func:`tethermodel.rhs.drag_q`) from the
     densities (f1, f2) and their log slopes at the two probes (ik = 1 / (1 + e cos theta))."""
@@ -181,7 +142,7 @@ def _drag_q(eL, ik, s1, c1, s2, c2, D, i, f1, sl1, f2, sl2):
     return _drag_terms(eL, ik, c1, c2, cd, bt, bp, a23, f1, f2, p21, p12, p22)
 
 
-@numba.njit(inline="always", **_JIT)
+@numba.njit(inline="always", **JIT)
 def _accel(model, Q, i, st, ct, ik, a1, a2, d1, d2, s1, c1, s2, c2, G1, G2, q1, q2):
     """(alpha1'', alpha2'') of case i (Q (6, n): eps, eps_L, e, lam, 1/eps_L,
     1/(eps eps_L)) from the sin/cos of the angles, ik = 1 / (1 + e cos theta) and, for the
@@ -203,7 +164,7 @@ def _accel(model, Q, i, st, ct, ik, a1, a2, d1, d2, s1, c1, s2, c2, G1, G2, q1, 
     return _second_derivatives(eps, eL, k, es, iL, ieL, ik, d1, d2, sd, cd, G1, G2, q1, q2)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _theta_table(nsteps, C):
     """sin and cos of theta at the stage nodes of each step of one orbit, (nsteps, 12)."""
     h = 2 * math.pi / nsteps
@@ -216,7 +177,7 @@ def _theta_table(nsteps, C):
     return sc, cc
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _stage_state(S, Y, K, w, s):
     """S = Y + sum over m < s of w[m] K[m]: the state at RK stage s."""
     for c in range(4):
@@ -228,7 +189,7 @@ def _stage_state(S, Y, K, w, s):
                 S[c, i] += w[m] * K[m, c, i]
 
 
-@numba.njit(inline="always", **_JIT)
+@numba.njit(inline="always", **JIT)
 def _store_rates(K, s, i, S, dd1, dd2):
     K[s, 0, i] = S[2, i]
     K[s, 1, i] = S[3, i]
@@ -236,7 +197,7 @@ def _store_rates(K, s, i, S, dd1, dd2):
     K[s, 3, i] = dd2
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _stage_rates(model, Q, S, K, s, st, ct):
     """K[s] = rates at the stage states S of every case (Q: see _accel), no drag, every
     model but the exact one. No library calls: the loop vectorises."""
@@ -248,7 +209,7 @@ def _stage_rates(model, Q, S, K, s, st, ct):
         _store_rates(K, s, i, S, dd1, dd2)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _stage_rates_drag(model, Q, D, lnf, S, K, s, st, ct, W):
     """As _stage_rates with drag (D (7, n): drag coefficients per case; lnf: the density
     table). Three loops, so that the two that do the arithmetic vectorise: sin/cos and the
@@ -264,33 +225,33 @@ def _stage_rates_drag(model, Q, D, lnf, S, K, s, st, ct, W):
         W[0, i], W[1, i], W[2, i], W[3, i] = s1, c1, s2, c2
         W[4, i], W[5, i], W[10, i] = _table_x(h1, D, i), _table_x(h2, D, i), ik
     for i in range(n):
-        j1, j2 = _table_row(W[4, i], m), _table_row(W[5, i], m)
+        j1, j2 = table_row(W[4, i], m), table_row(W[5, i], m)
         W[6, i], W[7, i], W[8, i], W[9, i] = lnf[j1], lnf[j1 + 1], lnf[j2], lnf[j2 + 1]
     for i in range(n):
         s1, c1, s2, c2, ik = W[0, i], W[1, i], W[2, i], W[3, i], W[10, i]
-        f1, sl1 = _density(W[4, i], W[6, i], W[7, i], D[6, i], m)
-        f2, sl2 = _density(W[5, i], W[8, i], W[9, i], D[6, i], m)
+        f1, sl1 = density(W[4, i], W[6, i], W[7, i], D[6, i], m)
+        f2, sl2 = density(W[5, i], W[8, i], W[9, i], D[6, i], m)
         q1, q2 = _drag_q(Q[1, i], ik, s1, c1, s2, c2, D, i, f1, sl1, f2, sl2)
         dd1, dd2 = _accel(model, Q, i, st, ct, ik, S[0, i], S[1, i], S[2, i], S[3, i],
                           s1, c1, s2, c2, 0.0, 0.0, q1, q2)
         _store_rates(K, s, i, S, dd1, dd2)
 
 
-@numba.njit(inline="always", **_JIT)
+@numba.njit(inline="always", **JIT)
 def _drag_at(eL, ik, s1, c1, s2, c2, D, lnf, i):
     """(q1, q2, f1, f2) of case i at one state, in scalar code: the generalised drag forces
     and the densities at the two probes over the reference density."""
     m = lnf.size
     h1, h2 = _heights(eL, ik, c1, c2, D, i)
     x1, x2 = _table_x(h1, D, i), _table_x(h2, D, i)
-    j1, j2 = _table_row(x1, m), _table_row(x2, m)
-    f1, sl1 = _density(x1, lnf[j1], lnf[j1 + 1], D[6, i], m)
-    f2, sl2 = _density(x2, lnf[j2], lnf[j2 + 1], D[6, i], m)
+    j1, j2 = table_row(x1, m), table_row(x2, m)
+    f1, sl1 = density(x1, lnf[j1], lnf[j1 + 1], D[6, i], m)
+    f2, sl2 = density(x2, lnf[j2], lnf[j2 + 1], D[6, i], m)
     q1, q2 = _drag_q(eL, ik, s1, c1, s2, c2, D, i, f1, sl1, f2, sl2)
     return q1, q2, f1, f2
 
 
-@numba.njit(inline="always", **_JIT)
+@numba.njit(inline="always", **JIT)
 def _case_tensions(model, Q, D, i, st, ct, s1, c1, s2, c2, d1, d2, dd1, f1, f2):
     """(T1, T2) of case i at one state (theta's sin/cos st, ct; the angles' s1, c1, s2,
     c2), given its alpha1'' dd1 and the densities f1, f2 at the probes over the reference
@@ -326,8 +287,8 @@ def _track_tensions(model, drag, Q, D, lnf, Y, K, W, st, ct, T):
         for i in range(n):
             s1, c1 = _sincos(Y[0, i])
             s2, c2 = _sincos(Y[1, i])
-            f1 = _density(W[4, i], W[6, i], W[7, i], D[6, i], m)[0]
-            f2 = _density(W[5, i], W[8, i], W[9, i], D[6, i], m)[0]
+            f1 = density(W[4, i], W[6, i], W[7, i], D[6, i], m)[0]
+            f2 = density(W[5, i], W[8, i], W[9, i], D[6, i], m)[0]
             _widen(model, Q, D, i, st, ct, s1, c1, s2, c2, Y, K, f1, f2, T)
     else:
         for i in range(n):
@@ -336,7 +297,7 @@ def _track_tensions(model, drag, Q, D, lnf, Y, K, W, st, ct, T):
             _widen(model, Q, D, i, st, ct, s1, c1, s2, c2, Y, K, 0.0, 0.0, T)
 
 
-@numba.njit(inline="always", **_JIT)
+@numba.njit(inline="always", **JIT)
 def _widen(model, Q, D, i, st, ct, s1, c1, s2, c2, Y, K, f1, f2, T):
     """T[i]: the range of case i's tensions widened to hold those at its state Y[:, i]."""
     T1, T2 = _case_tensions(model, Q, D, i, st, ct, s1, c1, s2, c2, Y[2, i], Y[3, i],
@@ -347,7 +308,7 @@ def _widen(model, Q, D, i, st, ct, s1, c1, s2, c2, Y, K, f1, f2, T):
     T[i, 3] = max(T[i, 3], T2)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _stage_rates_exact(drag, Q, D, lnf, S, K, s, st, ct):
     """As _stage_rates_drag for the exact model (inverse-square gravity, library log/exp;
     one scalar loop), with or without drag."""
@@ -367,7 +328,7 @@ def _stage_rates_exact(drag, Q, D, lnf, S, K, s, st, ct):
         _store_rates(K, s, i, S, dd1, dd2)
 
 
-@numba.njit(inline="always", **_JIT)
+@numba.njit(inline="always", **JIT)
 def _rates(model, drag, Q, D, lnf, S, K, s, st, ct, W):
     """K[s] = rates of every case at the stage states S (theta's sin/cos st, ct): the
     stage kernel for the model, with or without drag."""
@@ -379,7 +340,7 @@ def _rates(model, drag, Q, D, lnf, S, K, s, st, ct, W):
         _stage_rates(model, Q, S, K, s, st, ct)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _known(model):
     """Refuse a model id that the kernels' branches do not handle (one of
     :attr:`tethermodel.models.Model.kernel_id`)."""
@@ -387,7 +348,7 @@ def _known(model):
         raise ValueError("the engine has no model of this id")
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _rates_at(model, drag, Q, D, lnf, S, st, ct):
     """(4, n) rates of the states S at one true anomaly, as a kernel's stage computes
     them (for :func:`rates`)."""
@@ -397,7 +358,7 @@ def _rates_at(model, drag, Q, D, lnf, S, st, ct):
     return K[0]
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _advance(Y, Yp, K, w):
     """Yp = Y, then Y += sum over stages of w[s] K[s]."""
     for c in range(4):
@@ -409,7 +370,7 @@ def _advance(Y, Yp, K, w):
                 Y[c, i] += w[s] * K[s, c, i]
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _peaks(Yp, Y, h, M):
     """M = max(M, |alpha|) on a cubic Hermite interpolant through the step's ends, sampled at
     fifths of the step (docs/engine.md)."""
@@ -424,7 +385,7 @@ def _peaks(Yp, Y, h, M):
                 M[c, i] = max(M[c, i], a)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _chunk(model, drag, P, D, lnf, Y, orbits, nsteps, every, sc, cc, A, B, strobe, hist,
            amax, pairs, logs, track, T):
     """Integrate a chunk of cases, the cases in the inner loops (each loop is its own
@@ -473,7 +434,7 @@ def _chunk(model, drag, P, D, lnf, Y, orbits, nsteps, every, sc, cc, A, B, strob
             amax[i, c] = M[c, i]
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _renormalise(Y, logs):
     """Benettin's renormalisation at a perigee: each shadow (column 2k + 1 of Y (4, n))
     brought back to SHADOW from its case (column 2k) along their separation, the Euclidean
@@ -495,7 +456,7 @@ def _renormalise(Y, logs):
             logs[k] = math.nan
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _outputs(Y0, orbits, hlen):
     """The kernel's outputs (strobe, hist, amax, logs, tensions), the initial states in
     place."""
@@ -511,7 +472,7 @@ def _outputs(Y0, orbits, hlen):
     return strobe, hist, amax, np.zeros(n), T
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _thread(t, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, pairs, track, strobe,
             hist, amax, logs, T):
     """Run thread t's chunks of plan (threads, chunks, 4), each (lo, hi, steps per orbit,
@@ -526,7 +487,7 @@ def _thread(t, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, pairs, track,
                    track, T[lo:hi])
 
 
-@numba.njit(parallel=True, **_JIT)
+@numba.njit(parallel=True, **JIT)
 def _run(model, P, Y0, D, lnf, orbits, every, hlen, A, B, C, plan, pairs, track):
     """Integrate a batch, one thread per row of plan (see _thread). (strobe, hist, amax,
     logs, T)."""
@@ -538,7 +499,7 @@ def _run(model, P, Y0, D, lnf, orbits, every, hlen, A, B, C, plan, pairs, track)
     return strobe, hist, amax, logs, T
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _run_serial(model, P, Y0, D, lnf, orbits, every, hlen, A, B, C, plan, pairs, track):
     """As _run for a plan of one thread, in the calling thread: no launch. A launch for
     one thread's work made the caller wait for the idle worker thread to wake up and

@@ -86,10 +86,10 @@ class Feasibility:
     criterion: str
 
 
-def _run(mission: Mission, model: str, orbits: int, start: str, max_pitch: float,
-         min_fraction: float, offset=(0.0, 0.0, 0.0, 0.0)) -> Altitude:
-    """One altitude: the run from the start (plus ``offset`` [rad, rad, -, -]) and its
-    verdict."""
+def altitude_run(mission: Mission, model: str, orbits: int, start: str, max_pitch: float,
+                 min_fraction: float, offset=(0.0, 0.0, 0.0, 0.0)) -> Altitude:
+    """One altitude of :func:`feasibility`: the run from the start (plus ``offset`` [rad,
+    rad, -, -]) and its verdict (the Monte Carlo runs its samples by it)."""
     h0 = mission.probe_perigee_altitude / 1e3
     nan3 = (math.nan,) * 3
     try:
@@ -188,8 +188,8 @@ def feasibility(mission: Mission, model: str = "tidal", *, max_pitch_deg: float 
     n = int(math.floor((top - bottom) / step + 1e-9)) + 1
     if n > 1000:
         raise ValueError(f"the sweep has {n} altitudes; at most 1000 (a larger step)")
-    rows = tuple(_run(mission.with_probe_altitude(top - i * step), model, orbits, start,
-                      max_pitch, fraction) for i in range(n))
+    rows = tuple(altitude_run(mission.with_probe_altitude(top - i * step), model, orbits,
+                              start, max_pitch, fraction) for i in range(n))
     lowest = math.nan
     for row in rows:
         if not row.passed:

@@ -403,7 +403,7 @@ def study(grid: dict, orbits: int, *, model: str = "tidal", drag: bool = True,
             done += 1
             if progress is not None:
                 progress(done, len(bounds))
-    return _dataset(spec, sink.read())
+    return dataset(spec, sink.read())
 
 
 class _Memory:
@@ -483,7 +483,7 @@ class Store:
                 if name != "done"}
 
 
-def _dataset(spec: Spec, data: dict):
+def dataset(spec: Spec, data: dict):
     """The results as an xarray Dataset in the user's dimension order."""
     import xarray as xr
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from . import models
 from .atmosphere import Exponential, Scaled
-from .feasibility import _run
+from .feasibility import altitude_run
 from .mission import Mission
 from .models import NONLINEAR_MODELS
 from .params import check_orbits, check_range, check_type
@@ -225,7 +225,7 @@ def monte_carlo(mission: Mission, model: str = "tidal", *, samples: int = 200,
                      tether_diameter=m.tether_diameter * draws["tether_diameter"][i])
         offset = np.array([draws[k][i] for k in ("alpha1", "alpha2", "dalpha1",
                                                   "dalpha2")]) / DEG
-        row = _run(mi, model, orbits, start, max_pitch, fraction, offset)
+        row = altitude_run(mi, model, orbits, start, max_pitch, fraction, offset)
         passed[i] = row.passed
         ran = math.isfinite(row.peak1) and max(row.peak1, row.peak2) <= 90
         if ran:  # (a tumbled run's extremes mean nothing)

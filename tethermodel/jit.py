@@ -1,0 +1,51 @@
+"""The numba helpers both integrators share (the batch engine, :mod:`tethermodel.engine`, and
+the lumped tether, :mod:`tethermodel.lumped`): the compile flags, an exponential without
+library calls and the density tables' piecewise-exponential lookup (docs/engine.md).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+# numpy's error model (no zero-division checks) and fused multiply-adds let the loops over
+# cases vectorise; every kernel uses the same flags, so a case gives the same bits anywhere;
+# the kernels release the GIL, so the dashboard computes two sessions at once (app.work)
+JIT = {"cache": True, "nogil": True, "error_model": "numpy", "fastmath": {"contract"}}
+
+_LOG2E = 1.4426950408889634
+_LN2_HI = 6.93147180369123816490e-01  # ln 2 in two parts (Cody-Waite reduction)
+_LN2_LO = 1.90821492927058770002e-10
+_POW2 = 2.0 ** np.arange(-1022.0, 1024.0)  # 2^k for the k that |x| <= 708 needs
+_EXP_LIMIT = 708.0
+
+
+@numba.njit(inline="always", **JIT)
+def exp(x):
+    """exp without library calls (vectorises): x = k ln2 + r with |r| <= ln2/2, a Taylor
+    polynomial to r^13 (truncation < 5e-18), 2^k from a table. x is clamped to
+    [-708, 708] (exp there: 3e-308 and 3e307); tests hold it to numpy."""
+    x = min(max(x, -_EXP_LIMIT), _EXP_LIMIT)
+    k = np.floor(x * _LOG2E + 0.5)
+    r = (x - k * _LN2_HI) - k * _LN2_LO
+    p = 1 + r * (1 + r * (1 / 2 + r * (1 / 6 + r * (1 / 24 + r * (1 / 120 + r * (
+        1 / 720 + r * (1 / 5040 + r * (1 / 40320 + r * (1 / 362880 + r * (
+            1 / 3628800 + r * (1 / 39916800 + r * (1 / 479001600 + r * (1 / 6227020800)))))))))))))
+    return p * _POW2[int(k) + 1022]
+
+
+@numba.njit(inline="always", **JIT)
+def table_row(x, n):
+    """Index of the table interval that holds x (clamped to the table's n points)."""
+    return int(min(max(np.floor(x), 0.0), n - 2.0))
+
+
+@numba.njit(inline="always", **JIT)
+def density(x, l0, l1, idh, n):
+    """(density / reference density, d ln(density)/dh) at table position x: piecewise
+    exponential through the table values l0, l1 = lnf[j], lnf[j + 1], j = table_row(x, n),
+    idh = 1 / table step (zero above the table's top)."""
+    slope = (l1 - l0) * idh
+    f = exp(l0 + (x - table_row(x, n)) * (l1 - l0))
+    above = x > n - 1
+    return (0.0 if above else f), (0.0 if above else slope)
