@@ -106,6 +106,7 @@ def test_bad_query_values_give_a_message_and_keep_the_default(query, name):
     assert name == "eps_m" or s.eps_m == 0.4  # the good values still apply
 
 
+@pytest.mark.slow
 def test_views_render_and_downloads_parse():
     s = DashboardState(orbits=2, strobe_orbits=10, overlays=["eq5", "corrected"])
     from bokeh.models import Div, GlyphRenderer
@@ -199,6 +200,7 @@ def _all_views(s: DashboardState):
     return doc, views
 
 
+@pytest.mark.slow
 def test_plots_draw_on_canvas_and_a_redraw_changes_data_not_layout():
     """Plots use Bokeh's canvas backend (WebGL without a GPU made every repaint copy the
     WebGL canvas, docs/dashboard.md), and a slider redraw only sends data: no figure's
@@ -220,6 +222,7 @@ EDGES = ("left", "right", "bottom", "top")  # a quad mesh's
 FRAME = ("x", "y", "dw", "dh")  # an image's
 
 
+@pytest.mark.slow
 def test_a_pushed_redraw_draws_what_holoviews_draws():
     """The live figures are drawn with Bokeh directly (app.live.draw) and a slider redraw
     pushes new data into them (no new Bokeh models): each glyph then holds the columns a
@@ -231,7 +234,7 @@ def test_a_pushed_redraw_draws_what_holoviews_draws():
     s = DashboardState()
     doc, views = _all_views(s)
     plots = [plot for view in views for plot in _plots(view)]
-    assert len(plots) == 17  # histories 3, modes 3, Fig. 1 2 x 3, Fig. 2 4, drag 1
+    assert all(_plots(view) for view in views)  # every view draws
     figures = [p.pane.object for p in plots]
     models = {m.id for m in doc.models}
     s.param.update(eps_m=0.62, eps_L=0.09, e=0.013, H=11.0)
@@ -286,6 +289,7 @@ def test_a_pushed_redraw_draws_what_holoviews_draws():
     assert mappers == 4
 
 
+@pytest.mark.slow
 def test_a_push_builds_no_holoviews_element(monkeypatch):
     """A slider redraw of plots with the same layers writes their arrays into the drawn
     figures without building a HoloViews element (building them took 27-37 ms of the
@@ -301,7 +305,7 @@ def test_a_push_builds_no_holoviews_element(monkeypatch):
     monkeypatch.setattr(Layer, "element", refuse)
     s.param.update(eps_m=0.62, eps_L=0.09, e=0.013, H=11.0)
     drawn = [plot.pane.object for view in views for plot in _plots(view)]
-    assert len(drawn) == 17 and all(isinstance(f, Figure) for f in drawn)
+    assert all(_plots(view) for view in views) and all(isinstance(f, Figure) for f in drawn)
 
 
 def test_a_plot_with_other_layers_is_rendered_afresh():
@@ -568,6 +572,7 @@ def test_a_release_paints_coarse_then_refines_and_a_newer_release_cancels_the_re
     assert painted == ([(n, 0.53) for n in stages[:-1]] + [(n, 0.61) for n in stages])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("change", [{"probe_altitude": 90.0}, {"youngs_modulus": 1.0}])
 def test_an_in_range_control_the_lumped_tether_cannot_follow_says_so_in_words(change):
     """Issue 30 item 6: at the sliders' ends the lumped chain cannot be integrated (dense

@@ -14,6 +14,10 @@ from tethermodel.claims import COLUMNS, MODELS, TREND_ORBITS
 DEG = 180 / math.pi
 
 
+# every test reads the claims of one mission (about 30 s): the slow lane
+pytestmark = pytest.mark.slow
+
+
 @pytest.fixture(scope="module")
 def rows():
     return tm.claims(tm.Mission(e=0.005))

@@ -94,6 +94,7 @@ def test_bad_options_one_line_exit_2(args, words):
     (["strobe", "--orbits", "3"], "3/3 orbits"),
     (["simulate", "--orbits", "2"], "2/2 orbits"),
 ])
+@pytest.mark.slow
 def test_progress_bar_counts_the_work(args, counts):
     """With --progress the bar is drawn on stderr (not a terminal here) and ends at the
     full count; without it, stderr stays empty. Neither depends on the machine's speed."""
@@ -122,6 +123,7 @@ def test_chunked_batches_equal_one_batch(capsys):
     (["simulate", "--orbits", "2000", "--points-per-orbit", "10000"], "output points"),
     (["simulate", "--orbits", "20000"], "--orbits must be in (0.0, 2739]"),
 ])
+@pytest.mark.slow
 def test_work_that_cannot_finish_is_refused_or_stopped(args, words):
     """Near-parabolic orbits and a probe at 90 km in 3 km air stall the integrator: it
     stops (an evaluation budget per orbit, so within seconds, not a wall-clock limit);
@@ -131,6 +133,7 @@ def test_work_that_cannot_finish_is_refused_or_stopped(args, words):
     assert len(err.strip().splitlines()) == 1 and words in err
 
 
+@pytest.mark.slow
 def test_output_path_problems_are_one_line_and_leave_nothing(tmp_path):
     (tmp_path / "file.txt").write_text("keep")
     cases = [(["simulate", "--orbits", "1", "--out", str(tmp_path / "no" / "x.csv")],
@@ -161,6 +164,8 @@ def test_a_failed_write_leaves_no_partial_file(tmp_path):
     assert target.read_text() == "new" and sorted(tmp_path.iterdir()) == [target]
 
 
+@pytest.mark.browser
+@pytest.mark.slow
 @pytest.mark.parametrize("name, text", [("fig1", "α₁ at perigee [deg]"), ("fig2", "max |α₂| [deg]"),
                                         ("modes", "ω/n [-]"), ("history", "α₂ [deg]"),
                                         ("lumped", "β, out of plane [deg]")])
@@ -195,6 +200,8 @@ def test_figure_files(tmp_path, name, text):
     assert PNG_SCALE == 2 and png_size[0] >= 2 * 600
 
 
+@pytest.mark.browser
+@pytest.mark.slow
 def test_a_png_has_the_requested_scale_and_no_toolbar(tmp_path):
     """`figure --scale 3` draws the same figure as `--scale 2` with 3/2 the pixels each way
     (the toolbar, which would not scale so, is not drawn)."""
@@ -211,6 +218,7 @@ def test_a_png_has_the_requested_scale_and_no_toolbar(tmp_path):
     assert 2 * w3 == 3 * w2 and 2 * h3 == 3 * h2
 
 
+@pytest.mark.slow
 def test_claims_match_api(capsys):
     assert main(["claims", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
@@ -237,6 +245,8 @@ def _pdf_outline(pdf: bytes) -> list[str]:
                                         pdf)]
 
 
+@pytest.mark.browser
+@pytest.mark.slow
 def test_report_has_every_section_in_html_and_pdf(tmp_path):
     """Issue 19 item 6: the report as HTML (interactive) and as a static PDF printed by
     chromium: every section (the PDF's outline names them), the figures as images, and the
@@ -277,6 +287,7 @@ def test_json_output_is_strict_json(capsys):
         None, 1.5, True, {"a": None}]
 
 
+@pytest.mark.slow
 def test_headless_commands_import_no_ui_stack():
     """modes, simulate, strobe, bifurcation, map, steady and claims run without Panel,
     HoloViews or Bokeh (a server without the UI stack can run them)."""
@@ -366,6 +377,7 @@ def _budget(*args) -> dict:
     return json.loads(out)[0]
 
 
+@pytest.mark.slow
 def test_the_budget_follows_the_mission_options():
     """Delta-v is force / orbiter mass (exactly twice for half the mass); the tether's drag
     is proportional to its diameter and the probes' to their area: twice, less the density

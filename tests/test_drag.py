@@ -140,6 +140,7 @@ def test_eccentric_orbit_drag_acts_near_perigee():
     assert q1[0] == q1.max() and q1[180] < 1e-4 * q1[0]  # 2 a e ~ 130 km ~ 13 H
 
 
+@pytest.mark.slow
 def test_drag_changes_the_motion_and_runs_through_models():
     p, d = MISSION.params(), MISSION.drag()
     for model in ("note", "tidal", "exact", "note-linear"):

@@ -21,6 +21,7 @@ from tethermodel.mission import Mission
 from .conftest import LAM
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", tm.MODELS)
 def test_engine_matches_dop853_200_orbits_small_eps_L(model):
     """Issue 4: perigee states within 1e-6 rad of DOP853 at rtol 1e-11, eps_L = 0.01."""

@@ -242,6 +242,7 @@ def test_jacobi_integral_is_conserved_without_drag_and_damping():
     assert np.ptp(r.alpha2) > 0.1 and np.ptp(r.beta2) > 0.03
 
 
+@pytest.mark.slow
 def test_rigid_limit_matches_the_exact_model():
     """A very light, very stiff tether from a planar rigid state at e = 0.01: the chord
     angles follow the rigid exact model within 1e-3 rad over 10 orbits, closer as EA grows."""

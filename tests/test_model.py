@@ -112,6 +112,7 @@ def test_note_nonlinear_tends_to_printed_linear_eq5():
     assert 1.7 < rel[0] / rel[1] < 2.3
 
 
+@pytest.mark.slow
 def test_strobe_accuracy_50_orbits(typical):
     """Default tolerances give perigee states, angles [rad] and rates [-], within 1e-8 of
     a tight reference (the exact model's rates were 1.4e-8 off at ATOL 1e-12: issue 16)."""

@@ -194,6 +194,7 @@ def _outputs() -> dict:
     return _CACHE["data"]
 
 
+@pytest.mark.slow
 def test_the_dataset_says_what_it_holds(search):
     assert search.peak1.dims == tuple(SPACE)
     assert search.probe_altitude.attrs["units"] == "m"
@@ -211,6 +212,7 @@ def test_the_dataset_says_what_it_holds(search):
     assert np.all(feasible[search.pareto.values]) and search.pareto.values.any()
 
 
+@pytest.mark.slow
 def test_the_recommended_design_passes_feasibility_alone(search):
     """The recommended design, run by tethermodel.feasibility at its altitude for each
     eccentricity of the search, passes the same pitch and tension limits."""
@@ -226,6 +228,7 @@ def test_the_recommended_design_passes_feasibility_alone(search):
         assert f.rows[0].passed, f.rows[0].reason
 
 
+@pytest.mark.slow
 def test_the_recommended_design_is_verified_three_ways(search):
     """Alone on the engine it is the grid's bits; scipy's DOP853 reference gives its peaks
     within 1% (the engine's peak interpolant underestimates by < 0.8%, the reference's 200
