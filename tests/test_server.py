@@ -449,13 +449,15 @@ def test_a_model_restyled_outside_every_document_leaves_the_page_local(monkeypat
 
 
 WARM_THEN_VIEWS = """
-import numba, tethermodel.engine as e, tethermodel.lumped as l
+import json, sys
+import numba
 from app import compute as c, server
 from app.inputs import Inputs
 
 def kernels():
-    return {f"{m.__name__}.{k}": len(d.signatures) for m in (e, l)
-            for k, d in vars(m).items() if isinstance(d, numba.core.registry.CPUDispatcher)}
+    return {f"{name}.{k}": len(d.signatures) for name, m in list(sys.modules.items())
+            if name.startswith("tethermodel") for k, d in vars(m).items()
+            if isinstance(d, numba.core.registry.CPUDispatcher)}
 
 server.warm()
 warmed, i = kernels(), Inputs()
@@ -464,7 +466,9 @@ for model in i.models:
 c.lumped(i), c.lumped_steady(i), c.lumped_modes(i), c.drag_summary(i), c.feasibility(i)
 c.bifurcation(i, level=0), c.parameter_map(i, level=0), c.design(i, level=0)
 after = kernels()
-print({k: (n, after[k]) for k, n in warmed.items() if after[k] != n})
+print(json.dumps({"warmed": sorted(k for k, n in warmed.items() if n),
+                  "new": {k: (warmed.get(k, 0), n) for k, n in after.items()
+                          if warmed.get(k, 0) != n}}))
 """
 
 
@@ -473,12 +477,17 @@ def test_the_server_compiles_every_kernel_before_serving():
     release held that stage (the lumped tether's: 30 s on a fresh checkout) and kept a
     closed session alive as long. After the server's warm-up, the views' results at the
     defaults (each view's first stage) add no kernel signature, in a fresh interpreter."""
+    import json
     import subprocess
     import sys
 
     out = subprocess.run([sys.executable, "-c", WARM_THEN_VIEWS], capture_output=True,
                          text=True, timeout=600, check=True).stdout
-    assert out.strip().splitlines()[-1] == "{}"
+    found = json.loads(out.strip().splitlines()[-1])
+    assert found["new"] == {}
+    # (not vacuous: the batch engine's and the lumped tether's kernels were compiled)
+    assert {"tethermodel.engine._run", "tethermodel.lumped.stepper.run_steps",
+            "tethermodel.lumped.stepper.statics"} <= set(found["warmed"])
 
 
 def test_the_study_view_in_the_browser(browser, tmp_path):
