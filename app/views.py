@@ -48,13 +48,28 @@ def level() -> int:
 
 
 @contextlib.contextmanager
-def at_level(lv: int):
-    """Compute at the resolution of stage ``lv`` in this thread (an exported figure)."""
-    _LEVEL.level = lv
+def _thread_values(**values):
+    """Set attributes of this thread's _LEVEL for the block, then restore what they were
+    (so that the blocks nest: a view drawn without a server runs its stages inline, inside
+    an exported figure's :func:`at_level`)."""
+    missing = object()
+    before = {k: getattr(_LEVEL, k, missing) for k in values}
+    for k, v in values.items():
+        setattr(_LEVEL, k, v)
     try:
         yield
     finally:
-        del _LEVEL.level
+        for k, v in before.items():
+            if v is missing:
+                delattr(_LEVEL, k)
+            else:
+                setattr(_LEVEL, k, v)
+
+
+def at_level(lv: int):
+    """Compute at the resolution of stage ``lv`` in this thread (an exported figure): a
+    context manager."""
+    return _thread_values(level=lv)
 
 
 def first_stage() -> bool:
@@ -117,11 +132,8 @@ class View(pn.viewable.Viewer):
         """The redraw's stage at resolution ``lv`` for ``inputs`` (``first``: the first
         stage)."""
         def stage() -> list:
-            _LEVEL.level, _LEVEL.first, _LEVEL.inputs = lv, first, inputs
-            try:
+            with _thread_values(level=lv, first=first, inputs=inputs):
                 return self._compute()
-            finally:
-                del _LEVEL.level, _LEVEL.first, _LEVEL.inputs
         return stage
 
     def _redraw(self) -> None:

@@ -112,8 +112,12 @@ def test_views_render_and_downloads_parse():
     from bokeh.models import Div, GlyphRenderer
     from bokeh.models import Plot as Figure
 
-    for cls in (HistoryView, ModesView, BifurcationView, MapView, DragView):
+    from app import compute
+
+    for cls in VIEWS:
         view = cls(state=s)
+        # its coarse stages only (those of the first paint): the test is the drawing
+        view.levels = tuple(lv for lv in cls.levels if lv == compute.COARSE) or (compute.COARSE,)
         out = view._build()  # as its pane builds it: drawn at once without a server
         assert isinstance(out, pn.Column)
         plots = _plots(view)
