@@ -67,32 +67,62 @@ def batches(a, label: str, values: np.ndarray, per_case: int, run):
     return out
 
 
-def _common(p: argparse.ArgumentParser) -> None:
+def _common_options() -> dict[str, tuple[str, dict]]:
+    """The options the commands share, each declared once: option -> (its group, the
+    keywords of ``add_argument``). Defaults are the dashboard's (app.inputs.Inputs) or,
+    for the mission options, None (tethermodel.Mission's defaults unless given)."""
     d = DEFAULT
-    g = p.add_argument_group("system (the dashboard's controls and defaults, app.inputs.Inputs)")
-    g.add_argument("--eps-m", type=float, default=d.eps_m,
-                   help=f"mass ratio m2/m1 (default {d.eps_m})")
-    g.add_argument("--eps-L", type=float, default=d.eps_L,
-                   help=f"length ratio L2/L1 ({d.eps_L})")
-    g.add_argument("-e", type=float, default=d.e, help=f"eccentricity ({d.e})")
-    g.add_argument("-H", type=float, default=d.H,
-                   help=f"scale height of the exponential atmosphere [km] ({d.H})")
-    g.add_argument("--model", default=d.model, choices=tm.MODELS,
-                   help=f"model ({d.model}; the figures and the report draw the Note's "
-                        "beside it where they discuss its claims)")
-    g.add_argument("--drag", action=argparse.BooleanOptionalAction, default=d.drag,
-                   help="atmospheric drag (default on, as in the dashboard)")
-    g.add_argument("--atmosphere", default=d.atmosphere, choices=tuple(ATMOSPHERES))
-    g.add_argument("--probe-altitude", type=float, default=d.probe_altitude,
-                   help=f"lower probe perigee altitude [km] ({d.probe_altitude}); tether "
-                        "100 km")
-    s = p.add_argument_group("mission (SI; tethermodel.Mission's defaults unless given)")
-    for opt, (_, unit, help_) in MISSION_OPTIONS.items():
-        s.add_argument(opt, type=str if opt == "--date" else float, default=None,
-                       help=f"{help_}{' [' + unit + ']' if unit else ''}")
-    g.add_argument("--json", action="store_true", help="machine-readable output")
-    g.add_argument("--progress", action="store_true",
-                   help="progress bar on stderr even when it is not a terminal")
+    system = {
+        "--eps-m": dict(type=float, default=d.eps_m, help=f"mass ratio m2/m1 (default {d.eps_m})"),
+        "--eps-L": dict(type=float, default=d.eps_L, help=f"length ratio L2/L1 ({d.eps_L})"),
+        "-e": dict(type=float, default=d.e, help=f"eccentricity ({d.e})"),
+        "-H": dict(type=float, default=d.H,
+                   help=f"scale height of the exponential atmosphere [km] ({d.H})"),
+        "--model": dict(default=d.model, choices=tm.MODELS,
+                        help=f"model ({d.model}; the figures and the report draw the Note's "
+                             "beside it where they discuss its claims)"),
+        "--drag": dict(action=argparse.BooleanOptionalAction, default=d.drag,
+                       help="atmospheric drag (default on, as in the dashboard)"),
+        "--atmosphere": dict(default=d.atmosphere, choices=tuple(ATMOSPHERES)),
+        "--probe-altitude": dict(type=float, default=d.probe_altitude,
+                                 help=f"lower probe perigee altitude [km] ({d.probe_altitude}); "
+                                      "tether 100 km"),
+    }
+    mission = {opt: dict(type=str if opt == "--date" else float, default=None,
+                         help=f"{help_}{' [' + unit + ']' if unit else ''}")
+               for opt, (_, unit, help_) in MISSION_OPTIONS.items()}
+    output = {"--json": dict(action="store_true", help="machine-readable output"),
+              "--progress": dict(action="store_true",
+                                 help="progress bar on stderr even when it is not a terminal")}
+    groups = (("system (the dashboard's controls and defaults, app.inputs.Inputs)", system),
+              ("mission (SI; tethermodel.Mission's defaults unless given)", mission),
+              ("output", output))
+    return {opt: (title, kw) for title, opts in groups for opt, kw in opts.items()}
+
+
+def _dest(opt: str) -> str:
+    """The attribute of an option ('--eps-m' -> 'eps_m', '-e' -> 'e')."""
+    return opt.lstrip("-").replace("-", "_")
+
+
+def _add_common(p: argparse.ArgumentParser, cmd: str, models: tuple[str, ...]) -> None:
+    """The shared options that ``cmd`` reads (:data:`NOT_APPLICABLE` lists those it would
+    ignore, and the lumped model's are for ``simulate`` and ``study`` only), with
+    ``--model`` choosing from ``models``; those it does not take keep their default in the
+    namespace (the commands' code reads them), and on its command line are refused by
+    :func:`main` with the reason."""
+    refused = set(NOT_APPLICABLE.get(cmd, ((), ""))[0])
+    if cmd not in LUMPED_COMMANDS:
+        refused |= set(LUMPED_OPTIONS)
+    groups: dict[str, object] = {}
+    for opt, (title, kw) in _common_options().items():
+        if opt in refused:
+            p.set_defaults(**{_dest(opt): kw.get("default")})
+            continue
+        if title not in groups:
+            groups[title] = p.add_argument_group(title)
+        groups[title].add_argument(opt, **({**kw, "choices": models} if opt == "--model"
+                                           else kw))
 
 
 def _nonlinear(a) -> str:
@@ -164,6 +194,7 @@ SI = {"km": 1e3, "mm": 1e-3, "GPa": 1e9, "deg": math.pi / 180}
 LUMPED_OPTIONS = ("--tether-density", "--youngs-modulus", "--damping-ratio", "--inclination",
                   "--beads", "--grading", "--rotating-air", "--beta1-0", "--beta2-0",
                   "--steps-per-orbit")
+LUMPED_COMMANDS = ("simulate", "study")  # the commands with --model lumped
 SPACE_WEATHER = ("--f107", "--f107a", "--ap", "--date")
 DRAG_OPTIONS = ("--tether-diameter", "--cd-tether", "--cd-probe", "--area1", *SPACE_WEATHER)
 
@@ -314,7 +345,8 @@ def _simulate_lumped(a, m: tm.Mission) -> None:
     from tethermodel import lumped
 
     angles = (a.alpha1_0, a.alpha2_0, a.dalpha1_0, a.dalpha2_0)
-    if a.start == "steady" and (any(angles) or a.beta1_0 or a.beta2_0):
+    beta = (a.beta1_0 or 0.0, a.beta2_0 or 0.0)  # (None: not given)
+    if a.start == "steady" and (any(angles) or any(beta)):
         raise CliError("--start steady with --model lumped starts at the equilibrium itself: "
                        "the initial angles apply to --start rest")
     start = "steady" if a.start == "steady" else ("rigid" if any(angles) else "rest")
@@ -323,10 +355,12 @@ def _simulate_lumped(a, m: tm.Mission) -> None:
     ppo = a.points_per_orbit
     spo = a.steps_per_orbit or ppo * max(1, -(-lumped.STEPS_PER_ORBIT // ppo))
     grading = lumped.GRADING if a.grading is None else a.grading
-    r = lumped.simulate(m, a.orbits, beads=a.beads, grading=grading, start=start,
+    beads = lumped.BEADS if a.beads is None else a.beads
+    r = lumped.simulate(m, a.orbits, beads=beads, grading=grading, start=start,
                         y0=tuple(np.array(angles) / DEG) if start == "rigid" else (0, 0, 0, 0),
-                        beta0=(a.beta1_0 / DEG, a.beta2_0 / DEG), drag=a.drag,
-                        rotating_air=a.rotating_air, steps_per_orbit=spo, points_per_orbit=ppo)
+                        beta0=(beta[0] / DEG, beta[1] / DEG), drag=a.drag,
+                        rotating_air=bool(a.rotating_air), steps_per_orbit=spo,
+                        points_per_orbit=ppo)
     period = 2 * math.pi / m.orbital_rate
     rows = []
     for i in range(r.t.size):
@@ -342,9 +376,9 @@ def _simulate_lumped(a, m: tm.Mission) -> None:
         rows.append(row)
     _emit(a, rows, a.out)
     if a.drag:  # the figures' discretisation error (docs/lumped.md Sec. 6)
-        s = lumped.steady_figures(m, a.beads, grading)
+        s = lumped.steady_figures(m, beads, grading)
         d = np.degrees(s.resolution)
-        print(f"tethermodel: note: at {a.beads} beads per link the steady drag pitch is "
+        print(f"tethermodel: note: at {beads} beads per link the steady drag pitch is "
               f"alpha1 {np.degrees(s.alpha1):.3f} +/- {d[0]:.3f}, alpha2 "
               f"{np.degrees(s.alpha2):.3f} +/- {d[1]:.3f} deg and the bow at probe 1 "
               f"{np.degrees(s.bow):.2f} +/- {d[2]:.2f} deg (+/-: the larger change at half "
@@ -715,7 +749,7 @@ def parser() -> Parser:
 
     def add(name, func, help_):
         p = sub.add_parser(name, help=help_, description=help_)
-        _common(p)
+        _add_common(p, name, (*tm.MODELS, "lumped") if name in LUMPED_COMMANDS else tm.MODELS)
         p.set_defaults(func=func)
         return p
 
@@ -736,23 +770,23 @@ def parser() -> Parser:
     p.add_argument("--out", help="CSV/JSON file (default stdout)")
     lumped_group = p.add_argument_group(
         "lumped-mass model (--model lumped: tethermodel.lumped, docs/lumped.md)")
-    lumped_group.add_argument("--beads", type=int, default=10,
+    lumped_group.add_argument("--beads", type=int, default=None,
                               help="interior beads per link (10)")
     lumped_group.add_argument("--grading", type=float, default=None,
                               help="link 1's top segment over its bottom one, segments "
                                    "shrinking toward each probe; 1: equal (default "
                                    "tethermodel.lumped.GRADING, 8)")
-    lumped_group.add_argument("--rotating-air", action="store_true",
+    lumped_group.add_argument("--rotating-air", action="store_const", const=True,
+                              default=None,
                               help="the air rotates with the Earth (see --inclination)")
-    lumped_group.add_argument("--beta1-0", type=float, default=0.0,
+    lumped_group.add_argument("--beta1-0", type=float, default=None,
                               help="initial out-of-plane angle of link 1 [deg] (0)")
-    lumped_group.add_argument("--beta2-0", type=float, default=0.0,
+    lumped_group.add_argument("--beta2-0", type=float, default=None,
                               help="initial out-of-plane angle of link 2 [deg] (0)")
     lumped_group.add_argument("--steps-per-orbit", type=int, default=None,
                               help="time steps per orbit (default about "
                                    "tethermodel.lumped.STEPS_PER_ORBIT, a multiple of "
                                    "--points-per-orbit)")
-    next(act for act in p._actions if act.dest == "model").choices = (*tm.MODELS, "lumped")
     p = add("strobe", cmd_strobe, "states at every perigee passage")
     p.add_argument("--orbits", type=int, default=50)
     p.add_argument("--out")
@@ -808,7 +842,6 @@ def parser() -> Parser:
                                  "when run again")
     p.add_argument("--scheduler", help="a Dask scheduler, tcp://HOST:8786 (default: this "
                                        "process)")
-    next(act for act in p._actions if act.dest == "model").choices = (*tm.MODELS, "lumped")
     p = add("design", cmd_design, "designs that meet requirements: the feasible region, its "
             "boundary, the Pareto front and a recommended design with its margins (SI)")
     r = p.add_argument_group("requirements (each optional; docs/design.md)")
@@ -880,7 +913,8 @@ MASSES = ("--m1", "--orbiter-mass")
 VIEWS_ONLY = (tuple(MISSION_OPTIONS), "the figures and the report draw the dashboard's "
               "mission (app.inputs.Inputs); the mission options apply to the model commands")
 NOT_APPLICABLE = {
-    "modes": (("--model", "--drag", "--no-drag", "--atmosphere", "-H", *MASSES, *DRAG_OPTIONS),
+    "modes": (("--model", "--drag", "--no-drag", "--atmosphere", "-H", "-e", *MASSES,
+               *DRAG_OPTIONS),
               "it gives every model at e = 0 without drag"),
     "steady": (("--model", "--drag", "--no-drag", "-e", "--orbiter-mass"),
                "it gives every model with drag on a circular orbit"),
@@ -904,26 +938,41 @@ NOT_APPLICABLE = {
 }
 
 
-def _refuse_inapplicable(cmd: str, argv: list[str], model: str = "") -> None:
-    """Refuse an option that ``cmd`` would ignore (given as ``--opt``, ``--opt=v`` or, for
-    the one-letter options, ``-ev``), the lumped model's options outside
-    ``simulate --model lumped`` included."""
+def _refuse(cmd: str, extra: list[str]) -> None:
+    """Refuse what ``cmd``'s parser did not take (``extra``, as argparse leaves it), naming
+    an option the command would ignore and why: given as ``--opt``, ``--opt=v`` or, for the
+    one-letter options, ``-ev``."""
     options, why = NOT_APPLICABLE.get(cmd, ((), ""))
-    lumped_only = () if model == "lumped" else LUMPED_OPTIONS
-    for token in argv:
+    lumped_only = LUMPED_OPTIONS if cmd not in LUMPED_COMMANDS else ()
+    for token in extra:
         for opt in (*options, *lumped_only):
             if token == opt or token.startswith(opt + "=") or (
                     len(opt) == 2 and token.startswith(opt) and not token.startswith("--")):
                 reason = why if opt in options else "it applies to --model lumped only"
                 raise CliError(f"{opt} does not apply to '{cmd}': {reason}")
+    raise CliError(f"unrecognized arguments: {' '.join(extra)}")
+
+
+def _refuse_lumped_only(a) -> None:
+    """``simulate`` and ``study`` take the lumped model's options, for --model lumped only
+    (each is None unless given)."""
+    if a.model == "lumped":
+        return
+    for opt in LUMPED_OPTIONS:
+        if getattr(a, _dest(opt), None) is not None:
+            raise CliError(f"{opt} does not apply to '{a.cmd}': it applies to --model lumped "
+                           "only")
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit code (2 for bad input)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
-        args = parser().parse_args(argv)
-        _refuse_inapplicable(args.cmd, argv, getattr(args, "model", ""))
+        args, extra = parser().parse_known_args(argv)
+        if extra:
+            _refuse(args.cmd, extra)
+        if args.cmd in LUMPED_COMMANDS:
+            _refuse_lumped_only(args)
         args.func(args)
     except tm.IntegrationError as exc:  # name what the user set that makes it stiff
         print(f"tethermodel: error: {exc} (-e {args.e:g}"

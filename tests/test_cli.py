@@ -74,7 +74,7 @@ def test_strobe_bifurcation_map_steady_parse(capsys):
     (["modes", "--eps-L", "-1"], "--eps-L must be"),  # (the option's name, issue 30)
     (["simulate", "-e", "1.5"], "-e must be"),
     (["strobe", "--orbits", "0"], "--orbits must be"),
-    (["modes", "--model", "warp"], "invalid choice"),
+    (["simulate", "--model", "warp"], "invalid choice"),
     (["nope"], "invalid choice"),
     (["simulate", "--orbits", "x"], "invalid float"),
     (["steady", "--probe-altitude", "50"], "--probe-altitude [km] must be in [90.0, 1900.0]"),
@@ -350,6 +350,23 @@ def test_an_option_a_command_would_ignore_is_refused(args, opt):
     why = NOT_APPLICABLE[args[0]][1] if opt in NOT_APPLICABLE[args[0]][0] else (
         "it needs one of note, tidal, exact")
     assert err.strip() == f"tethermodel: error: {opt} does not apply to '{args[0]}': {why}"
+
+
+@pytest.mark.parametrize("cmd", sorted(NOT_APPLICABLE))
+def test_a_command_offers_only_the_options_it_reads(cmd, capsys):
+    """A command's parser has only its own options (issue 28 item 5): its --help lists
+    none that it would ignore, nor the lumped model's outside simulate and study, and lists
+    the shared ones it reads."""
+    from app.cli import LUMPED_COMMANDS, LUMPED_OPTIONS
+
+    with pytest.raises(SystemExit) as done:
+        main([cmd, "--help"])
+    assert done.value.code == 0
+    words = set(capsys.readouterr().out.replace(",", " ").replace("]", " ").split())
+    ignored = set(NOT_APPLICABLE[cmd][0]) | (set() if cmd in LUMPED_COMMANDS
+                                              else set(LUMPED_OPTIONS))
+    assert not ignored & words
+    assert "--json" in words and ("--eps-m" in words or "--eps-m" in ignored)
 
 
 def _m(*args) -> tm.Mission:
