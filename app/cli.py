@@ -290,16 +290,7 @@ def _emit(a, rows: list[dict], out=None) -> None:
 
 
 def cmd_modes(a) -> None:
-    p = _params(a)
-    rows = []
-    for model in tm.MODELS:
-        m = tm.modes(p, model)
-        rows.append({"model": model, "omega1": m.omega[0], "omega2": m.omega[1],
-                     "ratio1": m.ratio[0], "ratio2": m.ratio[1]})
-    m = tm.modes_approx(p)
-    rows.append({"model": "Note Eqs. (8)-(9)", "omega1": m.omega[0], "omega2": m.omega[1],
-                 "ratio1": m.ratio[0], "ratio2": m.ratio[1]})
-    _emit(a, rows)
+    _emit(a, tm.linear.modes_table(_params(a)))
 
 
 def _out_first(a) -> None:
@@ -435,7 +426,7 @@ def cmd_bifurcation(a) -> None:
 def cmd_map(a) -> None:
     _out_first(a)
     n = _grid("n", a.n) if a.n * a.n <= MAX_GRID else _grid("n * n", a.n * a.n)
-    xs, ys = np.linspace(0.2, 1.0, n), np.linspace(0.01, 0.3, n)
+    xs, ys = np.linspace(*tm.maps.FIG2_EPS_M, n), np.linspace(*tm.maps.FIG2_EPS_L, n)
     m = _mission(a)
     p, drag = m.params(), m if a.drag else None
     tm.engine.check_batch(n * n, a.orbits, tm.engine.steps_per_orbit(p, a.model),

@@ -64,14 +64,8 @@ def modes_rows(inputs: Inputs):
 
 @functools.lru_cache(maxsize=256)
 def _modes_rows(eps_m: float, eps_L: float, lam: float):
-    p = tm.Params(eps_m, eps_L, lam=lam)
-    rows = []
-    for model in tm.NONLINEAR_MODELS:
-        m = tm.modes(p, model)
-        rows.append((model, *m.omega, *m.ratio))
-    a = tm.modes_approx(p)
-    rows.append(("Note Eqs. (8)-(9)", *a.omega, *a.ratio))
-    return tuple(rows)
+    rows = tm.linear.modes_table(tm.Params(eps_m, eps_L, lam=lam), tm.NONLINEAR_MODELS)
+    return tuple((r["model"], r["omega1"], r["omega2"], r["ratio1"], r["ratio2"]) for r in rows)
 
 
 def omega_curves(inputs: Inputs):
@@ -190,7 +184,7 @@ MAP_ORBITS = 40  # orbits from rest over which the parameter map takes its maxim
 # refinement pushes only new values. One core, both drag settings: 0.07 s, 1.1 s, 10.6 s
 MAP_LEVELS = (4, 16, 50)
 MAP_PART = 5  # eps_m values per part of a stage
-MAP_EPS_M, MAP_EPS_L = (0.2, 1.0), (0.01, 0.3)  # the map's axes
+MAP_EPS_M, MAP_EPS_L = tm.maps.FIG2_EPS_M, tm.maps.FIG2_EPS_L  # the map's axes
 
 
 def parameter_map(inputs: Inputs, drag: bool | None = None, *, level: int = FINE,

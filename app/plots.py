@@ -281,7 +281,8 @@ def phase(data: dict, j: int, title: str = "") -> Plot:
 # the parameter map's frame
 # the legend below the map, so that it covers no cell; dark, so that the white resonance
 # lines show in it as on the map
-MAP_OPTS = {"height": 420, "responsive": True, "xlim": (0.2, 1.0), "ylim": (0.01, 0.3),
+MAP_OPTS = {"height": 420, "responsive": True, "xlim": tm.maps.FIG2_EPS_M,
+            "ylim": tm.maps.FIG2_EPS_L,
             "legend_position": "bottom",
             "legend_opts": {"background_fill_color": "#404040", "background_fill_alpha": 1.0,
                             "label_text_color": "white"}}
@@ -325,7 +326,7 @@ def _resonance_curves() -> tuple[Layer, ...]:
     """The resonance omega1 = 1 of the Note's model over the map's eps_m range, exact and
     to the Note's first order, each where it falls in the frame (built once: they depend on
     nothing)."""
-    em = np.linspace(0.2, 1.0, 50)
+    em = np.linspace(*tm.maps.FIG2_EPS_M, 50)
     lo, hi = MAP_OPTS["ylim"]
     out = []
     for order, label, style in (

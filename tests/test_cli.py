@@ -28,7 +28,8 @@ def test_modes_json_equals_api():
     assert code == 0
     rows = {r["model"]: r for r in json.loads(out)}
     p = DEFAULT.replace(eps_m=0.7, eps_L=0.1).params()  # the CLI's defaults: the dashboard's
-    for model in ("note", "tidal", "exact"):
+    assert list(rows) == [*tm.MODELS, tm.linear.APPROXIMATION_ROW]  # one row per model
+    for model in tm.MODELS:
         m = tm.modes(p, model)
         assert [rows[model]["omega1"], rows[model]["omega2"]] == list(m.omega)
         assert [rows[model]["ratio1"], rows[model]["ratio2"]] == list(m.ratio)

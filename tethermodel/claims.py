@@ -14,7 +14,7 @@ import numpy as np
 
 from .feasibility import Feasibility, feasibility
 from .linear import modes, resonance_eps_L
-from .maps import bifurcation, bifurcation_drag_pair, parameter_map
+from .maps import FIG2_EPS_M, bifurcation, bifurcation_drag_pair, parameter_map
 from .mission import Mission
 from .models import NONLINEAR_MODELS, REGISTRY
 from .params import check_type
@@ -230,7 +230,8 @@ def _trend_rows(m: Mission, p) -> list[dict]:
     rows = []
     for name, lo, hi, stated, grows in (
             ("eps_L", 0.02, 0.1, "increasing eps_L increases the pitch amplitudes", True),
-            ("eps_m", 0.2, 1.0, "increasing eps_m decreases them (the opposite role)", False)):
+            ("eps_m", *FIG2_EPS_M, "increasing eps_m decreases them (the opposite role)",
+             False)):
         other = ("eps_m", [p.eps_m]) if name == "eps_L" else ("eps_L", [p.eps_L])
         for drag in (None, m):
             ratio, tumbled = {}, []

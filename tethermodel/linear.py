@@ -99,6 +99,26 @@ def modes_approx(params: Params) -> Modes:
     return Modes(omega=np.array([w1, w2]), ratio=np.array([r1, r2]))
 
 
+APPROXIMATION_ROW = "Note Eqs. (8)-(9)"  # the modes table's row of the Note's expansions
+
+
+def modes_table(params: Params, which=None) -> list[dict]:
+    """The eigen-analysis at e = 0 as rows, one per model of ``which`` (default every model of
+    :data:`tethermodel.models.MODELS`) and last the Note's Eqs. (8)-(9)
+    (:data:`APPROXIMATION_ROW`): ``model``, ``omega1``, ``omega2`` [orbital rate n],
+    ``ratio1``, ``ratio2`` (alpha2/alpha1 of each mode) [-]. The CLI's ``modes`` command
+    and the dashboard's table print these rows."""
+    names = models.MODELS if which is None else tuple(which)
+    out = []
+    for name, m in ((k, modes(params, k)) for k in names):
+        out.append({"model": name, "omega1": m.omega[0], "omega2": m.omega[1],
+                    "ratio1": m.ratio[0], "ratio2": m.ratio[1]})
+    a = modes_approx(params)
+    out.append({"model": APPROXIMATION_ROW, "omega1": a.omega[0], "omega2": a.omega[1],
+                "ratio1": a.ratio[0], "ratio2": a.ratio[1]})
+    return out
+
+
 def resonance_eps_L(eps_m: float, *, order: str = "exact") -> float:
     """Length ratio of the eccentricity resonance omega1 = 1 of the Note's linear model.
 

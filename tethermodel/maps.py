@@ -11,6 +11,9 @@ from .params import Params, check_orbits, check_range, check_type, check_values,
 from .simulate import check_drag
 
 MAP_PARAMETERS = ("eps_m", "eps_L", "e")
+# the axes of the Note's Fig. 2, its parameter map: eps_m and eps_L from, to [-]
+FIG2_EPS_M = (0.2, 1.0)
+FIG2_EPS_L = (0.01, 0.3)
 
 
 def _case(drag, p: Params):
