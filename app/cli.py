@@ -20,7 +20,7 @@ from tethermodel.params import RATIO_RANGE
 
 from .compute import COARSE, FINE, MEDIUM
 from .files import OutputError, atomic, check_file, output_dir
-from .inputs import DEFAULT, Inputs
+from .inputs import DEFAULT, FIELDS, Inputs
 
 DEG = 180 / math.pi
 CHUNK_CASES = 256  # cases per engine batch of the batched commands (the bar's steps)
@@ -112,7 +112,7 @@ def _add_common(p: argparse.ArgumentParser, cmd: str, models: tuple[str, ...]) -
     namespace (the commands' code reads them), and on its command line are refused by
     :func:`main` with the reason."""
     refused = set(NOT_APPLICABLE.get(cmd, ((), ""))[0])
-    if cmd not in LUMPED_COMMANDS:
+    if cmd not in (*LUMPED_COMMANDS, *VIEW_COMMANDS):  # (the views draw the lumped tether)
         refused |= set(LUMPED_OPTIONS)
     groups: dict[str, object] = {}
     for opt, (title, kw) in _common_options().items():
@@ -149,19 +149,70 @@ def _check_options(a) -> None:
                               hi_open=not closed)
 
 
+# the review inputs that the shared options set (the rest are VIEW_FIELDS)
+SHARED_FIELDS = ("eps_m", "eps_L", "e", "H", "atmosphere", "probe_altitude", "models", "drag")
+# every other field of app.inputs.Inputs, an option of `figure` and `report` in the field's
+# unit (the dashboard's), so that they can draw every review the dashboard can
+VIEW_FIELDS = tuple(f for f in FIELDS if f not in SHARED_FIELDS)
+VIEW_COMMANDS = ("figure", "report")
+
+
 def _inputs(a) -> Inputs:
     """The review inputs of the command line (validated: a bad value raises ValueError)."""
     _check_options(a)
     # the chosen model first (the single-model figures), the dashboard's others after it
     models = ((a.model,) if a.model in tm.NONLINEAR_MODELS else ()) + tuple(
         m for m in DEFAULT.models if m != a.model)
-    # (only `figure` has the history's orbits and Fig. 1's perigee passes)
-    extra = ({"orbits": a.orbits, "strobe_orbits": a.strobe_orbits}
-             if hasattr(a, "strobe_orbits") else {})
+    # figure and report take the other fields, each None unless given (the model commands
+    # read the tether's from their mission options, in SI: _mission)
+    extra = {n: v for n in VIEW_FIELDS if (v := getattr(a, n, None)) is not None} \
+        if a.cmd in VIEW_COMMANDS else {}
+    _check_view_fields(extra)
     inputs = Inputs(eps_m=a.eps_m, eps_L=a.eps_L, e=a.e, H=a.H, atmosphere=a.atmosphere,
                     probe_altitude=a.probe_altitude, models=models, drag=a.drag, **extra)
     inputs.mission()  # validates the physical inputs before any work
     return inputs
+
+
+def _check_view_fields(values: dict) -> None:
+    """Each review input given within its control's range in the dashboard
+    (app.state.DashboardState, whose parameters hold the bounds), named as the option."""
+    if not values:
+        return
+    from .state import DashboardState  # (param only: no Panel, HoloViews or Bokeh)
+
+    for name, value in values.items():
+        bounds = getattr(DashboardState.param[name], "bounds", None)
+        if bounds is not None and not isinstance(value, bool):
+            unit = dict(dataclasses.fields(Inputs)[FIELDS.index(name)].metadata).get("unit")
+            tm.params.check_range(f"--{name.replace('_', '-')}{' [' + unit + ']' if unit else ''}",
+                                  value, *bounds, lo_open=False, hi_open=False)
+
+
+def _names(text: str) -> tuple[str, ...]:
+    """A comma-separated list of names ('' for none)."""
+    return tuple(x.strip() for x in text.split(",") if x.strip())
+
+
+def _add_view_fields(p: argparse.ArgumentParser) -> None:
+    """The review inputs beyond the shared options (:data:`VIEW_FIELDS`), each as
+    ``--field-name`` with its unit and default from app.inputs.Inputs (None unless given);
+    the tether's fields that are also mission options come from :func:`_add_common`."""
+    taken = {field for field, _, _ in MISSION_OPTIONS.values()}
+    g = p.add_argument_group("review inputs (the dashboard's other controls, app.inputs.Inputs)")
+    for f in dataclasses.fields(Inputs):
+        if f.name not in VIEW_FIELDS or f.name in taken:
+            continue
+        unit = f.metadata.get("unit", "")
+        help_ = (f"{f.metadata.get('help', f.name)}{' [' + unit + ']' if unit else ''} "
+                 f"({','.join(f.default) if isinstance(f.default, tuple) else f.default})")
+        kind = type(f.default)
+        if kind is bool:
+            g.add_argument("--" + f.name.replace("_", "-"),
+                           action=argparse.BooleanOptionalAction, default=None, help=help_)
+        else:
+            g.add_argument("--" + f.name.replace("_", "-"), default=None, help=help_,
+                           type=_names if kind is tuple else kind)
 
 
 # option -> (Mission field or NRLMSIS field, unit, help); the space weather only with
@@ -175,14 +226,15 @@ MISSION_OPTIONS = {
     "--cd-probe": ("cd_probe", "", "probe drag coefficient (2.2)"),
     "--area1": ("area1", "m^2", "upper probe frontal area (0.5; the lower's scales as "
                 "eps_m^(2/3))"),
-    "--tether-density": ("tether_density", "kg/m^3", "tether material density, simulate "
-                         "--model lumped only (970, polyethylene fibre)"),
-    "--youngs-modulus": ("youngs_modulus", "GPa", "tether axial modulus, --model lumped only "
+    "--tether-density": ("tether_density", "kg/m^3", "tether material density, the lumped "
+                         "tether's (simulate and study --model lumped, figure, report; 970, "
+                         "polyethylene fibre)"),
+    "--youngs-modulus": ("youngs_modulus", "GPa", "tether axial modulus, the lumped tether's "
                          "(110)"),
     "--damping-ratio": ("damping_ratio", "", "tether Kelvin-Voigt damping as the probes' "
-                        "bounce damping ratio, --model lumped only (0.05)"),
-    "--inclination": ("inclination", "deg", "orbit inclination, for --rotating-air with "
-                      "--model lumped only (0)"),
+                        "bounce damping ratio, the lumped tether's (0.05)"),
+    "--inclination": ("inclination", "deg", "orbit inclination, for the lumped tether's "
+                      "rotating air (0)"),
     "--f107": ("f107", "sfu", "NRLMSIS daily F10.7 (150)"),
     "--f107a": ("f107a", "sfu", "NRLMSIS 81-day mean F10.7 (150)"),
     "--ap": ("ap", "", "NRLMSIS daily Ap (4)"),
@@ -881,27 +933,26 @@ def parser() -> Parser:
                                 "(app.views.FIGURES: fig1, fig2, modes, history)")
     p.add_argument("--out", required=True, help="file name; .html (interactive), .png (2x, "
                                                 "no toolbar) and .svg are written")
-    p.add_argument("--orbits", type=int, default=DEFAULT.orbits,
-                   help="orbits of the history figure")
-    p.add_argument("--strobe-orbits", type=int, default=DEFAULT.strobe_orbits,
-                   help="perigee passes of Fig. 1")
     add("claims", cmd_claims, "the Note's claims, each with the number that decides it")
     p.add_argument("--resolution", choices=list(RESOLUTIONS), default="fine",
                    help="the dashboard's stage whose resolution Fig. 1 and Fig. 2 have "
                         "(fine: 200 e, 50 x 50 cells; coarse: seconds for a draft)")
     p.add_argument("--scale", type=int, choices=[2, 3], default=2,
                    help="the PNG's pixels per figure pixel (print resolution)")
+    _add_view_fields(p)
     p = add("report", cmd_report, "write the design-review report (HTML and PDF) into a "
                                   "directory")
     p.add_argument("--out", required=True, help="directory: report.html, report.pdf")
     p.add_argument("--resolution", choices=list(RESOLUTIONS), default="fine",
                    help="as for figure")
+    _add_view_fields(p)
     return ap
 
 
 # options of the common group that a command would ignore, and why: refused, not ignored
 MASSES = ("--m1", "--orbiter-mass")
-VIEWS_ONLY = (tuple(MISSION_OPTIONS), "the figures and the report draw the dashboard's "
+VIEWS_ONLY = (tuple(o for o in MISSION_OPTIONS if MISSION_OPTIONS[o][0] not in VIEW_FIELDS),
+              "the figures and the report draw the dashboard's "
               "mission (app.inputs.Inputs); the mission options apply to the model commands")
 NOT_APPLICABLE = {
     "modes": (("--model", "--drag", "--no-drag", "--atmosphere", "-H", "-e", *MASSES,
@@ -934,7 +985,7 @@ def _refuse(cmd: str, extra: list[str]) -> None:
     an option the command would ignore and why: given as ``--opt``, ``--opt=v`` or, for the
     one-letter options, ``-ev``."""
     options, why = NOT_APPLICABLE.get(cmd, ((), ""))
-    lumped_only = LUMPED_OPTIONS if cmd not in LUMPED_COMMANDS else ()
+    lumped_only = LUMPED_OPTIONS if cmd not in (*LUMPED_COMMANDS, *VIEW_COMMANDS) else ()
     for token in extra:
         for opt in (*options, *lumped_only):
             if token == opt or token.startswith(opt + "=") or (

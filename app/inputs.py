@@ -24,6 +24,11 @@ TETHER_LENGTH = 100e3  # [m], total, the Note's Sec. II
 DESIGN_AXES = ("eps_m,eps_L", "eps_m,probe_altitude", "eps_L,probe_altitude")
 
 
+def _control(default, unit: str, help_: str):
+    """A field of :class:`Inputs` with its unit and its words (the CLI's help reads them)."""
+    return dataclasses.field(default=default, metadata={"unit": unit, "help": help_})
+
+
 @dataclass(frozen=True)
 class Inputs:
     """The review inputs (the Note's typical mission, Sec. II, with consistent physics
@@ -81,32 +86,40 @@ class Inputs:
         The two design-space dimensions the Design tab maps (:data:`DESIGN_AXES`).
     """
 
-    eps_m: float = 0.5
-    eps_L: float = 0.02
-    e: float = 0.005
-    H: float = 10.0
-    atmosphere: str = "exponential"
-    probe_altitude: float = 130.0
-    models: tuple[str, ...] = ("tidal", "note")
-    drag: bool = True
-    orbits: int = 10
-    overlays: tuple[str, ...] = ("corrected",)
-    alpha1_0: float = 0.0
-    alpha2_0: float = 0.0
-    strobe_orbits: int = 200  # (Fig. 1 refines to 200 e x 200 perigees, issue 19)
-    tether_density: float = 970.0
-    youngs_modulus: float = 110.0
-    damping_ratio: float = 0.05
-    beads: int = 10
-    inclination: float = 0.0
-    rotating_air: bool = False
-    beta0: float = 0.0
-    target_altitude: float = 125.0
-    min_separation: float = 1.0
-    max_pitch: float = 20.0
-    min_tension_fraction: float = 0.2
-    e_max: float = 0.01
-    design_axes: str = "eps_m,eps_L"
+    eps_m: float = _control(0.5, "", "probe mass ratio m2/m1")
+    eps_L: float = _control(0.02, "", "length ratio L2/L1")
+    e: float = _control(0.005, "", "orbiter eccentricity")
+    H: float = _control(10.0, "km", "scale height of the exponential atmosphere")
+    atmosphere: str = _control("exponential", "", "atmosphere model")
+    probe_altitude: float = _control(130.0, "km", "lower probe perigee altitude")
+    models: tuple[str, ...] = _control(("tidal", "note"), "", "models drawn side by side")
+    drag: bool = _control(True, "", "atmospheric drag")
+    orbits: int = _control(10, "", "orbits of the time histories")
+    overlays: tuple[str, ...] = _control(("corrected",), "",
+                                         "curves over the histories, comma-separated: "
+                                         + ", ".join(OVERLAYS))
+    alpha1_0: float = _control(0.0, "deg", "initial pitch of link 1")
+    alpha2_0: float = _control(0.0, "deg", "initial pitch of link 2")
+    # (Fig. 1 refines to 200 e x 200 perigees, issue 19)
+    strobe_orbits: int = _control(200, "", "perigee passes of Fig. 1")
+    tether_density: float = _control(970.0, "kg/m^3", "tether material density (lumped)")
+    youngs_modulus: float = _control(110.0, "GPa", "tether axial modulus (lumped)")
+    damping_ratio: float = _control(0.05, "", "tether damping as the probes' bounce damping "
+                                    "ratio (lumped)")
+    beads: int = _control(10, "", "interior beads per link (lumped)")
+    inclination: float = _control(0.0, "deg", "orbit inclination (lumped, rotating air)")
+    rotating_air: bool = _control(False, "", "the air rotates with the Earth (lumped)")
+    beta0: float = _control(0.0, "deg", "initial roll of both links (lumped)")
+    target_altitude: float = _control(125.0, "km", "design: the lower probe's steady perigee "
+                                      "altitude at or below")
+    min_separation: float = _control(1.0, "km", "design: the probes' steady vertical "
+                                     "separation at or above")
+    max_pitch: float = _control(20.0, "deg", "design: peak |alpha1|, |alpha2| at or below")
+    min_tension_fraction: float = _control(0.2, "", "design: each link's least tension over "
+                                           "its steady value at or above")
+    e_max: float = _control(0.01, "", "design: the runs' largest eccentricity")
+    design_axes: str = _control("eps_m,eps_L", "", "the Design tab's map: "
+                                + " | ".join(DESIGN_AXES))
 
     def __post_init__(self):
         if self.design_axes not in DESIGN_AXES:

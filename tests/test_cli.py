@@ -358,16 +358,43 @@ def test_a_command_offers_only_the_options_it_reads(cmd, capsys):
     """A command's parser has only its own options (issue 28 item 5): its --help lists
     none that it would ignore, nor the lumped model's outside simulate and study, and lists
     the shared ones it reads."""
-    from app.cli import LUMPED_COMMANDS, LUMPED_OPTIONS
+    from app.cli import LUMPED_COMMANDS, LUMPED_OPTIONS, VIEW_COMMANDS
 
     with pytest.raises(SystemExit) as done:
         main([cmd, "--help"])
     assert done.value.code == 0
     words = set(capsys.readouterr().out.replace(",", " ").replace("]", " ").split())
-    ignored = set(NOT_APPLICABLE[cmd][0]) | (set() if cmd in LUMPED_COMMANDS
-                                              else set(LUMPED_OPTIONS))
+    ignored = set(NOT_APPLICABLE[cmd][0]) | (  # (the views draw the lumped tether too)
+        set() if cmd in (*LUMPED_COMMANDS, *VIEW_COMMANDS) else set(LUMPED_OPTIONS))
     assert not ignored & words
     assert "--json" in words and ("--eps-m" in words or "--eps-m" in ignored)
+
+
+@pytest.mark.parametrize("cmd", ["figure fig1", "report"])
+def test_every_review_input_reaches_figure_and_report(cmd):
+    """Issue 28 item 1: every field of app.inputs.Inputs can be set for the figures and the
+    report (a review of a non-default tether, say), each by the option of its name in its
+    own unit; a value outside its control's range in the dashboard is refused by name."""
+    import dataclasses
+
+    from app.cli import _inputs, parser
+    from app.inputs import DEFAULT, DESIGN_AXES, Inputs
+
+    new = {"models": ("exact", "tidal", "note"), "drag": False, "atmosphere": "ussa1976",
+           "overlays": ("eq5", "eq12"), "design_axes": DESIGN_AXES[1], "rotating_air": True}
+    argv = [*cmd.split(), "--out", "x", "--model", "exact", "--no-drag", "--rotating-air",
+            "--atmosphere", "ussa1976", "--overlays", "eq5,eq12", "--design-axes",
+            DESIGN_AXES[1]]
+    for f in dataclasses.fields(Inputs):
+        if f.name not in new:  # a number: a little above its default, inside every range
+            value = type(f.default)(f.default + 1) if isinstance(f.default, int) else \
+                f.default + 0.01
+            new[f.name] = value
+            argv += [{"e": "-e", "H": "-H"}.get(f.name, f"--{f.name.replace('_', '-')}"),
+                     str(value)]
+    assert _inputs(parser().parse_args(argv)) == DEFAULT.replace(**new)
+    code, _, err = run(*cmd.split(), "--out", "x", "--beads", "0")
+    assert code == 2 and "--beads must be in [2, 30]" in err
 
 
 def _m(*args) -> tm.Mission:
