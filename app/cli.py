@@ -107,7 +107,8 @@ def _dest(opt: str) -> str:
 
 def _add_common(p: argparse.ArgumentParser, cmd: str, models: tuple[str, ...]) -> None:
     """The shared options that ``cmd`` reads (:data:`NOT_APPLICABLE` lists those it would
-    ignore, and the lumped model's are for ``simulate`` and ``study`` only), with
+    ignore; the lumped tether's are for ``simulate``, ``study``, ``figure`` and ``report``
+    only), with
     ``--model`` choosing from ``models``; those it does not take keep their default in the
     namespace (the commands' code reads them), and on its command line are refused by
     :func:`main` with the reason."""
