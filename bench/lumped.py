@@ -32,6 +32,7 @@ from scipy.integrate import solve_ivp  # noqa: E402
 
 import tethermodel as tm  # noqa: E402
 from tethermodel import lumped  # noqa: E402
+from tethermodel.lumped.discretise import O_MEAN_MOTION  # noqa: E402
 
 ORBITS = 10
 REF_ORBITS = 0.05  # the scipy reference's span: Radau takes tens of minutes per orbit here
@@ -103,7 +104,7 @@ def main() -> None:
     L, tau = ch.length_unit, ch.time_unit
     y0 = np.concatenate([(r.positions[0, 1:] / L).ravel(),
                          (r.velocities[0, 1:] / (L / tau)).ravel()])
-    period = 2 * math.pi / ch.orbit[lumped.chain.O_MEAN_MOTION]
+    period = 2 * math.pi / ch.orbit[O_MEAN_MOTION]
     f, calls = rhs(ch)
     n_ref = int(REF_ORBITS * (len(r.t) - 1) / ORBITS) + 1
     t_eval = r.t[:n_ref] / tau

@@ -11,7 +11,7 @@ import numpy as np
 
 from .lumped import BEADS, MAX_BEADS, ROLL_INCLINATIONS, STEPS_PER_ORBIT, forced_roll, modes
 from .lumped import simulate as lumped_simulate
-from .lumped.chain import check_beads
+from .lumped.discretise import check_beads
 from .lumped.figures import steady_angles
 from .mission import Mission
 from .params import check_type

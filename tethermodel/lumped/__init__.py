@@ -9,7 +9,7 @@ Inside, everything is dimensionless (docs/lumped.md Sec. 1): lengths in L1, time
 tau = sqrt(p^3 / mu), masses in m1, in the orbiter's rotating frame (x radial up, y
 along-track, z along the orbit normal). :func:`simulate` converts to SI at the edge.
 
-The package along its concerns: :mod:`.chain` (building a chain, the orbit record),
+The package along its concerns: :mod:`.discretise` (building a chain, the orbit record),
 :mod:`.physics` (the compiled forces and their tangent), :mod:`.solver` (the
 block-tridiagonal solve), :mod:`.stepper` (the implicit step, the statics), :mod:`.results`
 (SI outputs), :mod:`.run` (starts and :func:`simulate`), :mod:`.modes`, :mod:`.figures`.
@@ -25,7 +25,7 @@ held to their period, this one steps at a fixed fraction of the orbit.
 from __future__ import annotations
 
 from ..mission import Mission
-from .chain import (
+from .discretise import (
     BEADS,
     GRADING,
     MAX_BEADS,

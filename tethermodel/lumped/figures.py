@@ -10,7 +10,7 @@ import numpy as np
 
 from ..mission import Mission
 from ..params import check_type
-from .chain import BEADS, GRADING, MAX_BEADS, OMEGA_EARTH, check_beads
+from .discretise import BEADS, GRADING, MAX_BEADS, OMEGA_EARTH, check_beads
 from .results import LumpedResult
 from .run import STEPS_PER_ORBIT, simulate
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..mission import Mission
 from ..params import check_type
-from .chain import BEADS, GRADING, chain
+from .discretise import BEADS, GRADING, chain
 from .physics import tangent
 from .run import steady_state
 

@@ -1,6 +1,6 @@
 """The chain's physics, compiled: Kepler's anomaly and the rotating frame, gravity, the
 segments' tension, drag in a (rotating) wind, and the forces' block-tridiagonal tangent
-(docs/lumped.md Sec. 1-4). Everything dimensionless (:mod:`tethermodel.lumped.chain`)."""
+(docs/lumped.md Sec. 1-4). Everything dimensionless (:mod:`tethermodel.lumped.discretise`)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import numba
 import numpy as np
 
 from ..jit import JIT, density, table_row
-from .chain import (
+from .discretise import (
     O_COS_I,
     O_DRAG,
     O_E,

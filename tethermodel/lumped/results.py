@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .chain import O_E, O_LAM, O_MEAN_MOTION, O_R_EARTH, Chain
+from .discretise import O_E, O_LAM, O_MEAN_MOTION, O_R_EARTH, Chain
 from .physics import anomaly
 
 

@@ -11,7 +11,17 @@ import numpy as np
 from ..mission import Mission
 from ..params import check_range, check_type, check_y0
 from ..simulate import IntegrationError
-from .chain import BEADS, GRADING, O_DRAG, O_E, O_LAM, O_MEAN_MOTION, Chain, ChainRefused, chain
+from .discretise import (
+    BEADS,
+    GRADING,
+    O_DRAG,
+    O_E,
+    O_LAM,
+    O_MEAN_MOTION,
+    Chain,
+    ChainRefused,
+    chain,
+)
 from .physics import density_at, frame
 from .results import LumpedResult, result_of
 from .stepper import MAX_SUBSTEPS, run_steps, statics
