@@ -50,8 +50,6 @@ BLOCK = 256  # cases per block of the batch kernel: its stage arrays stay in the
 _TRACK = {**JIT, "fastmath": set()}
 
 
-
-
 @numba.njit(inline="always", **JIT)
 def _expm1(x):
     """exp(x) - 1 without cancellation: Taylor to x^18 for |x| < 1/2 (truncation
