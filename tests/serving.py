@@ -79,10 +79,16 @@ def running_server(*args: str, env: dict | None = None, startup: float = 360,
             proc.kill()
             proc.wait()
         log.seek(0)
-        tail = log.read()[-4000:]
+        text = log.read()
+        tail = text[-4000:]
         log.close()
-        if died is not None:  # an error, with what it printed last (a segfault's traceback)
-            raise RuntimeError(f"tether-dashboard ended on its own (exit code {died}):\n" + tail)
+        if died is not None:  # an error, with what it printed last: a crash's report whole
+            # (faulthandler's begins with the crashing thread's innermost frames; the last
+            # 4000 characters held only the other threads', CI at 9daa7fb)
+            crash = text.rfind("Fatal Python error")
+            report = text[crash:] if crash >= 0 else tail
+            raise RuntimeError(f"tether-dashboard ended on its own (exit code {died}):\n"
+                               + report)
         if "Traceback" in tail or "Warning" in tail:
             print("tether-dashboard log (tail):\n" + tail)
 
