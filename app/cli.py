@@ -20,7 +20,7 @@ from tethermodel.params import RATIO_RANGE
 
 from .compute import COARSE, FINE, MEDIUM
 from .files import OutputError, atomic, check_file, output_dir
-from .inputs import DEFAULT, FIELDS, Inputs
+from .inputs import CONTROLS, DEFAULT, FIELDS, Inputs, names
 
 DEG = 180 / math.pi
 CHUNK_CASES = 256  # cases per engine batch of the batched commands (the bar's steps)
@@ -176,23 +176,14 @@ def _inputs(a) -> Inputs:
 
 
 def _check_view_fields(values: dict) -> None:
-    """Each review input given within its control's range in the dashboard
-    (app.state.DashboardState, whose parameters hold the bounds), named as the option."""
-    if not values:
-        return
-    from .state import DashboardState  # (param only: no Panel, HoloViews or Bokeh)
-
+    """Each review input given within its control's bounds (as the dashboard's slider and
+    URL hold them: :data:`app.inputs.CONTROLS`), named as the option, in its unit."""
     for name, value in values.items():
-        bounds = getattr(DashboardState.param[name], "bounds", None)
-        if bounds is not None and not isinstance(value, bool):
-            unit = dict(dataclasses.fields(Inputs)[FIELDS.index(name)].metadata).get("unit")
-            tm.params.check_range(f"--{name.replace('_', '-')}{' [' + unit + ']' if unit else ''}",
-                                  value, *bounds, lo_open=False, hi_open=False)
-
-
-def _names(text: str) -> tuple[str, ...]:
-    """A comma-separated list of names ('' for none)."""
-    return tuple(x.strip() for x in text.split(",") if x.strip())
+        c = CONTROLS[name]
+        if c["bounds"] is not None and not isinstance(value, bool):
+            unit = f" [{c['unit']}]" if c["unit"] else ""
+            tm.params.check_range(f"--{name.replace('_', '-')}{unit}", value, *c["bounds"],
+                                  lo_open=False, hi_open=False)
 
 
 def _add_view_fields(p: argparse.ArgumentParser) -> None:
@@ -213,7 +204,7 @@ def _add_view_fields(p: argparse.ArgumentParser) -> None:
                            action=argparse.BooleanOptionalAction, default=None, help=help_)
         else:
             g.add_argument("--" + f.name.replace("_", "-"), default=None, help=help_,
-                           type=_names if kind is tuple else kind)
+                           type=names if kind is tuple else kind)
 
 
 # option -> (Mission field or NRLMSIS field, unit, help); the space weather only with

@@ -1,16 +1,19 @@
 """The review inputs: one frozen value for what a reviewer chooses (no Panel import here).
 
 :class:`Inputs` holds the dashboard's controls in the units they show (deg, km), with the
-defaults of every front end: the dashboard's state has a parameter of the same name for
-each field (:mod:`app.state`), the CLI's options and the report take their defaults from
-here, and every cached computation of :mod:`app.compute` takes an ``Inputs`` (reduced to
-the fields it reads, :meth:`Inputs.only`) as its key. A new control is one field here and
-the state's parameter of the same name.
+defaults of every front end. Each field is declared once (:func:`_control`): its default,
+unit, words, sidebar group, label, tooltip, bounds, step and choices. The dashboard's state
+(:mod:`app.state`: a parameter per field), its sidebar (:mod:`app.main`), the URL, the
+CLI's options and checks (:mod:`app.cli`) and the report's parameters table are made from
+these declarations, and every cached computation of :mod:`app.compute` takes an
+``Inputs`` (reduced to the fields it reads, :meth:`Inputs.only`) as its key. A new control
+is one field here (and the results that read it).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from dataclasses import dataclass
 
@@ -24,9 +27,48 @@ TETHER_LENGTH = 100e3  # [m], total, the Note's Sec. II
 DESIGN_AXES = ("eps_m,eps_L", "eps_m,probe_altitude", "eps_L,probe_altitude")
 
 
-def _control(default, unit: str, help_: str):
-    """A field of :class:`Inputs` with its unit and its words (the CLI's help reads them)."""
-    return dataclasses.field(default=default, metadata={"unit": unit, "help": help_})
+# the sidebar's groups of controls, in order: group -> the card's title ("" for the
+# sliders always shown above the cards)
+GROUPS = {"always": "", "more": "More controls",
+          "lumped": "Tether material and 3-D (Beyond the Note)",
+          "design": "Design requirements (Design tab)"}
+
+
+def _control(default, unit: str, help_: str, group: str, *, doc: str, label: str | None = None,
+             bounds: tuple | None = None, step: float | None = None,
+             choices: tuple[str, ...] | None = None):
+    """A field of :class:`Inputs` with everything a front end shows of it: its ``unit`` (the
+    CLI's help and checks), ``help_`` (the CLI's words), the sidebar ``group``
+    (:data:`GROUPS`), the dashboard's ``label`` (param's default from the name if None),
+    ``doc`` (the tooltip: symbol, meaning, range), the control's ``bounds`` and ``step``
+    (numbers: the slider's range, which the URL and the CLI hold too), and the ``choices``
+    of a name or list of names."""
+    if group not in GROUPS:
+        raise ValueError(f"group must be one of {', '.join(GROUPS)}, got {group!r}")
+    return dataclasses.field(default=default, metadata={
+        "unit": unit, "help": help_, "group": group, "doc": doc, "label": label,
+        "bounds": bounds, "step": step, "choices": choices})
+
+
+def names(text: str) -> tuple[str, ...]:
+    """The items of a list value (the URL's, the CLI's): a JSON list of strings, or names
+    separated by commas ('' for none).
+
+    Raises
+    ------
+    ValueError
+        For a JSON list that does not parse or holds anything but strings (an empty
+        message: the caller names the expected form).
+    """
+    if text.startswith("["):
+        try:
+            items = json.loads(text)
+        except (ValueError, RecursionError):
+            raise ValueError("") from None
+        if not isinstance(items, list) or not all(isinstance(i, str) for i in items):
+            raise ValueError("")
+        return tuple(items)
+    return tuple(v.strip() for v in text.split(",") if v.strip())
 
 
 @dataclass(frozen=True)
@@ -86,54 +128,138 @@ class Inputs:
         The two design-space dimensions the Design tab maps (:data:`DESIGN_AXES`).
     """
 
-    eps_m: float = _control(0.5, "", "probe mass ratio m2/m1")
-    eps_L: float = _control(0.02, "", "length ratio L2/L1")
-    e: float = _control(0.005, "", "orbiter eccentricity")
-    H: float = _control(10.0, "km", "scale height of the exponential atmosphere")
-    atmosphere: str = _control("exponential", "", "atmosphere model")
-    probe_altitude: float = _control(130.0, "km", "lower probe perigee altitude")
-    models: tuple[str, ...] = _control(("tidal", "note"), "", "models drawn side by side")
-    drag: bool = _control(True, "", "atmospheric drag")
-    orbits: int = _control(10, "", "orbits of the time histories")
-    overlays: tuple[str, ...] = _control(("corrected",), "",
-                                         "curves over the histories, comma-separated: "
-                                         + ", ".join(OVERLAYS))
-    alpha1_0: float = _control(0.0, "deg", "initial pitch of link 1")
-    alpha2_0: float = _control(0.0, "deg", "initial pitch of link 2")
+    eps_m: float = _control(
+        0.5, "", "probe mass ratio m2/m1", "always", bounds=(0.05, 2.0), step=0.01,
+        label="mass ratio εₘ = m₂/m₁",
+        doc="eps_m = m2/m1: lower probe mass over upper probe mass [-], 0.05-2 (the Note: "
+            "0.2-1)")
+    eps_L: float = _control(
+        0.02, "", "length ratio L2/L1", "always", bounds=(0.005, 0.5), step=0.005,
+        label="length ratio εₗ = L₂/L₁",
+        doc="eps_L = L2/L1: lower tether over upper tether [-], 0.005-0.5 (total 100 km)")
+    e: float = _control(
+        0.005, "", "orbiter eccentricity", "always", bounds=(0.0, 0.1), step=0.001,
+        label="eccentricity e",
+        doc="e: the orbiter's orbital eccentricity [-], 0-0.1 (the Note: < 0.01)")
+    H: float = _control(
+        10.0, "km", "scale height of the exponential atmosphere", "always", bounds=(3.0, 30.0),
+        step=0.5, label="scale height H [km]",
+        doc="H: scale height of the exponential atmosphere [km], 3-30 (the density at 130 km "
+            "stays USSA 1976's)")
+    models: tuple[str, ...] = _control(
+        ("tidal", "note"), "", "models drawn side by side", "more",
+        choices=tm.NONLINEAR_MODELS,
+        doc="Nonlinear models drawn side by side (the first for Fig. 1 and Fig. 2): tidal = "
+            "consistent gravity gradient, exact = inverse-square gravity, note = the Note's "
+            "Eqs. (3)-(4)")
+    drag: bool = _control(True, "", "atmospheric drag", "more",
+                          doc="Atmospheric drag on the tether and both probes")
+    atmosphere: str = _control(
+        "exponential", "", "atmosphere model", "more", choices=tuple(ATMOSPHERES),
+        doc="Density model: exponential (H above), USSA 1976, or NRLMSIS 2.1 (moderate space "
+            "weather)")
+    probe_altitude: float = _control(
+        130.0, "km", "lower probe perigee altitude", "more", bounds=(90.0, 200.0), step=1.0,
+        label="lower probe perigee altitude h₂ [km]",
+        doc="h2: the lower probe's altitude at perigee [km], 90-200 (the orbiter 100 km above "
+            "it)")
+    orbits: int = _control(10, "", "orbits of the time histories", "more", bounds=(1, 50),
+                           label="orbits shown", doc="Orbits of the time histories [-], 1-50")
+    overlays: tuple[str, ...] = _control(
+        ("corrected",), "", "curves over the histories, comma-separated: " + ", ".join(OVERLAYS),
+        "more", choices=OVERLAYS,
+        doc="Linear Eq. (5) and analytic approximations drawn over the time histories "
+            "(without drag)")
+    alpha1_0: float = _control(
+        0.0, "deg", "initial pitch of link 1", "more", bounds=(-30.0, 30.0), step=0.5,
+        label="α₁(0) [deg]",
+        doc="alpha1(0): the upper link's pitch at release [deg], -30 to 30")
+    alpha2_0: float = _control(
+        0.0, "deg", "initial pitch of link 2", "more", bounds=(-30.0, 30.0), step=0.5,
+        label="α₂(0) [deg]",
+        doc="alpha2(0): the lower link's pitch at release [deg], -30 to 30")
     # (Fig. 1 refines to 200 e x 200 perigees, issue 19)
-    strobe_orbits: int = _control(200, "", "perigee passes of Fig. 1")
-    tether_density: float = _control(970.0, "kg/m^3", "tether material density (lumped)")
-    youngs_modulus: float = _control(110.0, "GPa", "tether axial modulus (lumped)")
-    damping_ratio: float = _control(0.05, "", "tether damping as the probes' bounce damping "
-                                    "ratio (lumped)")
-    beads: int = _control(10, "", "interior beads per link (lumped)")
-    inclination: float = _control(0.0, "deg", "orbit inclination (lumped, rotating air)")
-    rotating_air: bool = _control(False, "", "the air rotates with the Earth (lumped)")
-    beta0: float = _control(0.0, "deg", "initial roll of both links (lumped)")
-    target_altitude: float = _control(125.0, "km", "design: the lower probe's steady perigee "
-                                      "altitude at or below")
-    min_separation: float = _control(1.0, "km", "design: the probes' steady vertical "
-                                     "separation at or above")
-    max_pitch: float = _control(20.0, "deg", "design: peak |alpha1|, |alpha2| at or below")
-    min_tension_fraction: float = _control(0.2, "", "design: each link's least tension over "
-                                           "its steady value at or above")
-    e_max: float = _control(0.01, "", "design: the runs' largest eccentricity")
-    design_axes: str = _control("eps_m,eps_L", "", "the Design tab's map: "
-                                + " | ".join(DESIGN_AXES))
+    strobe_orbits: int = _control(
+        200, "", "perigee passes of Fig. 1", "more", bounds=(10, 300),
+        label="perigee passes (Fig. 1)",
+        doc="Perigee passages sampled per eccentricity in Fig. 1 [-], 10-300")
+    tether_density: float = _control(
+        970.0, "kg/m^3", "tether material density (lumped)", "lumped", bounds=(500.0, 2000.0),
+        step=10.0, label="tether density ρₜ [kg/m³]",
+        doc="rho_t: tether material density [kg/m^3], 500-2000 (970 polyethylene fibre, 1440 "
+            "aramid); the lumped tether only")
+    youngs_modulus: float = _control(
+        110.0, "GPa", "tether axial modulus (lumped)", "lumped", bounds=(1.0, 300.0), step=1.0,
+        label="tether modulus E [GPa]",
+        doc="E: tether axial modulus [GPa], 1-300 (fibres 100-120, a braid lower); the lumped "
+            "tether only")
+    damping_ratio: float = _control(
+        0.05, "", "tether damping as the probes' bounce damping ratio (lumped)", "lumped",
+        bounds=(0.0, 0.5), step=0.01, label="tether damping ratio ζ",
+        doc="zeta: Kelvin-Voigt damping as the probes' bounce damping ratio [-], 0-0.5; the "
+            "lumped tether only")
+    beads: int = _control(
+        10, "", "interior beads per link (lumped)", "lumped", bounds=(2, 30),
+        label="beads per link",
+        doc="N: interior beads per link of the lumped tether [-], 2-30")
+    inclination: float = _control(
+        0.0, "deg", "orbit inclination (lumped, rotating air)", "lumped", bounds=(0.0, 180.0),
+        step=0.5, label="inclination i [deg]",
+        doc="i: orbit inclination [deg], 0-180; sets the cross-track wind of rotating air "
+            "(lumped tether)")
+    rotating_air: bool = _control(
+        False, "", "the air rotates with the Earth (lumped)", "lumped",
+        doc="The air rotates with the Earth (lumped tether): a cross-track wind "
+            "omega_E r sin(i) cos(u)")
+    beta0: float = _control(
+        0.0, "deg", "initial roll of both links (lumped)", "lumped", bounds=(-10.0, 10.0),
+        step=0.1, label="initial roll β(0) [deg]",
+        doc="beta(0): both links' out-of-plane angle at release [deg], -10 to 10 (lumped "
+            "tether)")
+    target_altitude: float = _control(
+        125.0, "km", "design: the lower probe's steady perigee altitude at or below", "design",
+        bounds=(90.0, 200.0), step=1.0, label="target altitude [km]",
+        doc="Requirement: the lower probe's perigee altitude in the drag equilibrium at or "
+            "below this [km], 90-200 (the Design tab)")
+    min_separation: float = _control(
+        1.0, "km", "design: the probes' steady vertical separation at or above", "design",
+        bounds=(0.0, 20.0), step=0.1, label="min probe separation [km]",
+        doc="Requirement: the probes' vertical separation in the drag equilibrium at or above "
+            "this [km], 0-20")
+    max_pitch: float = _control(
+        20.0, "deg", "design: peak |alpha1|, |alpha2| at or below", "design",
+        bounds=(1.0, 60.0), step=0.5, label="max pitch [deg]",
+        doc="Requirement: peak |alpha1|, |alpha2| over 60 orbits from the drag equilibrium at "
+            "every e up to e_max at or below this [deg], 1-60")
+    min_tension_fraction: float = _control(
+        0.2, "", "design: each link's least tension over its steady value at or above",
+        "design", bounds=(0.0, 0.9), step=0.05, label="min tension / steady",
+        doc="Requirement: each link's least tension over the runs at or above this fraction "
+            "of its steady value [-], 0-0.9")
+    e_max: float = _control(
+        0.01, "", "design: the runs' largest eccentricity", "design", bounds=(0.0, 0.05),
+        step=0.001, label="design e_max",
+        doc="Requirement: the runs' largest eccentricity [-], 0-0.05 (every e in [0, e_max]: "
+            "3 runs per design)")
+    design_axes: str = _control(
+        "eps_m,eps_L", "", "the Design tab's map: " + " | ".join(DESIGN_AXES), "design",
+        choices=DESIGN_AXES, label="design map axes",
+        doc="The two design dimensions the Design tab maps; the third is held at the "
+            "recommended design's value")
 
     def __post_init__(self):
-        if self.design_axes not in DESIGN_AXES:
-            raise ValueError(f"design_axes must be one of {', '.join(DESIGN_AXES)}, got "
-                             f"{self.design_axes!r}")
-        if self.atmosphere not in ATMOSPHERES:
-            raise ValueError(f"atmosphere must be one of {', '.join(ATMOSPHERES)}, got "
-                             f"{self.atmosphere!r}")
-        for name, allowed in (("models", tm.NONLINEAR_MODELS), ("overlays", OVERLAYS)):
-            value = tuple(getattr(self, name))
-            object.__setattr__(self, name, value)
-            if any(v not in allowed for v in value) or len(set(value)) != len(value):
-                raise ValueError(f"{name} must be distinct names from {', '.join(allowed)}, "
-                                 f"got {value!r}")
+        for f in dataclasses.fields(self):
+            allowed, value = f.metadata["choices"], getattr(self, f.name)
+            if allowed is None:
+                continue
+            if isinstance(f.default, tuple):  # a list of names
+                value = tuple(value)
+                object.__setattr__(self, f.name, value)
+                if any(v not in allowed for v in value) or len(set(value)) != len(value):
+                    raise ValueError(f"{f.name} must be distinct names from "
+                                     f"{', '.join(allowed)}, got {value!r}")
+            elif value not in allowed:
+                raise ValueError(f"{f.name} must be one of {', '.join(allowed)}, got {value!r}")
         if not self.models:
             raise ValueError("models must name at least one model")
 
@@ -179,10 +305,13 @@ class Inputs:
 
 DEFAULT = Inputs()  # every front end's defaults
 FIELDS = tuple(f.name for f in dataclasses.fields(Inputs))
+# field -> its declaration (unit, help, group, doc, label, bounds, step, choices: _control)
+CONTROLS = {f.name: dict(f.metadata) for f in dataclasses.fields(Inputs)}
+# sidebar group -> its fields, in declaration order
+GROUPED = {g: tuple(n for n in FIELDS if CONTROLS[n]["group"] == g) for g in GROUPS}
 PHYSICS = ("eps_m", "eps_L", "e", "H", "atmosphere", "probe_altitude")  # the Mission's fields
 # the tether material and the lumped model's own controls (the rigid models ignore them)
-TETHER = ("tether_density", "youngs_modulus", "damping_ratio", "beads", "inclination",
-          "rotating_air", "beta0")
+TETHER = GROUPED["lumped"]
 # the Design tab's requirements (the search's limits and its runs' span)
 REQUIREMENTS = ("target_altitude", "min_separation", "max_pitch", "min_tension_fraction",
                 "e_max")

@@ -12,20 +12,13 @@ import panel.io.location
 import param
 from panel.io.resources import LOCAL_DIST
 
-from .inputs import REQUIREMENTS
+from .inputs import GROUPED, GROUPS
 from .live import text_div
 from .report import report_bytes
 from .state import QUERY, DashboardState
 from .studyview import Studies, StudyView
 from .views import VIEWS, BifurcationView, HistoryView, MissionCard
 from .work import Session
-
-ALWAYS = ("eps_m", "eps_L", "e", "H")
-REST = ("models", "drag", "atmosphere", "probe_altitude", "orbits", "overlays", "alpha1_0",
-        "alpha2_0", "strobe_orbits")
-LUMPED = ("tether_density", "youngs_modulus", "damping_ratio", "beads", "inclination",
-          "rotating_air", "beta0")  # the "Beyond the Note" tab's own controls
-DESIGN = (*REQUIREMENTS, "design_axes")  # the Design tab's
 
 
 class FloatSlider(pn.widgets.FloatSlider):
@@ -62,15 +55,14 @@ def controls(state: DashboardState) -> tuple[pn.viewable.Viewable, pn.viewable.V
     throttled["models"] = {"type": pn.widgets.CheckButtonGroup, "color": "primary",
                            "variant": "outline"}
     throttled["overlays"] = pn.widgets.CheckBoxGroup
-    main, rest, lumped, design = (explained(state, pn.Param(
+    main, *cards = (explained(state, pn.Param(
         state.param, parameters=list(names), widgets=throttled, show_name=False,
-        sizing_mode="stretch_width"), names) for names in (ALWAYS, REST, LUMPED, DESIGN))
-    return main, pn.Column(pn.Card(rest, title="More controls", collapsed=False),
-                           pn.Card(lumped, title="Tether material and 3-D (Beyond the Note)",
-                                   collapsed=True),
-                           pn.Card(design, title="Design requirements (Design tab)",
-                                   collapsed=True), sizing_mode="stretch_width")
-
+        sizing_mode="stretch_width"), names) for names in GROUPED.values())
+    # the first card open, the others (the Beyond the Note and Design tabs' own) collapsed
+    return main, pn.Column(*(pn.Card(card, title=GROUPS[g], collapsed=i > 0)
+                             for i, (g, card) in enumerate(zip(list(GROUPS)[1:], cards,
+                                                               strict=True))),
+                           sizing_mode="stretch_width")
 
 def explained(state: DashboardState, pane: pn.Param, names) -> pn.Column:
     """``pane``'s widgets (one per name of ``names``, in order), each showing its

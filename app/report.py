@@ -26,7 +26,7 @@ from tethermodel.uncertainty import monte_carlo, sensitivities
 
 from . import compute, plots
 from .files import atomic, output_dir
-from .inputs import DEFAULT, Inputs
+from .inputs import CONTROLS, DEFAULT, GROUPED, GROUPS, Inputs
 
 REPORT_SAMPLES = 100  # Monte Carlo runs in the report (about 2.5 s)
 CHROMIUM_FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
@@ -101,6 +101,24 @@ def save_figure(obj, out: Path, scale: int = PNG_SCALE) -> tuple[Path, Path, Pat
         finally:
             driver.quit()
     return html, png, svg
+
+
+def parameters_table(inputs: Inputs) -> str:
+    """Markdown: every review input (:data:`app.inputs.CONTROLS`, sidebar group by group)
+    with its value and unit, so that a report states each choice it was drawn with."""
+    t = plots.cell
+
+    def value(v) -> str:
+        if isinstance(v, bool):
+            return "on" if v else "off"
+        return ", ".join(v) if isinstance(v, tuple) else f"{v:g}" if isinstance(v, float) \
+            else str(v)
+
+    rows = [f"| {t(GROUPS[g] or 'Main sliders')} | {n} | {t(CONTROLS[n]['help'])} | "
+            f"{t(value(getattr(inputs, n)))} | {CONTROLS[n]['unit'] or '-'} |"
+            for g, names in GROUPED.items() for n in names]
+    return ("| group | input | meaning | value | unit |\n|---|---|---|---|---|\n"
+            + "\n".join(rows))
 
 
 def _claims_table(rows) -> str:
@@ -225,10 +243,7 @@ def sections(inputs: Inputs = DEFAULT, level: int = compute.FINE) -> list:
     card = compute.mission_card(inputs, full=True)
     out = [
         ("Provenance", _provenance(inputs, level), None),
-        ("Parameters", "| eps_m | eps_L | e | H [km] | atmosphere | lower probe perigee [km] "
-         f"| drag |\n|---|---|---|---|---|---|---|\n| {inputs.eps_m} | {inputs.eps_L} | "
-         f"{inputs.e} | {inputs.H} | {inputs.atmosphere} | {inputs.probe_altitude} | "
-         f"{'on' if inputs.drag else 'off'} |", None),
+        ("Parameters", parameters_table(inputs), None),
         ("Mission in SI", plots.mission_card(card) + "\n\n"
          "| m1 [kg] | m2 [kg] | M [kg] | L1 [km] | L2 [km] | p [km] | lam | "
          "A1 [m^2] | d [mm] | C_D tether / probes |\n|---|---|---|---|---|---|---|---|---|---|\n"

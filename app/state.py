@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import json
+import dataclasses
 import re
 import urllib.parse
 import weakref
@@ -10,10 +10,8 @@ import weakref
 import param
 
 import tethermodel as tm
-from tethermodel.atmosphere import ATMOSPHERES
 
-from .inputs import DEFAULT as D
-from .inputs import DESIGN_AXES, FIELDS, OVERLAYS, Inputs
+from .inputs import FIELDS, Inputs, names
 
 # control -> URL query name (the contract of design-review links): the controls' own names
 QUERY = {name: name for name in FIELDS}
@@ -23,99 +21,32 @@ QUERY = {name: name for name in FIELDS}
 LIVE_STATES: weakref.WeakSet = weakref.WeakSet()
 
 
-class DashboardState(param.Parameterized):
+def _parameter(f: dataclasses.Field) -> param.Parameter:
+    """The state's parameter for field ``f`` of :class:`Inputs`: its type's kind of
+    parameter with the field's default and its declaration's bounds, step, label, doc and
+    choices (:func:`app.inputs._control`)."""
+    c = f.metadata
+    shown = {"doc": c["doc"]} | ({"label": c["label"]} if c["label"] else {})
+    if isinstance(f.default, bool):
+        return param.Boolean(f.default, **shown)
+    if isinstance(f.default, int):
+        return param.Integer(f.default, bounds=c["bounds"], **shown)
+    if isinstance(f.default, float):
+        return param.Number(f.default, bounds=c["bounds"], step=c["step"], **shown)
+    if isinstance(f.default, tuple):
+        return param.ListSelector(default=list(f.default), objects=list(c["choices"]), **shown)
+    return param.Selector(default=f.default, objects=list(c["choices"]), **shown)
+
+
+# a parameter per field of Inputs, made from the field's declaration (app.inputs)
+_Controls = param.parameterized_class(
+    "_Controls", {f.name: _parameter(f) for f in dataclasses.fields(Inputs)})
+
+
+class DashboardState(_Controls):
     """What the user has chosen: a parameter per field of :class:`app.inputs.Inputs`, of the
-    same name and default, with the control's bounds and label."""
-
-    eps_m = param.Number(D.eps_m, bounds=(0.05, 2.0), step=0.01, label="mass ratio εₘ = m₂/m₁",
-                         doc="eps_m = m2/m1: lower probe mass over upper probe mass [-], "
-                             "0.05-2 (the Note: 0.2-1)")
-    eps_L = param.Number(D.eps_L, bounds=(0.005, 0.5), step=0.005, label="length ratio εₗ = L₂/L₁",
-                         doc="eps_L = L2/L1: lower tether over upper tether [-], 0.005-0.5 "
-                             "(total 100 km)")
-    e = param.Number(D.e, bounds=(0.0, 0.1), step=0.001, label="eccentricity e",
-                     doc="e: the orbiter's orbital eccentricity [-], 0-0.1 (the Note: < 0.01)")
-    H = param.Number(D.H, bounds=(3.0, 30.0), step=0.5, label="scale height H [km]",
-                     doc="H: scale height of the exponential atmosphere [km], 3-30 (the "
-                         "density at 130 km stays USSA 1976's)")
-    models = param.ListSelector(default=list(D.models), objects=list(tm.NONLINEAR_MODELS),
-                                doc="Nonlinear models drawn side by side (the first for Fig. 1 "
-                                    "and Fig. 2): tidal = consistent gravity gradient, exact = "
-                                    "inverse-square gravity, note = the Note's Eqs. (3)-(4)")
-    drag = param.Boolean(D.drag, doc="Atmospheric drag on the tether and both probes")
-    atmosphere = param.Selector(default=D.atmosphere, objects=list(ATMOSPHERES),
-                                doc="Density model: exponential (H above), USSA 1976, or "
-                                    "NRLMSIS 2.1 (moderate space weather)")
-    probe_altitude = param.Number(D.probe_altitude, bounds=(90.0, 200.0), step=1.0,
-                                  label="lower probe perigee altitude h₂ [km]",
-                                  doc="h2: the lower probe's altitude at perigee [km], 90-200 "
-                                      "(the orbiter 100 km above it)")
-    orbits = param.Integer(D.orbits, bounds=(1, 50), label="orbits shown",
-                           doc="Orbits of the time histories [-], 1-50")
-    overlays = param.ListSelector(default=list(D.overlays), objects=list(OVERLAYS),
-                                  doc="Linear Eq. (5) and analytic approximations drawn over "
-                                      "the time histories (without drag)")
-    alpha1_0 = param.Number(D.alpha1_0, bounds=(-30.0, 30.0), step=0.5, label="α₁(0) [deg]",
-                            doc="alpha1(0): the upper link's pitch at release [deg], -30 to 30")
-    alpha2_0 = param.Number(D.alpha2_0, bounds=(-30.0, 30.0), step=0.5, label="α₂(0) [deg]",
-                            doc="alpha2(0): the lower link's pitch at release [deg], -30 to 30")
-    strobe_orbits = param.Integer(D.strobe_orbits, bounds=(10, 300),
-                                  label="perigee passes (Fig. 1)",
-                                  doc="Perigee passages sampled per eccentricity in Fig. 1 "
-                                      "[-], 10-300")
-
-    tether_density = param.Number(D.tether_density, bounds=(500.0, 2000.0), step=10.0,
-                                  label="tether density ρₜ [kg/m³]",
-                                  doc="rho_t: tether material density [kg/m^3], 500-2000 "
-                                      "(970 polyethylene fibre, 1440 aramid); the lumped "
-                                      "tether only")
-    youngs_modulus = param.Number(D.youngs_modulus, bounds=(1.0, 300.0), step=1.0,
-                                  label="tether modulus E [GPa]",
-                                  doc="E: tether axial modulus [GPa], 1-300 (fibres 100-120, "
-                                      "a braid lower); the lumped tether only")
-    damping_ratio = param.Number(D.damping_ratio, bounds=(0.0, 0.5), step=0.01,
-                                 label="tether damping ratio ζ",
-                                 doc="zeta: Kelvin-Voigt damping as the probes' bounce "
-                                     "damping ratio [-], 0-0.5; the lumped tether only")
-    beads = param.Integer(D.beads, bounds=(2, 30), label="beads per link",
-                          doc="N: interior beads per link of the lumped tether [-], 2-30")
-    inclination = param.Number(D.inclination, bounds=(0.0, 180.0), step=0.5,
-                               label="inclination i [deg]",
-                               doc="i: orbit inclination [deg], 0-180; sets the cross-track "
-                                   "wind of rotating air (lumped tether)")
-    rotating_air = param.Boolean(D.rotating_air,
-                                 doc="The air rotates with the Earth (lumped tether): a "
-                                     "cross-track wind omega_E r sin(i) cos(u)")
-    beta0 = param.Number(D.beta0, bounds=(-10.0, 10.0), step=0.1, label="initial roll β(0) [deg]",
-                         doc="beta(0): both links' out-of-plane angle at release [deg], -10 "
-                             "to 10 (lumped tether)")
-
-    target_altitude = param.Number(D.target_altitude, bounds=(90.0, 200.0), step=1.0,
-                                   label="target altitude [km]",
-                                   doc="Requirement: the lower probe's perigee altitude in the "
-                                       "drag equilibrium at or below this [km], 90-200 (the "
-                                       "Design tab)")
-    min_separation = param.Number(D.min_separation, bounds=(0.0, 20.0), step=0.1,
-                                  label="min probe separation [km]",
-                                  doc="Requirement: the probes' vertical separation in the "
-                                      "drag equilibrium at or above this [km], 0-20")
-    max_pitch = param.Number(D.max_pitch, bounds=(1.0, 60.0), step=0.5,
-                             label="max pitch [deg]",
-                             doc="Requirement: peak |alpha1|, |alpha2| over 60 orbits from the "
-                                 "drag equilibrium at every e up to e_max at or below this "
-                                 "[deg], 1-60")
-    min_tension_fraction = param.Number(D.min_tension_fraction, bounds=(0.0, 0.9), step=0.05,
-                                        label="min tension / steady",
-                                        doc="Requirement: each link's least tension over the "
-                                            "runs at or above this fraction of its steady "
-                                            "value [-], 0-0.9")
-    e_max = param.Number(D.e_max, bounds=(0.0, 0.05), step=0.001, label="design e_max",
-                         doc="Requirement: the runs' largest eccentricity [-], 0-0.05 (every "
-                             "e in [0, e_max]: 3 runs per design)")
-    design_axes = param.Selector(default=D.design_axes, objects=list(DESIGN_AXES),
-                                 label="design map axes",
-                                 doc="The two design dimensions the Design tab maps; the "
-                                     "third is held at the recommended design's value")
+    same name and default, with the control's bounds, step, label and doc as the field
+    declares them."""
 
     def __init__(self, **params):
         super().__init__(**params)
@@ -237,7 +168,7 @@ def parse_value(p: param.Parameter, text: str):
             raise ValueError("")
         return float(text)
     if isinstance(p, param.ListSelector):
-        items = _list(text)
+        items = list(names(text))
         if len(set(items)) != len(items):
             raise ValueError(" (each at most once)")
         if not items and p.name in NON_EMPTY:
@@ -250,19 +181,6 @@ def parse_value(p: param.Parameter, text: str):
             raise ValueError("")
         return text
     raise ValueError("")  # pragma: no cover - every control has one of the types above
-
-
-def _list(text: str) -> list[str]:
-    """Items of a list value: a JSON list of strings or comma-separated names."""
-    if text.startswith("["):
-        try:
-            items = json.loads(text)
-        except (ValueError, RecursionError):
-            raise ValueError("") from None
-        if not isinstance(items, list) or not all(isinstance(i, str) for i in items):
-            raise ValueError("")
-        return items
-    return [v.strip() for v in text.split(",") if v.strip()]
 
 
 def format_value(p: param.Parameter, value) -> str:

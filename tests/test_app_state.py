@@ -453,7 +453,8 @@ def test_every_control_shows_its_doc_on_hover():
     """Issue 19 item 8: every control of the sidebar shows its parameter's doc (symbol,
     meaning, range) on hover: as its widget's description, or in a tooltip icon beside it
     (Panel's sliders and checkboxes have no description)."""
-    from app.main import ALWAYS, DESIGN, LUMPED, REST, controls
+    from app.inputs import FIELDS
+    from app.main import controls
 
     s = DashboardState()
     shown = {}
@@ -466,7 +467,7 @@ def test_every_control_shows_its_doc_on_hover():
         for w in part.select(pn.widgets.Widget):
             if getattr(w, "description", None):
                 shown[w.name] = w.description
-    labels = {s.param[n].label: s.param[n].doc for n in (*ALWAYS, *REST, *LUMPED, *DESIGN)}
+    labels = {s.param[n].label: s.param[n].doc for n in FIELDS}
     assert shown == labels
 
 

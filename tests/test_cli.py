@@ -397,6 +397,24 @@ def test_every_review_input_reaches_figure_and_report(cmd):
     assert code == 2 and "--beads must be in [2, 30]" in err
 
 
+def test_the_report_states_every_review_input():
+    """Issue 28 item 1: the report's parameters table lists every field of the inputs, from
+    its declaration (group, words, unit), with the value the review was drawn with: a
+    non-default tether and requirement show in it."""
+    from app.inputs import CONTROLS, DEFAULT, FIELDS, GROUPED
+    from app.report import parameters_table
+
+    shown = DEFAULT.replace(tether_density=1440.0, max_pitch=12.5, rotating_air=True,
+                            models=("exact", "note"))
+    rows = {r.split(" | ")[1]: r.split(" | ") for r in parameters_table(shown).splitlines()[2:]}
+    assert list(rows) == [n for names in GROUPED.values() for n in names]
+    assert set(rows) == set(FIELDS)
+    for name, expect in (("tether_density", "1440"), ("max_pitch", "12.5"),
+                         ("rotating_air", "on"), ("models", "exact, note"), ("eps_m", "0.5")):
+        assert rows[name][3] == expect, name
+        assert rows[name][4].rstrip(" |") == (CONTROLS[name]["unit"] or "-")
+
+
 def _m(*args) -> tm.Mission:
     """The Mission the command line builds for ``steady`` and these options."""
     from app.cli import _mission, parser
