@@ -94,6 +94,9 @@ class View(pn.viewable.Viewer):
     structure: tuple = ()
     data: tuple = ()
     levels: tuple[int, ...] = (compute.FINE,)  # the stages of a redraw
+    # whether the first stage holds a core for most of a second (app.work.Pool keeps such a
+    # stage off one thread, so that it delays no other view's first paint)
+    heavy = False
     title = ""  # the tab's title
     figure: str | None = None  # the view's name as an exported figure (app.report.figure)
     columns = 1  # of the exported figure
@@ -142,7 +145,7 @@ class View(pn.viewable.Viewer):
         inputs = self.state.inputs()
         self.session.run(id(self), [self._stage(lv, inputs, i == 0)
                                     for i, lv in enumerate(self.levels)],
-                         self._apply)
+                         self._apply, heavy=self.heavy)
 
     def _apply(self, result) -> None:
         """Push computed plots and texts, the changes sent to the browser as one message
@@ -514,6 +517,7 @@ class LumpedView(View):
     structure = ("models",)
     data = compute.LUMPED
     title = "Beyond the Note"
+    heavy = True  # the lumped run: 0.6-0.8 s of one core
     figure = "lumped"
     FRAMES = 200  # positions of the time player
 
@@ -623,6 +627,7 @@ class DesignView(View):
     its margins, and a button that opens it in every other view (and in the URL)."""
 
     data = compute.DESIGN + ("design_axes",)
+    heavy = True  # the coarse search: about a second for new requirements
     levels = (compute.COARSE, compute.MEDIUM, compute.FINE)
     title, figure = "Design", "design"
 

@@ -6,7 +6,10 @@ and a queue of one session's releases held up everyone (issue 14). Here:
 
 - a :class:`Session` (one per browser session) runs each view's work as a *job* on a
   process-wide pool of worker threads (:data:`POOL`); the engine's kernels release the
-  GIL, so two jobs compute at once on two cores while the loop keeps serving;
+  GIL, so two jobs compute at once on two cores while the loop keeps serving; the pool
+  takes first stages fairly (:class:`Pool`): a heavy one (the lumped tether's run, a
+  design search) never holds every thread, and the session served longest ago goes
+  first;
 - jobs are coalesced per key (one view): a key has at most one job queued or running; a
   release that arrives meanwhile only raises the key's generation, and the job that
   finishes with an older generation drops its result and runs once more for the newest
@@ -36,6 +39,7 @@ import itertools
 import os
 import sys
 import threading
+import weakref
 from collections.abc import Callable, Sequence
 
 import numba
@@ -66,27 +70,53 @@ def check() -> None:
 REFINE_NICE = 19  # the refining thread's niceness: it gets the CPU only when it is idle
 
 
+class _Own:
+    """The owner of a job submitted without one (weakly referenced, like a session)."""
+
+
 class Pool:
     """Worker threads for jobs of two priorities: 0 (a release's first stage) and 1 (a later
-    stage, a refinement), each kind in submission order. ``threads`` threads take the first
-    stages, oldest first; one more thread takes the refinements, one at a time, at the
-    lowest CPU priority (niceness REFINE_NICE, Linux's per-thread nice value): a first
-    stage never waits for a refinement, and a refinement gets little more CPU than the
-    first stages and the event loop leave. Measured under 10
-    users (docs/performance.md): a refining thread at the normal priority took one of the
-    two cores from the first stages and the event loop, and the p95 of a release rose to
-    5.9 s."""
+    stage, a refinement). ``threads`` threads take the first stages; one more thread takes
+    the refinements, one at a time in submission order, at the lowest CPU priority
+    (niceness REFINE_NICE, Linux's per-thread nice value): a first stage never waits for a
+    refinement, and a refinement gets little more CPU than the first stages and the event
+    loop leave. Measured under 10 users (docs/performance.md): a refining thread at the
+    normal priority took one of the two cores from the first stages and the event loop,
+    and the p95 of a release rose to 5.9 s.
+
+    First stages are taken fairly, not oldest first (issue 30 item 1):
+
+    - by cost: a *heavy* first stage (one that holds a core for most of a second, the
+      lumped tether's run, a design search) runs on at most ``threads - 1`` threads at
+      once (one, if there is one thread), so a cheap one never waits behind heavy ones on
+      every thread; cheap ones go first, except that a heavy one takes a thread while
+      another thread serves the cheap ones (so heavy ones progress under a stream of cheap
+      ones);
+    - by owner (a session): among the jobs of one kind, the owner served longest ago goes
+      first (its oldest job), so one session's queue cannot hold up another's; and an
+      owner has at most one heavy job running.
+    """
 
     def __init__(self, threads: int = THREADS):
-        self._queues: tuple[collections.deque, collections.deque] = (collections.deque(),
-                                                                     collections.deque())
+        self._first: list = []  # queued first stages: (heavy, owner, job), oldest first
+        self._later: collections.deque = collections.deque()
         self._ready = threading.Condition()
         self._threads = threads
         self._started = False
         self._pending = [0, 0]  # first stages, later stages queued or running
+        # owner -> when its last first stage started (a count); weak: a closed session's
+        # entry goes with it
+        self._served: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+        self._clock = itertools.count()
+        self._heavy: list = []  # owners of the heavy first stages running
+        self._cheap = 0  # cheap first stages running
 
-    def submit(self, priority: int, job: Callable[[], None]) -> None:
-        """Queue ``job`` (it must not raise) at ``priority`` 0 or 1."""
+    def submit(self, priority: int, job: Callable[[], None], *, owner=None,
+               heavy: bool = False) -> None:
+        """Queue ``job`` (it must not raise) at ``priority`` 0 or 1, for ``owner`` (a
+        session, or any object that takes a weak reference; None: a job of its own),
+        ``heavy`` if it holds a core for most of a second (first stages only: see the class
+        docstring)."""
         with self._ready:
             if not self._started:
                 for i in range(self._threads + 1):
@@ -96,7 +126,10 @@ class Pool:
                                      ).start()
                 self._started = True
             later = min(int(priority), 1)
-            self._queues[later].append(self._counted(job, later))
+            if later:
+                self._later.append(self._counted(job, 1))
+            else:
+                self._first.append((bool(heavy), _Own() if owner is None else owner, job))
             self._pending[later] += 1
             self._ready.notify_all()
 
@@ -122,12 +155,51 @@ class Pool:
             while self._pending[0]:
                 self._ready.wait()
 
-    def _next(self, refines: bool) -> Callable[[], None]:
-        queue = self._queues[1 if refines else 0]
+    def _pick(self) -> int | None:
+        """(Under the lock) the index in the queue of the first stage to start now, or
+        None to wait (see the class docstring)."""
+        def first(kind: bool) -> int | None:
+            found = [i for i, (h, owner, _) in enumerate(self._first)
+                     if h == kind and not (h and owner in self._heavy)]
+            # the owner served longest ago, its oldest job (min keeps the first of ties)
+            return min(found, key=lambda i: self._served.get(self._first[i][1], -1),
+                       default=None)
+
+        cheap, heavy = first(False), first(True)
+        if heavy is not None and len(self._heavy) < max(1, self._threads - 1) \
+                and (cheap is None or self._cheap):
+            return heavy
+        return cheap
+
+    def _take_first(self) -> Callable[[], None]:
         with self._ready:
-            while not queue:
+            while (i := self._pick()) is None:
                 self._ready.wait()
-            return queue.popleft()
+            heavy, owner, job = self._first.pop(i)
+            self._served[owner] = next(self._clock)
+            if heavy:
+                self._heavy.append(owner)
+            else:
+                self._cheap += 1
+
+        def run() -> None:
+            try:
+                job()
+            finally:
+                with self._ready:
+                    if heavy:
+                        self._heavy.remove(owner)
+                    else:
+                        self._cheap -= 1
+                    self._pending[0] -= 1
+                    self._ready.notify_all()
+        return run
+
+    def _take_later(self) -> Callable[[], None]:
+        with self._ready:
+            while not self._later:
+                self._ready.wait()
+            return self._later.popleft()
 
     def _work(self, refines: bool) -> None:
         # numba's thread count is the calling thread's: a refinement's kernels run on this
@@ -137,8 +209,9 @@ class Pool:
         if refines:
             with contextlib.suppress(OSError, AttributeError):  # (not Linux: as it is)
                 os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), REFINE_NICE)
+        take = self._take_later if refines else self._take_first
         while True:  # (no name keeps the last job, and its session, alive)
-            job = self._next(refines)
+            job = take()
             job()
             del job
 
@@ -172,6 +245,7 @@ class Session:
         self._lock = threading.Lock()
         self._closed = False
         self._spin: set = set()  # keys whose every stage counts as waiting (run(spin=True))
+        self._heavy: dict = {}  # key -> whether its first stage is heavy (run(heavy=True))
         self._told = False  # what on_busy was last told
 
     @property
@@ -191,16 +265,19 @@ class Session:
         self._closed = True
 
     def run(self, key, stages: Sequence[Callable[[], object]],
-            apply: Callable[[object], None], spin: bool = False) -> None:
+            apply: Callable[[object], None], spin: bool = False, heavy: bool = False) -> None:
         """Compute ``stages`` in turn off the loop, applying each result with ``apply`` on
         the document (a stage's exception is passed to ``apply`` as the result). With
-        ``spin`` every stage counts as :attr:`waiting` (a download the user waits for).
+        ``spin`` every stage counts as :attr:`waiting` (a download the user waits for);
+        ``heavy``: the first stage holds a core for most of a second (:class:`Pool`
+        schedules it so that it delays no cheap one).
 
         Called on the document's thread (a param watcher); a newer call with the same
         ``key`` supersedes this one.
         """
         self._gen[key] = self._gen.get(key, 0) + 1
         self._jobs[key] = (tuple(stages), apply)
+        self._heavy[key] = heavy
         if spin:
             self._spin.add(key)
         if self._doc is None:
@@ -221,7 +298,8 @@ class Session:
             ticket = self._ticket[key] = next(self._count)
             self._state[key] = "first" if i == 0 else "later"
         self._notify()
-        POOL.submit(min(i, 1), lambda: self._stage(key, ticket, i))
+        POOL.submit(min(i, 1), lambda: self._stage(key, ticket, i), owner=self,
+                    heavy=i == 0 and self._heavy[key])
 
     def _stage(self, key, ticket: int, i: int) -> None:
         """Worker thread: stage ``i`` of the key's newest request, unless revoked."""

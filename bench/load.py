@@ -16,7 +16,13 @@ For 1, 5, 10 and 20 users (``--users``) and each tab it prints p50 / p95 / max a
 releases got no data within the run. Session opening: N users connect at once; printed is
 the time until the last one holds its document.
 
+With ``--beside TAB`` one more user releases on TAB meanwhile, its latencies printed apart
+(fairness: does one tab's load delay another's first paint?). With ``--against REV`` the
+same runs on a server of commit REV first (a git worktree first on the path, this
+environment), so that the two are measured in one run on one machine.
+
 Run: .venv/bin/python bench/load.py [--users 1 5 10 20] [--seconds 12] [--tabs map fig1]
+     [--beside histories] [--against REV]
 """
 
 from __future__ import annotations
@@ -56,11 +62,15 @@ def open_users(url: str, n: int) -> tuple[list[User], float]:
     return users, time.perf_counter() - t0
 
 
-def run(url: str, n: int, tab: str, seconds: float) -> tuple[list[float], int]:
-    """n users on ``tab`` releasing for ``seconds``; (latencies [s], releases lost)."""
-    users, _ = open_users(url, n)
+def run(url: str, n: int, tab: str, seconds: float, beside: str | None = None
+        ) -> tuple[list[float], int, list[float]]:
+    """n users on ``tab`` releasing for ``seconds`` (and, with ``beside``, one more user on
+    that tab); (latencies [s], releases lost, the user beside's latencies [s])."""
+    users, _ = open_users(url, n + bool(beside))
+    tabs = [tab] * n + ([beside] if beside else [])
     t0 = time.perf_counter()
-    shows = [threading.Thread(target=u.show, args=(tab,)) for u in users]
+    shows = [threading.Thread(target=u.show, args=(t,)) for u, t in zip(users, tabs,
+                                                                         strict=True)]
     for t in shows:
         t.start()
     for t in shows:
@@ -77,24 +87,25 @@ def run(url: str, n: int, tab: str, seconds: float) -> tuple[list[float], int]:
     time.sleep(1.0)
     stop = time.time() + seconds
 
-    def act(u: User, seed: int) -> None:
+    def act(u: User, seed: int, shown: str) -> None:
         rng = random.Random(seed)
         time.sleep(rng.uniform(0, 1))
         while time.time() < stop:
-            u.release(tab, rng)
+            u.release(shown, rng)
             time.sleep(rng.uniform(0.8, 1.2))
         u._ready.wait(WAIT)
 
-    threads = [threading.Thread(target=act, args=(u, i)) for i, u in enumerate(users)]
+    threads = [threading.Thread(target=act, args=(u, i, t))
+               for i, (u, t) in enumerate(zip(users, tabs, strict=True))]
     for t in threads:
         t.start()
     for t in threads:
         t.join()
-    out = [x for u in users for x in u.latencies]
+    out = [x for u in users[:n] for x in u.latencies]
     lost = sum(len(u._sent) for u in users)
     for u in users:
         u.close()
-    return out, lost
+    return out, lost, users[n].latencies if beside else []
 
 
 def _jobs(url: str) -> int:
@@ -113,11 +124,44 @@ def main() -> None:
     ap.add_argument("--users", type=int, nargs="+", default=[1, 5, 10, 20])
     ap.add_argument("--seconds", type=float, default=12.0)
     ap.add_argument("--tabs", nargs="+", default=list(TABS), choices=list(TABS))
+    ap.add_argument("--beside", choices=list(TABS),
+                    help="one more user on this tab, its latencies printed apart (fairness: "
+                         "e.g. --tabs lumped --beside histories)")
     ap.add_argument("--url", help="a running server's URL (started with BOKEH_SECRET_KEY set "
                                   "as here; default: start one)")
+    ap.add_argument("--against", metavar="REV",
+                    help="also run the same on a server of commit REV (a worktree of this "
+                         "repository imported first, the same environment), then this one")
     a = ap.parse_args()
-    with contextlib.nullcontext(a.url) if a.url else running_server(
-            env={"BOKEH_SECRET_KEY": SECRET}) as url:
+    if a.against:
+        with _tree(a.against) as tree:
+            print(f"== {a.against} ({tree})", flush=True)
+            _measure(a, None, {"PYTHONPATH": str(tree)})
+        print("== this tree", flush=True)
+    _measure(a, a.url, {})
+
+
+@contextlib.contextmanager
+def _tree(rev: str):
+    """A temporary git worktree of ``rev`` (removed afterwards)."""
+    import subprocess
+    import tempfile
+
+    where = Path(tempfile.mkdtemp(prefix="load-")) / "tree"
+    subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(where),
+                    rev], check=True)
+    try:
+        yield where
+    finally:
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(where)],
+                       check=False)
+
+
+def _measure(a, url: str | None, env: dict) -> None:
+    """Every measurement of the options ``a`` on the server at ``url`` (or one started
+    with the environment ``env``)."""
+    with contextlib.nullcontext(url) if url else running_server(
+            env={"BOKEH_SECRET_KEY": SECRET, **env}) as url:
         warm, _ = open_users(url, 1)
         warm[0].close()
         for n in sorted(set(a.users)):
@@ -131,10 +175,17 @@ def main() -> None:
             for u in users:
                 u.close()
             for tab in a.tabs:
-                lat, lost = run(url, n, tab, a.seconds)
-                print(f"{n:2d} users, {tab:9s}: release -> data p50 {_q(lat, 0.5):.3f} s, "
-                      f"p95 {_q(lat, 0.95):.3f} s, max {max(lat, default=float('nan')):.3f} s"
-                      f" ({len(lat)} releases, {lost} without data)", flush=True)
+                lat, lost, beside = run(url, n, tab, a.seconds, a.beside)
+                print(f"{n:2d} users, {tab:9s}: release -> data {_stats(lat)} ({lost} "
+                      f"without data)", flush=True)
+                if a.beside:
+                    print(f"   one user beside them on {a.beside}: release -> data "
+                          f"{_stats(beside)}", flush=True)
+
+
+def _stats(lat: list[float]) -> str:
+    return (f"p50 {_q(lat, 0.5):.3f} s, p95 {_q(lat, 0.95):.3f} s, max "
+            f"{max(lat, default=float('nan')):.3f} s ({len(lat)} releases)")
 
 
 if __name__ == "__main__":

@@ -135,7 +135,8 @@ TABS = {"histories": (0, "mass ratio", (0.05, 2.0, 0.01)),
         "modes": (1, "mass ratio", (0.05, 2.0, 0.01)),
         "fig1": (2, "mass ratio", (0.05, 2.0, 0.01)),
         "map": (3, "eccentricity", (0.0, 0.1, 0.001)),
-        "drag": (4, "scale height", (3.0, 30.0, 0.5))}
+        "drag": (4, "scale height", (3.0, 30.0, 0.5)),
+        "lumped": (5, "mass ratio", (0.05, 2.0, 0.01))}
 
 
 class User:

@@ -246,3 +246,77 @@ def test_a_closed_session_queues_nothing_on_its_document():
     while POOL.pending and time.time() < deadline:
         time.sleep(0.01)
     assert POOL.pending == 0 and doc.callbacks == [] and reached == []
+
+
+class Owner:
+    """A session as the pool sees it: any object that takes a weak reference."""
+
+
+def _wait(cond, timeout=5.0) -> bool:
+    deadline = time.time() + timeout
+    while not cond() and time.time() < deadline:
+        time.sleep(0.005)
+    return cond()
+
+
+def test_a_cheap_first_stage_never_waits_behind_heavy_ones():
+    """Issue 30 item 1: heavy first stages (a lumped run, a design search) hold at most one
+    of the two threads, so a cheap one starts at once however many heavy ones wait."""
+    pool, gate, started = Pool(threads=2), threading.Event(), []
+    for k in range(3):
+        pool.submit(0, lambda k=k: started.append(f"heavy{k}") or gate.wait(10),
+                    owner=Owner(), heavy=True)
+    assert _wait(lambda: started)
+    done = threading.Event()
+    pool.submit(0, done.set, owner=Owner())
+    assert done.wait(5)
+    time.sleep(0.1)
+    assert started == ["heavy0"]  # the others wait for the one heavy slot
+    gate.set()
+    assert _wait(lambda: len(started) == 3)
+
+
+def test_a_heavy_stage_progresses_beside_a_stream_of_cheap_ones():
+    """Cheap first stages go first, but a heavy one takes a thread while the other thread
+    serves the cheap ones: it is not starved by them."""
+    pool, started = Pool(threads=2), []
+    gates = threading.Event(), threading.Event()
+    for k, gate in enumerate(gates):  # both threads busy with cheap stages
+        pool.submit(0, lambda k=k, g=gate: started.append(f"cheap{k}") or g.wait(10),
+                    owner=Owner())
+    assert _wait(lambda: len(started) == 2)
+    pool.submit(0, lambda: started.append("cheap2"), owner=Owner())
+    pool.submit(0, lambda: started.append("heavy"), owner=Owner(), heavy=True)
+    gates[1].set()  # a thread frees while cheap0 still runs on the other
+    assert _wait(lambda: len(started) >= 3)
+    assert started[2] == "heavy"
+    gates[0].set()
+    assert _wait(lambda: len(started) == 4)
+
+
+def test_the_owner_served_longest_ago_goes_first():
+    """A session's queue of first stages does not hold up another session's: each time a
+    thread frees, the owner whose last stage started longest ago goes first."""
+    pool, gate, order = Pool(threads=1), threading.Event(), []
+    a, b = Owner(), Owner()
+    pool.submit(0, lambda: gate.wait(10), owner=Owner())
+    for k in range(3):
+        pool.submit(0, lambda k=k: order.append(f"a{k}"), owner=a)
+    pool.submit(0, lambda: order.append("b0"), owner=b)
+    pool.submit(0, lambda: order.append("b1"), owner=b)
+    gate.set()
+    assert _wait(lambda: len(order) == 5)
+    assert order == ["a0", "b0", "a1", "b1", "a2"]
+
+
+def test_an_owner_has_one_heavy_stage_running_at_a_time():
+    pool, gate, started = Pool(threads=3), threading.Event(), []  # two heavy slots
+    a, b = Owner(), Owner()
+    for name, owner in (("a0", a), ("a1", a), ("b0", b)):
+        pool.submit(0, lambda n=name: started.append(n) or gate.wait(10), owner=owner,
+                    heavy=True)
+    assert _wait(lambda: len(started) == 2)
+    time.sleep(0.1)
+    assert sorted(started) == ["a0", "b0"]
+    gate.set()
+    assert _wait(lambda: len(started) == 3)
