@@ -268,7 +268,8 @@ def lumped(inputs: Inputs):
 
 
 def _lumped_computed(inputs: Inputs):
-    """The lumped run of :func:`lumped` (on the cluster when there is one). Where the
+    """The lumped run of :func:`lumped` (on the cluster when there is one; in a redraw's
+    stage it stops at the next orbit once a newer release supersedes it). Where the
     lumped model cannot follow the chain (dense air, a soft tether going slack: more steps
     did not help at the sliders' ends, docs/lumped.md) it says so in the dashboard's words,
     with no option the dashboard does not have."""
@@ -280,7 +281,7 @@ def _lumped_computed(inputs: Inputs):
                                   start="rigid" if rigid else "rest",
                                   y0=y0 if rigid else (0.0, 0.0, 0.0, 0.0),
                                   beta0=(inputs.beta0 / DEG,) * 2, drag=inputs.drag,
-                                  rotating_air=inputs.rotating_air)
+                                  rotating_air=inputs.rotating_air, between=check)
     except tm.IntegrationError as exc:
         where = getattr(exc, "orbit", None)
         raise tm.IntegrationError(

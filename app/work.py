@@ -19,7 +19,9 @@ and a queue of one session's releases held up everyone (issue 14). Here:
   first stages and the loop leave), one at a time, and not at all once a newer release
   has arrived; a release that arrives while its key refines does not wait for
   the refinement: its first stage starts at once, and the stale refinement stops at its
-  next :func:`check` (a long refinement computes in parts and checks between them);
+  next :func:`check` (a long refinement computes in parts and checks between them); a
+  first stage superseded while it runs stops at its next check too (the lumped run checks
+  once per orbit) and runs again for the newest values;
 - results are applied on the session's own document (``add_next_tick_callback``, Bokeh's
   thread-safe entry), and the session's busy flag counts only its own jobs;
 - a closed session (its page gone) queues nothing more on its document: a stage stopped
@@ -309,11 +311,17 @@ class Session:
             self._state[key] = "running" if i == 0 else "refining"
             gen = self._gen[key]
             stages, _ = self._jobs[key]
-        _RUNNING.stale = lambda: self._closed or self._ticket.get(key) != ticket
+        # stale: the session closed, a newer job took the key (a release while it refines)
+        # or a newer release came while this first stage runs (it stops at its next
+        # check(), and _done runs it for the newest values)
+        _RUNNING.stale = lambda: (self._closed or self._ticket.get(key) != ticket
+                                  or self._gen.get(key) != gen)
         _RUNNING.refining = i > 0
         try:
             result = attempt(stages[i])
-        except Cancelled:  # superseded or closed: nothing to apply (a newer job acts)
+        except Cancelled:  # nothing to apply
+            if not self._closed and self._ticket.get(key) == ticket:  # (a newer release)
+                self._later(lambda: self._done(key, ticket, gen, i, None))
             return
         finally:
             _RUNNING.stale, _RUNNING.refining = None, False

@@ -367,6 +367,36 @@ def test_a_chain_too_light_for_its_drag_is_refused_before_it_starts(change):
     lumped.simulate(m, 0.01, drag=False, steps_per_orbit=100, points_per_orbit=1)  # no drag: runs
 
 
+def test_a_run_in_parts_of_an_orbit_is_the_run_in_one_and_stops_when_told():
+    """A run with a cancellation point (``between``, called before each orbit's steps: the
+    dashboard's superseded runs stop within an orbit) is the run in one kernel call, bit
+    for bit, over a fractional number of orbits with drag and rotating air; whatever
+    ``between`` raises stops the run there."""
+    m = dataclasses.replace(MISSION, e=0.01, inclination=math.radians(51.6))
+    kw = dict(drag=True, rotating_air=True, beta0=(0.01, 0.0))
+    calls = []
+    whole = lumped.simulate(m, 2.5, **kw)
+    parts = lumped.simulate(m, 2.5, between=lambda: calls.append(1), **kw)
+    assert len(calls) == 3  # orbits 1, 2 and the half
+    for f in dataclasses.fields(whole):
+        if f.name == "chain":  # (the input: built the same way)
+            continue
+        a, b = getattr(whole, f.name), getattr(parts, f.name)
+        assert np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b, f.name
+
+    class Stop(Exception):
+        pass
+
+    def stop_at_second():
+        calls.append(2)
+        if calls.count(2) == 2:
+            raise Stop
+
+    with pytest.raises(Stop):
+        lumped.simulate(m, 10, between=stop_at_second, **kw)
+    assert calls.count(2) == 2  # (no orbit after it)
+
+
 def test_bad_arguments_are_refused():
     for bad in (0.5, math.nan, 1e4, "8"):
         with pytest.raises((ValueError, TypeError), match="grading"):

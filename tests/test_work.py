@@ -320,3 +320,27 @@ def test_an_owner_has_one_heavy_stage_running_at_a_time():
     assert sorted(started) == ["a0", "b0"]
     gate.set()
     assert _wait(lambda: len(started) == 3)
+
+
+def test_a_first_stage_superseded_while_it_runs_stops_at_its_next_check():
+    """Issue 30 item 1: a release that arrives while its view's first stage runs (a lumped
+    run, which checks once per orbit) stops that stage at its next check(), and the stage
+    runs again for the newest values; only the newest result is applied."""
+    doc, applied, turns = FakeDoc(), [], []
+    started = threading.Event()
+    s = Session(doc)
+
+    def slow():
+        started.set()
+        for _ in range(1000):  # 10 s unless stopped
+            turns.append(1)
+            check()
+            time.sleep(0.01)
+        return "old"
+
+    s.run("view", [slow], applied.append)
+    assert started.wait(10)
+    s.run("view", [lambda: "new"], applied.append)
+    doc.run_pending(until=lambda: not s.busy)
+    assert applied == ["new"]
+    assert len(turns) < 1000  # it stopped at a check, not at its end

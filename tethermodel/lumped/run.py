@@ -4,6 +4,7 @@ bounds and refusals of a run, and :func:`simulate`, the SI edge (docs/lumped.md 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -22,7 +23,7 @@ from .discretise import (
     ChainRefused,
     chain,
 )
-from .physics import density_at, frame
+from .physics import accelerations, density_at, frame
 from .results import LumpedResult, result_of
 from .stepper import MAX_SUBSTEPS, run_steps, statics
 
@@ -105,7 +106,8 @@ def simulate(mission: Mission, orbits: float, *, beads: int = BEADS, grading: fl
              start: str = "rest",
              y0=(0.0, 0.0, 0.0, 0.0), beta0=(0.0, 0.0), dbeta0=(0.0, 0.0), drag: bool = True,
              rotating_air: bool = False, steps_per_orbit: int = STEPS_PER_ORBIT,
-             points_per_orbit: int = POINTS_PER_ORBIT) -> LumpedResult:
+             points_per_orbit: int = POINTS_PER_ORBIT,
+             between: Callable[[], None] | None = None) -> LumpedResult:
     """Integrate the lumped-mass chain of a mission from perigee (issue 17).
 
     Parameters
@@ -135,6 +137,8 @@ def simulate(mission: Mission, orbits: float, *, beads: int = BEADS, grading: fl
         the argument of perigee is 0 (perigee at the ascending node).
     steps_per_orbit, points_per_orbit : int
         Integration steps and output points per orbit; steps must be a multiple of points.
+    between : callable, optional
+        Called before each orbit's steps (:func:`integrate`): a cancellation point.
 
     Returns
     -------
@@ -177,7 +181,8 @@ def simulate(mission: Mission, orbits: float, *, beads: int = BEADS, grading: fl
         lengths = np.linalg.norm(np.diff(np.vstack([np.zeros(3), hanging]), axis=0), axis=1)
         X0, V0 = straight(ch, y0 if start == "rigid" else np.zeros(4), beta[:2], beta[2:],
                           lengths)
-    return integrate(ch, orbits, X0, V0, steps_per_orbit=spo, points_per_orbit=ppo)
+    return integrate(ch, orbits, X0, V0, steps_per_orbit=spo, points_per_orbit=ppo,
+                     between=between)
 
 
 def drag_inertia_ratio(ch: Chain, X, steps_per_orbit: int = STEPS_PER_ORBIT) -> float:
@@ -212,9 +217,13 @@ def steps_for_drag(mission: Mission, beads: int = BEADS, grading: float = GRADIN
 
 
 def integrate(ch: Chain, orbits: float, X0, V0, *, steps_per_orbit: int = STEPS_PER_ORBIT,
-              points_per_orbit: int = POINTS_PER_ORBIT) -> LumpedResult:
+              points_per_orbit: int = POINTS_PER_ORBIT,
+              between: Callable[[], None] | None = None) -> LumpedResult:
     """Integrate any chain (:func:`build`) from perigee, from positions X0 [L1] and
     velocities V0 [L1/tau] in the rotating frame (:func:`simulate` for a mission).
+    ``between``, if given, is called before each orbit's steps (the run computes in parts
+    of one orbit, bit for bit the run in one): a caller's cancellation point, whatever it
+    raises propagates.
 
     Raises
     ------
@@ -238,10 +247,9 @@ def integrate(ch: Chain, orbits: float, X0, V0, *, steps_per_orbit: int = STEPS_
                          f"{DRAG_INERTIA_LIMIT:g}; a denser tether lowers it); the rigid "
                          f"models (tidal, exact), whose tether is massless, have no such limit")
     period = 2 * math.pi / ch.orbit[O_MEAN_MOTION]  # [tau]
-    Xs, Vs, Ts, status, slack_t, counts = run_steps(np.ascontiguousarray(X0, dtype=float),
-                                       np.ascontiguousarray(V0, dtype=float), period / spo,
-                                       nsteps, spo // ppo, ch.mass, ch.rest, ch.stiffness,
-                                       ch.damping, ch.cd_tether, ch.cd_probe, ch.orbit, ch.lnf)
+    Xs, Vs, Ts, status, slack_t, counts = _steps(ch, X0, V0, period / spo, nsteps, spo // ppo,
+                                                 spo if between is not None else nsteps,
+                                                 between)
     if status:
         failed = IntegrationError(f"the lumped model's implicit steps failed near orbit "
                                   f"{(len(Xs) - 1) / ppo:.2f}, even in {MAX_SUBSTEPS} parts: "
@@ -253,6 +261,35 @@ def integrate(ch: Chain, orbits: float, X0, V0, *, steps_per_orbit: int = STEPS_
         raise failed
     return result_of(ch, Xs, Vs, Ts, period / spo * (spo // ppo), slack_t,
                    (counts[0] / max(nsteps, 1), int(counts[1])))
+
+
+def _steps(ch: Chain, X0, V0, h: float, nsteps: int, stride: int, part: int,
+           between: Callable[[], None] | None) -> tuple:
+    """:func:`run_steps` of ``nsteps`` steps from t = 0 in parts of ``part`` steps (a
+    multiple of ``stride``), ``between`` called before each, the parts' outputs joined:
+    (X, V, T every ``stride`` steps, status, first slack time, counts)."""
+    X = np.ascontiguousarray(X0, dtype=float)
+    V = np.ascontiguousarray(V0, dtype=float)
+    A, T = np.empty_like(X), np.empty(ch.bodies)
+    accelerations(0.0, X, V, ch.mass, ch.rest, ch.stiffness, ch.damping, ch.cd_tether,
+                  ch.cd_probe, ch.orbit, ch.lnf, A, T)
+    out, slack_t, counts, done, status = [], -1.0, np.zeros(2, dtype=np.int64), 0, 0
+    while True:
+        n = min(part, nsteps - done)
+        if between is not None:
+            between()
+        Xs, Vs, Ts, status, slack, c, A = run_steps(
+            X, V, A, T, done, h, n, stride, ch.mass, ch.rest, ch.stiffness, ch.damping,
+            ch.cd_tether, ch.cd_probe, ch.orbit, ch.lnf)
+        out.append((Xs, Vs, Ts) if not out else (Xs[1:], Vs[1:], Ts[1:]))  # (the seam once)
+        slack_t = slack_t if slack_t >= 0 else slack
+        counts += c
+        done += n
+        if status or done >= nsteps:
+            break
+        X, V, T = Xs[-1], Vs[-1], Ts[-1]
+    Xs, Vs, Ts = (np.concatenate(parts) for parts in zip(*out, strict=True))
+    return Xs, Vs, Ts, status, slack_t, counts
 
 
 def _pair(name: str, value) -> tuple:

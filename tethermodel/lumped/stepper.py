@@ -93,28 +93,29 @@ def _step(t, h, X, V, A, T, mass, rest, ks, cs, cdt, cdp, orbit, lnf, W):
 
 
 @numba.njit(**JIT)
-def run_steps(X0, V0, h, nsteps, stride, mass, rest, ks, cs, cdt, cdp, orbit, lnf):
-    """The trapezoidal rule from t = 0 with steps h [tau]; a step whose Newton iteration does
-    not converge (a segment going slack or taut inside it) is retried as 2, 4, ... 256
-    substeps. Returns (X, V, T every ``stride`` steps, status: 0 ok, 1 failed at the last
-    output, the first time [tau] a segment was slack or -1, counts: Newton iterations and
-    retried steps)."""
+def run_steps(X0, V0, A0, T0, n0, h, nsteps, stride, mass, rest, ks, cs, cdt, cdp, orbit,
+              lnf):
+    """The trapezoidal rule over steps n0 .. n0 + nsteps - 1 of h [tau] (step n from
+    t = n h), from positions X0, velocities V0 with their accelerations A0 and tensions T0
+    (those of :func:`accelerations` at the start, or a previous part's last ones: a run
+    in parts is the run in one, bit for bit); a step whose Newton iteration does not
+    converge (a segment going slack or taut inside it) is retried as 2, 4, ... 256
+    substeps. Returns (X, V, T every ``stride`` steps from the start, status: 0 ok, 1
+    failed at the last output, the first time [tau] a segment was slack or -1, counts:
+    Newton iterations and retried steps, the accelerations at the end)."""
     nb = mass.size
     nout = nsteps // stride + 1
     Xs = np.empty((nout, nb, 3))
     Vs = np.empty((nout, nb, 3))
     Ts = np.empty((nout, nb))
-    X, V = X0.copy(), V0.copy()
-    A = np.empty((nb, 3))
-    T = np.empty(nb)
+    X, V, A, T = X0.copy(), V0.copy(), A0.copy(), T0.copy()
     W = np.empty((7, nb, 3, 3))
-    accelerations(0.0, X, V, mass, rest, ks, cs, cdt, cdp, orbit, lnf, A, T)
     Xs[0], Vs[0], Ts[0] = X, V, T
     X1, V1, A1, T1 = X.copy(), V.copy(), A.copy(), T.copy()
     slack_t = -1.0
     counts = np.zeros(2, dtype=np.int64)
     for n in range(nsteps):
-        t = n * h
+        t = (n0 + n) * h
         sub = 1
         X1[:], V1[:], A1[:], T1[:] = X, V, A, T
         while True:
@@ -135,11 +136,11 @@ def run_steps(X0, V0, h, nsteps, stride, mass, rest, ks, cs, cdt, cdp, orbit, ln
             sub *= 2
             if sub > MAX_SUBSTEPS:
                 i = n // stride + 1
-                return Xs[:i], Vs[:i], Ts[:i], 1, slack_t, counts
+                return Xs[:i], Vs[:i], Ts[:i], 1, slack_t, counts, A
         if (n + 1) % stride == 0:
             i = (n + 1) // stride
             Xs[i], Vs[i], Ts[i] = X, V, T
-    return Xs, Vs, Ts, 0, slack_t, counts
+    return Xs, Vs, Ts, 0, slack_t, counts, A
 
 
 @numba.njit(**JIT)
