@@ -62,6 +62,30 @@ def test_virtual_power_equals_sum_q_alpha_dot():
         assert q1 * y[2] + q2 * y[3] == pytest.approx(direct, rel=1e-5)
 
 
+def test_one_state_takes_the_scalar_path_with_the_arrays_values():
+    """phi1, phi2 and the density lookup have a scalar path for one state (the reference
+    integrator's, which their array forms made 2x slower): it gives the array path's values
+    to a few rounding errors on either side of each series switch, below, inside and above
+    the density table, and so do the generalised forces."""
+    xs = np.concatenate([[0.0, 5e-5, -5e-5, 2e-4, 9.99e-4, 1.01e-3, -3e-3],
+                         rng.uniform(-3, 30, 50)])
+    for f in (phi1, phi2):
+        scalar = np.array([f(x) for x in xs])
+        assert isinstance(f(xs[1]), float)
+        np.testing.assert_allclose(scalar, f(xs), rtol=2e-15, atol=0)
+    d = MISSION.drag()
+    top = d.h0 + d.dh * (d.lnf.size - 1)
+    hs = np.concatenate([[d.h0 - 0.1, d.h0, top - 1e-9, top + 0.1], rng.uniform(d.h0, top, 50)])
+    for k in (0, 1):
+        np.testing.assert_allclose([d.density(h)[k] for h in hs], d.density(hs)[k],
+                                   rtol=2e-15, atol=0)
+    p = MISSION.params()
+    y = rng.uniform(-0.5, 0.5, (4, 20))
+    th = rng.uniform(0, 2 * np.pi, 20)
+    one = np.array([d.forces(p, th[i], y[:, i]) for i in range(20)])
+    np.testing.assert_allclose(one, np.array(d.forces(p, th, y)).T, rtol=1e-13, atol=0)
+
+
 def test_phi_series_continuous():
     """Across each series switch (phi1 at |x| = 1e-4, phi2 at 1e-3) the jump is below the
     series' truncation (its first omitted term: x^3/24 = 4.2e-14, x^3/120 = 8.4e-12) plus

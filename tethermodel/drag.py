@@ -7,6 +7,7 @@ from SI data.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -14,21 +15,40 @@ import numpy as np
 from . import rhs
 from .params import Params
 
+PHI1_SERIES, PHI2_SERIES = 1e-4, 1e-3  # |x| below which phi1, phi2 take their series
+
+
+def phi1_series(x):
+    """phi1's Taylor series to x^2, used below |x| = PHI1_SERIES (error < x^3/24); the
+    engine's kernels compile this same function."""
+    return 1 - x / 2 + x * x / 6
+
+
+def phi2_series(x):
+    """phi2's Taylor series to x^2, used below |x| = PHI2_SERIES (error < x^3/120)."""
+    return 0.5 - x / 6 + x * x / 24
+
 
 def phi1(x):
     """(1 - exp(-x))/x, the mean of exp(-x u) over u in [0, 1] (docs/drag.md Sec. 3)."""
+    if np.ndim(x) == 0:  # one state (the reference integrator's): scalar arithmetic
+        x = float(x)
+        return phi1_series(x) if abs(x) < PHI1_SERIES else -math.expm1(-x) / x
     x = np.asarray(x, dtype=float)
-    small = np.abs(x) < 1e-4
+    small = np.abs(x) < PHI1_SERIES
     xs = np.where(small, 1.0, x)
-    return np.where(small, 1 - x / 2 + x * x / 6, -np.expm1(-xs) / xs)
+    return np.where(small, phi1_series(x), -np.expm1(-xs) / xs)
 
 
 def phi2(x):
     """(x - 1 + exp(-x))/x^2, the first moment of exp(-x (1 - u)) over u in [0, 1]."""
+    if np.ndim(x) == 0:
+        x = float(x)
+        return phi2_series(x) if abs(x) < PHI2_SERIES else (x + math.expm1(-x)) / x**2
     x = np.asarray(x, dtype=float)
-    small = np.abs(x) < 1e-3
+    small = np.abs(x) < PHI2_SERIES
     xs = np.where(small, 1.0, x)
-    return np.where(small, 0.5 - x / 6 + x * x / 24, (xs + np.expm1(-xs)) / xs**2)
+    return np.where(small, phi2_series(x), (xs + np.expm1(-xs)) / xs**2)
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,8 +84,14 @@ class Drag:
 
     def density(self, h):
         """rho/rho_ref [-] and d ln rho/dh [1/L1] at altitude h [L1] (linear in ln rho)."""
-        x = (np.asarray(h, dtype=float) - self.h0) / self.dh
         n = self.lnf.size
+        if np.ndim(h) == 0:  # one state: scalar arithmetic, the same steps
+            x = (float(h) - self.h0) / self.dh
+            i = int(min(max(math.floor(x), 0), n - 2))
+            slope = (self.lnf[i + 1] - self.lnf[i]) / self.dh
+            return (0.0 if x > n - 1 else math.exp(self.lnf[i] + (x - i) * self.dh * slope),
+                    slope)
+        x = (np.asarray(h, dtype=float) - self.h0) / self.dh
         i = np.clip(np.floor(x), 0, n - 2).astype(int)
         slope = (self.lnf[i + 1] - self.lnf[i]) / self.dh
         lnf = self.lnf[i] + (x - i) * self.dh * slope

@@ -25,6 +25,7 @@ import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from . import models, rhs
+from .drag import PHI1_SERIES, PHI2_SERIES, phi1_series, phi2_series
 from .jit import JIT, density, exp, table_row
 from .linear import fastest_mode
 from .models import GRAVITIES, PRINTED_ID
@@ -62,14 +63,18 @@ def _expm1(x):
     return t if abs(x) < 0.5 else exp(x) - 1
 
 
+_phi1_series = numba.njit(inline="always", **JIT)(phi1_series)
+_phi2_series = numba.njit(inline="always", **JIT)(phi2_series)
+
+
 @numba.njit(inline="always", **JIT)
 def _phis(x):
     """(drag.phi1(x), drag.phi2(x)) from one expm1 and one division (docs/drag.md Sec. 3),
     branch-free."""
     m = _expm1(-x)
     r = 1 / x
-    p1 = 1 - x / 2 + x * x / 6 if abs(x) < 1e-4 else -m * r
-    p2 = 0.5 - x / 6 + x * x / 24 if abs(x) < 1e-3 else (x + m) * r * r
+    p1 = _phi1_series(x) if abs(x) < PHI1_SERIES else -m * r
+    p2 = _phi2_series(x) if abs(x) < PHI2_SERIES else (x + m) * r * r
     return p1, p2
 
 
