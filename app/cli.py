@@ -485,17 +485,7 @@ def cmd_map(a) -> None:
 
 
 def cmd_steady(a) -> None:
-    m = _mission(a)
-    printed = tm.steady_ratio(m, "printed")
-    rows = []
-    for model in tm.NONLINEAR_MODELS:
-        formula = tm.models.REGISTRY[model].ratio_formula
-        eq, small = tm.steady_pitch(m, model), tm.steady_pitch_small(m, model)
-        rows.append({"model": model, "alpha1_deg": eq.alpha1 * DEG, "alpha2_deg": eq.alpha2 * DEG,
-                     "alpha1_small_deg": small.alpha1 * DEG,
-                     "alpha2_small_deg": small.alpha2 * DEG, "ratio": eq.alpha2 / eq.alpha1,
-                     "ratio_formula": tm.steady_ratio(m, formula), "ratio_printed": printed})
-    _emit(a, rows)
+    _emit(a, tm.steady_table(_mission(a)))
 
 
 def cmd_budget(a) -> None:

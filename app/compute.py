@@ -242,15 +242,9 @@ def _drag_summary(inputs: Inputs):
     m = inputs.mission()
     h = np.linspace(90e3, 250e3, 161)
     rho = m.atmosphere.density(h)
-    rows = []
-    for label, model in (("Note's model", "note"), ("consistent (tidal)", "tidal")):
-        small = tm.steady_pitch_small(m, model)
-        try:
-            eq = tm.steady_pitch(m, model)
-            eqd = (eq.alpha1 * DEG, eq.alpha2 * DEG)
-        except ValueError:
-            eqd = (np.nan, np.nan)
-        rows.append((label, small.alpha1 * DEG, small.alpha2 * DEG, *eqd))
+    labels = {"note": "Note's model", "tidal": "consistent (tidal)"}
+    rows = [(labels[r["model"]], r["alpha1_small_deg"], r["alpha2_small_deg"], r["alpha1_deg"],
+             r["alpha2_deg"]) for r in tm.steady_table(m, tuple(labels), missing="nan")]
     ratios = {f: tm.steady_ratio(m, f) for f in ("printed", "note", "consistent")}
     alts = (m.probe_perigee_altitude + m.L2, m.probe_perigee_altitude)
     H_local = float(m.atmosphere.scale_height(m.probe_perigee_altitude))

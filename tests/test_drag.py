@@ -86,6 +86,44 @@ def test_one_state_takes_the_scalar_path_with_the_arrays_values():
     np.testing.assert_allclose(one, np.array(d.forces(p, th, y)).T, rtol=1e-13, atol=0)
 
 
+def test_the_drag_equilibrium_follows_the_hanging_branch_into_dense_air():
+    """Down to 90 km, where the small-angle start is far from small, every model's steady
+    pitch is the branch that hangs from the vertical: the root that a continuation in the
+    drag (here, 32 steps of scipy's root from the vertical at zero drag, written apart from
+    steady_pitch) reaches, and alpha1 falls as the probe rises. The direct solve alone gave
+    the exact model a statically unstable root at 95 km, link 1 at 89.95 deg (the branch:
+    27.5 deg)."""
+    from scipy.optimize import root
+
+    from tethermodel.eom import accelerations
+    from tethermodel.selection import steady_batch
+
+    heights = np.arange(90e3, 131e3, 5e3)
+    for model in tm.NONLINEAR_MODELS:
+        a1 = []
+        for h in heights:
+            m = replace(MISSION, perigee_altitude=h + MISSION.length)
+            p, d = replace(m, e=0.0).params(), replace(m, e=0.0).drag()
+
+            def residual(a, scale, model, p, d):
+                y = np.array([a[0], a[1], 0.0, 0.0])
+                q1, q2, _, _ = d.forces(p, 0.0, y)
+                return np.array(accelerations(model, p, 0.0, y, scale * q1, scale * q2),
+                                dtype=float)
+
+            x = np.zeros(2)
+            for scale in np.linspace(0, 1, 33)[1:]:
+                x = root(residual, x, args=(scale, model, p, d), tol=1e-13).x
+            s = tm.steady_pitch(m, model)
+            assert np.allclose([s.alpha1, s.alpha2], x, rtol=0, atol=1e-9), (model, h)
+            a1.append(s.alpha1)
+        assert np.all(np.diff(a1) < 0), model
+        # the design search's batch Newton (the engine's stages) finds the same branch
+        batch = steady_batch([replace(MISSION, perigee_altitude=h + MISSION.length)
+                              for h in heights], model)
+        assert np.allclose(batch[:, 0], a1, rtol=0, atol=1e-9), model
+
+
 def test_phi_series_continuous():
     """Across each series switch (phi1 at |x| = 1e-4, phi2 at 1e-3) the jump is below the
     series' truncation (its first omitted term: x^3/24 = 4.2e-14, x^3/120 = 8.4e-12) plus

@@ -16,7 +16,13 @@ from .models import MODELS, NONLINEAR_MODELS
 from .params import Params
 from .selection import Requirements, design
 from .simulate import IntegrationError, SimResult, dumbbell, simulate, strobe
-from .steady import lowest_probe_altitude, steady_pitch, steady_pitch_small, steady_ratio
+from .steady import (
+    lowest_probe_altitude,
+    steady_pitch,
+    steady_pitch_small,
+    steady_ratio,
+    steady_table,
+)
 from .studies import study
 from .uncertainty import MonteCarlo, Sensitivities, monte_carlo, sensitivities
 
@@ -27,4 +33,4 @@ __all__ = ["APPROXIMATIONS", "DragBudget", "Feasibility", "IntegrationError", "M
            "drag_budget", "dumbbell", "feasibility", "history", "lowest_probe_altitude", "lumped",
            "models", "modes", "modes_approx", "monte_carlo", "parameter_map", "ratio_eq11",
            "resonance_eps_L", "sensitivities", "simulate", "steady_pitch",
-           "steady_pitch_small", "steady_ratio", "strobe", "study"]
+           "steady_pitch_small", "steady_ratio", "steady_table", "strobe", "study"]

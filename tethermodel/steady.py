@@ -82,6 +82,7 @@ def steady_ratio(mission: Mission, formula: str = "consistent") -> float:
 # a root is accepted when every acceleration residual is below this, relative to the
 # largest generalised force (or 1) [-]; the solver runs to xtol ROOT_XTOL
 RESIDUAL_TOL = 1e-9
+STABILITY_STEP = 1e-6  # [rad] central differences of the equilibrium's stability check
 ROOT_XTOL = 1e-13
 CONTINUATION_STEPS = 16  # drag scalings tried in turn when the direct solve fails
 
@@ -95,7 +96,12 @@ def steady_pitch(mission: Mission, model: str = "tidal") -> Pitch:
     :func:`steady_pitch_small`; if that fails, by continuation in the drag (scaled from 0 to
     1 in CONTINUATION_STEPS steps, each solve starting from the last root). A root is
     accepted when every residual is below RESIDUAL_TOL relative to the largest drag force
-    and both angles are below pi/2.
+    and both angles are below pi/2; the direct solve's root only if it is also statically
+    stable (every eigenvalue of d(accelerations)/d(alpha) negative): where the small-angle
+    start is far from small (dense air), the direct solve can land on an unstable root
+    with a link near the horizontal (the exact model at 95 km: 89.95 deg against the
+    continued branch's 27.5 deg), while the continuation follows the branch that hangs
+    from the vertical as the drag grows.
 
     Raises
     ------
@@ -117,9 +123,14 @@ def steady_pitch(mission: Mission, model: str = "tidal") -> Pitch:
         return (bool(np.all(np.isfinite(a))) and np.max(np.abs(a)) < np.pi / 2
                 and np.max(np.abs(residual(a))) <= RESIDUAL_TOL * size)
 
+    def stable(a) -> bool:  # statically: the accelerations restore every small offset
+        jac = np.column_stack([(residual(a + dx) - residual(a - dx)) / (2 * STABILITY_STEP)
+                               for dx in np.eye(2) * STABILITY_STEP])
+        return bool(np.all(np.linalg.eigvals(jac).real < 0))
+
     sol = root(residual, np.array(steady_pitch_small(mission, model)), tol=ROOT_XTOL)
     x = sol.x
-    if not accepted(x):
+    if not (accepted(x) and stable(x)):
         x = np.zeros(2)
         for scale in np.linspace(0.0, 1.0, CONTINUATION_STEPS + 1)[1:]:
             x = root(residual, x, args=(scale,), tol=ROOT_XTOL).x
@@ -130,6 +141,51 @@ def steady_pitch(mission: Mission, model: str = "tidal") -> Pitch:
                          f"(lower probe at {mission.probe_perigee_altitude / 1e3:g} km, "
                          f"{model} model: {sol.message})")
     return Pitch(float(x[0]), float(x[1]))
+
+
+def steady_table(mission: Mission, models_: tuple[str, ...] = NONLINEAR_MODELS, *,
+                 missing: str = "raise") -> list[dict]:
+    """The steady drag pitch of each model on a circular orbit, every formula beside it:
+    the one table behind ``tethermodel steady`` and the dashboard's Drag view.
+
+    Parameters
+    ----------
+    mission : Mission
+    models_ : tuple of str
+        Nonlinear models, in the table's order.
+    missing : {"raise", "nan"}
+        Where a model has no equilibrium (:func:`steady_pitch` raises): raise its
+        ValueError, or give that row NaN angles.
+
+    Returns
+    -------
+    list of dict
+        Per model: ``model``; ``alpha1_deg``, ``alpha2_deg`` (:func:`steady_pitch`) and
+        ``alpha1_small_deg``, ``alpha2_small_deg`` (:func:`steady_pitch_small`) [deg];
+        ``ratio`` = alpha2/alpha1 of the equilibrium, ``ratio_formula`` (the model's own
+        closed form, :func:`steady_ratio`) and ``ratio_printed`` (the Note's Eq. as
+        printed) [-].
+    """
+    if missing not in ("raise", "nan"):
+        raise ValueError(f"missing must be 'raise' or 'nan', got {missing!r}")
+    deg = 180 / math.pi
+    printed = steady_ratio(mission, "printed")
+    rows = []
+    for model in models_:
+        small = steady_pitch_small(mission, model)
+        try:
+            eq = steady_pitch(mission, model)
+        except ValueError:
+            if missing == "raise":
+                raise
+            eq = Pitch(math.nan, math.nan)
+        rows.append({"model": model, "alpha1_deg": eq.alpha1 * deg,
+                     "alpha2_deg": eq.alpha2 * deg, "alpha1_small_deg": small.alpha1 * deg,
+                     "alpha2_small_deg": small.alpha2 * deg,
+                     "ratio": eq.alpha2 / eq.alpha1 if eq.alpha1 else math.nan,
+                     "ratio_formula": steady_ratio(mission, models.get(model).ratio_formula),
+                     "ratio_printed": printed})
+    return rows
 
 
 def is_bounded(mission: Mission, orbits: int = 20, model: str = "tidal") -> bool:
