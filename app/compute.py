@@ -96,9 +96,9 @@ def e_max(e: float) -> float:
 COARSE, MEDIUM, FINE = 0, 1, 2
 # Fig. 1 at each stage: (eccentricities, most perigees (None: as many as asked), whether
 # shadow trajectories flag chaos). Measured on one core of this machine, one model, both
-# drag settings, default mission: 0.02 s, 0.7 s (60 perigees), 8.6 s (200 perigees)
+# drag settings, default mission: 0.02 s, 1.8 s (60 perigees), 23 s (200 perigees)
 BIFURCATION_LEVELS = ((17, 20, False), (50, 60, True), (200, None, True))
-# the work of a part of a stage, in eccentricities x perigees: 10 e at 200 perigees (0.4 s
+# the work of a part of a stage, in eccentricities x perigees: 10 e at 200 perigees (1.1 s
 # of one core, the longest a stale refinement holds its thread), the COARSE stage in one
 BIFURCATION_PART = 2000
 
