@@ -17,12 +17,16 @@ script also times, before and after the presses, a plain scipy ``solve_ivp`` bas
 the time-histories tab would cost computed the plain way (the default state's two models,
 10 orbits with drag, DOP853 at ``tethermodel.simulate``'s tolerances). Each median is
 printed also in units of that baseline.
-Run: .venv/bin/python bench/dashboard.py [tab name filter]
+With ``--spin N``, N processes keep a core busy each meanwhile (unrelated load on the host);
+with ``--against REV`` a server of commit REV is measured first, in the same run.
+Run: .venv/bin/python bench/dashboard.py [tab name filter] [--spin N] [--against REV]
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import math
 import statistics
 import sys
 import time
@@ -33,7 +37,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from tests.conftest import CHROMIUM, CHROMIUM_FLAGS  # noqa: E402
-from tests.serving import running_server  # noqa: E402
+from tests.serving import AGAINST_HELP, against, running_server  # noqa: E402
 from tests.test_server import FINGERPRINT, nudge_slider  # noqa: E402
 
 SLIDERS = ("eps_m", "eps_L", "e", "H")
@@ -129,16 +133,50 @@ def measure(page, url: str, tab: str, slider: int, presses: int = 5) -> list[tup
     for _ in range(presses):
         page.evaluate(RECORDER)
         nudge_slider(page, slider)
-        out.append(redraw_time(page, url))
+        try:
+            out.append(redraw_time(page, url))
+        except TimeoutError:  # (printed as not drawn in full: inf)
+            n, done, now, key, painted = page.evaluate(STATE)
+            out.append(((painted - key) / 1000 if painted else math.inf, math.inf))
+            break
     return out
 
 
-def main(only: str = "") -> None:
+@contextlib.contextmanager
+def spinning(n: int):
+    """``n`` processes that keep a core busy each (unrelated load on the host), stopped on
+    exit."""
+    import subprocess
+
+    procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
+    try:
+        yield
+    finally:
+        for proc in procs:
+            proc.kill()
+            proc.wait()
+
+
+def main() -> None:
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("only", nargs="?", default="", help="tabs whose name holds this text")
+    ap.add_argument("--spin", type=int, default=0,
+                    help="this many processes keep a core busy each meanwhile (unrelated load)")
+    ap.add_argument("--against", metavar="REV", help=AGAINST_HELP)
+    a = ap.parse_args()
+    against(a.against, lambda env: _measure(a, env))
+
+
+def _measure(a, env: dict) -> None:
     from playwright.sync_api import sync_playwright
 
     base = baseline()
     print(f"solve_ivp baseline (the histories tab computed the plain way): {base:.3f} s")
-    with running_server() as url:
+    with running_server(env=env) as url, spinning(a.spin):
+        if a.spin:
+            print(f"(with {a.spin} busy processes beside the server)", flush=True)
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_FLAGS)
             page = browser.new_page(viewport={"width": 1400, "height": 1000})
@@ -150,7 +188,7 @@ def main(only: str = "") -> None:
                                 ("Bifurcation (Fig. 1)", 0), ("Bifurcation (Fig. 1)", 3),
                                 ("Parameter map (Fig. 2)", 0), ("Parameter map (Fig. 2)", 2),
                                 ("Drag", 3)):
-                if only not in tab:
+                if a.only not in tab:
                     continue
                 runs = measure(page, url, tab, slider)
                 name = f"{tab} [{SLIDERS[slider]}]"
@@ -165,4 +203,4 @@ def main(only: str = "") -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else "")
+    main()

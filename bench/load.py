@@ -42,7 +42,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from tests.serving import TABS, User, running_server  # noqa: E402
+from tests.serving import AGAINST_HELP, TABS, User, against, running_server  # noqa: E402
 
 SECRET = os.environ.get("BOKEH_SECRET_KEY") or secrets.token_urlsafe(32)
 WAIT = 10.0  # [s] a release without data by then counts as lost
@@ -129,32 +129,9 @@ def main() -> None:
                          "e.g. --tabs lumped --beside histories)")
     ap.add_argument("--url", help="a running server's URL (started with BOKEH_SECRET_KEY set "
                                   "as here; default: start one)")
-    ap.add_argument("--against", metavar="REV",
-                    help="also run the same on a server of commit REV (a worktree of this "
-                         "repository imported first, the same environment), then this one")
+    ap.add_argument("--against", metavar="REV", help=AGAINST_HELP)
     a = ap.parse_args()
-    if a.against:
-        with _tree(a.against) as tree:
-            print(f"== {a.against} ({tree})", flush=True)
-            _measure(a, None, {"PYTHONPATH": str(tree)})
-        print("== this tree", flush=True)
-    _measure(a, a.url, {})
-
-
-@contextlib.contextmanager
-def _tree(rev: str):
-    """A temporary git worktree of ``rev`` (removed afterwards)."""
-    import subprocess
-    import tempfile
-
-    where = Path(tempfile.mkdtemp(prefix="load-")) / "tree"
-    subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(where),
-                    rev], check=True)
-    try:
-        yield where
-    finally:
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(where)],
-                       check=False)
+    against(a.against, lambda env: _measure(a, None if env else a.url, env))
 
 
 def _measure(a, url: str | None, env: dict) -> None:

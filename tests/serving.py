@@ -27,6 +27,37 @@ def free_port() -> int:
 
 
 @contextlib.contextmanager
+def worktree(rev: str) -> Iterator[Path]:
+    """A temporary git worktree of commit ``rev`` of this repository, removed afterwards
+    (a bench's baseline: a server run with ``PYTHONPATH`` set to it imports that code)."""
+    root = Path(__file__).resolve().parents[1]
+    where = Path(tempfile.mkdtemp(prefix="tree-")) / "tree"
+    subprocess.run(["git", "-C", str(root), "worktree", "add", "--detach", "-q", str(where),
+                    rev], check=True)
+    try:
+        yield where
+    finally:
+        subprocess.run(["git", "-C", str(root), "worktree", "remove", "--force", str(where)],
+                       check=False)
+        shutil.rmtree(where.parent, ignore_errors=True)
+
+
+AGAINST_HELP = ("also measure a server of commit REV (a worktree of this repository first on "
+                "the path, this environment), before this tree's, in one run")
+
+
+def against(rev: str | None, measure) -> None:
+    """A bench's measurement ``measure(env)`` on a server of commit ``rev`` (if given; env
+    puts its worktree first on the path), then on this tree (env empty)."""
+    if rev:
+        with worktree(rev) as tree:
+            print(f"== {rev} ({tree})", flush=True)
+            measure({"PYTHONPATH": str(tree)})
+        print("== this tree", flush=True)
+    measure({})
+
+
+@contextlib.contextmanager
 def running_server(*args: str, env: dict | None = None, startup: float = 360,
                    log_path: Path | None = None) -> Iterator[str]:
     """``tether-dashboard`` (the installed command) on 127.0.0.1 and a free port, as a
