@@ -75,45 +75,58 @@ def main() -> None:
 
 
 # The Note's Fig. 1 workload of issue 27 (W2): Note model, eps_m 0.5, eps_L 0.05, 200 e in
-# [0, 0.1] x 200 orbits, chaos flags on; best and median of 5 warm runs in a fresh process
+# [0, 0.1] x 200 orbits, chaos flags on; and the dashboard's Fig. 1 of the default mission
+# (tidal model, 200 e in [0, 0.02] x 200 perigees, chaos flags on) without and with drag.
+# Best and median of 5 warm runs each, in a fresh process with its own numba cache (numba's
+# cache is keyed on each kernel's file, not on the helpers it inlines from others)
 W2 = """
 import time, numpy as np, tethermodel as tm
+def timed(f):
+    f()
+    ts = []
+    for _ in range(5):
+        t = time.perf_counter()
+        f()
+        ts.append(time.perf_counter() - t)
+    return min(ts), float(np.median(ts))
 p, es = tm.Params(eps_m=0.5, eps_L=0.05, e=0.0), np.linspace(0, 0.1, 200)
-tm.bifurcation(p, es[:4], 5, model="note")
-ts = []
-for _ in range(5):
-    t = time.perf_counter()
-    tm.bifurcation(p, es, 200, model="note")
-    ts.append(time.perf_counter() - t)
-print(min(ts), float(np.median(ts)))
+m = tm.Mission(); q, ed = m.params(), np.linspace(0, 0.02, 200)
+for w, drag in (("W2", None), ("Fig1", None), ("Fig1", m.drag())):
+    f = ((lambda: tm.bifurcation(p, es, 200, model="note")) if w == "W2" else
+         (lambda drag=drag: tm.bifurcation(q, ed, 200, model="tidal", drag=drag)))
+    print(*timed(f))
 """
+WORKLOADS = ("W2 (Note model, no drag)", "Fig. 1 tidal, no drag", "Fig. 1 tidal, drag")
 
 
 def against(rev: str, rounds: int = 2) -> None:
-    """W2 on this checkout and on commit ``rev`` (a temporary git worktree), alternately in
-    fresh processes, with the ratio of the best times of each round."""
-    import shutil
+    """The workloads of W2 on this checkout and on commit ``rev`` (a temporary git
+    worktree), alternately in fresh processes, with the ratio of the best times of each
+    round and each tree's cost of drag (best with / best without)."""
+    import os
     import tempfile
     from pathlib import Path
 
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from tests.serving import worktree
+
     here = Path(__file__).resolve().parents[1]
-    tree = Path(tempfile.mkdtemp(prefix="tethermodel-bench-"))
-    subprocess.run(["git", "-C", str(here), "worktree", "add", "--detach", "-f", str(tree),
-                    rev], check=True, capture_output=True)
-    try:
+    with worktree(rev) as tree:
         for _ in range(rounds):
             t = {}
             for name, cwd in ((rev, tree), ("this checkout", here)):
-                out = subprocess.run([sys.executable, "-c", W2], cwd=cwd, check=True,
-                                     capture_output=True, text=True).stdout.split()
-                t[name] = float(out[0])
-                print(f"W2 {name:14s} best {float(out[0]):.3f} s, median {float(out[1]):.3f} s",
-                      flush=True)
-            print(f"W2 ratio {rev} / this checkout: {t[rev] / t['this checkout']:.2f}")
-    finally:
-        subprocess.run(["git", "-C", str(here), "worktree", "remove", "--force", str(tree)],
-                       check=False, capture_output=True)
-        shutil.rmtree(tree, ignore_errors=True)
+                with tempfile.TemporaryDirectory() as cache:
+                    out = subprocess.run([sys.executable, "-c", W2], cwd=cwd, check=True,
+                                         capture_output=True, text=True,
+                                         env={**os.environ, "NUMBA_CACHE_DIR": cache,
+                                              "PYTHONPATH": str(cwd)}).stdout.split("\n")
+                t[name] = [[float(v) for v in line.split()] for line in out if line]
+                for w, (b, med) in zip(WORKLOADS, t[name], strict=True):
+                    print(f"{name:14s} {w:26s} best {b:.3f} s, median {med:.3f} s", flush=True)
+                print(f"{name:14s} drag costs {t[name][2][0] / t[name][1][0]:.2f}x no drag")
+            for k, w in enumerate(WORKLOADS):
+                print(f"ratio {rev} / this checkout, {w}: "
+                      f"{t[rev][k][0] / t['this checkout'][k][0]:.2f}")
 
 
 if __name__ == "__main__":

@@ -16,14 +16,14 @@ JIT = {"cache": True, "nogil": True, "error_model": "numpy", "fastmath": {"contr
 _LOG2E = 1.4426950408889634
 _LN2_HI = 6.93147180369123816490e-01  # ln 2 in two parts (Cody-Waite reduction)
 _LN2_LO = 1.90821492927058770002e-10
-_POW2 = 2.0 ** np.arange(-1022.0, 1024.0)  # 2^k for the k that |x| <= 708 needs
+_ROUND_INT = 6755399441055744.0  # 1.5 2^52: x + this holds round(x) in its low bits
 _EXP_LIMIT = 708.0
 
 
 @numba.njit(inline="always", **JIT)
 def exp(x):
     """exp without library calls (vectorises): x = k ln2 + r with |r| <= ln2/2, a Taylor
-    polynomial to r^13 (truncation < 5e-18), 2^k from a table. x is clamped to
+    polynomial to r^13 (truncation < 5e-18), 2^k from its bits. x is clamped to
     [-708, 708] (exp there: 3e-308 and 3e307); tests hold it to numpy."""
     x = min(max(x, -_EXP_LIMIT), _EXP_LIMIT)
     k = np.floor(x * _LOG2E + 0.5)
@@ -31,7 +31,10 @@ def exp(x):
     p = 1 + r * (1 + r * (1 / 2 + r * (1 / 6 + r * (1 / 24 + r * (1 / 120 + r * (
         1 / 720 + r * (1 / 5040 + r * (1 / 40320 + r * (1 / 362880 + r * (
             1 / 3628800 + r * (1 / 39916800 + r * (1 / 479001600 + r * (1 / 6227020800)))))))))))))
-    return p * _POW2[int(k) + 1022]
+    # 2^k built in its bits: k + 1023 in the low mantissa bits of a float (added to 1.5 2^52)
+    # shifted into the exponent field (vectorises; a table read does not)
+    t = np.float64((k + 1023.0) + _ROUND_INT)
+    return p * np.int64(t.view(np.int64) << 52).view(np.float64)
 
 
 @numba.njit(inline="always", **JIT)
