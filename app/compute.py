@@ -300,15 +300,17 @@ def _lumped_steady(inputs: Inputs):
 
 
 def lumped_modes(inputs: Inputs):
-    """(lumped ChainModes, the rigid exact omega1, omega2) at e = 0."""
+    """(lumped ChainModes, the rigid exact omega1, omega2), both on the circular orbit at
+    the mission's perigee radius (e = 0; the rigid model's lam = L1/p read there too, like
+    for like)."""
     return _lumped_modes(inputs.only("eps_m", "eps_L", "probe_altitude", "tether_density",
                                      "youngs_modulus", "beads"))
 
 
 @functools.lru_cache(maxsize=16)
 def _lumped_modes(inputs: Inputs):
-    m = inputs.mission()
-    return tm.lumped.modes(m, inputs.beads), tuple(tm.modes(m.params(), "exact").omega)
+    circ = dataclasses.replace(inputs.mission(), e=0.0)
+    return tm.lumped.modes(circ, inputs.beads), tuple(tm.modes(circ.params(), "exact").omega)
 
 
 def _study_case_computed(spec, flat: int):

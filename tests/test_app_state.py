@@ -634,3 +634,51 @@ def test_a_stage_draws_the_values_of_the_release_that_queued_it(cls):
         s.param.update(**{n: v for n, v in NON_DEFAULT.items() if n in cls.data})
     assert s.inputs() != released
     assert _drawn(view._stage(lv, released, True)()) == drawn
+
+
+def _content(v):
+    """A stage's value in comparable form: a plot's title and every layer's data, arrays
+    by their bytes (NaN as NaN), an exception by name."""
+    if isinstance(v, Plot):
+        return (v.opts.get("title"), [(layer.kind, _content(layer.data)) for layer in v.layers])
+    if isinstance(v, np.ndarray):
+        return (v.shape, str(v.dtype), np.nan_to_num(v).tobytes() if v.dtype.kind == "f"
+                else repr(v.tolist()))
+    if isinstance(v, list | tuple):
+        return [_content(x) for x in v]
+    if isinstance(v, dict):
+        return sorted((k, _content(x)) for k, x in v.items())
+    return repr(v)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("more", [{}, {"atmosphere": "exponential", "drag": True}],
+                         ids=["ussa1976", "exponential-drag"])
+def test_a_result_keyed_by_its_fields_is_the_result_at_every_field(monkeypatch, more):
+    """Issue 28 item 1: each cached result of app.compute is keyed by
+    ``Inputs.only(names)``, which sets every other field to its default; a result that
+    depends on a field missing from its names would be computed at that field's default,
+    and its view would never redraw for it. At inputs where every field differs from its
+    default, every view's first stage draws the same with the keys as with the keys left
+    whole (``only`` returning the inputs as they are). Twice: with the standard atmosphere
+    and no drag, then with the exponential one (its scale height H read) and drag."""
+    from app import compute
+    from app.inputs import Inputs
+
+    s = DashboardState()
+    s.param.update(**{**NON_DEFAULT, **more})
+    inputs, views = s.inputs(), [cls(state=s) for cls in VIEWS]
+    assert all(getattr(inputs, n) != getattr(Inputs(), n) for n in NON_DEFAULT if n not in more)
+    for view in views:
+        view.build()
+
+    def drawn() -> list:
+        for v in vars(compute).values():  # computed afresh at each pass
+            getattr(v, "cache_clear", lambda: None)()
+        return [_content(view._stage(view.levels[0], inputs, True)()[1]) for view in views]
+
+    keyed = drawn()
+    monkeypatch.setattr(Inputs, "only", lambda self, *names: self)
+    whole = drawn()
+    for view, a, b in zip(views, keyed, whole, strict=True):
+        assert a == b, type(view).__name__
