@@ -101,8 +101,9 @@ WORKLOADS = ("W2 (Note model, no drag)", "Fig. 1 tidal, no drag", "Fig. 1 tidal,
 
 def against(rev: str, rounds: int = 2) -> None:
     """The workloads of W2 on this checkout and on commit ``rev`` (a temporary git
-    worktree), alternately in fresh processes, with the ratio of the best times of each
-    round and each tree's cost of drag (best with / best without)."""
+    worktree), alternately in fresh processes (each first in every other round), with the
+    ratio of the best times of each round and each tree's cost of drag (best with / best
+    without)."""
     import os
     import tempfile
     from pathlib import Path
@@ -112,9 +113,11 @@ def against(rev: str, rounds: int = 2) -> None:
 
     here = Path(__file__).resolve().parents[1]
     with worktree(rev) as tree:
-        for _ in range(rounds):
+        for k in range(rounds):
             t = {}
-            for name, cwd in ((rev, tree), ("this checkout", here)):
+            order = ((rev, tree), ("this checkout", here))
+            # each first in turn: an effect of the order shows as a ratio that flips
+            for name, cwd in order[::1 - 2 * (k % 2)]:
                 with tempfile.TemporaryDirectory() as cache:
                     out = subprocess.run([sys.executable, "-c", W2], cwd=cwd, check=True,
                                          capture_output=True, text=True,
@@ -124,9 +127,9 @@ def against(rev: str, rounds: int = 2) -> None:
                 for w, (b, med) in zip(WORKLOADS, t[name], strict=True):
                     print(f"{name:14s} {w:26s} best {b:.3f} s, median {med:.3f} s", flush=True)
                 print(f"{name:14s} drag costs {t[name][2][0] / t[name][1][0]:.2f}x no drag")
-            for k, w in enumerate(WORKLOADS):
+            for j, w in enumerate(WORKLOADS):
                 print(f"ratio {rev} / this checkout, {w}: "
-                      f"{t[rev][k][0] / t['this checkout'][k][0]:.2f}")
+                      f"{t[rev][j][0] / t['this checkout'][j][0]:.2f}")
 
 
 if __name__ == "__main__":

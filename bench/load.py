@@ -16,13 +16,17 @@ For 1, 5, 10 and 20 users (``--users``) and each tab it prints p50 / p95 / max a
 releases got no data within the run. Session opening: N users connect at once; printed is
 the time until the last one holds its document.
 
+After the releases, it prints how long after the last one every session's view was drawn
+in full (no job left on the server: the catch-up). With ``--start`` the users release from
+the tab's first paint on (the start of use) instead of after it is drawn in full.
+
 With ``--beside TAB`` one more user releases on TAB meanwhile, its latencies printed apart
 (fairness: does one tab's load delay another's first paint?). With ``--against REV`` the
 same runs on a server of commit REV first (a git worktree first on the path, this
 environment), so that the two are measured in one run on one machine.
 
 Run: .venv/bin/python bench/load.py [--users 1 5 10 20] [--seconds 12] [--tabs map fig1]
-     [--beside histories] [--against REV]
+     [--beside histories] [--start] [--against REV]
 """
 
 from __future__ import annotations
@@ -46,6 +50,7 @@ from tests.serving import AGAINST_HELP, TABS, User, against, running_server  # n
 
 SECRET = os.environ.get("BOKEH_SECRET_KEY") or secrets.token_urlsafe(32)
 WAIT = 10.0  # [s] a release without data by then counts as lost
+CATCH_UP = 900.0  # [s] the longest wait for every view to be drawn in full after the run
 
 
 def open_users(url: str, n: int) -> tuple[list[User], float]:
@@ -62,10 +67,13 @@ def open_users(url: str, n: int) -> tuple[list[User], float]:
     return users, time.perf_counter() - t0
 
 
-def run(url: str, n: int, tab: str, seconds: float, beside: str | None = None
-        ) -> tuple[list[float], int, list[float]]:
+def run(url: str, n: int, tab: str, seconds: float, beside: str | None = None,
+        start: bool = False) -> tuple[list[float], int, list[float]]:
     """n users on ``tab`` releasing for ``seconds`` (and, with ``beside``, one more user on
-    that tab); (latencies [s], releases lost, the user beside's latencies [s])."""
+    that tab), from when the tab is drawn in full or, with ``start``, from its first paint
+    (the start of use); (latencies [s], releases lost, the user beside's latencies [s]).
+    Prints when the tab was drawn in full, and how long after the last release every
+    session's view was (the catch-up: no job left on the server)."""
     users, _ = open_users(url, n + bool(beside))
     tabs = [tab] * n + ([beside] if beside else [])
     t0 = time.perf_counter()
@@ -76,15 +84,13 @@ def run(url: str, n: int, tab: str, seconds: float, beside: str | None = None
     for t in shows:
         t.join()
     shown = time.perf_counter() - t0
-    deadline = time.time() + 120
-    idle = 0  # (5 polls without a job: between two stages there is none for a moment)
-    while time.time() < deadline and idle < 5:  # every refinement of every session
-        idle = idle + 1 if not _jobs(url) else 0
-        time.sleep(0.1)
-    print(f"{n:2d} users, {tab:9s}: the tab, opened by all at once, showed plots after "
-          f"{shown:.2f} s and was drawn in full (every refinement) after "
-          f"{time.perf_counter() - t0:.2f} s", flush=True)
-    time.sleep(1.0)
+    if not start:
+        full = _idle(url, 120)
+        print(f"{n:2d} users, {tab:9s}: the tab, opened by all at once, showed plots after "
+              f"{shown:.2f} s and was drawn in full (every refinement) "
+              + (f"after {time.perf_counter() - t0:.2f} s" if full else "not within 120 s"),
+              flush=True)
+        time.sleep(1.0)
     stop = time.time() + seconds
 
     def act(u: User, seed: int, shown: str) -> None:
@@ -101,11 +107,27 @@ def run(url: str, n: int, tab: str, seconds: float, beside: str | None = None
         t.start()
     for t in threads:
         t.join()
+    last = max((u.last_release for u in users if u.last_release == u.last_release),
+               default=time.perf_counter())
+    caught = _idle(url, CATCH_UP)
+    print(f"{n:2d} users, {tab:9s}: every view drawn in full (no job left) "
+          + (f"{time.perf_counter() - last:.1f} s after the last release" if caught
+             else f"not within {CATCH_UP:.0f} s of the last release"), flush=True)
     out = [x for u in users[:n] for x in u.latencies]
     lost = sum(len(u._sent) for u in users)
     for u in users:
         u.close()
     return out, lost, users[n].latencies if beside else []
+
+
+def _idle(url: str, limit: float) -> bool:
+    """Wait until the server has no redraw job (five polls 0.1 s apart without one: between
+    two stages there is none for a moment), at most ``limit`` [s]; whether it got there."""
+    deadline, idle = time.time() + limit, 0
+    while time.time() < deadline and idle < 5:
+        idle = idle + 1 if not _jobs(url) else 0
+        time.sleep(0.1)
+    return idle >= 5
 
 
 def _jobs(url: str) -> int:
@@ -129,6 +151,9 @@ def main() -> None:
                          "e.g. --tabs lumped --beside histories)")
     ap.add_argument("--url", help="a running server's URL (started with BOKEH_SECRET_KEY set "
                                   "as here; default: start one)")
+    ap.add_argument("--start", action="store_true",
+                    help="release from the tab's first paint on (the start of use), not "
+                         "after it is drawn in full")
     ap.add_argument("--against", metavar="REV", help=AGAINST_HELP)
     a = ap.parse_args()
     against(a.against, lambda env: _measure(a, None if env else a.url, env))
@@ -152,7 +177,7 @@ def _measure(a, url: str | None, env: dict) -> None:
             for u in users:
                 u.close()
             for tab in a.tabs:
-                lat, lost, beside = run(url, n, tab, a.seconds, a.beside)
+                lat, lost, beside = run(url, n, tab, a.seconds, a.beside, a.start)
                 print(f"{n:2d} users, {tab:9s}: release -> data {_stats(lat)} ({lost} "
                       f"without data)", flush=True)
                 if a.beside:

@@ -180,6 +180,7 @@ class User:
         self.url, self.secret, self.query = url, secret, query
         self.latencies: list[float] = []
         self._sent: list[float] = []  # releases still without data (send times)
+        self.last_release = float("nan")  # when the last release was sent [perf_counter s]
         self._ready = threading.Event()
         self.open_time = float("nan")
         self.plots_time = float("nan")
@@ -245,6 +246,7 @@ class User:
 
         def send():
             self._sent.append(time.perf_counter())
+            self.last_release = self._sent[-1]
             slider.value = value
             slider.set_from_json("value_throttled", value)  # readonly in Python
 

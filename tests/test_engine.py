@@ -315,13 +315,17 @@ def test_polynomial_sincos_matches_libm():
 
 def test_polynomial_exp_and_expm1_match_numpy():
     """The vectorisable exp/expm1 of the drag stage: a few ulp (the Taylor truncations are
-    below 5e-18, so only rounding of the Horner sums remains)."""
-    from tethermodel.engine import _expm1
-    from tethermodel.jit import exp
+    below 5e-18, so only rounding of the Horner sums remains): exp within one ulp of
+    numpy's, expm1 within two (the sum 2^k q + (2^k - 1) rounds once more)."""
+    from tethermodel.jit import exp, expm1
 
     for x in np.r_[np.linspace(-700, 700, 20001), np.linspace(-1, 1, 2001), [1e-300, 0.0]]:
         assert abs(exp(x) - np.exp(x)) <= 4e-16 * np.exp(x)
-        assert abs(_expm1(x) - np.expm1(x)) <= 4e-16 * abs(np.expm1(x))
+        assert abs(expm1(x) - np.expm1(x)) <= 4e-16 * abs(np.expm1(x))
+    rng = np.random.default_rng(7)
+    for x in np.r_[rng.uniform(-0.5, 0.5, 10000), rng.uniform(-50, 50, 10000)]:
+        assert abs(exp(x) - np.exp(x)) <= np.spacing(np.exp(x))
+        assert abs(expm1(x) - np.expm1(x)) <= 2 * np.spacing(abs(np.expm1(x)))
 
 
 def test_both_stages_agree():

@@ -26,7 +26,7 @@ from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from . import models, rhs
 from .drag import PHI1_SERIES, PHI2_SERIES, phi1_series, phi2_series
-from .jit import JIT, density, exp, table_row
+from .jit import JIT, density, expm1, table_row
 from .linear import fastest_mode
 from .models import GRAVITIES, PRINTED_ID
 from .params import Params, check_orbits, check_type, check_y0
@@ -51,18 +51,6 @@ BLOCK = 256  # cases per block of the batch kernel: its stage arrays stay in the
 _TRACK = {**JIT, "fastmath": set()}
 
 
-@numba.njit(inline="always", **JIT)
-def _expm1(x):
-    """exp(x) - 1 without cancellation: Taylor to x^18 for |x| < 1/2 (truncation
-    < 1e-22 |x|), else exp(x) - 1."""
-    t = x * (1 + x * (1 / 2 + x * (1 / 6 + x * (1 / 24 + x * (1 / 120 + x * (1 / 720 + x * (
-        1 / 5040 + x * (1 / 40320 + x * (1 / 362880 + x * (1 / 3628800 + x * (
-            1 / 39916800 + x * (1 / 479001600 + x * (1 / 6227020800 + x * (
-                1 / 87178291200 + x * (1 / 1307674368000 + x * (1 / 20922789888000 + x * (
-                    1 / 355687428096000 + x * (1 / 6402373705728000))))))))))))))))))
-    return t if abs(x) < 0.5 else exp(x) - 1
-
-
 _phi1_series = numba.njit(inline="always", **JIT)(phi1_series)
 _phi2_series = numba.njit(inline="always", **JIT)(phi2_series)
 
@@ -71,7 +59,7 @@ _phi2_series = numba.njit(inline="always", **JIT)(phi2_series)
 def _phis(x):
     """(drag.phi1(x), drag.phi2(x)) from one expm1 and one division (docs/drag.md Sec. 3),
     branch-free."""
-    m = _expm1(-x)
+    m = expm1(-x)
     r = 1 / x
     p1 = _phi1_series(x) if abs(x) < PHI1_SERIES else -m * r
     p2 = _phi2_series(x) if abs(x) < PHI2_SERIES else (x + m) * r * r

@@ -1,5 +1,5 @@
 """The numba helpers both integrators share (the batch engine, :mod:`tethermodel.engine`, and
-the lumped tether, :mod:`tethermodel.lumped`): the compile flags, an exponential without
+the lumped tether, :mod:`tethermodel.lumped`): the compile flags, exp and expm1 without
 library calls and the density tables' piecewise-exponential lookup (docs/engine.md).
 """
 
@@ -21,20 +21,36 @@ _EXP_LIMIT = 708.0
 
 
 @numba.njit(inline="always", **JIT)
-def exp(x):
-    """exp without library calls (vectorises): x = k ln2 + r with |r| <= ln2/2, a Taylor
-    polynomial to r^13 (truncation < 5e-18), 2^k from its bits. x is clamped to
-    [-708, 708] (exp there: 3e-308 and 3e307); tests hold it to numpy."""
+def _exp_parts(x):
+    """(2^k, exp(r) - 1) with x = k ln2 + r, |r| <= ln2/2: Cody-Waite reduction, a Taylor
+    polynomial to r^13 (truncation < 5e-18) and 2^k made in its bits (k + 1023 in the low
+    mantissa bits of a float, added to 1.5 2^52, shifted into the exponent field: no table
+    read, so the loops vectorise). x is clamped to [-708, 708]."""
     x = min(max(x, -_EXP_LIMIT), _EXP_LIMIT)
     k = np.floor(x * _LOG2E + 0.5)
     r = (x - k * _LN2_HI) - k * _LN2_LO
-    p = 1 + r * (1 + r * (1 / 2 + r * (1 / 6 + r * (1 / 24 + r * (1 / 120 + r * (
+    q = r * (1 + r * (1 / 2 + r * (1 / 6 + r * (1 / 24 + r * (1 / 120 + r * (
         1 / 720 + r * (1 / 5040 + r * (1 / 40320 + r * (1 / 362880 + r * (
             1 / 3628800 + r * (1 / 39916800 + r * (1 / 479001600 + r * (1 / 6227020800)))))))))))))
-    # 2^k built in its bits: k + 1023 in the low mantissa bits of a float (added to 1.5 2^52)
-    # shifted into the exponent field (vectorises; a table read does not)
     t = np.float64((k + 1023.0) + _ROUND_INT)
-    return p * np.int64(t.view(np.int64) << 52).view(np.float64)
+    return np.int64(t.view(np.int64) << 52).view(np.float64), q
+
+
+@numba.njit(inline="always", **JIT)
+def exp(x):
+    """exp without library calls (vectorises): 2^k (1 + (exp(r) - 1)) from
+    :func:`_exp_parts` (exp at the clamp: 3e-308 and 3e307); tests hold it to numpy."""
+    s, q = _exp_parts(x)
+    return s + s * q
+
+
+@numba.njit(inline="always", **JIT)
+def expm1(x):
+    """exp(x) - 1 without library calls or cancellation: 2^k (exp(r) - 1) + (2^k - 1) from
+    :func:`_exp_parts` (k = 0 for |x| < ln2/2: the polynomial itself; 2^k - 1 is exact);
+    tests hold it to numpy."""
+    s, q = _exp_parts(x)
+    return s * q + (s - 1)
 
 
 @numba.njit(inline="always", **JIT)
