@@ -69,12 +69,7 @@ def check() -> None:
         raise Cancelled
 
 
-# the refining thread's niceness: against a thread of niceness 0 on a core it gets 110 /
-# (110 + 1024) of it (Linux's CFS weights), so it takes about a tenth from a first stage it
-# overlaps and, under unrelated load of one busy thread per core, runs at about a tenth of
-# its speed: slowed, never starved (at 19 it got 15 / 1039, and under such load a
-# refinement of seconds took minutes)
-REFINE_NICE = 10
+REFINE_NICE = 19  # the refining thread's niceness: it gets the CPU only when it is idle
 
 
 class _Own:
@@ -84,12 +79,12 @@ class _Own:
 class Pool:
     """Worker threads for jobs of two priorities: 0 (a release's first stage) and 1 (a later
     stage, a refinement). ``threads`` threads take the first stages; one more thread takes
-    the refinements, one at a time in submission order, at a low CPU priority (niceness
-    REFINE_NICE, Linux's per-thread nice value), its kernels on every core: a first stage
-    never waits for a refinement, and a refinement gets little more CPU than the first
-    stages and the event loop leave. Measured under 10 users (docs/performance.md): a
-    refining thread at the normal priority took one of the two cores from the first stages
-    and the event loop, and the p95 of a release rose to 5.9 s.
+    the refinements, one at a time in submission order, at the lowest CPU priority
+    (niceness REFINE_NICE, Linux's per-thread nice value): a first stage never waits for a
+    refinement, and a refinement gets little more CPU than the first stages and the event
+    loop leave. Measured under 10 users (docs/performance.md): a refining thread at the
+    normal priority took one of the two cores from the first stages and the event loop,
+    and the p95 of a release rose to 5.9 s.
 
     First stages are taken fairly, not oldest first (issue 30 item 1):
 
@@ -209,12 +204,10 @@ class Pool:
             return self._later.popleft()
 
     def _work(self, refines: bool) -> None:
-        # every thread's kernels use every core: a refinement's too (its OpenMP team, made
-        # by this thread's first parallel launch, inherits the thread's niceness, so it
-        # takes only what the first stages leave; measured: Fig. 1's and the map's MEDIUM
-        # stage 1.5-2x faster than on one core). numba's threading layer is launched here,
-        # before the niceness: threads it starts inherit their creator's.
-        numba.set_num_threads(numba.get_num_threads())
+        # numba's thread count is the calling thread's: a refinement's kernels run on this
+        # thread alone. (First, so that numba's worker threads, which the first call may
+        # start and which inherit their creator's niceness, are not started nice.)
+        numba.set_num_threads(1 if refines else numba.get_num_threads())
         if refines:
             with contextlib.suppress(OSError, AttributeError):  # (not Linux: as it is)
                 os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), REFINE_NICE)

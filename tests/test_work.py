@@ -128,21 +128,17 @@ def test_a_closed_session_applies_nothing():
 
 
 def test_a_first_stage_never_waits_for_a_refinement():
-    """Refinements run on a thread of their own at a low CPU priority, their kernels on
-    every core (issue 27 item 3): with it held by one, a first stage still runs at once on
-    the first-stage thread."""
+    """Refinements run on a thread of their own at the lowest CPU priority: with it held by
+    one, a first stage still runs at once on the first-stage thread."""
     import os
-
-    import numba
 
     from app.work import REFINE_NICE
 
-    pool, nice, threads = Pool(threads=1), [], []
+    pool, nice = Pool(threads=1), []
     gate, refining = threading.Event(), threading.Event()
 
     def refinement():
         nice.append(os.getpriority(os.PRIO_PROCESS, threading.get_native_id()))
-        threads.append(numba.get_num_threads())
         refining.set()
         gate.wait(10)
 
@@ -153,7 +149,6 @@ def test_a_first_stage_never_waits_for_a_refinement():
     assert done.wait(5)
     gate.set()
     assert nice == [REFINE_NICE]
-    assert threads == [numba.config.NUMBA_NUM_THREADS]
 
 
 def test_one_refinement_runs_at_a_time():
