@@ -47,8 +47,9 @@ def exp(x):
 @numba.njit(inline="always", **JIT)
 def expm1(x):
     """exp(x) - 1 without library calls or cancellation: 2^k (exp(r) - 1) + (2^k - 1) from
-    :func:`_exp_parts` (k = 0 for |x| < ln2/2: the polynomial itself; 2^k - 1 is exact);
-    tests hold it to numpy."""
+    :func:`_exp_parts` (k = 0 for |x| < ln2/2: the polynomial itself; 2^k - 1 is exact
+    for k >= -53, and below that the sum rounds to -1 as it should); tests hold it to
+    numpy."""
     s, q = _exp_parts(x)
     return s * q + (s - 1)
 
