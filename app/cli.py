@@ -988,6 +988,10 @@ def _refuse_lumped_only(a) -> None:
                            "only")
 
 
+# the commands that need an extra of the package (pyproject.toml), beyond the base install
+EXTRAS = {"study": "studies", "design": "studies", "figure": "dashboard", "report": "dashboard"}
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit code (2 for bad input)."""
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -1005,6 +1009,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except (CliError, OutputError, ValueError, TypeError) as exc:
         print(f"tethermodel: error: {exc}", file=sys.stderr)
+        return 2
+    except ModuleNotFoundError as exc:  # a command of an extra on the base install
+        if args.cmd not in EXTRAS:
+            raise
+        print(f"tethermodel: error: '{args.cmd}' needs {exc.name}, which this install does "
+              f"not have: pip install 'tethermodel[{EXTRAS[args.cmd]}]'", file=sys.stderr)
         return 2
     except OSError as exc:  # a file the command reads or writes (its name, not a traceback)
         where = f" ({exc.filename})" if exc.filename else ""

@@ -289,24 +289,51 @@ def test_json_output_is_strict_json(capsys):
 
 
 @pytest.mark.slow
-def test_headless_commands_import_no_ui_stack():
-    """modes, simulate, strobe, bifurcation, map, steady and claims run without Panel,
-    HoloViews or Bokeh (a server without the UI stack can run them)."""
+def test_headless_commands_run_on_the_base_install():
+    """The headless commands run with only what ``pip install .`` installs: every import of
+    a distribution outside the closure of tethermodel's own requirements (no extras: not
+    Panel, HoloViews, Bokeh, Dask, Zarr, Selenium) fails, as it would on such a machine."""
     script = """
-import contextlib, io, sys
+import contextlib, importlib.abc, importlib.metadata as md, io, re, sys
+def closure(name, seen):
+    key = re.sub(r"[-_.]+", "-", name).lower()
+    if key in seen:
+        return
+    seen.add(key)
+    for req in md.requires(name) or ():
+        if "extra ==" not in req:
+            dep = re.match(r"[A-Za-z0-9._-]+", req).group()
+            with contextlib.suppress(md.PackageNotFoundError):
+                closure(dep, seen)
+base = set()
+closure("tethermodel", base)
+owners = md.packages_distributions()
+refused = {mod for mod, dists in owners.items()
+           if not {re.sub(r"[-_.]+", "-", d).lower() for d in dists} & base}
+assert {"panel", "bokeh", "dask", "zarr"} <= refused, refused
+class Refuse(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path, target=None):
+        if name.split(".")[0] in refused:
+            raise ModuleNotFoundError(f"No module named {name!r} (not in the base install)")
+sys.meta_path.insert(0, Refuse())
 from app.cli import main
 for cmd in (["modes"], ["simulate", "--orbits", "1"], ["strobe", "--orbits", "1"],
             ["bifurcation", "--n-e", "2", "--orbits", "2"], ["map", "--n", "2", "--orbits", "2"],
-            ["steady"], ["claims"]):
+            ["steady"], ["budget"], ["sensitivity"], ["claims"]):
     with contextlib.redirect_stdout(io.StringIO()):
         assert main(cmd) == 0, cmd
-ui = sorted({m.split(".")[0] for m in sys.modules} & {"panel", "holoviews", "bokeh", "param"})
-print(ui)
+for cmd, extra in ((["study", "--grid", "eps_m=0.5", "--orbits", "1"], "studies"),
+                   (["figure", "fig1", "--out", "x.png"], "dashboard")):
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        assert main(cmd) == 2, cmd
+    assert err.getvalue().count("\\n") == 1 and f"tethermodel[{extra}]" in err.getvalue()
+print("ok")
 """
     r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                        timeout=600, cwd=Path(__file__).resolve().parents[1])
     assert r.returncode == 0, r.stderr
-    assert r.stdout.strip() == "[]"
+    assert r.stdout.strip() == "ok"
 
 
 def test_budget_command_in_si_with_units(capsys):
