@@ -1,13 +1,15 @@
 """The review inputs: one frozen value for what a reviewer chooses (no Panel import here).
 
 :class:`Inputs` holds the dashboard's controls in the units they show (deg, km), with the
-defaults of every front end. Each field is declared once (:func:`_control`): its default,
-unit, words, sidebar group, label, tooltip, bounds, step and choices. The dashboard's state
-(:mod:`app.state`: a parameter per field), its sidebar (:mod:`app.main`), the URL, the
-CLI's options and checks (:mod:`app.cli`) and the report's parameters table are made from
-these declarations, and every cached computation of :mod:`app.compute` takes an
-``Inputs`` (reduced to the fields it reads, :meth:`Inputs.only`) as its key. A new control
-is one field here (and the results that read it).
+defaults of every front end (those the headless commands share are
+:data:`tethermodel.review.DEFAULTS`). Each field is declared once (:func:`_control`): its
+default, unit, words, sidebar group, label, tooltip, bounds, step and choices. The
+dashboard's state (:mod:`app.state`: a parameter per field), its sidebar (:mod:`app.main`),
+the URL, the figure and report commands' options and checks (:mod:`app.cli`) and the
+report's parameters table are made from these declarations, and every cached computation
+of :mod:`app.compute` takes an ``Inputs`` (reduced to the fields it reads,
+:meth:`Inputs.only`) as its key. A new control is one field here (and the results that read
+it).
 """
 
 from __future__ import annotations
@@ -18,11 +20,12 @@ import math
 from dataclasses import dataclass
 
 import tethermodel as tm
+from tethermodel import review
 from tethermodel.atmosphere import ATMOSPHERES
+from tethermodel.review import DEFAULTS as REVIEW
 
 # curves drawn over the time histories: the linear Eq. (5) numerics, then approximations
 OVERLAYS = ("eq5", "eq12", "eq13", "eq13-D12", "corrected")
-TETHER_LENGTH = 100e3  # [m], total, the Note's Sec. II
 # the Design tab's maps: two of its space's dimensions (the third at the recommended design)
 DESIGN_AXES = ("eps_m,eps_L", "eps_m,probe_altitude", "eps_L,probe_altitude")
 
@@ -129,37 +132,40 @@ class Inputs:
     """
 
     eps_m: float = _control(
-        0.5, "", "probe mass ratio m2/m1", "always", bounds=(0.05, 2.0), step=0.01,
+        REVIEW["eps_m"], "", "probe mass ratio m2/m1", "always", bounds=(0.05, 2.0),
+        step=0.01,
         label="mass ratio εₘ = m₂/m₁",
         doc="eps_m = m2/m1: lower probe mass over upper probe mass [-], 0.05-2 (the Note: "
             "0.2-1)")
     eps_L: float = _control(
-        0.02, "", "length ratio L2/L1", "always", bounds=(0.005, 0.5), step=0.005,
+        REVIEW["eps_L"], "", "length ratio L2/L1", "always", bounds=(0.005, 0.5),
+        step=0.005,
         label="length ratio εₗ = L₂/L₁",
         doc="eps_L = L2/L1: lower tether over upper tether [-], 0.005-0.5 (total 100 km)")
     e: float = _control(
-        0.005, "", "orbiter eccentricity", "always", bounds=(0.0, 0.1), step=0.001,
+        REVIEW["e"], "", "orbiter eccentricity", "always", bounds=(0.0, 0.1), step=0.001,
         label="eccentricity e",
         doc="e: the orbiter's orbital eccentricity [-], 0-0.1 (the Note: < 0.01)")
     H: float = _control(
-        10.0, "km", "scale height of the exponential atmosphere", "always", bounds=(3.0, 30.0),
-        step=0.5, label="scale height H [km]",
+        REVIEW["H"], "km", "scale height of the exponential atmosphere", "always",
+        bounds=(3.0, 30.0), step=0.5, label="scale height H [km]",
         doc="H: scale height of the exponential atmosphere [km], 3-30 (the density at 130 km "
             "stays USSA 1976's)")
     models: tuple[str, ...] = _control(
-        ("tidal", "note"), "", "models drawn side by side", "more",
+        REVIEW["models"], "", "models drawn side by side", "more",
         choices=tm.NONLINEAR_MODELS,
         doc="Nonlinear models drawn side by side (the first for Fig. 1 and Fig. 2): tidal = "
             "consistent gravity gradient, exact = inverse-square gravity, note = the Note's "
             "Eqs. (3)-(4)")
-    drag: bool = _control(True, "", "atmospheric drag", "more",
+    drag: bool = _control(REVIEW["drag"], "", "atmospheric drag", "more",
                           doc="Atmospheric drag on the tether and both probes")
     atmosphere: str = _control(
-        "exponential", "", "atmosphere model", "more", choices=tuple(ATMOSPHERES),
+        REVIEW["atmosphere"], "", "atmosphere model", "more", choices=tuple(ATMOSPHERES),
         doc="Density model: exponential (H above), USSA 1976, or NRLMSIS 2.1 (moderate space "
             "weather)")
     probe_altitude: float = _control(
-        130.0, "km", "lower probe perigee altitude", "more", bounds=(90.0, 200.0), step=1.0,
+        REVIEW["probe_altitude"], "km", "lower probe perigee altitude", "more",
+        bounds=(90.0, 200.0), step=1.0,
         label="lower probe perigee altitude h₂ [km]",
         doc="h2: the lower probe's altitude at perigee [km], 90-200 (the orbiter 100 km above "
             "it)")
@@ -270,14 +276,11 @@ class Inputs:
 
     def mission(self) -> tm.Mission:
         """The Mission of these inputs (total tether 100 km, Note Sec. II) [SI]."""
-        kind = ATMOSPHERES[self.atmosphere]
-        atm = kind(H=self.H * 1e3) if self.atmosphere == "exponential" else kind()
-        return tm.Mission(eps_m=self.eps_m, eps_L=self.eps_L, e=self.e,
-                          perigee_altitude=self.probe_altitude * 1e3 + TETHER_LENGTH,
-                          atmosphere=atm, tether_density=self.tether_density,
-                          youngs_modulus=self.youngs_modulus * 1e9,
-                          damping_ratio=self.damping_ratio,
-                          inclination=math.radians(self.inclination))
+        return review.mission(self.eps_m, self.eps_L, self.e, self.H, self.atmosphere,
+                              self.probe_altitude, tether_density=self.tether_density,
+                              youngs_modulus=self.youngs_modulus * 1e9,
+                              damping_ratio=self.damping_ratio,
+                              inclination=math.radians(self.inclination))
 
     def requirements(self):
         """The Design tab's requirements (:class:`tethermodel.selection.Requirements`, SI)."""

@@ -21,11 +21,11 @@ import panel as pn
 
 import tethermodel as tm
 from tethermodel import engine
+from tethermodel.files import atomic, output_dir
 from tethermodel.simulate import ATOL, RTOL
 from tethermodel.uncertainty import monte_carlo, sensitivities
 
 from . import compute, plots
-from .files import atomic, output_dir
 from .inputs import CONTROLS, DEFAULT, GROUPED, GROUPS, Inputs
 
 REPORT_SAMPLES = 100  # Monte Carlo runs in the report (about 2.5 s)
@@ -88,7 +88,7 @@ def save_figure(obj, out: Path, scale: int = PNG_SCALE) -> tuple[Path, Path, Pat
     out = Path(out)
     html, png, svg = (out.with_suffix(s) for s in (".html", ".png", ".svg"))
     obj = _static(obj)
-    # the files appear together or not at all (app.files.atomic)
+    # the files appear together or not at all (tethermodel.files.atomic)
     with atomic(html) as html_tmp, atomic(png) as png_tmp, atomic(svg) as svg_tmp:
         hv.save(obj, html_tmp, backend="bokeh", resources="inline")
         # (Bokeh scales a PNG by the browser's device pixel ratio)

@@ -152,15 +152,19 @@ def test_one_set_of_inputs_behind_the_dashboard_the_cli_and_the_report():
 
     from app.cli import _inputs, parser
     from app.inputs import DEFAULT, Inputs
+    from tethermodel.review import DEFAULTS as REVIEW
 
     s = DashboardState()
     names = {n for n in s.param if n != "name"}
     assert names == {f.name for f in dataclasses.fields(Inputs)}
     assert s.inputs() == DEFAULT
-    for cmd in ("report", "figure fig1", "claims", "steady"):
-        args = parser().parse_args([*cmd.split(), "--out", "x"] if cmd in ("report",
-                                   "figure fig1") else cmd.split())
-        assert _inputs(args) == DEFAULT, cmd
+    for cmd in ("report", "figure fig1"):
+        assert _inputs(parser().parse_args([*cmd.split(), "--out", "x"])) == DEFAULT, cmd
+    for cmd in ("claims", "steady"):  # the headless commands' defaults are the same
+        args = parser().parse_args([cmd])
+        assert {n: getattr(args, n) for n in REVIEW if n != "models"} == {
+            n: getattr(DEFAULT, n) for n in REVIEW if n != "models"}, cmd
+        assert args.model == DEFAULT.model
     s.param.update(eps_m=0.7, models=["exact"], overlays=[])
     assert s.inputs() == DEFAULT.replace(eps_m=0.7, models=("exact",), overlays=())
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import tethermodel as tm
-from app.cli import NOT_APPLICABLE, main
+from app.cli import REFUSALS, main
 from app.inputs import DEFAULT
 
 EXE = str(Path(sys.executable).parent / "tethermodel")
@@ -152,7 +152,7 @@ def test_output_path_problems_are_one_line_and_leave_nothing(tmp_path):
 def test_a_failed_write_leaves_no_partial_file(tmp_path):
     """The file appears whole or not at all: a failure while writing removes the
     temporary file and leaves an existing target as it was."""
-    from app.files import atomic
+    from tethermodel.files import atomic
 
     target = tmp_path / "out.csv"
     target.write_text("old")
@@ -282,9 +282,9 @@ def test_json_output_is_strict_json(capsys):
                  "--json"]) == 0
     rows = json.loads(capsys.readouterr().out, parse_constant=refuse)
     assert len(rows) == 9
-    from app.cli import _json_value
+    from tethermodel.cli import json_value
 
-    assert _json_value([float("nan"), np.float64(1.5), np.bool_(True), {"a": np.inf}]) == [
+    assert json_value([float("nan"), np.float64(1.5), np.bool_(True), {"a": np.inf}]) == [
         None, 1.5, True, {"a": None}]
 
 
@@ -375,23 +375,24 @@ def test_an_option_a_command_would_ignore_is_refused(args, opt):
     orbit: an option they would ignore is one line and exit 2, not silently dropped."""
     code, out, err = run(*args)
     assert code == 2 and out == ""
-    why = NOT_APPLICABLE[args[0]][1] if opt in NOT_APPLICABLE[args[0]][0] else (
+    why = REFUSALS[args[0]][1] if opt in REFUSALS[args[0]][0] else (
         "it needs one of note, tidal, exact")
     assert err.strip() == f"tethermodel: error: {opt} does not apply to '{args[0]}': {why}"
 
 
-@pytest.mark.parametrize("cmd", sorted(NOT_APPLICABLE))
+@pytest.mark.parametrize("cmd", sorted(REFUSALS))
 def test_a_command_offers_only_the_options_it_reads(cmd, capsys):
     """A command's parser has only its own options (issue 28 item 5): its --help lists
     none that it would ignore, nor the lumped model's outside simulate and study, and lists
     the shared ones it reads."""
-    from app.cli import LUMPED_COMMANDS, LUMPED_OPTIONS, VIEW_COMMANDS
+    from app.cli import VIEW_COMMANDS
+    from tethermodel.cli import LUMPED_COMMANDS, LUMPED_OPTIONS
 
     with pytest.raises(SystemExit) as done:
         main([cmd, "--help"])
     assert done.value.code == 0
     words = set(capsys.readouterr().out.replace(",", " ").replace("]", " ").split())
-    ignored = set(NOT_APPLICABLE[cmd][0]) | (  # (the views draw the lumped tether too)
+    ignored = set(REFUSALS[cmd][0]) | (  # (the views draw the lumped tether too)
         set() if cmd in (*LUMPED_COMMANDS, *VIEW_COMMANDS) else set(LUMPED_OPTIONS))
     assert not ignored & words
     assert "--json" in words and ("--eps-m" in words or "--eps-m" in ignored)
@@ -444,7 +445,7 @@ def test_the_report_states_every_review_input():
 
 def _m(*args) -> tm.Mission:
     """The Mission the command line builds for ``steady`` and these options."""
-    from app.cli import _mission, parser
+    from tethermodel.cli import _mission, parser
 
     return _mission(parser().parse_args(["steady", *args]))
 

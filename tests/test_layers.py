@@ -1,9 +1,9 @@
 """The import tiers of the package (issue 28 item 8), read from the source, not imported.
 
-core -> integrators -> analyses -> app: a module imports from its own tier or a lower one,
-never a higher one, and never a private name (``_x``) of another module, neither by
-``from m import _x`` nor as ``m._x``. ``tethermodel/__init__.py`` is the package's face and
-may import from every tier.
+core -> integrators -> analyses -> commands (the headless CLI) -> app: a module imports from
+its own tier or a lower one, never a higher one, and never a private name (``_x``) of
+another module, neither by ``from m import _x`` nor as ``m._x``. ``tethermodel/__init__.py``
+is the package's face and may import from every tier.
 """
 
 from __future__ import annotations
@@ -15,12 +15,14 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 TIERS = {
-    "core": ("params", "models", "rhs", "eom", "drag", "atmosphere", "mission", "linear", "jit"),
+    "core": ("params", "models", "rhs", "eom", "drag", "atmosphere", "mission", "linear", "jit",
+             "review", "files"),
     "integrators": ("simulate", "engine", "maps", "lumped"),
     "analyses": ("asymptotics", "steady", "feasibility", "budget", "uncertainty", "claims",
                  "release", "studies", "selection"),
+    "commands": ("cli",),
 }
-RANK = {"core": 0, "integrators": 1, "analyses": 2, "app": 3}
+RANK = {"core": 0, "integrators": 1, "analyses": 2, "commands": 3, "app": 4}
 
 
 def _module(path: Path) -> str:

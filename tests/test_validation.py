@@ -184,7 +184,8 @@ cli_args = st.lists(st.one_of(
 @given(argv=cli_args)
 def test_the_cli_parser_accepts_or_names_the_problem(argv):
     """The parser (no command run) accepts the arguments or ends with one message."""
-    from app.cli import CliError, parser
+    from app.cli import parser
+    from tethermodel.cli import CliError
 
     try:
         args = parser().parse_args(argv)

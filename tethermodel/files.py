@@ -1,4 +1,4 @@
-"""Output files written whole or not at all (no UI imports: the headless CLI uses it)."""
+"""Output files written whole or not at all (the CLI and the report write through it)."""
 
 from __future__ import annotations
 
