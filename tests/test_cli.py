@@ -336,6 +336,19 @@ print("ok")
     assert r.stdout.strip() == "ok"
 
 
+def test_a_reader_that_leaves_ends_the_command_quietly():
+    """`tethermodel simulate | head -1`: the reader closes the pipe long before the output
+    ends (300 kB, beyond any pipe's buffer); the command stops with exit 1 and says
+    nothing (a broken pipe is an OSError, not an output path's problem)."""
+    proc = subprocess.Popen([EXE, "simulate", "--orbits", "20"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().startswith("time_min,")
+    proc.stdout.close()
+    err = proc.stderr.read()
+    assert proc.wait(timeout=600) == 1
+    assert err == ""
+
+
 def test_budget_command_in_si_with_units(capsys):
     """`tethermodel budget` gives the API's numbers under headers with units; a floor
     above the probe is refused in the unit the user gave."""
