@@ -8,11 +8,12 @@ gets the new columns and repaints. A plot with other layers is drawn afresh. Axe
 fixed limits are fitted to the new data with HoloViews' padding (as its ``framewise``
 option does).
 
-The figures are drawn with Bokeh directly, in HoloViews' look; the exported figures and
-the report are HoloViews layouts of the same plots (:meth:`app.plots.Plot.element`).
-Measured (docs/dashboard.md, docs/performance.md): HoloViews' update of an overlay and
-Bokeh's recompute of the model graph it caused took about two thirds of the server's time
-per slider release, and HoloViews' first render of a figure 70-95 ms against about 20 ms.
+The figures are drawn with Bokeh directly, in HoloViews' look, for the dashboard and for
+every file (the exported figures, the report and its PDF: :func:`app.report.layout`), so
+that a file shows what the reviewer saw. Measured (docs/dashboard.md,
+docs/performance.md): HoloViews' update of an overlay and Bokeh's recompute of the model
+graph it caused took about two thirds of the server's time per slider release, and
+HoloViews' first render of a figure 70-95 ms against about 20 ms.
 """
 
 from __future__ import annotations
@@ -170,7 +171,7 @@ def text_div(text: str = "", **styles) -> Div:
                styles={"white-space": "pre-wrap", **styles})
 
 
-# HoloViews' defaults, kept so that a live figure looks like an exported one
+# HoloViews' defaults (the look the dashboard had when HoloViews drew it)
 PADDING = {"Curve": (0.0, 0.1), "Scatter": (0.1, 0.1), "QuadMesh": (0.0, 0.0),
            "Image": (0.0, 0.0)}  # per side
 CYCLE = "#30a2da"  # the colour of a layer that names none
@@ -193,9 +194,9 @@ class Drawing:
 
 def draw(plot: Plot) -> Drawing:
     """Draw ``plot`` as a new Bokeh figure, with HoloViews' look (its tools, fonts, padding,
-    legend and colour bar placement; ``tests/test_app_state.py`` holds the drawn columns,
-    spans, colour range and axis ranges to a HoloViews render of :meth:`Plot.element`).
-    Bokeh directly, not HoloViews: rendering the figures of a tab through HoloViews took
+    legend and colour bar placement); the one drawing of a plot, in the dashboard and in
+    every file (``tests/test_app_state.py`` holds a pushed redraw to a fresh one). Bokeh
+    directly, not HoloViews: rendering the figures of a tab through HoloViews took
     70-95 ms per figure on the server's one event loop against about 20 ms, and opening ten
     sessions at once queued every release behind them (docs/performance.md)."""
     o = plot.opts

@@ -2,11 +2,12 @@
 dashboard (:mod:`app.views`) and the headless figures and report (:mod:`app.cli`,
 :mod:`app.report`).
 
-A plot is a :class:`Plot`: its layers as plain arrays (:class:`Layer`) and its frame
-options; :meth:`Plot.element` makes the HoloViews overlay. A dashboard redraw of a plot with
-the same layers writes the arrays into the drawn figure (:mod:`app.live`) without making
-HoloViews elements: building the three overlays of the time histories took 27-37 ms of
-each slider release's 45-50 ms in the server (docs/dashboard.md).
+A plot is a :class:`Plot`: its layers as plain arrays (:class:`Layer`, each named by the
+HoloViews element type it is: Curve, Scatter, QuadMesh, Image, VLine, HLine, with that
+element's options as its style) and its frame options. One renderer draws it, for the
+dashboard and for every file (:func:`app.live.draw`); a dashboard redraw of a plot with the
+same layers writes the arrays into the drawn figure (docs/dashboard.md says why Bokeh
+directly and not HoloViews' rendering).
 """
 
 from __future__ import annotations
@@ -15,17 +16,12 @@ import functools
 from dataclasses import dataclass, field
 
 import holoviews as hv
-import holoviews.plotting.bokeh  # noqa: F401 - registers the bokeh renderer
 import numpy as np
 
 import tethermodel as tm
 from tethermodel.linear import resonance_eps_L
 
 from .compute import DEG
-
-# Canvas, not WebGL (HoloViews' default): in headless chromium without a GPU, copying the
-# WebGL canvas took ~380 ms of a ~500 ms redraw of the histories (docs/dashboard.md)
-hv.renderer("bokeh").webgl = False
 
 # the models drawn side by side, in the registry's order (tethermodel.models), then the
 # overlays; a model added to the registry takes the next colour of MODEL_PALETTE
@@ -101,7 +97,7 @@ MESHES = (hv.QuadMesh, hv.Image)  # layers of (x, y, z): cells coloured by z
 
 @dataclass(frozen=True, eq=False)
 class Layer:
-    """One layer of a plot: a HoloViews element type and what it is built from.
+    """One layer of a plot: a HoloViews element type (what it draws) and its data.
 
     ``data`` is (x, y) arrays for a Curve or Scatter, (x, y, z) for a QuadMesh or an Image
     (a regular grid; z of shape
@@ -122,16 +118,6 @@ class Layer:
             return True
         return bool(np.any(np.isfinite(np.asarray(self.data[1], dtype=float))))
 
-    def element(self) -> hv.Element:
-        """The HoloViews element (a layer without data has no legend entry)."""
-        if self.kind in (hv.VLine, hv.HLine):
-            el = self.kind(self.data)
-        else:
-            k = 2 if self.kind in MESHES else 1
-            el = self.kind(self.data, list(self.dims[:k]), list(self.dims[k:]),
-                           label=self.label if self.drawn else "")
-        return el.opts(**self.style) if self.style else el
-
 
 @dataclass(frozen=True, eq=False)
 class Plot:
@@ -139,10 +125,6 @@ class Plot:
 
     layers: tuple[Layer, ...]
     opts: dict
-
-    def element(self) -> hv.Overlay:
-        """The HoloViews overlay of the layers."""
-        return hv.Overlay([layer.element() for layer in self.layers]).opts(**self.opts)
 
 
 def _xy(kind: type, x, y, dims: tuple[str, str], label: str = "", **style) -> Layer:

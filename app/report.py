@@ -13,10 +13,10 @@ import math
 import subprocess
 import sys
 import tempfile
+from dataclasses import dataclass
 from importlib.metadata import version
 from pathlib import Path
 
-import holoviews as hv
 import panel as pn
 
 import tethermodel as tm
@@ -27,17 +27,27 @@ from tethermodel.uncertainty import monte_carlo, sensitivities
 
 from . import compute, plots
 from .inputs import CONTROLS, DEFAULT, GROUPED, GROUPS, Inputs
+from .live import draw
+from .plots import Plot
 
 REPORT_SAMPLES = 100  # Monte Carlo runs in the report (about 2.5 s)
 CHROMIUM_FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
                   "--disable-component-update", "--disable-sync", "--no-first-run"]
 
 
-def figure(name: str, inputs: Inputs = DEFAULT, level: int = compute.FINE):
-    """The dashboard's view ``name`` (a key of :data:`app.views.FIGURES`) for ``inputs`` as
-    one HoloViews layout: the view's own plots, the first titled with the inputs it shows
-    (Fig. 1 and Fig. 2 at the resolution of stage ``level``, :data:`app.compute.FINE`
-    unless asked)."""
+@dataclass(frozen=True)
+class Figure:
+    """A view's plots as a file shows them, ``columns`` to a row: drawn by the dashboard's
+    own renderer (:func:`app.live.draw`), so that a file is what the reviewer saw."""
+
+    plots: tuple[Plot, ...]
+    columns: int = 1
+
+
+def figure(name: str, inputs: Inputs = DEFAULT, level: int = compute.FINE) -> Figure:
+    """The dashboard's view ``name`` (a key of :data:`app.views.FIGURES`) for ``inputs``:
+    the view's own plots, the first titled with the inputs it shows (Fig. 1 and Fig. 2 at
+    the resolution of stage ``level``, :data:`app.compute.FINE` unless asked)."""
     from .state import DashboardState
     from .views import FIGURES, at_level
 
@@ -48,59 +58,59 @@ def figure(name: str, inputs: Inputs = DEFAULT, level: int = compute.FINE):
     view = FIGURES[name](state=state)
     with at_level(level):
         shown = view.figures()
-    return hv.Layout([plot.element() for plot in shown]).cols(view.columns)
+    return Figure(tuple(shown), view.columns)
 
 
-def _static(obj):
-    """Fixed-size copy of a layout for files (responsive plots need a browser window)."""
-    def fix(el):
-        if el.opts.get().kwargs.get("responsive"):
-            return el.opts(responsive=False, width=900, clone=True)
-        return el
-
-    return obj.map(fix, [hv.Overlay])
-
-
+FILE_WIDTH = 900  # [px] of a plot that fills the window's width in the dashboard (a file
+# has no window)
 PNG_SCALE = 2  # print resolution of the exported PNG: twice the figure's pixels (default)
 
 
-def printable(obj, backend: str = "canvas"):
-    """``obj`` (a HoloViews layout) rendered for a file: no toolbar, drawn on ``backend``
-    ("canvas" for PNG, "svg" for SVG)."""
-    from bokeh.models import Plot
+def layout(fig: Figure, toolbar: bool = True, backend: str = "canvas"):
+    """``fig`` drawn afresh as one Bokeh grid for a file: each plot as the dashboard draws
+    it (:func:`app.live.draw`), a responsive one :data:`FILE_WIDTH` wide, with the toolbar
+    or none, on ``backend`` ("canvas" for HTML and PNG, "svg" for SVG)."""
+    from bokeh.layouts import gridplot
 
-    rendered = hv.render(obj, backend="bokeh")
-    for model in rendered.select({"type": Plot}):
-        model.toolbar_location = None
-        model.output_backend = backend
-    if hasattr(rendered, "toolbar_location"):  # a grid's shared toolbar
-        rendered.toolbar_location = None
-    return rendered
+    drawn = []
+    for plot in fig.plots:
+        if plot.opts.get("responsive"):
+            plot = dataclasses.replace(plot, opts={**plot.opts, "responsive": False,
+                                                   "width": FILE_WIDTH})
+        f = draw(plot).figure
+        f.output_backend = backend
+        if not toolbar:
+            f.toolbar_location = None
+        drawn.append(f)
+    return gridplot(drawn, ncols=fig.columns, toolbar_location="right" if toolbar else None)
 
 
-def save_figure(obj, out: Path, scale: int = PNG_SCALE) -> tuple[Path, Path, Path]:
-    """Write ``obj`` as standalone HTML (interactive), as PNG at ``scale`` times its pixels
+def save_figure(fig: Figure, out: Path, scale: int = PNG_SCALE) -> tuple[Path, Path, Path]:
+    """Write ``fig`` as standalone HTML (interactive), as PNG at ``scale`` times its pixels
     and as SVG, both without the toolbar (Bokeh export through Debian's chromium and
     chromium-driver). Returns (html, png, svg)."""
+    from bokeh.embed import file_html
     from bokeh.io import export_png, export_svg
     from bokeh.io.webdriver import create_chromium_webdriver
+    from bokeh.resources import INLINE
 
     out = Path(out)
-    html, png, svg = (out.with_suffix(s) for s in (".html", ".png", ".svg"))
-    obj = _static(obj)
+    html_path, png, svg = (out.with_suffix(s) for s in (".html", ".png", ".svg"))
     # the files appear together or not at all (tethermodel.files.atomic)
-    with atomic(html) as html_tmp, atomic(png) as png_tmp, atomic(svg) as svg_tmp:
-        hv.save(obj, html_tmp, backend="bokeh", resources="inline")
+    with atomic(html_path) as html_tmp, atomic(png) as png_tmp, atomic(svg) as svg_tmp:
+        html_tmp.write_text(file_html(layout(fig), INLINE, "tethermodel figure"),
+                            encoding="utf-8")
         # (Bokeh scales a PNG by the browser's device pixel ratio)
         driver = create_chromium_webdriver(
             extra_options=[*CHROMIUM_FLAGS, f"--force-device-scale-factor={scale}"])
         try:
-            export_png(printable(obj), filename=str(png_tmp), scale_factor=scale,
+            export_png(layout(fig, toolbar=False), filename=str(png_tmp), scale_factor=scale,
                        webdriver=driver)
-            export_svg(printable(obj, "svg"), filename=str(svg_tmp), webdriver=driver)
+            export_svg(layout(fig, toolbar=False, backend="svg"), filename=str(svg_tmp),
+                       webdriver=driver)
         finally:
             driver.quit()
-    return html, png, svg
+    return html_path, png, svg
 
 
 def parameters_table(inputs: Inputs) -> str:
@@ -211,7 +221,7 @@ def _provenance(inputs: Inputs, level: int) -> str:
                         for a, b, c in rows))
 
 
-def tensions_figure(inputs: Inputs) -> hv.Layout:
+def tensions_figure(inputs: Inputs) -> Figure:
     """Both links' top tensions [N] over the history's orbits for each chosen model (scipy's
     DOP853 at tethermodel.simulate's tolerances)."""
     m = inputs.mission()
@@ -229,7 +239,7 @@ def tensions_figure(inputs: Inputs) -> hv.Layout:
                                   f"tension of link {j}: " + plots.caption(
                                       inputs, f"{inputs.orbits} orbits",
                                       f"{'with' if inputs.drag else 'no'} drag")))
-    return hv.Layout([plot.element() for plot in shown]).cols(1)
+    return Figure(tuple(shown))
 
 
 def sections(inputs: Inputs = DEFAULT, level: int = compute.FINE) -> list:
@@ -317,7 +327,7 @@ def report(inputs: Inputs = DEFAULT, level: int = compute.FINE, secs=None) -> pn
     for heading, text, fig in secs or sections(inputs, level):
         items.append(pn.pane.Markdown(f"## {heading}\n\n{text}", sizing_mode="stretch_width"))
         if fig is not None:
-            items.append(pn.pane.HoloViews(_static(fig)))
+            items.append(pn.pane.Bokeh(layout(fig)))
     return pn.Column(*items, width=1000)
 
 
@@ -368,7 +378,7 @@ def save_pdf(secs, path: Path) -> Path:
             if fig is None:
                 images.append(None)
                 continue
-            png = get_screenshot_as_png(printable(_static(fig)), driver=driver,
+            png = get_screenshot_as_png(layout(fig, toolbar=False), driver=driver,
                                         scale_factor=PNG_SCALE)
             buf = io.BytesIO()
             png.save(buf, format="PNG")

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 import tethermodel as tm
 from app.live import LivePlot, draw
-from app.plots import Layer, Plot, wrap_title
+from app.plots import MESHES, Layer, Plot, wrap_title
 from app.state import QUERY, DashboardState
 from app.views import (
     VIEWS,
@@ -226,17 +226,13 @@ def test_plots_draw_on_canvas_and_a_redraw_changes_data_not_layout():
     assert not {"sizing_mode", "width", "height"} & set(changed), changed
 
 
-EDGES = ("left", "right", "bottom", "top")  # a quad mesh's
-FRAME = ("x", "y", "dw", "dh")  # an image's
-
-
 @pytest.mark.slow
-def test_a_pushed_redraw_draws_what_holoviews_draws():
-    """The live figures are drawn with Bokeh directly (app.live.draw) and a slider redraw
-    pushes new data into them (no new Bokeh models): each glyph then holds the columns a
-    fresh HoloViews render of the new plot (the exported figure) holds, in the same
-    order, fixed axes keep their limits, and the other axes hold all the data with at
-    most HoloViews' padding (0.1 of the span per side)."""
+def test_a_pushed_redraw_draws_what_a_fresh_drawing_draws():
+    """A slider redraw pushes new data into the drawn figures (no new Bokeh models), and
+    each then holds what a fresh drawing of the new plot (app.live.draw, the one renderer:
+    the exported figures and the report draw so too) holds: every glyph's columns in the
+    same order, the colour scales, the spans, the title and both axes' ranges; a free
+    axis holds all the data with at most HoloViews' padding (0.1 of the span per side)."""
     from bokeh.models import ContinuousColorMapper, GlyphRenderer, Span
 
     s = DashboardState()
@@ -250,70 +246,50 @@ def test_a_pushed_redraw_draws_what_holoviews_draws():
     mappers = 0
     for plot, figure in zip(plots, figures, strict=True):
         assert plot.pane.object is figure
-        element = plot._plot().element()
-        fresh = hv.render(element)
-        for drawn, new in zip(figure.renderers, fresh.renderers, strict=True):
-            if isinstance(drawn, GlyphRenderer):
-                old, ref = drawn.data_source.data, new.data_source.data
-                assert set(old) == set(ref)
-                for k in ref:
-                    if k in EDGES or (k in FRAME and "image" in ref):
-                        # a mesh's cell edges or an image's frame, derived from the cell
-                        # centres: equal to the rounding of HoloViews' other arithmetic
-                        np.testing.assert_allclose(old[k], ref[k], rtol=1e-14, atol=1e-17)
-                    else:  # the plot's own arrays, as they are
-                        np.testing.assert_array_equal(old[k], ref[k])
-        for drawn, new in zip(figure.select(ContinuousColorMapper),
+        new = plot._plot()
+        fresh = draw(new).figure
+        assert figure.title.text == fresh.title.text == new.opts.get("title", "")
+        glyphs = [r for r in figure.renderers if isinstance(r, GlyphRenderer)]
+        refs = [r for r in fresh.renderers if isinstance(r, GlyphRenderer)]
+        assert len(glyphs) == len(refs)
+        for drawn, ref in zip(glyphs, refs, strict=True):
+            old, want = drawn.data_source.data, ref.data_source.data
+            assert list(old) == list(want)
+            for k in want:
+                np.testing.assert_array_equal(np.asarray(old[k], float),
+                                              np.asarray(want[k], float))
+        for drawn, ref in zip(figure.select(ContinuousColorMapper),
                               fresh.select(ContinuousColorMapper), strict=True):
-            assert type(drawn) is type(new)
-            assert (drawn.low, drawn.high) == (new.low, new.high)  # the map's colour scale
+            assert type(drawn) is type(ref)
+            assert (drawn.low, drawn.high) == (ref.low, ref.high)  # the map's colour scale
             mappers += 1
         spans = [m.location for m in figure.renderers if isinstance(m, Span)]
         assert spans == [m.location for m in fresh.renderers if isinstance(m, Span)]
-        assert len(spans) == sum(isinstance(el, (hv.VLine, hv.HLine)) for el in element)
-        for name in ("x_range", "y_range"):
+        assert len(spans) == sum(layer.kind in (hv.VLine, hv.HLine) for layer in new.layers)
+        for axis, name in enumerate(("x_range", "y_range")):
             rng, ref = getattr(figure, name), getattr(fresh, name)
-            opts = hv.Store.lookup_options("bokeh", element, "plot").kwargs
-            limits = opts.get({"x_range": "xlim", "y_range": "ylim"}[name])
+            assert (rng.start, rng.end) == (ref.start, ref.end)
+            limits = new.opts.get(("xlim", "ylim")[axis])
             if limits is not None:
-                assert (rng.start, rng.end) == limits
+                assert (rng.start, rng.end) == tuple(limits)
                 continue
-            axis = {"x_range": 0, "y_range": 1}[name]
+            line = (hv.VLine, hv.HLine)[axis]
             values = np.concatenate([np.atleast_1d(np.asarray(
-                el.data if isinstance(el, (hv.VLine, hv.HLine)) else el.dimension_values(axis),
-                dtype=float)) for el in element
-                if not isinstance(el, (hv.VLine, hv.HLine))
-                or isinstance(el, hv.VLine) == (axis == 0)])
+                layer.data if layer.kind is line else layer.data[axis], dtype=float).ravel())
+                for layer in new.layers if layer.kind not in (hv.VLine, hv.HLine)
+                or layer.kind is line])
             values = values[np.isfinite(values)]
-            log = opts.get({"x_range": "logx", "y_range": "logy"}[name], False)
+            log = new.opts.get(("logx", "logy")[axis], False)
             f = np.log10 if log else (lambda v: v)
             lo, hi = f(values[values > 0] if log else values).min(), f(values).max()
             span = hi - lo
+            # (a mesh's cells reach half a cell beyond its centres)
+            cell = max((np.ptp(layer.data[axis]) / max(len(layer.data[axis]) - 1, 1) / 2
+                        for layer in new.layers if layer.kind in MESHES), default=0.0)
             assert f(rng.start) <= lo and f(rng.end) >= hi
-            assert f(rng.start) >= lo - 0.1 * span - 1e-12 and f(rng.end) <= hi + 0.1 * span + 1e-12
-            # HoloViews' own fit of the same data agrees to within that padding
-            assert abs(f(rng.start) - f(ref.start)) <= 0.1 * span + 1e-12
-            assert abs(f(rng.end) - f(ref.end)) <= 0.1 * span + 1e-12
+            assert f(rng.start) >= lo - 0.1 * span - cell - 1e-12
+            assert f(rng.end) <= hi + 0.1 * span + cell + 1e-12
     assert mappers == 4
-
-
-@pytest.mark.slow
-def test_a_push_builds_no_holoviews_element(monkeypatch):
-    """A slider redraw of plots with the same layers writes their arrays into the drawn
-    figures without building a HoloViews element (building them took 27-37 ms of the
-    time histories' 45-50 ms per release in the server, docs/dashboard.md)."""
-    from bokeh.models import Plot as Figure
-
-    s = DashboardState()
-    _, views = _all_views(s)
-
-    def refuse(self):
-        raise AssertionError("a redraw built a HoloViews element")
-
-    monkeypatch.setattr(Layer, "element", refuse)
-    s.param.update(eps_m=0.62, eps_L=0.09, e=0.013, H=11.0)
-    drawn = [plot.pane.object for view in views for plot in _plots(view)]
-    assert all(_plots(view) for view in views) and all(isinstance(f, Figure) for f in drawn)
 
 
 def test_a_plot_with_other_layers_is_rendered_afresh():
@@ -357,13 +333,12 @@ def test_a_plot_whose_data_fails_shows_the_error_and_recovers():
     assert isinstance(plot.pane.object, Plot)
 
 
-# the two drawings of a plot: live (Bokeh directly) and exported (HoloViews)
-RENDERERS = {"live": lambda plot: draw(plot).figure,
-             "export": lambda plot: hv.render(plot.element())}
+def render(plot):
+    """The figure of ``plot``, as the dashboard and every file draw it."""
+    return draw(plot).figure
 
 
-@pytest.mark.parametrize("render", RENDERERS.values(), ids=RENDERERS.keys())
-def test_the_map_legend_covers_no_cell(render):
+def test_the_map_legend_covers_no_cell():
     """The parameter map's legend sits below the plot, not over the cells, and its line
     samples show (the resonance lines are white: the legend is dark)."""
     from bokeh.models import Legend
@@ -379,8 +354,7 @@ def test_the_map_legend_covers_no_cell(render):
                for lg in legends)
 
 
-@pytest.mark.parametrize("render", RENDERERS.values(), ids=RENDERERS.keys())
-def test_fig1_legend_lists_only_what_is_drawn(render):
+def test_fig1_legend_lists_only_what_is_drawn():
     """Fig. 1's legend (issue 19): the chaotic / tumbled entries only when some samples are,
     and no drag drawn over with drag (rings over dots: neither hides the other)."""
     from bokeh.models import Legend
@@ -421,8 +395,7 @@ def test_a_result_is_cached_on_the_inputs_it_reads():
     assert compute.drag_summary(DEFAULT.replace(e=0.05)) is compute.drag_summary(DEFAULT)
 
 
-@pytest.mark.parametrize("render", RENDERERS.values(), ids=RENDERERS.keys())
-def test_eigenmode_plots_read_at_the_design_values(render):
+def test_eigenmode_plots_read_at_the_design_values():
     """The omega-eps_L plot labels the design region's eps_L and the omegas around sqrt(3)
     (explicit log ticks) and draws omega = 1."""
     from bokeh.models import FixedTicker, Span

@@ -191,13 +191,13 @@ def test_figure_files(tmp_path, name, text):
     assert svg.lstrip().startswith("<svg") and "<path" in svg
     # the PNG at print resolution: twice the pixels of the same layout drawn at scale 1
     from app.inputs import DEFAULT
-    from app.report import PNG_SCALE, _static, figure, printable
+    from app.report import PNG_SCALE, figure, layout
 
-    layout = printable(_static(figure(name, DEFAULT.replace(orbits=2), 0)))
+    drawn = layout(figure(name, DEFAULT.replace(orbits=2), 0), toolbar=False)
     from bokeh.models import Plot
 
-    assert all(p.toolbar_location is None for p in layout.select({"type": Plot}))
-    assert getattr(layout, "toolbar_location", None) is None
+    assert all(p.toolbar_location is None for p in drawn.select({"type": Plot}))
+    assert getattr(drawn, "toolbar_location", None) is None
     assert PNG_SCALE == 2 and png_size[0] >= 2 * 600
 
 
