@@ -165,6 +165,23 @@ def test_a_failed_write_leaves_no_partial_file(tmp_path):
     assert target.read_text() == "new" and sorted(tmp_path.iterdir()) == [target]
 
 
+def test_a_written_file_has_a_new_files_permissions(tmp_path):
+    """An output file is readable as any new file is (0666 less the umask: 0644 under
+    umask 022), not private like a temporary file (0600)."""
+    import os
+    import stat
+
+    from tethermodel.files import atomic
+
+    before = os.umask(0o022)
+    try:
+        with atomic(tmp_path / "out.csv") as tmp:
+            tmp.write_text("x")
+    finally:
+        os.umask(before)
+    assert stat.S_IMODE((tmp_path / "out.csv").stat().st_mode) == 0o644
+
+
 @pytest.mark.browser
 @pytest.mark.slow
 @pytest.mark.parametrize("name, text", [("fig1", "α₁ at perigee [deg]"), ("fig2", "max |α₂| [deg]"),

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
+import secrets
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -28,16 +28,24 @@ def check_file(target: Path) -> Path:
 def atomic(target: Path) -> Iterator[Path]:
     """A temporary file beside ``target`` (same suffix) for the block to write; renamed onto
     ``target`` when the block ends normally, removed when it raises: a reader never sees a
-    half-written file, and a failure leaves nothing behind."""
+    half-written file, and a failure leaves nothing behind. The file gets the permissions
+    of any new file (0666 less the umask), not a temporary file's 0600, so that a report
+    written for a review can be read by the review's team."""
     target = check_file(target)
+    for _ in range(100):  # (a name taken is drawn again)
+        tmp = target.parent / f".{target.name}.{secrets.token_hex(6)}{target.suffix}"
+        try:
+            os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+            break
+        except FileExistsError:
+            continue
+        except OSError as exc:
+            raise OutputError(f"--out: cannot write in {target.parent}: {exc.strerror}") \
+                from None
+    else:
+        raise OutputError(f"--out: cannot make a temporary file in {target.parent}")
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix,
-                                   dir=target.parent)
-    except OSError as exc:
-        raise OutputError(f"--out: cannot write in {target.parent}: {exc.strerror}") from None
-    os.close(fd)
-    try:
-        yield Path(tmp)
+        yield tmp
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
