@@ -230,25 +230,32 @@ def test_the_notes_model_at_e_0_1_is_flagged_alike_over_60_and_600_orbits():
     assert [run_batch([p], n, model="note")[0].chaotic[0] for n in (60, 600)] == [True, True]
 
 
-@pytest.mark.slow
 def test_the_lyapunov_exponent_agrees_with_an_independent_renormalisation():
-    """The exponent of a chaotic case agrees with one from scipy's DOP853 (a shadow
-    renormalised by hand at each perigee) within the finite-time spread of the exponent: two
-    integrators follow different chaotic trajectories, and finite-time exponents of one case
-    differ between trajectories. Over 60 orbits they differed by a factor 1.8 (the engine
-    0.87; scipy 1.17's DOP853 1.60, where scipy 1.1x gave 0.95-1.15), over 300 orbits by 6%
-    (1.29 and 1.21), over 600 by 1% (1.13 and 1.12): the spread falls about as 1/sqrt(T).
-    300 orbits, tested to a factor 1.5 (the 60-orbit spread shrunk by sqrt(5), with room)."""
+    """The in-kernel exponent of a chaotic case equals one renormalised by hand outside the
+    kernel along the case's own trajectory: from each of its perigee states the engine runs
+    the case and a shadow SHADOW away one orbit, as a batch of two without shadows; their
+    separation's growth is logged, and the next shadow starts SHADOW from the case's next
+    perigee state along the separation. Following the same trajectory, the two agree to
+    rounding; a different integrator follows a different chaotic trajectory, whose
+    finite-time exponent differs by a factor 1.8 over 60 orbits and 6% over 300 (scipy's
+    DOP853 against the engine), too loose to hold the bookkeeping (the integrator is held
+    to DOP853 by the tests above)."""
+    from tethermodel.engine import SHADOW
+
     p = tm.Params(0.5, 0.02, 0.14)
-    y, z, logs = np.zeros(4), np.array([1e-9, 0, 0, 0]), 0.0
-    for _ in range(ORBITS := 300):
-        y = tm.strobe(p, 1, model="note", y0=y)[-1]
-        z = tm.strobe(p, 1, model="note", y0=z)[-1]
-        dist = np.linalg.norm(z - y)
-        logs += np.log(dist / 1e-9)
-        z = y + (z - y) * (1e-9 / dist)
-    engine, _ = run_batch([p], ORBITS, model="note")
-    assert 1 / 1.5 < engine.lyapunov[0] / (logs / ORBITS) < 1.5
+    orbits = 200
+    case, _ = run_batch([p], orbits, model="note")
+    path = run_batch([p], orbits, model="note", shadow=False)[0].states[0]
+    assert np.array_equal(path, case.states[0])  # (the shadow leaves the case alone)
+    z, logs = path[0] + np.array([SHADOW, 0, 0, 0]), 0.0
+    for k in range(orbits):
+        pair, _ = run_batch([p, p], 1, model="note", y0=np.array([path[k], z]), shadow=False)
+        y1, z1 = pair.states[:, -1]
+        dist = np.linalg.norm(z1 - y1)
+        logs += np.log(dist / SHADOW)
+        z = path[k + 1] + (z1 - y1) * (SHADOW / dist)
+    assert logs / orbits > 0.3  # (chaotic: a tenth of a stable case's bound, below)
+    np.testing.assert_allclose(case.lyapunov[0], logs / orbits, rtol=1e-12)
 
 
 def test_the_renormalised_shadow_leaves_the_cases_alone():
