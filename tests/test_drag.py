@@ -220,6 +220,26 @@ def test_ussa1976_table_values():
     np.testing.assert_allclose(H, [10e3, 13e3], rtol=0.05)
 
 
+def test_the_tabulated_standard_atmosphere_is_the_packages_to_4e7(monkeypatch):
+    """USSA1976.density reads a profile tabulated once (every 10 m and at the layers'
+    boundaries, ln rho linear between): at random altitudes over 0-1000 km, and within
+    15 m of each boundary, it is the package's own density, computed there directly, within
+    4e-7 (the bound atmosphere.USSA_STEP states; not in the step above 86 km, where the
+    package's two models meet with a jump), and a second call computes nothing."""
+    import ussa1976
+
+    from tethermodel import atmosphere
+
+    near = (atmosphere._LAYERS[:, None] + np.linspace(-15, 15, 31)).ravel()
+    h = np.sort(np.r_[np.random.default_rng(7).uniform(0.0, 1000e3, 2000), near])
+    h = h[(h < 86e3) | (h > 86e3 + atmosphere.USSA_STEP)]
+    direct = ussa1976.compute(z=h, variables=["rho"])["rho"].values
+    np.testing.assert_allclose(USSA1976().density(h), direct, rtol=4e-7, atol=0)
+    assert atmosphere.USSA_STEP == 10.0
+    monkeypatch.setattr(ussa1976, "compute", lambda *a, **k: pytest.fail("recomputed"))
+    assert USSA1976().density(130e3) == pytest.approx(8.24e-9, rel=0.01)
+
+
 def test_nrlmsis_offline_and_plausible():
     msis = NRLMSIS(f107=150, f107a=150, ap=4)
     rho = msis.density(130e3)

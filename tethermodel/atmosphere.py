@@ -77,6 +77,33 @@ class Exponential(Atmosphere):
         return np.full_like(check_numbers("h", h), self.H)
 
 
+USSA_STEP = 10.0  # [m], altitude step of the tabulated standard atmosphere, with the
+# layers' boundaries as points (where the temperature's gradient, so ln rho's slope,
+# changes): ln rho linear between its points is within 4e-7 of the package's own density
+# (its curvature away from them, at most 3e-8 per m^2 (at 200-1000 km), times step^2 / 8;
+# a test holds it at random altitudes), except within a step above 86 km, where the package's lower and
+# upper models meet with a jump of 2e-5 in density
+_R0 = 6356766.0  # [m], USSA 1976's Earth radius for geopotential altitude
+_LAYERS = np.r_[[_R0 * H / (_R0 - H) for H in (11e3, 20e3, 32e3, 47e3, 51e3, 71e3, 84852.0)],
+                86e3, 91e3, 110e3, 120e3]  # [m], geometric
+
+
+@functools.cache
+def _ussa1976_profile() -> tuple[np.ndarray, np.ndarray]:
+    """(z [m], ln rho [ln(kg/m^3)]) of USSA 1976 every USSA_STEP from 0 to 1000 km and at
+    its layers' boundaries, computed once per process (about 0.3 s): the package computes
+    the whole profile up to each altitude asked, 40-80 ms a call however few the
+    altitudes, which made a design search in the standard atmosphere take 20-45 s instead
+    of about one."""
+    import ussa1976
+
+    z = np.union1d(np.arange(0.0, 1000e3 + USSA_STEP / 2, USSA_STEP), _LAYERS)
+    lnrho = np.log(ussa1976.compute(z=z, variables=["rho"])["rho"].values)
+    z.flags.writeable = False
+    lnrho.flags.writeable = False
+    return z, lnrho
+
+
 @dataclass(frozen=True)
 class USSA1976(Atmosphere):
     """U.S. Standard Atmosphere 1976 (package ``ussa1976``), valid 0-1000 km."""
@@ -84,15 +111,13 @@ class USSA1976(Atmosphere):
     name = "ussa1976"
 
     def density(self, h) -> np.ndarray:
-        """Mass density [kg/m^3] at altitude h [m] (clipped to 0-1000 km)."""
-        import ussa1976
-
+        """Mass density [kg/m^3] at altitude h [m] (clipped to 0-1000 km), from the
+        package's profile tabulated every :data:`USSA_STEP` (ln rho linear between)."""
         z = np.clip(check_numbers("h", h), 0.0, 1000e3)
         if z.size == 0:
             return z
-        grid = np.unique(z)
-        rho = ussa1976.compute(z=grid, variables=["rho"])["rho"].values
-        return np.interp(z, grid, rho)
+        grid, lnrho = _ussa1976_profile()
+        return np.exp(np.interp(z, grid, lnrho))
 
 
 @dataclass(frozen=True)
