@@ -386,6 +386,10 @@ class LivePlot:
         d = self._drawing
         return d is not None and signature(plot) == d.signature
 
+    def current(self) -> Plot:
+        """The current ``plot()`` (an exception it raises is raised)."""
+        return self._plot()
+
     def compute(self) -> Plot | Exception:
         """The current ``plot()`` (or :data:`KEEP`), or the exception it raised."""
         return attempt(self._plot)

@@ -100,12 +100,14 @@ class View(pn.viewable.Viewer):
     title = ""  # the tab's title
     figure: str | None = None  # the view's name as an exported figure (app.report.figure)
     columns = 1  # of the exported figure
+    by_column = False  # whether build() draws the exported plots column by column
 
     def __init__(self, **params):
         super().__init__(**params)
         if self.session is None:
             self.session = Session()
         self._items: list[LivePlot | LiveText] = []
+        self._exported: list[LivePlot] = []
         self._stale = False
         self.state.param.watch(self._changed, list(self.data))
         self.param.watch(self._shown, "visible")
@@ -169,7 +171,7 @@ class View(pn.viewable.Viewer):
                 item.show(value)
 
     def _build(self, **_):
-        self._items = []  # the plots of an earlier build are gone
+        self._items, self._exported = [], []  # the plots of an earlier build are gone
         view = self.build()
         # the plots are drawn as a redraw draws them: computed off the loop, stage by
         # stage, then rendered on the session's document
@@ -185,13 +187,17 @@ class View(pn.viewable.Viewer):
                         defer_load=self.visible,
                         loading_indicator=True, sizing_mode="stretch_width")
 
-    def live(self, plot, sizing_mode: str = "stretch_width") -> pn.pane.Bokeh:
+    def live(self, plot, sizing_mode: str = "stretch_width",
+             export: bool = True) -> pn.pane.Bokeh:
         """``plot()`` (an :class:`app.plots.Plot`) drawn and redrawn in place when a data
-        parameter changes. A plot of fixed size needs ``sizing_mode="fixed"``: in a
+        parameter changes, and a plot of the exported figure unless ``export`` is False
+        (:meth:`figures`). A plot of fixed size needs ``sizing_mode="fixed"``: in a
         stretching pane, each redraw first stretched it and then set it back (two layouts
         in the browser)."""
         drawn = LivePlot(plot, sizing_mode)
         self._items.append(drawn)
+        if export:
+            self._exported.append(drawn)
         return drawn.pane
 
     def live_text(self, text) -> pn.Column:
@@ -204,8 +210,16 @@ class View(pn.viewable.Viewer):
         raise NotImplementedError
 
     def figures(self) -> list:
-        """The view's plots (:class:`app.plots.Plot`), as the exported figure shows them."""
-        raise NotImplementedError  # pragma: no cover - views without a figure
+        """The view's plots (:class:`app.plots.Plot`) as the exported figure shows them, row
+        by row of :attr:`columns`: those :meth:`build` draws (so that the view lists its
+        plots once), computed now, but those it draws with ``export=False``."""
+        self._items, self._exported = [], []
+        self.build()
+        shown = [item.current() for item in self._exported]
+        if self.by_column:
+            rows = len(shown) // self.columns
+            shown = [shown[c * rows + r] for r in range(rows) for c in range(self.columns)]
+        return shown
 
 
 class HistoryView(View):
@@ -243,9 +257,6 @@ class HistoryView(View):
         return ("Approximation error vs. Eq. (5) numerics (from rest, no drag), max |error| / "
                 "max |alpha|:\n\n| approximation | alpha1 | alpha2 |\n|---|---|---|\n"
                 + "\n".join(rows))
-
-    def figures(self) -> list:
-        return [self.angle(j) for j in (1, 2, 3)]
 
     def build(self):
         panes = [self.live(lambda j=j: self.angle(j)) for j in (1, 2, 3)]
@@ -285,9 +296,6 @@ class ModesView(View):
     def chain(self, j: int):
         return plots.mode_chain(self.rows(), j)
 
-    def figures(self) -> list:
-        return [self.chain(0), self.chain(1), self.omegas()]
-
     def build(self):
         return pn.Column(self.live_text(self.table),
                          pn.Row(self.live(lambda: self.chain(0), "fixed"),
@@ -305,6 +313,7 @@ class BifurcationView(View):
     # models chosen); the second adds the others, coarse; then all refine
     levels = (compute.COARSE, compute.COARSE, compute.MEDIUM, compute.FINE)
     title, figure = "Bifurcation (Fig. 1)", "fig1"
+    by_column = True  # a column per model
 
     def computed(self, model: str):
         inputs = self.inputs().replace(models=(model,))
@@ -352,11 +361,6 @@ class BifurcationView(View):
     @property
     def columns(self) -> int:
         return len(self.inputs().models)
-
-    def figures(self) -> list:
-        models = self.inputs().models
-        return ([self.angle(m, 0) for m in models] + [self.angle(m, 1) for m in models]
-                + [self.phase(m) for m in models])
 
     def build(self):
         return pn.Column(pn.Row(*(pn.Column(self.live(lambda m=m: self.angle(m, 0)),
@@ -417,9 +421,6 @@ class MapView(View):
                 f"orbits from rest, without drag (top) and with it (bottom); one log colour "
                 f"scale, {lo:g}-{hi:g} deg (smaller values drawn at {lo:g}); tumbled cells "
                 f"marked: {tumbled[0]} without drag, {tumbled[1]} with.")
-
-    def figures(self) -> list:
-        return [self.plot(j, d) for d in (False, True) for j in (1, 2)]
 
     def build(self):
         return pn.Column(self.live_text(self.caption),
@@ -595,10 +596,6 @@ class LumpedView(View):
         return (f"Chain at t = {r.t[i] / 60:.1f} min (orbit {r.theta[i] / (2 * np.pi):.2f}); "
                 "the axes are not to the same scale.")
 
-    def figures(self) -> list:
-        return [self.angle(1), self.angle(2), self.roll(), self.stretch(), self.tension(),
-                self.along()]
-
     def _animate(self, *_) -> None:
         for item in self._frames:
             item.show(item.compute())
@@ -608,8 +605,8 @@ class LumpedView(View):
                                         interval=150, loop_policy="loop", width=360,
                                         label="time (the chain drawn below)")
         start = len(self._items)
-        chains = pn.Row(self.live(lambda: self.chain(1), "fixed"),
-                        self.live(lambda: self.chain(2), "fixed"))
+        chains = pn.Row(self.live(lambda: self.chain(1), "fixed", export=False),
+                        self.live(lambda: self.chain(2), "fixed", export=False))
         caption = self.live_text(self.caption)
         self._frames = self._items[start:]
         self.player.param.watch(self._animate, "value")
@@ -617,7 +614,7 @@ class LumpedView(View):
             self.live_text(self.table), self.live(lambda: self.angle(1)),
             self.live(lambda: self.angle(2)), self.live(self.roll), self.live(self.stretch),
             self.live(self.tension), self.live(self.along), self.player, caption, chains,
-            self.live(self.ladder), sizing_mode="stretch_width")
+            self.live(self.ladder, export=False), sizing_mode="stretch_width")
 
 
 class DesignView(View):
@@ -683,9 +680,6 @@ class DesignView(View):
             self.state.param.update(eps_m=round(rec["eps_m"], 4), eps_L=round(rec["eps_L"], 4),
                                     probe_altitude=round(rec["probe_altitude"], 3),
                                     e=self.state.e_max)
-
-    def figures(self) -> list:
-        return [self.region(), self.front()]
 
     def build(self):
         button = pn.widgets.Button(label="Open the recommended design in every view",

@@ -22,9 +22,8 @@ from app.views import (
     BifurcationView,
     DragView,
     HistoryView,
-    MapView,
-    ModesView,
     _guard,
+    at_level,
 )
 
 NON_DEFAULT = {"eps_m": 0.3, "eps_L": 0.05, "e": 0.01, "H": 12.5, "models": ["exact", "note"],
@@ -197,13 +196,17 @@ def test_a_view_redraws_only_while_shown_and_rebuilds_without_leaking_plots():
 
 
 def _all_views(s: DashboardState):
-    """(document, views): every view of state s rendered into one Bokeh document."""
+    """(document, views): every view of state s but the heavy ones (a lumped run, a design
+    search: app.views.View.heavy) rendered into one Bokeh document. Each redraws in its
+    first two stages only (the first, and the one that completes it: Fig. 1's second
+    model, the map's other drag setting), the last of them its views' level: what a redraw
+    pushes is the same at every resolution, and the finest stages cost most of a minute."""
     from bokeh.document import Document
 
     doc = Document()
-    views = [HistoryView(state=s), ModesView(state=s), BifurcationView(state=s),
-             MapView(state=s), DragView(state=s)]
+    views = [cls(state=s) for cls in VIEWS if not cls.heavy]
     for view in views:
+        view.levels = view.levels[:2]
         doc.add_root(pn.panel(view).get_root(doc))
     return doc, views
 
@@ -216,9 +219,10 @@ def test_plots_draw_on_canvas_and_a_redraw_changes_data_not_layout():
     from bokeh.models import Plot
 
     s = DashboardState()
-    doc, _ = _all_views(s)
+    doc, views = _all_views(s)
     figures = [m for m in doc.models if isinstance(m, Plot)]
-    assert len(figures) >= 9 and {f.output_backend for f in figures} == {"canvas"}
+    assert len(figures) == sum(len(_plots(view)) for view in views) > 0  # (every plot drawn)
+    assert {f.output_backend for f in figures} == {"canvas"}
     changed = []
     doc.on_change(lambda event: changed.append(getattr(event, "attr", None)))
     s.param.update(eps_m=0.6, eps_L=0.08)
@@ -243,10 +247,13 @@ def test_a_pushed_redraw_draws_what_a_fresh_drawing_draws():
     models = {m.id for m in doc.models}
     s.param.update(eps_m=0.62, eps_L=0.09, e=0.013, H=11.0)
     assert {m.id for m in doc.models} == models  # nothing re-rendered, nothing new
-    mappers = 0
-    for plot, figure in zip(plots, figures, strict=True):
+    mappers = meshes = 0
+    drawn_at = [view.levels[-1] for view in views for _ in _plots(view)]
+    for plot, figure, lv in zip(plots, figures, drawn_at, strict=True):
         assert plot.pane.object is figure
-        new = plot._plot()
+        with at_level(lv):
+            new = plot.current()
+        meshes += sum(layer.kind in MESHES for layer in new.layers)
         fresh = draw(new).figure
         assert figure.title.text == fresh.title.text == new.opts.get("title", "")
         glyphs = [r for r in figure.renderers if isinstance(r, GlyphRenderer)]
@@ -289,7 +296,27 @@ def test_a_pushed_redraw_draws_what_a_fresh_drawing_draws():
             assert f(rng.start) <= lo and f(rng.end) >= hi
             assert f(rng.start) >= lo - 0.1 * span - cell - 1e-12
             assert f(rng.end) <= hi + 0.1 * span + cell + 1e-12
-    assert mappers == 4
+    assert mappers == meshes > 0  # (each mesh's colour scale compared)
+
+
+def test_an_exported_figure_is_the_plots_its_view_draws_row_by_row():
+    """A view lists its plots once (build); the exported figure is those plots, laid out
+    row by row: Fig. 1 draws a column per model (alpha1, alpha2, the phase portrait), so
+    its file's first row is each model's alpha1, its last the portraits; the eigenmodes
+    draw the two mode chains side by side above the frequencies."""
+    from app import compute
+    from app.inputs import DEFAULT
+    from app.report import figure
+
+    fig1 = figure("fig1", DEFAULT.replace(models=("tidal", "note")), compute.COARSE)
+    assert fig1.columns == 2
+    rows = [[plot.layers[0].dims[1][0] for plot in fig1.plots[r:r + 2]] for r in (0, 2, 4)]
+    assert rows == [["alpha1", "alpha1"], ["alpha2", "alpha2"], ["dalpha2", "dalpha2"]]
+    assert [fig1.plots[k].opts["title"].split(" model")[0] for k in (0, 1)] == [
+        "Fig. 1, tidal", "Fig. 1, note"]
+    modes = figure("modes", DEFAULT, compute.COARSE)
+    assert modes.columns == 2 and [p.opts["title"][:6] for p in modes.plots] == [
+        "mode 1", "mode 2", "eigenf"]
 
 
 def test_a_plot_with_other_layers_is_rendered_afresh():
