@@ -81,8 +81,8 @@ USSA_STEP = 10.0  # [m], altitude step of the tabulated standard atmosphere, wit
 # layers' boundaries as points (where the temperature's gradient, so ln rho's slope,
 # changes): ln rho linear between its points is within 4e-7 of the package's own density
 # (its curvature away from them, at most 3e-8 per m^2 (at 200-1000 km), times step^2 / 8;
-# a test holds it at random altitudes), except within a step above 86 km, where the package's lower and
-# upper models meet with a jump of 2e-5 in density
+# a test holds it at random altitudes), except within a step above 86 km, where the
+# package's lower and upper models meet with a jump of 2e-5 in density
 _R0 = 6356766.0  # [m], USSA 1976's Earth radius for geopotential altitude
 _LAYERS = np.r_[[_R0 * H / (_R0 - H) for H in (11e3, 20e3, 32e3, 47e3, 51e3, 71e3, 84852.0)],
                 86e3, 91e3, 110e3, 120e3]  # [m], geometric
