@@ -14,7 +14,7 @@ from tethermodel import cli
 from tethermodel.cli import MISSION_OPTIONS, NOT_APPLICABLE, check_options, emit, nonlinear
 from tethermodel.files import check_file, output_dir
 
-from .compute import COARSE, FINE, MEDIUM
+from .compute import RESOLUTIONS
 from .inputs import CONTROLS, DEFAULT, FIELDS, Inputs, names
 
 # the review inputs that the shared options set (the rest are VIEW_FIELDS)
@@ -22,10 +22,8 @@ SHARED_FIELDS = ("eps_m", "eps_L", "e", "H", "atmosphere", "probe_altitude", "mo
 # every other field of app.inputs.Inputs, an option of `figure` and `report` in the field's
 # unit (the dashboard's), so that they can draw every review the dashboard can
 VIEW_FIELDS = tuple(f for f in FIELDS if f not in SHARED_FIELDS)
-VIEW_COMMANDS = ("figure", "report")
-# --resolution of the figures and the report: the dashboard's stages (app.compute), whose
-# grids each figure's title states
-RESOLUTIONS = {"coarse": COARSE, "medium": MEDIUM, "fine": FINE}
+VIEW_COMMANDS = ("figure", "report")  # (--resolution: a stage of app.compute.RESOLUTIONS,
+# whose grids each figure's title states)
 # the shared options the views would ignore, and why (beside the headless commands')
 VIEWS_ONLY = (tuple(o for o in MISSION_OPTIONS if MISSION_OPTIONS[o][0] not in VIEW_FIELDS),
               "the figures and the report draw the dashboard's "

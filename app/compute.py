@@ -94,6 +94,8 @@ def e_max(e: float) -> float:
 # later ones refine on one core in the background, in parts, and a newer release stops them
 # between parts (app.work.check)
 COARSE, MEDIUM, FINE = 0, 1, 2
+# the stages by name (the CLI's --resolution, the server's --report-resolution)
+RESOLUTIONS = {"coarse": COARSE, "medium": MEDIUM, "fine": FINE}
 # Fig. 1 at each stage: (eccentricities, most perigees (None: as many as asked), whether
 # shadow trajectories flag chaos). Measured on one core of this machine, one model, both
 # drag settings, default mission: 0.02 s, 1.8 s (60 perigees), 23 s (200 perigees)

@@ -420,22 +420,29 @@ def save_report(out_dir: Path, inputs: Inputs = DEFAULT, level: int = compute.FI
 REPORT_TIMEOUT = 900  # [s] for the dashboard's report (its build measured at 90-130 s)
 
 
+class Reports:
+    """The dashboard's reports: the stage whose resolution their figures have
+    (``tether-dashboard --report-resolution``, fine unless asked)."""
+
+    level = compute.FINE
+
+
 def report_bytes(inputs: Inputs) -> io.BytesIO:
     """The report HTML in memory (the dashboard's download button; the last few are kept,
     so a second click on the same inputs costs nothing)."""
-    return io.BytesIO(_report_html(inputs))
+    return io.BytesIO(_report_html(inputs, Reports.level))
 
 
 @functools.lru_cache(maxsize=4)
-def _report_html(inputs: Inputs) -> bytes:
-    """The report's self-contained HTML, built in a process of its own: Panel's save of
-    inline resources switches Panel's resource mode for the whole process while it runs,
-    and every other session's page then fetched its stylesheets from Panel's CDN (an
-    air-gapped review room reaches no CDN; a browser test holds it)."""
+def _report_html(inputs: Inputs, level: int) -> bytes:
+    """The report's self-contained HTML at stage ``level``, built in a process of its own:
+    Panel's save of inline resources switches Panel's resource mode for the whole process
+    while it runs, and every other session's page then fetched its stylesheets from Panel's
+    CDN (an air-gapped review room reaches no CDN; a browser test holds it)."""
     fields = json.dumps(dataclasses.asdict(inputs))
     try:
-        done = subprocess.run([sys.executable, "-m", "app.report", fields], capture_output=True,
-                              timeout=REPORT_TIMEOUT, check=False)
+        done = subprocess.run([sys.executable, "-m", "app.report", fields, str(int(level))],
+                              capture_output=True, timeout=REPORT_TIMEOUT, check=False)
     except subprocess.TimeoutExpired:
         raise RuntimeError(f"the report took longer than {REPORT_TIMEOUT} s") from None
     if done.returncode != 0:
@@ -444,14 +451,16 @@ def _report_html(inputs: Inputs) -> bytes:
     return done.stdout
 
 
-def report_html(inputs: Inputs) -> bytes:
-    """The report's self-contained HTML built in this process (``python -m app.report``)."""
+def report_html(inputs: Inputs, level: int = compute.FINE) -> bytes:
+    """The report's self-contained HTML at stage ``level``, built in this process
+    (``python -m app.report``)."""
     buf = io.StringIO()
-    report(inputs).save(buf, resources="inline", title="tethermodel design review")
+    report(inputs, level).save(buf, resources="inline", title="tethermodel design review")
     return buf.getvalue().encode()
 
 
-if __name__ == "__main__":  # the dashboard's report process: inputs as JSON, HTML out
+if __name__ == "__main__":  # the dashboard's report process: inputs as JSON, stage, HTML out
     given = json.loads(sys.argv[1])
     sys.stdout.buffer.write(report_html(Inputs(**{
-        k: tuple(v) if isinstance(v, list) else v for k, v in given.items()})))
+        k: tuple(v) if isinstance(v, list) else v for k, v in given.items()}),
+        int(sys.argv[2])))

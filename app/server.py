@@ -25,8 +25,9 @@ from panel.io.server import DocHandler, WSHandler
 import tethermodel as tm
 from tethermodel import engine
 
+from .compute import RESOLUTIONS
 from .main import create_app, local_dist
-from .report import errata_text
+from .report import Reports, errata_text
 from .state import LIVE_STATES
 from .work import POOL
 
@@ -142,6 +143,10 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                     help="a Dask scheduler: Fig. 1 and the parameter map are computed on its "
                          "cluster (default: in this process)")
+    ap.add_argument("--report-resolution", choices=list(RESOLUTIONS), default="fine",
+                    help="the resolution of the report button's figures: the dashboard's "
+                         "finest stage (default; minutes of work), or medium or coarse for "
+                         "a draft on a small server")
     ap.add_argument("--studies", metavar="DIR", type=Path,
                     help="a directory of stored studies (Zarr, tethermodel study --out): a "
                          "Study view browses them")
@@ -195,6 +200,7 @@ def main(argv: list[str] | None = None) -> None:
     """Parse options, warm the kernels and serve ``/`` (with ``/liveness`` and
     ``/sessions``) until stopped."""
     args = parse(argv)
+    Reports.level = RESOLUTIONS[args.report_resolution]
     if args.studies is not None:
         from .studyview import Studies
 

@@ -18,10 +18,12 @@ CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-back
 
 @pytest.fixture(scope="session")
 def server_url():
-    """``tether-dashboard`` started as a subprocess on a free port (the installed command)."""
+    """``tether-dashboard`` started as a subprocess on a free port (the installed command),
+    its report button's figures at the coarse stage (what the report test holds of the
+    report does not depend on its resolution, and the fine one costs minutes)."""
     from tests.serving import running_server
 
-    with running_server() as url:
+    with running_server("--report-resolution", "coarse") as url:
         yield url
 
 

@@ -1,5 +1,6 @@
 """The served dashboard: HTTP endpoints and a real browser (issue 5)."""
 
+import subprocess
 import sys
 import threading
 import time
@@ -55,6 +56,29 @@ def test_cli_options():
     with pytest.raises(SystemExit) as exc:
         parse(["--port", "70000"])
     assert exc.value.code == 2
+    assert parse([]).report_resolution == "fine"
+    with pytest.raises(SystemExit):
+        parse(["--report-resolution", "finest"])
+
+
+def test_the_report_process_draws_at_the_servers_report_resolution(monkeypatch):
+    """The report button's process is told the stage of tether-dashboard
+    --report-resolution (fine unless asked): the figures' grids it states follow it."""
+    from app import compute, report
+    from app.inputs import DEFAULT
+
+    calls = []
+
+    def run(argv, **kw):
+        calls.append(argv)
+        return subprocess.CompletedProcess(argv, 0, b"<html>", b"")
+
+    monkeypatch.setattr(report.subprocess, "run", run)
+    for name, level in compute.RESOLUTIONS.items():
+        monkeypatch.setattr(report.Reports, "level", level)
+        report._report_html.cache_clear()
+        assert report.report_bytes(DEFAULT).read() == b"<html>", name
+        assert calls[-1][-1] == str(level)
 
 
 def _open(browser, url):
