@@ -13,10 +13,10 @@ from .lumped import BEADS, MAX_BEADS, ROLL_INCLINATIONS, STEPS_PER_ORBIT, forced
 from .lumped import simulate as lumped_simulate
 from .lumped.discretise import check_beads
 from .lumped.figures import steady_angles
+from .maps import history
 from .mission import Mission
 from .params import check_type
 from .simulate import IntegrationError
-from .simulate import simulate as rigid_simulate
 from .steady import steady_pitch
 
 RIGID_ERROR = 0.10  # the rigid models' error that the stiffness search looks for
@@ -81,6 +81,17 @@ def _peaks(r) -> tuple[float, float]:
         float(np.max(np.abs(r.alpha2))) * 180 / math.pi
 
 
+def _rigid_peaks(mission: Mission, orbits: int, model: str, drag: bool) -> tuple[float, float]:
+    """Peak |alpha1|, |alpha2| [deg] of a rigid model from rest, sampled 200 times an
+    orbit, on the engine (its tests hold it to scipy's DOP853; here
+    within 2e-8 of the reference's peaks, in 15 ms where the reference with drag took
+    3.3 s)."""
+    _, y = history(mission.params(), orbits, model=model, points_per_orbit=200,
+                   drag=mission.drag() if drag else None)
+    return (float(np.max(np.abs(y[:, 0]))) * 180 / math.pi,
+            float(np.max(np.abs(y[:, 1]))) * 180 / math.pi)
+
+
 def _lumped_figures(mission: Mission, orbits: int, beads: int, free_roll, rolls=True) -> dict:
     """The lumped model's figures of :class:`Release` at one resolution (the rolls only
     if ``rolls``)."""
@@ -125,8 +136,8 @@ def release(mission: Mission, orbits: int = 10, beads: int = BEADS) -> Release:
     rigid = ("tidal", "exact")
     peak_free, peak_drag = {}, {}
     for k in rigid:
-        peak_free[k] = _peaks(rigid_simulate(m.params(), orbits, model=k))
-        peak_drag[k] = _peaks(rigid_simulate(m.params(), orbits, model=k, drag=m.drag()))
+        peak_free[k] = _rigid_peaks(m, orbits, k, drag=False)
+        peak_drag[k] = _rigid_peaks(m, orbits, k, drag=True)
     steady = {k: tuple(float(a) * 180 / math.pi for a in steady_pitch(mission, k))
               for k in rigid}
     md = modes(mission, beads)
