@@ -185,7 +185,8 @@ def test_integration_failure_is_a_clear_error():
         tm.simulate(tm.Params(0.5, 0.05), 1, drag=Broken())
 
 
-EXTRAS = ("panel", "param", "bokeh", "holoviews", "selenium", "tqdm", "xarray", "zarr", "dask",
+# (tqdm, the headless commands' progress bars, is a requirement of the model's own)
+EXTRAS = ("panel", "param", "bokeh", "holoviews", "selenium", "xarray", "zarr", "dask",
           "distributed", "pandas")
 
 
