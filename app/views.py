@@ -212,10 +212,15 @@ class View(pn.viewable.Viewer):
     def figures(self) -> list:
         """The view's plots (:class:`app.plots.Plot`) as the exported figure shows them, row
         by row of :attr:`columns`: those :meth:`build` draws (so that the view lists its
-        plots once), computed now, but those it draws with ``export=False``."""
+        plots once), computed now, but those it draws with ``export=False``. (A view on
+        screen keeps its own plots: this build's are dropped.)"""
+        drawn = self._items, self._exported
         self._items, self._exported = [], []
-        self.build()
-        shown = [item.current() for item in self._exported]
+        try:
+            self.build()
+            shown = [item.current() for item in self._exported]
+        finally:
+            self._items, self._exported = drawn
         if self.by_column:
             rows = len(shown) // self.columns
             shown = [shown[c * rows + r] for r in range(rows) for c in range(self.columns)]
