@@ -242,6 +242,51 @@ def test_jacobi_integral_is_conserved_without_drag_and_damping():
     assert np.ptp(r.alpha2) > 0.1 and np.ptp(r.beta2) > 0.03
 
 
+def test_each_step_solves_the_trapezoidal_rule_to_newton_tol():
+    """The stopping rule (lumped.md Sec. 4) against scipy's root on the same step equations:
+    on 40 equal beads per link with drag and rotating air, the hardest chain of issue 26,
+    every one of 20 accepted steps halfway through an orbit is within NEWTON_TOL of the
+    step's solution found by scipy (hybrid Powell from the engine's answer, its residual
+    at rounding), and 100 times further from the predictor (a step that stopped early fails)."""
+    from scipy.optimize import root
+
+    from tethermodel.lumped.physics import accelerations
+
+    m = tm.Mission(inclination=math.radians(51.6))
+    r = lumped.simulate(m, 0.51, beads=40, grading=1.0, rotating_air=True, beta0=(0.01, 0.01),
+                        points_per_orbit=lumped.STEPS_PER_ORBIT)
+    ch = r.chain
+    L, tau = ch.length_unit, ch.time_unit
+    X = r.positions[:, 1:] / L
+    V = r.velocities[:, 1:] / (L / tau)
+    h = (r.t[1] - r.t[0]) / tau
+    args = (ch.mass, ch.rest, ch.stiffness, ch.damping, ch.cd_tether, ch.cd_probe, ch.orbit,
+            ch.lnf)
+    A, T = np.empty_like(X[0]), np.empty(ch.bodies)
+
+    def acc(n, x, v):
+        accelerations(n * h, np.ascontiguousarray(x), np.ascontiguousarray(v), *args, A, T)
+        return A.copy()
+
+    worst, nearest = 0.0, np.inf
+    for n in range(1000, 1020):
+        a_n = acc(n, X[n], V[n])
+        base = X[n] + h * V[n] + h * h / 4 * a_n
+
+        def residual(y, n=n, base=base):
+            x = y.reshape(X[n].shape)
+            return (x - base - h * h / 4 * acc(n + 1, x, 2 / h * (x - X[n]) - V[n])).ravel()
+
+        sol = root(residual, X[n + 1].ravel(), method="hybr", options={"xtol": 1e-15})
+        # the residual's rounding floor: positions ~1 L1 to 2e-16, times h^2 k / 4 m ~ 1e5
+        # of the stiffest segment, a few times over
+        assert np.max(np.abs(sol.fun)) < 1e-9
+        worst = max(worst, np.max(np.abs(sol.x - X[n + 1].ravel())))
+        nearest = min(nearest, np.max(np.abs(sol.x - (base + h * h / 4 * a_n).ravel())))
+    assert worst < lumped.NEWTON_TOL
+    assert nearest > 100 * lumped.NEWTON_TOL
+
+
 @pytest.mark.slow
 def test_rigid_limit_matches_the_exact_model():
     """A very light, very stiff tether from a planar rigid state at e = 0.01: the chord

@@ -11,8 +11,9 @@ from ..jit import JIT
 from .physics import accelerations, tangent
 from .solver import solve
 
-NEWTON_TOL = 1e-10  # [L1], the last position correction of a converged step (the one after
-# it, measured: below 1e-13; Newton converges quadratically there)
+NEWTON_TOL = 1e-10  # [L1], the estimated position error of an accepted step: its last full
+# correction d times theta / (1 - theta), theta = d over the correction before (lumped.md
+# Sec. 4), or d itself
 NEWTON_ITERATIONS = 30
 LINE_SEARCH = 8  # halvings of a Newton correction that does not lower the step's residual
 MAX_SUBSTEPS = 256  # a step whose Newton iteration fails is retried in up to this many parts
@@ -44,7 +45,9 @@ def _step(t, h, X, V, A, T, mass, rest, ks, cs, cdt, cdp, orbit, lnf, W):
     the matrix M - h^2/4 dF/dx - h/2 dF/dv (lumped.md Sec. 4), each correction halved until
     it lowers the residual (a line search, at most LINE_SEARCH halvings). X, V, A, T advance
     in place when it converges; returns the Newton iterations it took (0: it did not
-    converge). W: work arrays (7, nb, 3, 3)."""
+    converge). It converges when the last full correction d, or the error left after it as
+    the contraction theta (d over the full correction before) bounds it, d theta /
+    (1 - theta), is below NEWTON_TOL. W: work arrays (7, nb, 3, 3)."""
     nb = mass.size
     Kd, Ko, Cd, Co = W[0], W[1], W[2], W[3]
     R, dX, Xn = W[4, :, 0], W[4, :, 1], W[4, :, 2]
@@ -59,6 +62,7 @@ def _step(t, h, X, V, A, T, mass, rest, ks, cs, cdt, cdp, orbit, lnf, W):
             Xt[j, i] = X[j, i] + h * V[j, i] + 2 * hh * A[j, i]  # predictor
     norm = _residual_at(t, h, Xt, Xn, Vn, base, V, mass, rest, ks, cs, cdt, cdp, orbit, lnf,
                         At, Tt, R)
+    last = np.inf  # the previous full correction [L1]
     for it in range(1, NEWTON_ITERATIONS + 1):
         tangent(t + h, Xt, V, mass, rest, ks, cs, orbit, Kd, Ko, Cd, Co)
         for j in range(nb):
@@ -68,6 +72,7 @@ def _step(t, h, X, V, A, T, mass, rest, ks, cs, cdt, cdp, orbit, lnf, W):
                                    - h / 2 * Cd[j, a, b])
                     Ko[j, a, b] = -hh * Ko[j, a, b] - h / 2 * Co[j, a, b]
         solve(Kd, Ko, R, dX)
+        d = np.max(np.abs(dX))
         Xp[:] = Xt
         lam = 1.0
         for _ in range(LINE_SEARCH + 1):
@@ -76,17 +81,20 @@ def _step(t, h, X, V, A, T, mass, rest, ks, cs, cdt, cdp, orbit, lnf, W):
                     Xt[j, i] = Xp[j, i] + lam * dX[j, i]
             trial = _residual_at(t, h, Xt, Xn, Vn, base, V, mass, rest, ks, cs, cdt, cdp,
                                  orbit, lnf, At, Tt, R)
-            if trial < norm or not lam * np.max(np.abs(dX)) >= NEWTON_TOL:
+            if trial < norm or not lam * d >= NEWTON_TOL:
                 break
             lam /= 2
         norm = trial
         if not np.isfinite(norm):
             break
-        if lam == 1.0 and np.max(np.abs(dX)) < NEWTON_TOL:
-            X[:] = Xt
-            A[:] = At
-            T[:] = Tt
-            return it
+        if lam == 1.0:
+            theta = d / last
+            if d < NEWTON_TOL or (0 < theta < 1 and d * theta / (1 - theta) < NEWTON_TOL):
+                X[:] = Xt
+                A[:] = At
+                T[:] = Tt
+                return it
+        last = d if lam == 1.0 else np.inf
     X[:] = Xn
     V[:] = Vn
     return 0
