@@ -80,7 +80,9 @@ class Pool:
     """Worker threads for jobs of two priorities: 0 (a release's first stage) and 1 (a later
     stage, a refinement). ``threads`` threads take the first stages; one more thread takes
     the refinements, one at a time in submission order, at the lowest CPU priority
-    (niceness REFINE_NICE, Linux's per-thread nice value): a first stage never waits for a
+    (niceness REFINE_NICE, Linux's per-thread nice value), its kernels on numba's whole
+    team (every core the first stages leave idle: the team is the refining thread's own,
+    started by it, so every thread of it is as nice): a first stage never waits for a
     refinement, and a refinement gets little more CPU than the first stages and the event
     loop leave. Measured under 10 users (docs/performance.md): a refining thread at the
     normal priority took one of the two cores from the first stages and the event loop,
@@ -204,10 +206,11 @@ class Pool:
             return self._later.popleft()
 
     def _work(self, refines: bool) -> None:
-        # numba's thread count is the calling thread's: a refinement's kernels run on this
-        # thread alone. (First, so that numba's worker threads, which the first call may
-        # start and which inherit their creator's niceness, are not started nice.)
-        numba.set_num_threads(1 if refines else numba.get_num_threads())
+        # numba's thread count is the calling thread's: every kernel runs on the whole
+        # team, the refinement's too. (First, so that numba's worker threads, which the
+        # first call may start and which inherit their creator's niceness, are not started
+        # nice; the refinement's own team starts at its first kernel, after the renice.)
+        numba.set_num_threads(numba.get_num_threads())
         if refines:
             with contextlib.suppress(OSError, AttributeError):  # (not Linux: as it is)
                 os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), REFINE_NICE)

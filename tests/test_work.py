@@ -1,7 +1,12 @@
 """Work off the event loop (app.work, issue 14): coalescing, stale results, busy flags."""
 
+import os
 import threading
 import time
+
+import numba
+import numpy as np
+import pytest
 
 from app.work import POOL, Pool, Session, attempt, check
 
@@ -149,6 +154,53 @@ def test_a_first_stage_never_waits_for_a_refinement():
     assert done.wait(5)
     gate.set()
     assert nice == [REFINE_NICE]
+
+
+def _niceness_of_threads() -> dict[int, int]:
+    """This process's threads (Linux thread ids) and their nice values (/proc)."""
+    import os
+
+    out = {}
+    for tid in os.listdir("/proc/self/task"):
+        with open(f"/proc/self/task/{tid}/stat") as f:
+            out[int(tid)] = int(f.read().rsplit(")", 1)[1].split()[16])  # (field 19)
+    return out
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2 or not os.path.isdir("/proc/self/task"),
+                    reason="needs two cores and Linux's /proc")
+def test_a_refinement_computes_on_every_core_at_the_lowest_priority():
+    """Issue 27 item 3: a refinement's kernels run on numba's whole team, and every thread
+    of that team is as nice as the refining thread (each launching thread has a team of its
+    own, started by it and so inheriting its niceness), while the first stages' team keeps
+    the normal priority."""
+    import tethermodel as tm
+    from app.work import REFINE_NICE
+    from tethermodel.maps import bifurcation
+
+    def kernel(record):
+        def run():
+            record.append(numba.get_num_threads())
+            bifurcation(tm.Params(0.5, 0.05), np.linspace(0, 0.01, 64), 20)
+        return run
+
+    pool, first, later = Pool(threads=1), [], []
+    before = _niceness_of_threads()
+    done = threading.Event()
+    pool.submit(0, lambda: (kernel(first)(), done.set()))
+    assert done.wait(60)
+    middle = _niceness_of_threads()
+    done.clear()
+    pool.submit(1, lambda: (kernel(later)(), done.set()))
+    assert done.wait(60)
+    after = _niceness_of_threads()
+    assert first == later == [numba.config.NUMBA_NUM_THREADS]
+    # the pool's two threads and the first stage's team, at the normal priority
+    started = {t: n for t, n in middle.items() if t not in before}
+    assert len(started) == 2 + first[0] - 1
+    assert sorted(started.values()) == [0] * (len(started) - 1) + [REFINE_NICE]
+    team = {t: n for t, n in after.items() if t not in middle}  # the refinement's team
+    assert len(team) == later[0] - 1 and set(team.values()) == {REFINE_NICE}
 
 
 def test_one_refinement_runs_at_a_time():
