@@ -100,9 +100,12 @@ RESOLUTIONS = {"coarse": COARSE, "medium": MEDIUM, "fine": FINE}
 # shadow trajectories flag chaos). Measured on one core of this machine, one model, both
 # drag settings, default mission: 0.02 s, 1.8 s (60 perigees), 23 s (200 perigees)
 BIFURCATION_LEVELS = ((17, 20, False), (50, 60, True), (200, None, True))
-# the work of a part of a stage, in eccentricities x perigees: 10 e at 200 perigees (1.1 s
-# of one core, the longest a stale refinement holds its thread), the COARSE stage in one
-BIFURCATION_PART = 2000
+# the work of a part of a stage, in eccentricities x perigees: 40 e at 200 perigees (the
+# longest a stale refinement holds its thread: about 0.7 s on two idle cores for the tidal
+# model), the COARSE and MEDIUM stages in one. A part's cases with their shadows fill at
+# least two of the engine's chunks (MIN_CHUNK) per drag setting, so that the refinement's
+# kernels share a part among the cores (docs/performance.md)
+BIFURCATION_PART = 8000
 
 
 def bifurcation(inputs: Inputs, model: str | None = None, *, level: int = FINE):
