@@ -293,6 +293,22 @@ def _lumped_computed(inputs: Inputs):
 _lumped = functools.lru_cache(maxsize=8)(_offloaded(_lumped_computed))
 
 
+def lumped_resolution(inputs: Inputs) -> np.ndarray:
+    """Resolution estimates of the lumped run's figures (:func:`tethermodel.lumped.
+    run_figures`, in that order and its units): the larger change at half and at twice the
+    beads per link, each a run of :func:`lumped` of its own (NaN where neither runs: a
+    neighbouring chain the model refuses or cannot follow)."""
+    key = inputs.only(*HISTORY, *TETHER)
+    others = []
+    for n in tm.lumped.neighbours(key.beads):
+        check()  # (a newer release stops a stale refinement here)
+        try:
+            others.append(tm.lumped.run_figures(_lumped(key.replace(beads=n))))
+        except (tm.IntegrationError, ValueError):  # (ChainRefused is a ValueError)
+            continue
+    return tm.lumped.larger_change(tm.lumped.run_figures(_lumped(key)), others)
+
+
 def lumped_steady(inputs: Inputs):
     """The lumped chain's steady drag pitch and bow with their resolution estimates
     (:func:`tethermodel.lumped.steady_figures`)."""

@@ -456,12 +456,24 @@ def ladder(omega, kind, rigid) -> Plot:
                                 "title": "lumped tether modes (dashed: rigid exact model)"})
 
 
-def lumped_table(r, modes, steady) -> str:
+def lumped_table(r, modes, steady, resolution=None) -> str:
     """Markdown summary of a lumped run: the steady drag state with its resolution
-    estimates (:class:`tethermodel.lumped.SteadyFigures`), stretch, tensions, bow, slack, the
-    slowest modes of each kind."""
+    estimates (:class:`tethermodel.lumped.SteadyFigures`), the run's peaks, tensions, bow
+    and stretch (:func:`tethermodel.lumped.run_figures`) with theirs when ``resolution``
+    gives them (in that order; None: still to be computed), slack, the slowest modes of
+    each kind."""
     def kinds(k: str) -> str:
         return ", ".join(f"{w:.3g}" for w in modes.omega[modes.kind == k][:3])
+
+    f = tm.lumped.run_figures(r)
+    scale = np.array([DEG] * 5 + [1.0] * 3)  # [rad] -> [deg]; [N], [m] as they are
+    f = f * scale
+    res = None if resolution is None else np.asarray(resolution) * scale
+
+    def pm(i: int, fmt: str) -> str:
+        if res is None:
+            return f"{f[i]:{fmt}} ± (computing)"
+        return f"{f[i]:{fmt}} ± " + ("?" if not np.isfinite(res[i]) else f"{res[i]:{fmt}}")
 
     dr = np.degrees(steady.resolution)
     rows = [(f"steady drag pitch alpha1, alpha2, circular orbit [deg] ({steady.beads} beads)",
@@ -469,11 +481,11 @@ def lumped_table(r, modes, steady) -> str:
              f"{np.degrees(steady.alpha2):.3f} ± {dr[1]:.3f}"),
             ("steady bow at probe 1 (tangent against chord) [deg]",
              f"{np.degrees(steady.bow):.2f} ± {dr[2]:.2f}"),
-            ("static stretch now [m]", f"{r.stretch1[-1] + r.stretch2[-1]:.1f}"),
-            ("top tension, min / max [N]", f"{r.tension1.min():.1f} / {r.tension1.max():.1f}"),
-            ("bow at probe 1, max [deg]", f"{np.degrees(r.bow1.max()):.2f}"),
-            ("peak roll |beta1|, |beta2| [deg]",
-             f"{np.degrees(np.abs(r.beta1).max()):.3f}, {np.degrees(np.abs(r.beta2).max()):.3f}"),
+            ("peak |alpha1|, |alpha2| of the run [deg]", f"{pm(0, '.3f')}, {pm(1, '.3f')}"),
+            ("peak roll |beta1|, |beta2| [deg]", f"{pm(2, '.3f')}, {pm(3, '.3f')}"),
+            ("bow at probe 1, max [deg]", pm(4, ".2f")),
+            ("top tension, min / max [N]", f"{pm(5, '.1f')} / {pm(6, '.1f')}"),
+            ("static stretch now [m]", pm(7, ".1f")),
             ("slack segment", "yes" if r.slack else "no"),
             ("pendulum modes [n]", kinds("pendulum")), ("roll modes [n]", kinds("roll")),
             ("string modes [n]", kinds("string")), ("axial (bounce) modes [n]", kinds("axial"))]

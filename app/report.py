@@ -288,7 +288,8 @@ def sections(inputs: Inputs = DEFAULT, level: int = compute.FINE) -> list:
          "(docs/lumped.md); the claims table below sets its numbers beside the rigid "
          "models'.\n\n" + plots.lumped_table(compute.lumped(inputs),
                                               compute.lumped_modes(inputs)[0],
-                                              compute.lumped_steady(inputs)),
+                                              compute.lumped_steady(inputs),
+                                              compute.lumped_resolution(inputs)),
          figure("lumped", inputs, level)),
         ("Design selection", _design_text(inputs, min(level, DESIGN_LEVEL)),
          figure("design", inputs, min(level, DESIGN_LEVEL))),

@@ -72,6 +72,13 @@ def at_level(lv: int):
     return _thread_values(level=lv)
 
 
+def later_stage() -> bool:
+    """Whether the current thread computes a redraw's later stage (a refinement: a view
+    may keep what its first stage drew, :data:`app.live.KEEP`); False outside a redraw (the
+    exported figures, the report, the time player's frames)."""
+    return getattr(_LEVEL, "first", True) is False
+
+
 def first_stage() -> bool:
     """Whether the current thread computes a redraw's first stage (the one a release waits
     for: a view may leave some plots to its next stage, :data:`app.live.KEEP`)."""
@@ -523,7 +530,10 @@ class LumpedView(View):
     structure = ("models",)
     data = compute.LUMPED
     title = "Beyond the Note"
-    heavy = True  # the lumped run: 0.6-0.8 s of one core
+    heavy = True  # the lumped run: about half a second of one core
+    # the first stage draws the run; the second adds the resolution of its figures (runs at
+    # half and at twice the beads) to the table, every plot kept as it is
+    levels = (compute.FINE, compute.FINE)
     figure = "lumped"
     FRAMES = 200  # positions of the time player
 
@@ -534,6 +544,8 @@ class LumpedView(View):
         return r.theta / (2 * np.pi)
 
     def angle(self, j: int):
+        if later_stage():
+            return KEEP
         inputs = self.inputs()
         r = self.run()
         curves = {m: compute.history(inputs, m) for m in inputs.models}
@@ -547,6 +559,8 @@ class LumpedView(View):
                     i, f"{i.orbits} orbits", f"{'with' if i.drag else 'no'} drag"))
 
     def roll(self):
+        if later_stage():
+            return KEEP
         r = self.run()
         return plots.series(self._orbits(r), {
             "β₁": (r.beta1 * compute.DEG, plots.COLORS["lumped"]),
@@ -554,18 +568,24 @@ class LumpedView(View):
             plots.ORBITS, ("beta", "β, out of plane [deg]"), self._title("roll β"))
 
     def stretch(self):
+        if later_stage():
+            return KEEP
         r = self.run()
         return plots.series(self._orbits(r), {"link 1": (r.stretch1, plots.COLORS["lumped"]),
                                               "link 2": (r.stretch2, plots.COLORS["note"])},
                             plots.ORBITS, ("stretch", "stretch [m]"), self._title("stretch"))
 
     def tension(self):
+        if later_stage():
+            return KEEP
         r = self.run()
         return plots.series(self._orbits(r), {
             "top of link 1": (r.tension1, plots.COLORS["lumped"]),
             "top of link 2": (r.tension2, plots.COLORS["note"])}, "orbits", "tension [N]")
 
     def along(self):
+        if later_stage():
+            return KEEP
         r = self.run()
         ch = r.chain
         depth = (np.cumsum(ch.rest) - ch.rest / 2) * ch.length_unit / 1e3
@@ -579,6 +599,8 @@ class LumpedView(View):
         return round(self.player.value / self.FRAMES * (len(r.t) - 1))
 
     def chain(self, axis: int):
+        if later_stage():
+            return KEEP
         r = self.run()
         P = r.positions[self._frame(r)]
         probes = [q + 1 for q in r.chain.probes]  # (the orbiter is row 0)
@@ -587,15 +609,20 @@ class LumpedView(View):
         return plots.chain(P[:, axis], P[:, 0] / 1e3, probes, label[axis])
 
     def ladder(self):
+        if later_stage():
+            return KEEP
         md, rigid = compute.lumped_modes(self.inputs())
         return plots.ladder(md.omega, md.kind, rigid)
 
     def table(self) -> str:
         inputs = self.inputs()
         return plots.lumped_table(self.run(), compute.lumped_modes(inputs)[0],
-                                  compute.lumped_steady(inputs))
+                                  compute.lumped_steady(inputs),
+                                  None if first_stage() else compute.lumped_resolution(inputs))
 
     def caption(self) -> str:
+        if later_stage():
+            return KEEP
         r = self.run()
         i = self._frame(r)
         return (f"Chain at t = {r.t[i] / 60:.1f} min (orbit {r.theta[i] / (2 * np.pi):.2f}); "

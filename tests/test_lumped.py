@@ -529,3 +529,47 @@ def test_dashboard_view_draws_the_lumped_tether_beside_each_chosen_model():
     view.player.value = 0  # the player moves the chain to the release
     after = view.chain(1).layers[0].data
     assert np.all(after[0] == 0) and not np.all(before[0] == 0)
+
+
+def test_neighbours_and_larger_change():
+    """The bead counts of a resolution estimate and its largest change (issue 26 item 2)."""
+    assert lumped.neighbours(10) == [5, 20]
+    assert lumped.neighbours(1) == [2]
+    assert lumped.neighbours(lumped.MAX_BEADS) == [lumped.MAX_BEADS // 2]
+    np.testing.assert_array_equal(lumped.larger_change([1.0, 2.0], [[1.5, 2.0], [0.0, 2.5]]),
+                                  [1.0, 0.5])
+    assert np.isnan(lumped.larger_change([1.0], [])).all()
+
+
+def test_the_lumped_tab_states_the_resolution_of_every_figure_of_its_run():
+    """Issue 26 item 2: the Beyond the Note tab's table gives every figure of the run (peaks,
+    roll, bow, tensions, stretch) a resolution estimate, its larger change at half and at
+    twice the beads, computed in the view's second stage (the first says it is computing);
+    the estimates equal those of runs made here at 1 and 4 beads beside the view's 2."""
+    from app import compute
+    from app.live import KEEP
+    from app.state import DashboardState
+    from app.views import LumpedView, _thread_values
+
+    state = DashboardState(orbits=1, beads=2, beta0=1.0)  # (a roll: beta0 [deg])
+    view = LumpedView(state=state)
+    view.build()
+    inputs = state.inputs()
+    with _thread_values(first=True, inputs=inputs):
+        first = view.table()
+    with _thread_values(first=False, inputs=inputs):
+        later = view.table()
+        assert view.angle(1) is KEEP  # the plots as the first stage drew them
+    assert first.count("± (computing)") == 8
+    assert "computing" not in later and later.count("±") == 1 + 3 + 8  # header, steady, run
+
+    def figures(beads):
+        return lumped.run_figures(compute.lumped(inputs.replace(beads=beads)))
+
+    res = compute.lumped_resolution(inputs)
+    want = np.max([np.abs(figures(2) - figures(n)) for n in (1, 4)], axis=0)
+    np.testing.assert_allclose(res, want, rtol=0, atol=0)
+    assert np.all(res > 0)  # the beads do move every figure: the estimate is not vacuous
+    peak = f"{np.degrees(figures(2)[0]):.3f} ± {np.degrees(res[0]):.3f}"
+    assert peak in later
+

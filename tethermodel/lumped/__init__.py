@@ -36,7 +36,17 @@ from .discretise import (
     build,
     chain,
 )
-from .figures import ROLL_INCLINATIONS, SteadyFigures, forced_roll, roll_closed_form, steady_figures
+from .figures import (
+    ROLL_INCLINATIONS,
+    RUN_FIGURES,
+    SteadyFigures,
+    forced_roll,
+    larger_change,
+    neighbours,
+    roll_closed_form,
+    run_figures,
+    steady_figures,
+)
 from .modes import ChainModes, modes
 from .results import LumpedResult, jacobi
 from .run import (
@@ -53,11 +63,11 @@ from .run import (
 from .stepper import NEWTON_TOL
 
 __all__ = ["BEADS", "DRAG_INERTIA_LIMIT", "GRADING", "MAX_BEADS", "MAX_GRADING", "NEWTON_TOL",
-           "OMEGA_EARTH", "POINTS_PER_ORBIT", "ROLL_INCLINATIONS", "STEPS_PER_ORBIT", "Chain",
-           "ChainModes", "ChainRefused", "LumpedResult", "SteadyFigures", "build", "chain",
-           "drag_inertia_ratio", "forced_roll", "integrate", "jacobi", "modes",
-           "roll_closed_form", "simulate", "steady_figures", "steady_state", "steps_for_drag",
-           "straight", "warm"]
+           "OMEGA_EARTH", "POINTS_PER_ORBIT", "ROLL_INCLINATIONS", "RUN_FIGURES",
+           "STEPS_PER_ORBIT", "Chain", "ChainModes", "ChainRefused", "LumpedResult",
+           "SteadyFigures", "build", "chain", "drag_inertia_ratio", "forced_roll", "integrate",
+           "jacobi", "larger_change", "modes", "neighbours", "roll_closed_form", "run_figures",
+           "simulate", "steady_figures", "steady_state", "steps_for_drag", "straight", "warm"]
 
 
 def warm() -> None:

@@ -1,5 +1,7 @@
 """The chain's figures that a review reads: the steady drag pitch and bow with their
-resolution estimates (docs/lumped.md Sec. 6) and the roll forced by rotating air (Sec. 9)."""
+resolution estimates (docs/lumped.md Sec. 6), a run's peaks and extremes (whose estimates
+the dashboard computes from runs at the same neighbouring bead counts) and the roll forced
+by rotating air (Sec. 9)."""
 
 from __future__ import annotations
 
@@ -61,10 +63,41 @@ def steady_figures(mission: Mission, beads: int = BEADS,
         return np.array([r.alpha1[0], r.alpha2[0], r.bow1[0]])
 
     f = at(beads)
-    others = [at(n) for n in {max(1, beads // 2), min(2 * beads, MAX_BEADS)} - {beads}]
-    res = np.max([np.abs(f - o) for o in others], axis=0) if others else np.full(3, np.nan)
+    res = larger_change(f, [at(n) for n in neighbours(beads)])
     return SteadyFigures(alpha1=float(f[0]), alpha2=float(f[1]), bow=float(f[2]),
                          resolution=tuple(float(x) for x in res), beads=beads)
+
+
+def neighbours(beads: int) -> list[int]:
+    """The bead counts of a resolution estimate: half and twice ``beads`` within [1,
+    MAX_BEADS], without ``beads`` itself (docs/lumped.md Sec. 6)."""
+    return sorted({max(1, beads // 2), min(2 * beads, MAX_BEADS)} - {beads})
+
+
+def larger_change(f, others) -> np.ndarray:
+    """Each figure's resolution estimate: its largest absolute change from ``f`` over the
+    same figures ``others`` at the :func:`neighbours` bead counts (NaN without any)."""
+    f = np.asarray(f, dtype=float)
+    if not len(others):
+        return np.full(f.shape, np.nan)
+    return np.max([np.abs(f - np.asarray(o, dtype=float)) for o in others], axis=0)
+
+
+# the figures of a run that the Beyond the Note tab states (run_figures), with their units
+RUN_FIGURES = ("peak |alpha1| [rad]", "peak |alpha2| [rad]", "peak |beta1| [rad]",
+               "peak |beta2| [rad]", "largest bow at probe 1 [rad]",
+               "least top tension [N]", "greatest top tension [N]", "stretch at the end [m]")
+
+
+def run_figures(result: LumpedResult) -> np.ndarray:
+    """The figures of a run that a review reads, in the order of :data:`RUN_FIGURES`: the
+    peaks of |alpha1|, |alpha2|, |beta1|, |beta2| and of the bow at probe 1 [rad], the top
+    tension's least and greatest [N] and the links' stretch at the run's end [m]."""
+    check_type("result", result, LumpedResult)
+    r = result
+    return np.array([np.abs(r.alpha1).max(), np.abs(r.alpha2).max(), np.abs(r.beta1).max(),
+                     np.abs(r.beta2).max(), r.bow1.max(), r.tension1.min(),
+                     r.tension1.max(), r.stretch1[-1] + r.stretch2[-1]])
 
 
 def forced_roll(result: LumpedResult, free=()) -> tuple[float, float]:
