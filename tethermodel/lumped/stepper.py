@@ -46,7 +46,7 @@ def _step(t, h, X, V, A, T, mass, rest, ks, cs, cdt, cdp, orbit, lnf, W):
     it lowers the residual (a line search, at most LINE_SEARCH halvings). X, V, A, T advance
     in place when it converges; returns the Newton iterations it took (0: it did not
     converge). It converges when the last full correction d, or the error left after it as
-    the contraction theta (d over the full correction before) bounds it, d theta /
+    the contraction theta (d over the full correction before) estimates it, d theta /
     (1 - theta), is below NEWTON_TOL. W: work arrays (7, nb, 3, 3)."""
     nb = mass.size
     Kd, Ko, Cd, Co = W[0], W[1], W[2], W[3]
