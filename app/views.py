@@ -544,8 +544,6 @@ class LumpedView(View):
         return r.theta / (2 * np.pi)
 
     def angle(self, j: int):
-        if later_stage():
-            return KEEP
         inputs = self.inputs()
         r = self.run()
         curves = {m: compute.history(inputs, m) for m in inputs.models}
@@ -559,8 +557,6 @@ class LumpedView(View):
                     i, f"{i.orbits} orbits", f"{'with' if i.drag else 'no'} drag"))
 
     def roll(self):
-        if later_stage():
-            return KEEP
         r = self.run()
         return plots.series(self._orbits(r), {
             "β₁": (r.beta1 * compute.DEG, plots.COLORS["lumped"]),
@@ -568,24 +564,18 @@ class LumpedView(View):
             plots.ORBITS, ("beta", "β, out of plane [deg]"), self._title("roll β"))
 
     def stretch(self):
-        if later_stage():
-            return KEEP
         r = self.run()
         return plots.series(self._orbits(r), {"link 1": (r.stretch1, plots.COLORS["lumped"]),
                                               "link 2": (r.stretch2, plots.COLORS["note"])},
                             plots.ORBITS, ("stretch", "stretch [m]"), self._title("stretch"))
 
     def tension(self):
-        if later_stage():
-            return KEEP
         r = self.run()
         return plots.series(self._orbits(r), {
             "top of link 1": (r.tension1, plots.COLORS["lumped"]),
             "top of link 2": (r.tension2, plots.COLORS["note"])}, "orbits", "tension [N]")
 
     def along(self):
-        if later_stage():
-            return KEEP
         r = self.run()
         ch = r.chain
         depth = (np.cumsum(ch.rest) - ch.rest / 2) * ch.length_unit / 1e3
@@ -599,8 +589,6 @@ class LumpedView(View):
         return round(self.player.value / self.FRAMES * (len(r.t) - 1))
 
     def chain(self, axis: int):
-        if later_stage():
-            return KEEP
         r = self.run()
         P = r.positions[self._frame(r)]
         probes = [q + 1 for q in r.chain.probes]  # (the orbiter is row 0)
@@ -609,8 +597,6 @@ class LumpedView(View):
         return plots.chain(P[:, axis], P[:, 0] / 1e3, probes, label[axis])
 
     def ladder(self):
-        if later_stage():
-            return KEEP
         md, rigid = compute.lumped_modes(self.inputs())
         return plots.ladder(md.omega, md.kind, rigid)
 
@@ -621,12 +607,16 @@ class LumpedView(View):
                                   None if first_stage() else compute.lumped_resolution(inputs))
 
     def caption(self) -> str:
-        if later_stage():
-            return KEEP
         r = self.run()
         i = self._frame(r)
         return (f"Chain at t = {r.t[i] / 60:.1f} min (orbit {r.theta[i] / (2 * np.pi):.2f}); "
                 "the axes are not to the same scale.")
+
+    @staticmethod
+    def _drawn(plot):
+        """``plot`` as the first stage draws it; in the second stage, which changes the
+        table alone, :data:`app.live.KEEP` (the plot stays as drawn)."""
+        return lambda: KEEP if later_stage() else plot()
 
     def _animate(self, *_) -> None:
         for item in self._frames:
@@ -637,16 +627,18 @@ class LumpedView(View):
                                         interval=150, loop_policy="loop", width=360,
                                         label="time (the chain drawn below)")
         start = len(self._items)
-        chains = pn.Row(self.live(lambda: self.chain(1), "fixed", export=False),
-                        self.live(lambda: self.chain(2), "fixed", export=False))
-        caption = self.live_text(self.caption)
+        drawn = self._drawn
+        chains = pn.Row(self.live(drawn(lambda: self.chain(1)), "fixed", export=False),
+                        self.live(drawn(lambda: self.chain(2)), "fixed", export=False))
+        caption = self.live_text(drawn(self.caption))
         self._frames = self._items[start:]
         self.player.param.watch(self._animate, "value")
         return pn.Column(
-            self.live_text(self.table), self.live(lambda: self.angle(1)),
-            self.live(lambda: self.angle(2)), self.live(self.roll), self.live(self.stretch),
-            self.live(self.tension), self.live(self.along), self.player, caption, chains,
-            self.live(self.ladder, export=False), sizing_mode="stretch_width")
+            self.live_text(self.table), self.live(drawn(lambda: self.angle(1))),
+            self.live(drawn(lambda: self.angle(2))), self.live(drawn(self.roll)),
+            self.live(drawn(self.stretch)), self.live(drawn(self.tension)),
+            self.live(drawn(self.along)), self.player, caption, chains,
+            self.live(drawn(self.ladder), export=False), sizing_mode="stretch_width")
 
 
 class DesignView(View):

@@ -559,7 +559,8 @@ def test_the_lumped_tab_states_the_resolution_of_every_figure_of_its_run():
         first = view.table()
     with _thread_values(first=False, inputs=inputs):
         later = view.table()
-        assert view.angle(1) is KEEP  # the plots as the first stage drew them
+        kept = [item.compute() is KEEP for item in view._items]
+    assert kept.count(False) == 1  # the table alone: the plots as the first stage drew them
     assert first.count("± (computing)") == 8
     assert "computing" not in later and later.count("±") == 1 + 3 + 8  # header, steady, run
 
