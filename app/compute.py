@@ -299,14 +299,12 @@ def lumped_resolution(inputs: Inputs) -> np.ndarray:
     beads per link, each a run of :func:`lumped` of its own (NaN where neither runs: a
     neighbouring chain the model refuses or cannot follow)."""
     key = inputs.only(*HISTORY, *TETHER)
-    others = []
-    for n in tm.lumped.neighbours(key.beads):
+
+    def run(n: int):
         check()  # (a newer release stops a stale refinement here)
-        try:
-            others.append(tm.lumped.run_figures(_lumped(key.replace(beads=n))))
-        except (tm.IntegrationError, ValueError):  # (ChainRefused is a ValueError)
-            continue
-    return tm.lumped.larger_change(tm.lumped.run_figures(_lumped(key)), others)
+        return _lumped(key.replace(beads=n))
+
+    return tm.lumped.run_resolution(run, key.mission(), key.beads)[1]
 
 
 def lumped_steady(inputs: Inputs):

@@ -456,17 +456,17 @@ def ladder(omega, kind, rigid) -> Plot:
                                 "title": "lumped tether modes (dashed: rigid exact model)"})
 
 
-def lumped_table(r, modes, steady, resolution=None) -> str:
+def lumped_table(r, mission, modes, steady, resolution=None) -> str:
     """Markdown summary of a lumped run: the steady drag state with its resolution
-    estimates (:class:`tethermodel.lumped.SteadyFigures`), the run's peaks, tensions, bow
-    and stretch (:func:`tethermodel.lumped.run_figures`) with theirs when ``resolution``
-    gives them (in that order; None: still to be computed), slack, the slowest modes of
-    each kind."""
+    estimates (:class:`tethermodel.lumped.SteadyFigures`), the run's envelope peaks and
+    largest samples, tensions and stretch (:func:`tethermodel.lumped.run_figures` for
+    ``mission``) with theirs when ``resolution`` gives them (in that order; None: still to
+    be computed), slack, the slowest modes of each kind."""
     def kinds(k: str) -> str:
         return ", ".join(f"{w:.3g}" for w in modes.omega[modes.kind == k][:3])
 
-    f = tm.lumped.run_figures(r)
-    scale = np.array([DEG] * 5 + [1.0] * 3)  # [rad] -> [deg]; [N], [m] as they are
+    f = tm.lumped.run_figures(r, mission)
+    scale = np.array([DEG] * 10 + [1.0] * 3)  # [rad] -> [deg]; [N], [m] as they are
     f = f * scale
     res = None if resolution is None else np.asarray(resolution) * scale
 
@@ -481,11 +481,17 @@ def lumped_table(r, modes, steady, resolution=None) -> str:
              f"{np.degrees(steady.alpha2):.3f} ± {dr[1]:.3f}"),
             ("steady bow at probe 1 (tangent against chord) [deg]",
              f"{np.degrees(steady.bow):.2f} ± {dr[2]:.2f}"),
-            ("peak |alpha1|, |alpha2| of the run [deg]", f"{pm(0, '.3f')}, {pm(1, '.3f')}"),
-            ("peak roll |beta1|, |beta2| [deg]", f"{pm(2, '.3f')}, {pm(3, '.3f')}"),
-            ("bow at probe 1, max [deg]", pm(4, ".2f")),
-            ("top tension, min / max [N]", f"{pm(5, '.1f')} / {pm(6, '.1f')}"),
-            ("static stretch now [m]", pm(7, ".1f")),
+            ("peak |alpha1|, |alpha2| of the run: orbital band's peak + fast amplitude [deg]",
+             f"{pm(0, '.3f')}, {pm(1, '.3f')}"),
+            ("peak roll |beta1|, |beta2|: orbital band's peak + fast amplitude [deg]",
+             f"{pm(2, '.3f')}, {pm(3, '.3f')}"),
+            ("bow at probe 1: orbital band's peak + fast amplitude [deg]", pm(4, ".2f")),
+            ("largest sample of |alpha1|, |alpha2| (the fast modes' phases decide it) [deg]",
+             f"{pm(5, '.3f')}, {pm(6, '.3f')}"),
+            ("largest sample of |beta1|, |beta2| [deg]", f"{pm(7, '.3f')}, {pm(8, '.3f')}"),
+            ("largest sample of the bow at probe 1 [deg]", pm(9, ".2f")),
+            ("top tension, min / max [N]", f"{pm(10, '.1f')} / {pm(11, '.1f')}"),
+            ("static stretch now [m]", pm(12, ".1f")),
             ("slack segment", "yes" if r.slack else "no"),
             ("pendulum modes [n]", kinds("pendulum")), ("roll modes [n]", kinds("roll")),
             ("string modes [n]", kinds("string")), ("axial (bounce) modes [n]", kinds("axial"))]

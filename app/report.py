@@ -286,7 +286,7 @@ def sections(inputs: Inputs = DEFAULT, level: int = compute.FINE) -> list:
         ("Beyond the Note: a lumped-mass tether",
          "The tether with its mass, elasticity and slack, in 3-D, drag on every element "
          "(docs/lumped.md); the claims table below sets its numbers beside the rigid "
-         "models'.\n\n" + plots.lumped_table(compute.lumped(inputs),
+         "models'.\n\n" + plots.lumped_table(compute.lumped(inputs), m,
                                               compute.lumped_modes(inputs)[0],
                                               compute.lumped_steady(inputs),
                                               compute.lumped_resolution(inputs)),

@@ -602,8 +602,8 @@ class LumpedView(View):
 
     def table(self) -> str:
         inputs = self.inputs()
-        return plots.lumped_table(self.run(), compute.lumped_modes(inputs)[0],
-                                  compute.lumped_steady(inputs),
+        return plots.lumped_table(self.run(), inputs.mission(),
+                                  compute.lumped_modes(inputs)[0], compute.lumped_steady(inputs),
                                   None if first_stage() else compute.lumped_resolution(inputs))
 
     def caption(self) -> str:

@@ -16,7 +16,7 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 TIERS = {
     "core": ("params", "models", "rhs", "eom", "drag", "atmosphere", "mission", "linear", "jit",
-             "review", "files"),
+             "review", "files", "envelope"),
     "integrators": ("simulate", "engine", "maps", "lumped"),
     "analyses": ("asymptotics", "steady", "feasibility", "budget", "uncertainty", "claims",
                  "release", "studies", "selection"),

@@ -489,10 +489,45 @@ def test_cli_simulate_lumped_states_the_resolution(capsys):
     from app.cli import main
 
     assert main(["simulate", "--model", "lumped", "--orbits", "0.02", "--beads", "6",
-                 "--grading", "2", "--points-per-orbit", "100"]) == 0
+                 "--grading", "2", "--points-per-orbit", "100", "-e", "0.005"]) == 0
     err = capsys.readouterr().err
     s = lumped.steady_figures(tm.Mission(), 6, 2.0)
     assert f"alpha1 {math.degrees(s.alpha1):.3f} +/- {math.degrees(s.resolution[0]):.3f}" in err
+    # and every figure of the run, from runs at 3 and 12 beads made here
+    m = tm.Mission(e=0.005)
+
+    def run(n):
+        return lumped.simulate(m, 0.02, beads=n, grading=2.0, points_per_orbit=100,
+                               steps_per_orbit=lumped.STEPS_PER_ORBIT)
+
+    f = lumped.run_figures(run(6), m)
+    res = lumped.larger_change(f, [lumped.run_figures(run(n), m) for n in (3, 12)])
+    assert np.all(np.isfinite(res))
+    assert f"envelope peak |alpha2| [deg]: {math.degrees(f[1]):.4g} +/- " \
+           f"{math.degrees(res[1]):.2g}" in err
+    assert f"stretch at the end [m]: {f[-1]:.4g} +/- {res[-1]:.2g}" in err
+
+
+def test_default_run_peaks_converge_as_envelopes_and_not_as_samples():
+    """Issue 26 item 1: the default run of the Beyond the Note tab (10 orbits from rest,
+    e = 0.005, drag) gives its dynamic peaks within 1 % of the run at twice the beads,
+    as envelope peaks (tethermodel.envelope). The largest sample of alpha2 and of the bow
+    does not converge (docs/lumped.md Sec. 9: the fast modes' phases decide it), which is
+    why the envelope is the peak a review reads."""
+    from app import compute
+
+    inputs = compute.Inputs()
+    m = inputs.mission()
+    f10, f20 = (lumped.run_figures(compute.lumped(inputs.replace(beads=n)), m)
+                for n in (inputs.beads, 2 * inputs.beads))
+    names = lumped.RUN_FIGURES
+    for k in ("envelope peak |alpha1| [rad]", "envelope peak |alpha2| [rad]",
+              "envelope peak bow at probe 1 [rad]"):
+        i = names.index(k)
+        assert f20[i] > 0 and abs(f10[i] / f20[i] - 1) < 0.01, k
+    for k in ("largest sample |alpha2| [rad]", "largest sample bow at probe 1 [rad]"):
+        i = names.index(k)
+        assert abs(f10[i] / f20[i] - 1) > 0.01, k
 
 
 @pytest.mark.parametrize("argv, words", [
@@ -561,11 +596,13 @@ def test_the_lumped_tab_states_the_resolution_of_every_figure_of_its_run():
         later = view.table()
         kept = [item.compute() is KEEP for item in view._items]
     assert kept.count(False) == 1  # the table alone: the plots as the first stage drew them
-    assert first.count("± (computing)") == 8
-    assert "computing" not in later and later.count("±") == 1 + 3 + 8  # header, steady, run
+    assert first.count("± (computing)") == len(lumped.RUN_FIGURES)
+    # the header, the steady figures, the run's
+    assert "computing" not in later and later.count("±") == 1 + 3 + len(lumped.RUN_FIGURES)
 
     def figures(beads):
-        return lumped.run_figures(compute.lumped(inputs.replace(beads=beads)))
+        return lumped.run_figures(compute.lumped(inputs.replace(beads=beads)),
+                                  inputs.mission())
 
     res = compute.lumped_resolution(inputs)
     want = np.max([np.abs(figures(2) - figures(n)) for n in (1, 4)], axis=0)

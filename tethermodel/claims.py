@@ -167,7 +167,7 @@ def released_rows(m: Mission) -> list[dict]:
                        "peak_drag")):
         peaks = getattr(r, key)
         for j in range(2):
-            rows.append(_row(f"massless inelastic tether: peak |alpha{j + 1}| ({name})",
+            rows.append(_row(f"massless inelastic tether: envelope peak |alpha{j + 1}| ({name})",
                              "small effect", {k: v[j] for k, v in peaks.items()}, "deg",
                              change(peaks, res[key], j)))
     for j in range(2):

@@ -336,11 +336,16 @@ def _simulate_lumped(a, m: tm.Mission) -> None:
     spo = a.steps_per_orbit or ppo * max(1, -(-lumped.STEPS_PER_ORBIT // ppo))
     grading = lumped.GRADING if a.grading is None else a.grading
     beads = lumped.BEADS if a.beads is None else a.beads
-    r = lumped.simulate(m, a.orbits, beads=beads, grading=grading, start=start,
-                        y0=tuple(np.array(angles) / DEG) if start == "rigid" else (0, 0, 0, 0),
-                        beta0=(beta[0] / DEG, beta[1] / DEG), drag=a.drag,
-                        rotating_air=bool(a.rotating_air), steps_per_orbit=spo,
-                        points_per_orbit=ppo)
+
+    def run(n: int):
+        return lumped.simulate(m, a.orbits, beads=n, grading=grading, start=start,
+                               y0=tuple(np.array(angles) / DEG) if start == "rigid"
+                               else (0, 0, 0, 0),
+                               beta0=(beta[0] / DEG, beta[1] / DEG), drag=a.drag,
+                               rotating_air=bool(a.rotating_air), steps_per_orbit=spo,
+                               points_per_orbit=ppo)
+
+    r = run(beads)
     period = 2 * math.pi / m.orbital_rate
     rows = []
     for i in range(r.t.size):
@@ -363,6 +368,14 @@ def _simulate_lumped(a, m: tm.Mission) -> None:
               f"{np.degrees(s.alpha2):.3f} +/- {d[1]:.3f} deg and the bow at probe 1 "
               f"{np.degrees(s.bow):.2f} +/- {d[2]:.2f} deg (+/-: the larger change at half "
               f"and at twice the beads)", file=sys.stderr)
+    # the run's own figures, each with the larger change at half and at twice the beads
+    f, res = lumped.run_resolution(lambda n: r if n == beads else run(n), m, beads)
+    for name, x, dx in zip(lumped.RUN_FIGURES, f, res, strict=True):
+        if name.endswith("[rad]"):
+            name, x, dx = name.replace("[rad]", "[deg]"), x * DEG, dx * DEG
+        print(f"tethermodel: note: {name}: {x:.4g} +/- "
+              + ("? (no neighbouring bead count runs)" if not np.isfinite(dx) else f"{dx:.2g}"),
+              file=sys.stderr)
     if r.slack or r.tumbled:
         print(f"tethermodel: warning: slack segment at t = {r.slack_time} s, tumbled: "
               f"{r.tumbled}", file=sys.stderr)

@@ -9,7 +9,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .lumped import BEADS, MAX_BEADS, ROLL_INCLINATIONS, STEPS_PER_ORBIT, forced_roll, modes
+from .envelope import band_cut, envelope_peak
+from .lumped import BEADS, MAX_BEADS, ROLL_INCLINATIONS, forced_roll, modes
 from .lumped import simulate as lumped_simulate
 from .lumped.discretise import check_beads
 from .lumped.figures import steady_angles
@@ -35,8 +36,9 @@ class Release:
     Attributes
     ----------
     peak_free, peak_drag : dict of (float, float)
-        Peak |alpha1|, |alpha2| from rest over ``orbits`` at e = RELEASE_E, without drag and
-        with the mission's drag, from every integration step [deg].
+        Envelope peak of |alpha1|, |alpha2| (:func:`tethermodel.envelope.envelope_peak`)
+        from rest over ``orbits`` at e = RELEASE_E, without drag and with the mission's
+        drag [deg].
     steady : dict of (float, float)
         Steady drag pitch alpha1, alpha2 on the circular orbit [deg].
     stretch : float
@@ -76,29 +78,32 @@ class Release:
     beads: int
 
 
-def _peaks(r) -> tuple[float, float]:
-    return float(np.max(np.abs(r.alpha1))) * 180 / math.pi, \
-        float(np.max(np.abs(r.alpha2))) * 180 / math.pi
+def _peaks(mission: Mission, theta, alpha1, alpha2) -> tuple[float, float]:
+    """Envelope peaks of |alpha1|, |alpha2| [deg] of a history over whole orbits, split at
+    the mission's :func:`~tethermodel.envelope.band_cut`."""
+    cut, span = band_cut(mission.params()), float(theta[-1] - theta[0])
+    return tuple(math.degrees(sum(envelope_peak(a, span, cut))) for a in (alpha1, alpha2))
+
+
+def _lumped_peaks(mission: Mission, orbits: int, **kw) -> tuple[float, float]:
+    r = lumped_simulate(mission, orbits, **kw)
+    return _peaks(mission, r.theta, r.alpha1, r.alpha2)
 
 
 def _rigid_peaks(mission: Mission, orbits: int, model: str, drag: bool) -> tuple[float, float]:
-    """Peak |alpha1|, |alpha2| [deg] of a rigid model from rest, sampled 200 times an
-    orbit, on the engine (its tests hold it to scipy's DOP853; here
-    within 2e-8 of the reference's peaks, in 15 ms where the reference with drag took
-    3.3 s)."""
-    _, y = history(mission.params(), orbits, model=model, points_per_orbit=200,
-                   drag=mission.drag() if drag else None)
-    return (float(np.max(np.abs(y[:, 0]))) * 180 / math.pi,
-            float(np.max(np.abs(y[:, 1]))) * 180 / math.pi)
+    """Envelope peaks of |alpha1|, |alpha2| [deg] of a rigid model from rest, sampled 200
+    times an orbit, on the engine (its tests hold it to scipy's DOP853)."""
+    theta, y = history(mission.params(), orbits, model=model, points_per_orbit=200,
+                       drag=mission.drag() if drag else None)
+    return _peaks(mission, theta, y[:, 0], y[:, 1])
 
 
 def _lumped_figures(mission: Mission, orbits: int, beads: int, free_roll, rolls=True) -> dict:
     """The lumped model's figures of :class:`Release` at one resolution (the rolls only
     if ``rolls``)."""
     m = replace(mission, e=RELEASE_E)
-    every = {"steps_per_orbit": STEPS_PER_ORBIT, "points_per_orbit": STEPS_PER_ORBIT}
-    out = {"peak_free": _peaks(lumped_simulate(m, orbits, beads=beads, drag=False, **every)),
-           "peak_drag": _peaks(lumped_simulate(m, orbits, beads=beads, **every))}
+    out = {"peak_free": _lumped_peaks(m, orbits, beads=beads, drag=False),
+           "peak_drag": _lumped_peaks(m, orbits, beads=beads)}
     circ = replace(mission, e=0.0)
     s = steady_angles(mission, beads)
     out["steady"] = (float(s.alpha1[0]) * 180 / math.pi, float(s.alpha2[0]) * 180 / math.pi)
@@ -156,8 +161,7 @@ def release(mission: Mission, orbits: int = 10, beads: int = BEADS) -> Release:
 
     def error(E: float) -> float:
         try:
-            p = _peaks(lumped_simulate(replace(m, youngs_modulus=E), orbits, beads=beads,
-                                       drag=False))
+            p = _lumped_peaks(replace(m, youngs_modulus=E), orbits, beads=beads, drag=False)
         except IntegrationError:  # too soft to hang (or to integrate): far from rigid
             return math.inf
         return max(abs(p[j] / peak_free["exact"][j] - 1) for j in range(2)) - RIGID_ERROR

@@ -45,6 +45,7 @@ from .figures import (
     neighbours,
     roll_closed_form,
     run_figures,
+    run_resolution,
     steady_figures,
 )
 from .modes import ChainModes, modes
@@ -67,7 +68,8 @@ __all__ = ["BEADS", "DRAG_INERTIA_LIMIT", "GRADING", "MAX_BEADS", "MAX_GRADING",
            "STEPS_PER_ORBIT", "Chain", "ChainModes", "ChainRefused", "LumpedResult",
            "SteadyFigures", "build", "chain", "drag_inertia_ratio", "forced_roll", "integrate",
            "jacobi", "larger_change", "modes", "neighbours", "roll_closed_form", "run_figures",
-           "simulate", "steady_figures", "steady_state", "steps_for_drag", "straight", "warm"]
+           "run_resolution", "simulate", "steady_figures", "steady_state", "steps_for_drag",
+           "straight", "warm"]
 
 
 def warm() -> None:

@@ -10,8 +10,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..envelope import band_cut, envelope_peak
 from ..mission import Mission
 from ..params import check_type
+from ..simulate import IntegrationError
 from .discretise import BEADS, GRADING, MAX_BEADS, OMEGA_EARTH, check_beads
 from .results import LumpedResult
 from .run import STEPS_PER_ORBIT, simulate
@@ -83,21 +85,61 @@ def larger_change(f, others) -> np.ndarray:
     return np.max([np.abs(f - np.asarray(o, dtype=float)) for o in others], axis=0)
 
 
-# the figures of a run that the Beyond the Note tab states (run_figures), with their units
-RUN_FIGURES = ("peak |alpha1| [rad]", "peak |alpha2| [rad]", "peak |beta1| [rad]",
-               "peak |beta2| [rad]", "largest bow at probe 1 [rad]",
-               "least top tension [N]", "greatest top tension [N]", "stretch at the end [m]")
+# the figures of a run that the Beyond the Note tab states (run_figures), with their units:
+# the envelope peaks (orbital band's peak plus fast band's amplitude, tethermodel.envelope),
+# then the largest samples of the same five, which the fast modes' phases decide
+_PEAKED = ("|alpha1|", "|alpha2|", "|beta1|", "|beta2|", "bow at probe 1")
+RUN_FIGURES = (tuple(f"envelope peak {k} [rad]" for k in _PEAKED)
+               + tuple(f"largest sample {k} [rad]" for k in _PEAKED)
+               + ("least top tension [N]", "greatest top tension [N]",
+                  "stretch at the end [m]"))
 
 
-def run_figures(result: LumpedResult) -> np.ndarray:
+def run_figures(result: LumpedResult, mission: Mission) -> np.ndarray:
     """The figures of a run that a review reads, in the order of :data:`RUN_FIGURES`: the
-    peaks of |alpha1|, |alpha2|, |beta1|, |beta2| and of the bow at probe 1 [rad], the top
-    tension's least and greatest [N] and the links' stretch at the run's end [m]."""
+    envelope peaks (:func:`tethermodel.envelope.envelope_peak`, split at the
+    :func:`~tethermodel.envelope.band_cut` of ``mission``) and the largest samples of
+    |alpha1|, |alpha2|, |beta1|, |beta2| and of the bow at probe 1 [rad], the top tension's
+    least and greatest [N] and the links' stretch at the run's end [m]."""
     check_type("result", result, LumpedResult)
+    check_type("mission", mission, Mission)
     r = result
-    return np.array([np.abs(r.alpha1).max(), np.abs(r.alpha2).max(), np.abs(r.beta1).max(),
-                     np.abs(r.beta2).max(), r.bow1.max(), r.tension1.min(),
-                     r.tension1.max(), r.stretch1[-1] + r.stretch2[-1]])
+    cut = band_cut(mission.params())
+    span = float(r.theta[-1] - r.theta[0])
+    series = (r.alpha1, r.alpha2, r.beta1, r.beta2, r.bow1)
+    return np.array([sum(envelope_peak(x, span, cut)) for x in series]
+                    + [np.abs(x).max() for x in series]
+                    + [r.tension1.min(), r.tension1.max(), r.stretch1[-1] + r.stretch2[-1]])
+
+
+def run_resolution(run, mission: Mission, beads: int) -> tuple[np.ndarray, np.ndarray]:
+    """A run's figures (:func:`run_figures`) and their resolution estimates: the larger
+    change at the :func:`neighbours` bead counts (docs/lumped.md Sec. 6).
+
+    Parameters
+    ----------
+    run : callable
+        ``run(n)`` makes the run at n beads per link (a :class:`LumpedResult`), the same
+        run in every other respect.
+    mission : Mission
+        The runs' mission (its band cut splits the envelope peaks).
+    beads : int
+        The run's beads per link.
+
+    Returns
+    -------
+    figures, resolution : ndarray
+        In the order and units of :data:`RUN_FIGURES`; a resolution is NaN where no
+        neighbour runs (a chain the model refuses or cannot follow is left out).
+    """
+    others = []
+    for n in neighbours(check_beads(beads)):
+        try:
+            others.append(run_figures(run(n), mission))
+        except (IntegrationError, ValueError):  # (ChainRefused is a ValueError)
+            continue
+    f = run_figures(run(beads), mission)
+    return f, larger_change(f, others)
 
 
 def forced_roll(result: LumpedResult, free=()) -> tuple[float, float]:
