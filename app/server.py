@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import argparse
 import gc
+import math
 import os
 import secrets
 import socket
 import sys
+import time
 import urllib.parse
 from pathlib import Path
 
@@ -40,13 +42,25 @@ MAX_HEADER_BYTES = 1 << 20
 SESSION_ID = "bokeh-session-id"
 
 
+# /sessions collects garbage at most once in this many seconds: a full collection holds
+# the interpreter for 25-90 ms in a busy server, and a client polling ten times a second
+# took 90 % of the event loop's time (docs/performance.md)
+COLLECT_INTERVAL = 1.0
+
+
 class SessionsHandler(tornado.web.RequestHandler):
     """``/sessions``: JSON with the number of dashboard states alive after a garbage
-    collection (one per open session: shows that closed sessions free their memory), and
-    the number of redraw jobs queued or running (0: every session is drawn in full)."""
+    collection at most COLLECT_INTERVAL old (one per open session: shows that closed
+    sessions free their memory), and the number of redraw jobs queued or running (0: every
+    session is drawn in full)."""
+
+    collected = -math.inf  # when the last collection ran [s, time.monotonic]
 
     def get(self) -> None:
-        gc.collect()
+        now = time.monotonic()
+        if now - SessionsHandler.collected >= COLLECT_INTERVAL:
+            gc.collect()
+            SessionsHandler.collected = now
         self.write({"states": len(LIVE_STATES), "jobs": POOL.pending})
 
 

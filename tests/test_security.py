@@ -219,3 +219,38 @@ def test_an_idle_page_receives_nothing_while_another_session_works(server, brows
                                  for f in frames[seen:]][:5]
     a.close()
     b.close()
+
+
+def test_polling_sessions_collects_garbage_at_most_once_a_second(monkeypatch):
+    """/sessions is open to any client, and a full garbage collection holds the interpreter
+    for tens of milliseconds: polled ten times a second (as the benches did) it took most of
+    the event loop's time. It collects at most once in COLLECT_INTERVAL, on a clock the test
+    sets, and reports the jobs on every request."""
+    import math
+    import unittest
+
+    import tornado.testing
+    import tornado.web
+
+    from app import server
+
+    clock = [100.0]
+    calls = []
+    monkeypatch.setattr(server.time, "monotonic", lambda: clock[0])
+    monkeypatch.setattr(server.gc, "collect", lambda: calls.append(clock[0]))
+    monkeypatch.setattr(server.SessionsHandler, "collected", -math.inf)
+
+    class Case(tornado.testing.AsyncHTTPTestCase):
+        def get_app(self):
+            return tornado.web.Application([(r"/sessions", server.SessionsHandler)])
+
+        def runTest(self):
+            for t in (100.0, 100.2, 100.9, 101.0, 101.5, 103.0):
+                clock[0] = t
+                body = json.loads(self.fetch("/sessions").body)
+                assert set(body) == {"states", "jobs"} and body["jobs"] >= 0
+
+    result = unittest.TestResult()
+    Case().run(result)
+    assert result.wasSuccessful(), result.errors + result.failures
+    assert calls == [100.0, 101.0, 103.0]
