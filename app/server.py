@@ -42,23 +42,26 @@ MAX_HEADER_BYTES = 1 << 20
 SESSION_ID = "bokeh-session-id"
 
 
-# /sessions collects garbage at most once in this many seconds: a full collection holds
-# the interpreter for 25-90 ms in a busy server, and a client polling ten times a second
-# took 90 % of the event loop's time (docs/performance.md)
+# /sessions collects garbage only while no redraw job is queued or running, and at most
+# once in this many seconds: with ten sessions open a full collection holds the interpreter
+# for 0.5-1 s, and clients polling ten times a second (as the benches do) took 90 % of the
+# event loop and stalled every session's work (docs/performance.md)
 COLLECT_INTERVAL = 1.0
 
 
 class SessionsHandler(tornado.web.RequestHandler):
-    """``/sessions``: JSON with the number of dashboard states alive after a garbage
-    collection at most COLLECT_INTERVAL old (one per open session: shows that closed
-    sessions free their memory), and the number of redraw jobs queued or running (0: every
-    session is drawn in full)."""
+    """``/sessions``: JSON with the number of dashboard states alive (one per open session:
+    shows that closed sessions free their memory) and the number of redraw jobs queued or
+    running (0: every session is drawn in full). The states are counted after a garbage
+    collection when the server is idle (no job), at most COLLECT_INTERVAL after the last;
+    while it works they are counted as the last collection left them, so that no client
+    can stall the sessions' work."""
 
     collected = -math.inf  # when the last collection ran [s, time.monotonic]
 
     def get(self) -> None:
         now = time.monotonic()
-        if now - SessionsHandler.collected >= COLLECT_INTERVAL:
+        if not POOL.pending and now - SessionsHandler.collected >= COLLECT_INTERVAL:
             gc.collect()
             SessionsHandler.collected = now
         self.write({"states": len(LIVE_STATES), "jobs": POOL.pending})

@@ -221,36 +221,44 @@ def test_an_idle_page_receives_nothing_while_another_session_works(server, brows
     b.close()
 
 
-def test_polling_sessions_collects_garbage_at_most_once_a_second(monkeypatch):
-    """/sessions is open to any client, and a full garbage collection holds the interpreter
-    for tens of milliseconds: polled ten times a second (as the benches did) it took most of
-    the event loop's time. It collects at most once in COLLECT_INTERVAL, on a clock the test
-    sets, and reports the jobs on every request."""
+def test_polling_sessions_never_stalls_the_sessions_work(monkeypatch):
+    """/sessions is open to any client, and with ten sessions open a full garbage
+    collection holds the interpreter for 0.5-1 s: polled ten times a second (as the benches
+    did) it took most of the event loop's time. It collects only while no redraw job is
+    queued or running, at most once in COLLECT_INTERVAL (on a clock the test sets), and
+    reports the jobs on every request."""
     import math
-    import unittest
+    import types
+    from unittest import mock
 
-    import tornado.testing
+    import tornado.httputil
     import tornado.web
 
     from app import server
 
     clock = [100.0]
+    pool = types.SimpleNamespace(pending=0)
     calls = []
     monkeypatch.setattr(server.time, "monotonic", lambda: clock[0])
     monkeypatch.setattr(server.gc, "collect", lambda: calls.append(clock[0]))
+    monkeypatch.setattr(server, "POOL", pool)
     monkeypatch.setattr(server.SessionsHandler, "collected", -math.inf)
 
-    class Case(tornado.testing.AsyncHTTPTestCase):
-        def get_app(self):
-            return tornado.web.Application([(r"/sessions", server.SessionsHandler)])
+    def poll() -> dict:  # the handler on a request of its own, no server (nothing is sent)
+        request = tornado.httputil.HTTPServerRequest(
+            start_line=tornado.httputil.RequestStartLine("GET", "/sessions", "HTTP/1.1"),
+            headers=tornado.httputil.HTTPHeaders({"Host": "127.0.0.1"}),
+            connection=mock.Mock())
+        handler = server.SessionsHandler(tornado.web.Application(), request)
+        out = []
+        handler.write = out.append
+        handler.get()
+        return out[0]
 
-        def runTest(self):
-            for t in (100.0, 100.2, 100.9, 101.0, 101.5, 103.0):
-                clock[0] = t
-                body = json.loads(self.fetch("/sessions").body)
-                assert set(body) == {"states", "jobs"} and body["jobs"] >= 0
-
-    result = unittest.TestResult()
-    Case().run(result)
-    assert result.wasSuccessful(), result.errors + result.failures
-    assert calls == [100.0, 101.0, 103.0]
+    # (time, jobs): idle polls, then polls while jobs run, then idle again
+    for t, jobs in ((100.0, 0), (100.2, 0), (100.9, 0), (101.0, 0), (101.5, 0),
+                    (103.0, 2), (104.0, 1), (106.0, 3), (106.5, 0)):
+        clock[0], pool.pending = t, jobs
+        body = poll()
+        assert body["jobs"] == jobs and body["states"] >= 0
+    assert calls == [100.0, 101.0, 106.5]
