@@ -51,7 +51,8 @@ def bands(x, span: float, cut: float) -> tuple[np.ndarray, np.ndarray]:
     span : float
         Orbital angle from the first sample to the last [rad].
     cut : float
-        The band limit [n]: term k of the cosine series has frequency pi k / span.
+        The band limit [n]: term k of the cosine series of the n samples has frequency
+        pi k (n - 1) / (n span).
 
     Returns
     -------
