@@ -12,6 +12,7 @@ import panel.io.location
 import param
 from panel.io.resources import LOCAL_DIST
 
+from .collect import COLLECTOR
 from .inputs import GROUPED, GROUPS
 from .live import text_div
 from .report import report_bytes
@@ -221,7 +222,7 @@ def build_page() -> pn.template.FastListTemplate:
     spinner = busy_spinner()
     session = Session(doc, on_busy=lambda busy: setattr(spinner, "value", busy))
     if doc is not None:
-        doc.on_session_destroyed(lambda _ctx: session.close())
+        doc.on_session_destroyed(lambda _ctx: (session.close(), COLLECTOR.closed()))
     message = "\n".join(["Ignored URL values:", *errors]) if errors else ""
     alert = pn.pane.Bokeh(text_div(message,
                                    color="#842029", background="#f8d7da", padding="8px",

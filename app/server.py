@@ -9,17 +9,15 @@ only from the origins of the address served (``--allow-websocket-origin`` adds m
 from __future__ import annotations
 
 import argparse
-import gc
-import math
 import os
 import secrets
 import socket
 import sys
-import time
 import urllib.parse
 from pathlib import Path
 
 import panel as pn
+import tornado.ioloop
 import tornado.web
 from bokeh.protocol.exceptions import ProtocolError
 from panel.io.server import DocHandler, WSHandler
@@ -27,6 +25,7 @@ from panel.io.server import DocHandler, WSHandler
 import tethermodel as tm
 from tethermodel import engine
 
+from .collect import COLLECTOR, TICK
 from .compute import RESOLUTIONS
 from .main import create_app, local_dist
 from .report import Reports, errata_text
@@ -42,28 +41,17 @@ MAX_HEADER_BYTES = 1 << 20
 SESSION_ID = "bokeh-session-id"
 
 
-# /sessions collects garbage only while no redraw job is queued or running, and at most
-# once in this many seconds: with ten sessions open a full collection holds the interpreter
-# for 0.5-1 s, and clients polling ten times a second (as the benches do) took 90 % of the
-# event loop and stalled every session's work (docs/performance.md)
-COLLECT_INTERVAL = 1.0
-
-
 class SessionsHandler(tornado.web.RequestHandler):
     """``/sessions``: JSON with the number of dashboard states alive (one per open session:
     shows that closed sessions free their memory) and the number of redraw jobs queued or
-    running (0: every session is drawn in full). The states are counted after a garbage
-    collection when the server is idle (no job), at most COLLECT_INTERVAL after the last;
-    while it works they are counted as the last collection left them, so that no client
-    can stall the sessions' work."""
-
-    collected = -math.inf  # when the last collection ran [s, time.monotonic]
+    running (0: every session is drawn in full). The states are counted after the
+    collection :data:`app.collect.COLLECTOR` runs when the server is idle after a session
+    closed (:meth:`~app.collect.Collector.when_idle`); while it works they are counted as
+    the last collection left them, so that no client can stall the sessions' work (with
+    ten sessions open a collection of everything holds the interpreter for 0.5-1 s)."""
 
     def get(self) -> None:
-        now = time.monotonic()
-        if not POOL.pending and now - SessionsHandler.collected >= COLLECT_INTERVAL:
-            gc.collect()
-            SessionsHandler.collected = now
+        COLLECTOR.when_idle()
         self.write({"states": len(LIVE_STATES), "jobs": POOL.pending})
 
 
@@ -237,6 +225,8 @@ def main(argv: list[str] | None = None) -> None:
     server = pn.serve({"/": create_app}, **server_options(args))
     if install_handlers(server) != 2:
         raise RuntimeError("tether-dashboard: Panel's page and websocket routes not found")
+    COLLECTOR.install()  # (after the warm-up: what it left is frozen)
+    tornado.ioloop.PeriodicCallback(COLLECTOR.tick, TICK * 1000).start()
     print(f"tether-dashboard: serving on http://{args.address}:{args.port}/", flush=True)
     server.start()
     server.io_loop.start()

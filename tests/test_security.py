@@ -222,27 +222,26 @@ def test_an_idle_page_receives_nothing_while_another_session_works(server, brows
 
 
 def test_polling_sessions_never_stalls_the_sessions_work(monkeypatch):
-    """/sessions is open to any client, and with ten sessions open a full garbage
-    collection holds the interpreter for 0.5-1 s: polled ten times a second (as the benches
+    """/sessions is open to any client, and with ten sessions open a collection of
+    everything holds the interpreter for 0.5-1 s: polled ten times a second (as the benches
     did) it took most of the event loop's time. It collects only while no redraw job is
-    queued or running, at most once in COLLECT_INTERVAL (on a clock the test sets), and
-    reports the jobs on every request."""
-    import math
+    queued or running, after a session closed, at most once in IDLE_INTERVAL (on a clock the
+    test sets), and reports the jobs on every request."""
     import types
     from unittest import mock
 
     import tornado.httputil
     import tornado.web
 
-    from app import server
+    from app import collect, server
 
     clock = [100.0]
     pool = types.SimpleNamespace(pending=0)
     calls = []
-    monkeypatch.setattr(server.time, "monotonic", lambda: clock[0])
-    monkeypatch.setattr(server.gc, "collect", lambda: calls.append(clock[0]))
+    collector = collect.Collector(busy=lambda: pool.pending > 0, clock=lambda: clock[0])
+    monkeypatch.setattr(collect.gc, "collect", lambda: calls.append(clock[0]))
     monkeypatch.setattr(server, "POOL", pool)
-    monkeypatch.setattr(server.SessionsHandler, "collected", -math.inf)
+    monkeypatch.setattr(server, "COLLECTOR", collector)
 
     def poll() -> dict:  # the handler on a request of its own, no server (nothing is sent)
         request = tornado.httputil.HTTPServerRequest(
@@ -255,10 +254,15 @@ def test_polling_sessions_never_stalls_the_sessions_work(monkeypatch):
         handler.get()
         return out[0]
 
-    # (time, jobs): idle polls, then polls while jobs run, then idle again
-    for t, jobs in ((100.0, 0), (100.2, 0), (100.9, 0), (101.0, 0), (101.5, 0),
-                    (103.0, 2), (104.0, 1), (106.0, 3), (106.5, 0)):
+    # (time, jobs, a session closes before the poll): idle polls with and without closes,
+    # then polls while jobs run, then idle again
+    for t, jobs, closes in ((100.0, 0, True), (100.2, 0, True), (100.9, 0, False),
+                            (101.0, 0, False), (101.5, 0, True), (102.0, 0, False),
+                            (103.0, 2, True), (104.0, 1, False), (106.0, 3, True),
+                            (106.5, 0, False), (107.0, 0, False)):
         clock[0], pool.pending = t, jobs
+        if closes:
+            collector.closed()
         body = poll()
         assert body["jobs"] == jobs and body["states"] >= 0
-    assert calls == [100.0, 101.0, 106.5]
+    assert calls == [100.0, 101.0, 102.0, 106.5]  # (a close waits out the interval)
