@@ -45,6 +45,7 @@ SHADOW = 1e-9  # [rad], offset of the shadow trajectory, restored at every perig
 CHAOS_LYAPUNOV = 0.02
 REGULAR_LOG_GROWTH = 6.0
 STEP_PHASE = 1.0  # [rad] of the fastest mode per step; tests hold perigee states to 1e-6
+MIN_STEPS = 48  # the fewest steps per orbit of any case (steps_per_orbit)
 BLOCK = 256  # cases per block of the batch kernel: its stage arrays stay in the core's cache
 # The tension tracker fuses none: with fusion, a freshly compiled kernel and one loaded from
 # numba's disk cache gave tensions an ulp apart (docs/engine.md); it is not the hot loop
@@ -608,14 +609,16 @@ def steps_per_orbit(p: Params, model: str) -> int:
 
     The fastest mode comes from the model linearised at e = 0 (the tidal one for ``exact``);
     on an eccentric orbit its true-anomaly rate grows by up to 1/(1 - e). Rounded up to a
-    bucket (48, 64, 96, 128, 192, ...) so that a batch runs in few groups.
+    bucket, so that a batch runs in few groups: at least MIN_STEPS, else a multiple of an
+    eighth of the power of two below (..., 96, 104, 112, 120, 128, 144, ...), at most 1/8
+    more steps than the rule needs.
     """
     w = fastest_mode(p, model) / max(1 - p.e, 0.05)
     need = 2 * math.pi * w / STEP_PHASE
-    n = 48
-    while n < need:
-        n = n * 4 // 3 if n % 3 == 0 else n * 3 // 2  # 48, 64, 96, 128, 192, 256, ...
-    return n
+    if need <= MIN_STEPS:
+        return MIN_STEPS
+    q = 2 ** (math.floor(math.log2(need)) - 3)
+    return int(math.ceil(need / q) * q)
 
 
 @dataclass(frozen=True)
