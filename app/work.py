@@ -15,13 +15,14 @@ and a queue of one session's releases held up everyone (issue 14). Here:
   finishes with an older generation drops its result and runs once more for the newest
   values, so a newer release supersedes every queued one and stale results never paint;
 - a job may have several *stages* (a coarse result first, then finer ones): a later
-  stage runs on a thread of its own at the lowest CPU priority (so it uses only what the
-  first stages and the loop leave), one at a time, and not at all once a newer release
-  has arrived; a release that arrives while its key refines does not wait for
-  the refinement: its first stage starts at once, and the stale refinement stops at its
-  next :func:`check` (a long refinement computes in parts and checks between them); a
-  first stage superseded while it runs stops at its next check too (the lumped run checks
-  once per orbit) and runs again for the newest values;
+  stage runs on a thread of its own at a low CPU priority (so it uses little more than
+  what the first stages and the loop leave, and yet gets a bounded share of a busy
+  machine), one at a time, and not at all once a newer release has arrived; a release
+  that arrives while its key refines does not wait for the refinement: its first stage
+  starts at once, and the stale refinement stops at its next :func:`check` (a long
+  refinement computes in parts and checks between them); a first stage superseded while
+  it runs stops at its next check too (the lumped run checks once per orbit) and runs
+  again for the newest values;
 - results are applied on the session's own document (``add_next_tick_callback``, Bokeh's
   thread-safe entry), and the session's busy flag counts only its own jobs;
 - a closed session (its page gone) queues nothing more on its document: a stage stopped
@@ -41,6 +42,7 @@ import itertools
 import os
 import sys
 import threading
+import time
 import weakref
 from collections.abc import Callable, Sequence
 
@@ -61,7 +63,7 @@ def check() -> None:
     newer release of its key, or its session closed); elsewhere (the CLI, the report, a
     cluster's worker) do nothing. A long refinement calls it between its parts, so that it
     gives its thread up within a part; a refinement also waits there while first stages
-    are queued or running (:meth:`Pool.yield_to_first_stages`)."""
+    are queued or running, up to YIELD_LIMIT (:meth:`Pool.yield_to_first_stages`)."""
     if getattr(_RUNNING, "refining", False):
         POOL.yield_to_first_stages()
     stale = getattr(_RUNNING, "stale", None)
@@ -69,7 +71,17 @@ def check() -> None:
         raise Cancelled
 
 
-REFINE_NICE = 19  # the refining thread's niceness: it gets the CPU only when it is idle
+# The refining thread's niceness (Linux's per-thread nice value). Linux shares a busy core
+# by weight: 110 at nice 10 against 1024 at nice 0, so beside a first stage, or beside an
+# unrelated CPU-bound process on each core, a refinement gets about a tenth of the CPU
+# (and the first stage nine tenths): it finishes within about ten times its idle time.
+# At nice 19 (weight 15) it got 1.4 %, and a host's unrelated load starved it for minutes
+# (issue 27 item 3).
+REFINE_NICE = 10
+# [s] the longest a refinement waits between two of its parts while first stages are
+# queued or running: under a stream of releases it still computes a part at least this
+# often (at REFINE_NICE), so every view catches up (issue 30 item 3)
+YIELD_LIMIT = 1.0
 
 
 class _Own:
@@ -79,7 +91,7 @@ class _Own:
 class Pool:
     """Worker threads for jobs of two priorities: 0 (a release's first stage) and 1 (a later
     stage, a refinement). ``threads`` threads take the first stages; one more thread takes
-    the refinements, one at a time in submission order, at the lowest CPU priority
+    the refinements, one at a time in submission order, at a low CPU priority
     (niceness REFINE_NICE, Linux's per-thread nice value), its kernels on numba's whole
     team (every core the first stages leave idle: the team is the refining thread's own,
     started by it, so every thread of it is as nice): a first stage never waits for a
@@ -153,11 +165,14 @@ class Pool:
         return sum(self._pending)
 
     def yield_to_first_stages(self) -> None:
-        """Wait until no first stage is queued or running (a refinement between its parts:
-        under load it would take CPU and the interpreter's lock from the first stages)."""
+        """Wait until no first stage is queued or running, or YIELD_LIMIT has passed (a
+        refinement between its parts: under load it would take CPU and the interpreter's
+        lock from the first stages, but it must not wait for ever under a stream of
+        them)."""
+        deadline = time.monotonic() + YIELD_LIMIT
         with self._ready:
-            while self._pending[0]:
-                self._ready.wait()
+            while self._pending[0] and (left := deadline - time.monotonic()) > 0:
+                self._ready.wait(left)
 
     def _pick(self) -> int | None:
         """(Under the lock) the index in the queue of the first stage to start now, or

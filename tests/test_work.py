@@ -133,7 +133,7 @@ def test_a_closed_session_applies_nothing():
 
 
 def test_a_first_stage_never_waits_for_a_refinement():
-    """Refinements run on a thread of their own at the lowest CPU priority: with it held by
+    """Refinements run on a thread of their own at a low CPU priority: with it held by
     one, a first stage still runs at once on the first-stage thread."""
     import os
 
@@ -169,7 +169,7 @@ def _niceness_of_threads() -> dict[int, int]:
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2 or not os.path.isdir("/proc/self/task"),
                     reason="needs two cores and Linux's /proc")
-def test_a_refinement_computes_on_every_core_at_the_lowest_priority():
+def test_a_refinement_computes_on_every_core_at_low_priority():
     """Issue 27 item 3: a refinement's kernels run on numba's whole team, and every thread
     of that team is as nice as the refining thread (each launching thread has a team of its
     own, started by it and so inheriting its niceness), while the first stages' team keeps
@@ -396,3 +396,35 @@ def test_a_first_stage_superseded_while_it_runs_stops_at_its_next_check():
     doc.run_pending(until=lambda: not s.busy)
     assert applied == ["new"]
     assert len(turns) < 1000  # it stopped at a check, not at its end
+
+
+def test_a_refinement_waits_for_first_stages_but_not_for_ever(monkeypatch):
+    """Issue 27 item 3, issue 30 item 3: between its parts a refinement waits while a first
+    stage is queued or running, returning as soon as none is, and under a first stage that
+    never ends it goes on after YIELD_LIMIT (here 0.2 s) instead of waiting for ever."""
+    import time
+
+    from app import work
+
+    monkeypatch.setattr(work, "YIELD_LIMIT", 0.2)
+    pool = Pool(threads=1)
+    pool.yield_to_first_stages()  # none: at once
+    held, release = threading.Event(), threading.Event()
+    pool.submit(0, lambda: (held.set(), release.wait(60)))
+    assert held.wait(10)
+    t = time.monotonic()
+    pool.yield_to_first_stages()
+    waited = time.monotonic() - t
+    assert waited >= 0.2 and not release.is_set()  # the first stage still runs
+    returned = threading.Event()
+
+    def refinement() -> None:
+        work.YIELD_LIMIT = 60.0  # (this wait ends when the first stage does)
+        pool.yield_to_first_stages()
+        returned.set()
+
+    threading.Thread(target=refinement, daemon=True).start()
+    time.sleep(0.1)
+    assert not returned.is_set()
+    release.set()
+    assert returned.wait(10)
