@@ -97,15 +97,14 @@ COARSE, MEDIUM, FINE = 0, 1, 2
 # the stages by name (the CLI's --resolution, the server's --report-resolution)
 RESOLUTIONS = {"coarse": COARSE, "medium": MEDIUM, "fine": FINE}
 # Fig. 1 at each stage: (eccentricities, most perigees (None: as many as asked), whether
-# shadow trajectories flag chaos). Measured on one core of this machine, one model, both
-# drag settings, default mission: 0.02 s, 1.8 s (60 perigees), 23 s (200 perigees)
+# shadow trajectories flag chaos)
 BIFURCATION_LEVELS = ((17, 20, False), (50, 60, True), (200, None, True))
-# the work of a part of a stage, in eccentricities x perigees: 40 e at 200 perigees (the
-# longest a stale refinement holds its thread: about 0.7 s on two idle cores for the tidal
-# model), the COARSE and MEDIUM stages in one. A part's cases with their shadows fill at
-# least two of the engine's chunks (MIN_CHUNK) per drag setting, so that the refinement's
-# kernels share a part among the cores (docs/performance.md)
-BIFURCATION_PART = 8000
+# the work of a part of a stage, in eccentricities x perigees: 100 e at 200 perigees (the
+# longest a stale refinement holds the refining thread: about 0.8 s on two idle cores for
+# the tidal model), the COARSE and MEDIUM stages in one. Parts this large keep the engine's
+# groups (one step count, with or without drag) large: the FINE stage of the default
+# mission took 2.5-2.8 s in parts of 40 e, 1.5-1.7 s in parts of 100 e (docs/performance.md)
+BIFURCATION_PART = 20000
 
 
 def bifurcation(inputs: Inputs, model: str | None = None, *, level: int = FINE):
@@ -186,9 +185,12 @@ _bifurcation_part = _offloaded(_bifurcation_computed)
 MAP_ORBITS = 40  # orbits from rest over which the parameter map takes its maxima
 # grid points per axis of the parameter map at each stage (COARSE, MEDIUM, FINE); every
 # stage is drawn on the FINE grid (each cell showing its nearest computed point), so that a
-# refinement pushes only new values. One core, both drag settings: 0.07 s, 1.1 s, 10.6 s
+# refinement pushes only new values
 MAP_LEVELS = (4, 16, 50)
-MAP_PART = 5  # eps_m values per part of a stage
+# eps_m values per part of a stage (x 50 eps_L at FINE: about 0.35 s per drag setting on two
+# idle cores); the FINE stage of both drag settings took 2.7-3.1 s in parts of 5, 1.4-1.5 s
+# in parts of 25 (larger groups in the engine, docs/performance.md)
+MAP_PART = 25
 MAP_EPS_M, MAP_EPS_L = tm.maps.FIG2_EPS_M, tm.maps.FIG2_EPS_L  # the map's axes
 
 

@@ -609,15 +609,15 @@ def steps_per_orbit(p: Params, model: str) -> int:
 
     The fastest mode comes from the model linearised at e = 0 (the tidal one for ``exact``);
     on an eccentric orbit its true-anomaly rate grows by up to 1/(1 - e). Rounded up to a
-    bucket, so that a batch runs in few groups: at least MIN_STEPS, else a multiple of an
-    eighth of the power of two below (..., 96, 104, 112, 120, 128, 144, ...), at most 1/8
+    bucket, so that a batch runs in few groups: at least MIN_STEPS, else a multiple of a
+    quarter of the power of two below (48, 56, 64, 80, 96, 112, 128, 160, ...), at most 1/4
     more steps than the rule needs.
     """
     w = fastest_mode(p, model) / max(1 - p.e, 0.05)
     need = 2 * math.pi * w / STEP_PHASE
     if need <= MIN_STEPS:
         return MIN_STEPS
-    q = 2 ** (math.floor(math.log2(need)) - 3)
+    q = 2 ** (math.floor(math.log2(need)) - 2)
     return int(math.ceil(need / q) * q)
 
 
