@@ -10,10 +10,13 @@ import tethermodel as tm
 from tethermodel.engine import (
     BLOCK,
     MIN_CHUNK,
+    MIN_STEPS,
     STEP_PHASE,
     _costs,
     _plan,
+    fastest_mode,
     run_batch,
+    steps_per_orbit,
 )
 from tethermodel.maps import bifurcation, bifurcation_drag_pair, history, parameter_map
 from tethermodel.mission import Mission
@@ -361,3 +364,20 @@ def test_drag_cases_share_one_density_table():
     low = m.with_probe_altitude(m.probe_perigee_altitude - 10e3).drag()
     with pytest.raises(ValueError, match="share one density table"):
         run_batch([p, p], 3, drags=[d1, low], nsteps=64, shadow=False)
+
+
+@pytest.mark.parametrize("model", ["note", "tidal", "exact"])
+def test_steps_per_orbit_keep_the_step_rule_with_at_most_a_quarter_more(model):
+    """Every case gets at least the steps STEP_PHASE asks for its fastest mode (the accuracy
+    the reference tests hold) and at most a quarter more than that, or MIN_STEPS; the
+    independent check is the rule itself: 2 pi omega_max / (1 - e) / STEP_PHASE."""
+    counts = set()
+    for eps_m in (0.1, 0.5, 2.0):
+        for eps_L in (0.005, 0.02, 0.1, 0.5):
+            for e in (0.0, 0.01, 0.05):
+                p = tm.Params(eps_m, eps_L, e, lam=LAM if model == "exact" else None)
+                need = 2 * np.pi * fastest_mode(p, model) / (1 - e) / STEP_PHASE
+                n = steps_per_orbit(p, model)
+                counts.add(n)
+                assert n >= need and (n == MIN_STEPS or n <= 1.25 * need), (p, n, need)
+    assert len(counts) > 5  # (the grid spans many buckets)
