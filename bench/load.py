@@ -21,12 +21,16 @@ in full (no job left on the server: the catch-up). With ``--start`` the users re
 the tab's first paint on (the start of use) instead of after it is drawn in full.
 
 With ``--beside TAB`` one more user releases on TAB meanwhile, its latencies printed apart
-(fairness: does one tab's load delay another's first paint?). With ``--against REV`` the
-same runs on a server of commit REV first (a git worktree first on the path, this
-environment), so that the two are measured in one run on one machine.
+(fairness: does one tab's load delay another's first paint?). With ``--early`` (fig1 and
+map) the first user stops releasing halfway while the others go on: printed is how long
+after its last release its own view showed the finest stage (every Fig. 1 title "200 e x
+...", every map title "50 x 50 grid"; the titles change with their data, in one push), and
+whether the others were still releasing then (the catch-up under others' load). With
+``--against REV`` the same runs on a server of commit REV first (a git worktree first on
+the path, this environment), so that the two are measured in one run on one machine.
 
 Run: .venv/bin/python bench/load.py [--users 1 5 10 20] [--seconds 12] [--tabs map fig1]
-     [--beside histories] [--start] [--against REV]
+     [--beside histories] [--start] [--early] [--against REV]
 """
 
 from __future__ import annotations
@@ -51,6 +55,8 @@ from tests.serving import AGAINST_HELP, TABS, User, against, running_server  # n
 SECRET = os.environ.get("BOKEH_SECRET_KEY") or secrets.token_urlsafe(32)
 WAIT = 10.0  # [s] a release without data by then counts as lost
 CATCH_UP = 900.0  # [s] the longest wait for every view to be drawn in full after the run
+# (--early) a title of the finest stage, and the titles that state a stage, per tab
+FINEST = {"fig1": ("200 e x", " e x "), "map": ("50 x 50 grid", " grid")}
 
 
 def open_users(url: str, n: int) -> tuple[list[User], float]:
@@ -68,7 +74,7 @@ def open_users(url: str, n: int) -> tuple[list[User], float]:
 
 
 def run(url: str, n: int, tab: str, seconds: float, beside: str | None = None,
-        start: bool = False) -> tuple[list[float], int, list[float]]:
+        start: bool = False, early: bool = False) -> tuple[list[float], int, list[float]]:
     """n users on ``tab`` releasing for ``seconds`` (and, with ``beside``, one more user on
     that tab), from when the tab is drawn in full or, with ``start``, from its first paint
     (the start of use); (latencies [s], releases lost, the user beside's latencies [s]).
@@ -92,14 +98,17 @@ def run(url: str, n: int, tab: str, seconds: float, beside: str | None = None,
               flush=True)
         time.sleep(1.0)
     stop = time.time() + seconds
+    stops = [stop - (seconds / 2 if early and i == 0 else 0) for i in range(len(users))]
 
     def act(u: User, seed: int, shown: str) -> None:
         rng = random.Random(seed)
         time.sleep(rng.uniform(0, 1))
-        while time.time() < stop:
+        while time.time() < stops[seed]:
             u.release(shown, rng)
             time.sleep(rng.uniform(0.8, 1.2))
         u._ready.wait(WAIT)
+        if early and seed == 0:
+            _finest(u, tab, stop)
 
     threads = [threading.Thread(target=act, args=(u, i, t))
                for i, (u, t) in enumerate(zip(users, tabs, strict=True))]
@@ -118,6 +127,25 @@ def run(url: str, n: int, tab: str, seconds: float, beside: str | None = None,
     for u in users:
         u.close()
     return out, lost, users[n].latencies if beside else []
+
+
+def _finest(u: User, tab: str, others_stop: float) -> None:
+    """(--early) Wait until every title of ``tab`` in u's document that states a stage
+    states the finest one, and print how long after u's last release that was."""
+    finest, stated = FINEST[tab]
+    deadline = time.time() + CATCH_UP
+    while time.time() < deadline:
+        titles = [t for t in (" ".join(str(m.title.text).split()) for m in u._models("figure"))
+                  if stated in t]  # (titles are wrapped)
+        if titles and all(finest in t for t in titles):
+            print(f"   one user stopped halfway: its view showed the finest stage "
+                  f"{time.perf_counter() - u.last_release:.1f} s after its last release, "
+                  + ("while the others still released" if time.time() < others_stop else
+                     "after the others had stopped"), flush=True)
+            return
+        time.sleep(0.1)
+    print(f"   one user stopped halfway: its view did not show the finest stage within "
+          f"{CATCH_UP:.0f} s", flush=True)
 
 
 def _idle(url: str, limit: float) -> bool:
@@ -154,6 +182,9 @@ def main() -> None:
     ap.add_argument("--start", action="store_true",
                     help="release from the tab's first paint on (the start of use), not "
                          "after it is drawn in full")
+    ap.add_argument("--early", action="store_true",
+                    help="(fig1, map) the first user stops halfway; print when its view "
+                         "showed the finest stage while the others went on")
     ap.add_argument("--against", metavar="REV", help=AGAINST_HELP)
     a = ap.parse_args()
     against(a.against, lambda env: _measure(a, None if env else a.url, env))
@@ -177,7 +208,8 @@ def _measure(a, url: str | None, env: dict) -> None:
             for u in users:
                 u.close()
             for tab in a.tabs:
-                lat, lost, beside = run(url, n, tab, a.seconds, a.beside, a.start)
+                lat, lost, beside = run(url, n, tab, a.seconds, a.beside, a.start,
+                                        a.early and tab in FINEST)
                 print(f"{n:2d} users, {tab:9s}: release -> data {_stats(lat)} ({lost} "
                       f"without data)", flush=True)
                 if a.beside:
