@@ -91,8 +91,8 @@ def e_max(e: float) -> float:
 
 
 # The stages of a release of Fig. 1 and the map (app.views): the first paints at once, the
-# later ones refine on one core in the background, in parts, and a newer release stops them
-# between parts (app.work.check)
+# later ones refine in the background on the refining thread (app.work.Pool: low priority,
+# every core), in parts, and a newer release stops them between parts (app.work.check)
 COARSE, MEDIUM, FINE = 0, 1, 2
 # the stages by name (the CLI's --resolution, the server's --report-resolution)
 RESOLUTIONS = {"coarse": COARSE, "medium": MEDIUM, "fine": FINE}
