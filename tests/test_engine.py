@@ -12,6 +12,7 @@ from tethermodel.engine import (
     MIN_CHUNK,
     MIN_STEPS,
     STEP_PHASE,
+    VECTOR,
     _costs,
     _plan,
     fastest_mode,
@@ -72,6 +73,26 @@ def test_batch_equals_alone():
     assert np.array_equal(batch.states[1], alone.states[0])
     assert np.array_equal(batch.amax[1], alone.amax[0])
     assert batch.lyapunov[1] == alone.lyapunov[0]
+
+
+def test_a_padded_chunk_gives_each_case_its_own_bits():
+    """A chunk of 11 cases runs padded to 16 (copies of its last case, VECTOR): every case,
+    the last one too, gives the bits it gives alone (unpadded, in the scalar loops), its
+    history, peaks and tracked tensions included, and no padding reaches the outputs."""
+    m = Mission(eps_L=0.05, e=0.002)
+    ps = [replace(m, eps_m=a).params() for a in np.linspace(0.3, 1.0, 11)]
+    ds = [replace(m, eps_m=a).drag() for a in np.linspace(0.3, 1.0, 11)]
+    assert len(ps) > VECTOR and len(ps) % VECTOR
+    batch, hist = run_batch(ps, 3, drags=ds, history_every=4, nsteps=64, tensions=True)
+    assert hist.shape[0] == batch.states.shape[0] == len(ps)
+    for i in (0, 5, len(ps) - 1):
+        alone, h = run_batch(ps[i:i + 1], 3, drags=ds[i:i + 1], history_every=4, nsteps=64,
+                             tensions=True)
+        assert np.array_equal(batch.states[i], alone.states[0])
+        assert np.array_equal(hist[i], h[0])
+        assert np.array_equal(batch.amax[i], alone.amax[0])
+        assert np.array_equal(batch.tension_min[i], alone.tension_min[0])
+        assert np.array_equal(batch.tension_max[i], alone.tension_max[0])
 
 
 def test_history_of_a_batch_mixing_drag_and_no_drag():

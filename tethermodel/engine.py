@@ -47,6 +47,12 @@ REGULAR_LOG_GROWTH = 6.0
 STEP_PHASE = 1.0  # [rad] of the fastest mode per step; tests hold perigee states to 1e-6
 MIN_STEPS = 48  # the fewest steps per orbit of any case (steps_per_orbit)
 BLOCK = 256  # cases per block of the batch kernel: its stage arrays stay in the core's cache
+# A chunk of more than VECTOR cases runs padded to a multiple of VECTOR: LLVM's vector loops
+# take 8 cases at a time (zmm registers), and the rest of a chunk ran in their scalar
+# remainder at about 5x a vector lane's cost (with drag, 47 cases took 30% longer than 48).
+# Not a smaller chunk (a single case runs faster alone, the vector loops skipped), nor the
+# exact model's (its stage is one scalar loop): docs/engine.md
+VECTOR = 8
 # The tension tracker fuses none: with fusion, a freshly compiled kernel and one loaded from
 # numba's disk cache gave tensions an ulp apart (docs/engine.md); it is not the hot loop
 _TRACK = {**JIT, "fastmath": set()}
@@ -171,14 +177,13 @@ def _theta_table(nsteps, C):
 
 @numba.njit(**JIT)
 def _stage_state(S, Y, K, w, s):
-    """S = Y + sum over m < s of w[m] K[m]: the state at RK stage s."""
-    for c in range(4):
-        for i in range(S.shape[1]):
-            S[c, i] = Y[c, i]
+    """S = Y + sum over m < s of w[m] K[m]: the state at RK stage s (S, Y of shape (4 n,),
+    K (12, 4 n): the chunk's (4, n) arrays flat, so that each term is one loop)."""
+    for i in range(S.size):
+        S[i] = Y[i]
     for m in range(s):
-        for c in range(4):
-            for i in range(S.shape[1]):
-                S[c, i] += w[m] * K[m, c, i]
+        for i in range(S.size):
+            S[i] += w[m] * K[m, i]
 
 
 @numba.njit(inline="always", **JIT)
@@ -352,29 +357,28 @@ def _rates_at(model, drag, Q, D, lnf, S, st, ct):
 
 @numba.njit(**JIT)
 def _advance(Y, Yp, K, w):
-    """Yp = Y, then Y += sum over stages of w[s] K[s]."""
-    for c in range(4):
-        for i in range(Y.shape[1]):
-            Yp[c, i] = Y[c, i]
+    """Yp = Y, then Y += sum over stages of w[s] K[s] (flat, as in _stage_state)."""
+    for i in range(Y.size):
+        Yp[i] = Y[i]
     for s in range(12):
-        for c in range(4):
-            for i in range(Y.shape[1]):
-                Y[c, i] += w[s] * K[s, c, i]
+        for i in range(Y.size):
+            Y[i] += w[s] * K[s, i]
 
 
 @numba.njit(**JIT)
 def _peaks(Yp, Y, h, M):
     """M = max(M, |alpha|) on a cubic Hermite interpolant through the step's ends, sampled at
-    fifths of the step (docs/engine.md)."""
+    fifths of the step (docs/engine.md); flat, as in _stage_state: the angles are the first
+    half of Yp, Y (4 n,) and M (2 n,), the rates the second half of Yp, Y."""
+    m = M.size
     for u in (0.2, 0.4, 0.6, 0.8, 1.0):
         h00 = (2 * u - 3) * u * u + 1
         h10 = ((u - 2) * u + 1) * u * h
         h01 = (3 - 2 * u) * u * u
         h11 = (u - 1) * u * u * h
-        for c in range(2):
-            for i in range(Y.shape[1]):
-                a = abs(h00 * Yp[c, i] + h10 * Yp[c + 2, i] + h01 * Y[c, i] + h11 * Y[c + 2, i])
-                M[c, i] = max(M[c, i], a)
+        for i in range(m):
+            a = abs(h00 * Yp[i] + h10 * Yp[i + m] + h01 * Y[i] + h11 * Y[i + m])
+            M[i] = max(M[i], a)
 
 
 @numba.njit(**JIT)
@@ -398,16 +402,21 @@ def _chunk(model, drag, P, D, lnf, Y, orbits, nsteps, every, sc, cc, A, B, strob
     Yp = np.empty((4, n))
     M = np.zeros((2, n))
     W = np.empty((11, n))
+    # flat views of the chunk's arrays for the stage sums: one loop per term, where a loop
+    # per component made a step's fixed cost (a vector loop's set-up and checks, 370
+    # times a step) about 4 us, the work of 60 cases (docs/engine.md)
+    Sf, Yf, Ypf, Kf = S.reshape(4 * n), Y.reshape(4 * n), Yp.reshape(4 * n), K.reshape((12, 4 * n))
+    Mf = M.reshape(2 * n)
     ih = 1
     for o in range(orbits):
         for j in range(nsteps):
             for s in range(12):
-                _stage_state(S, Y, K, hA[s], s)
+                _stage_state(Sf, Yf, Kf, hA[s], s)
                 _rates(model, drag, Q, DT, lnf, S, K, s, sc[j, s], cc[j, s], W)
                 if track and s == 0:
                     _track_tensions(model, drag, Q, DT, lnf, S, K, W, sc[j, 0], cc[j, 0], T)
-            _advance(Y, Yp, K, hB)
-            _peaks(Yp, Y, h, M)
+            _advance(Yf, Ypf, Kf, hB)
+            _peaks(Ypf, Yf, h, Mf)
             if every > 0 and (o * nsteps + j + 1) % every == 0:
                 for c in range(4):
                     for i in range(n):
@@ -471,12 +480,26 @@ def _thread(t, model, P, Y0, D, lnf, orbits, every, A, B, C, plan, pairs, track,
     drag), in turn (with ``pairs``, every chunk holds whole case-shadow pairs)."""
     for q in range(plan.shape[1]):
         lo, hi, nsteps, drag = plan[t, q, 0], plan[t, q, 1], plan[t, q, 2], plan[t, q, 3]
-        if lo < hi:
-            sc, cc = _theta_table(nsteps, C)
+        if lo >= hi:
+            continue
+        sc, cc = _theta_table(nsteps, C)
+        m = hi - lo
+        n = -(-m // VECTOR) * VECTOR if m > VECTOR and model != _EXACT else m
+        if n == m:
             Y = np.ascontiguousarray(Y0[lo:hi].T)
             _chunk(model, drag != 0, P[lo:hi], D[lo:hi], lnf, Y, orbits, nsteps, every,
                    sc, cc, A, B, strobe[lo:hi], hist[lo:hi], amax[lo:hi], pairs, logs[lo:hi],
                    track, T[lo:hi])
+            continue
+        # padded with copies of the chunk's last case (a shadow, with pairs: the padding's
+        # pairs never separate), whose outputs are dropped
+        rows = np.minimum(np.arange(lo, lo + n), hi - 1)
+        Y = np.ascontiguousarray(Y0[rows].T)
+        s_, h_, a_, l_, T_ = _outputs(Y0[rows], orbits, hist.shape[1])
+        _chunk(model, drag != 0, P[rows], D[rows], lnf, Y, orbits, nsteps, every, sc, cc,
+               A, B, s_, h_, a_, pairs, l_, track, T_)
+        strobe[lo:hi], hist[lo:hi], amax[lo:hi] = s_[:m], h_[:m], a_[:m]
+        logs[lo:hi], T[lo:hi] = l_[:m], T_[:m]
 
 
 @numba.njit(parallel=True, **JIT)
@@ -503,11 +526,11 @@ def _run_serial(model, P, Y0, D, lnf, orbits, every, hlen, A, B, C, plan, pairs,
     return strobe, hist, amax, logs, T
 
 
-# Cost of a chunk in the kernel, to share a batch's work evenly among the threads (measured
-# on one thread, chunks of 64 cases): per step of a chunk whatever its size, and per case and
-# step without / with drag [ns]
-_STEP_COST = 2500.0
-_CASE_COST = (110.0, 300.0)
+# Cost of a chunk in the kernel, to share a batch's work evenly among the threads (fitted to
+# chunks of 32-256 cases on one thread, the tidal model at 96 steps per orbit): per step of
+# a chunk whatever its size, and per case and step, each without / with drag [ns]
+_STEP_COST = (1500.0, 5000.0)
+_CASE_COST = (66.0, 156.0)
 # Chunks of fewer cases run in the loops' scalar remainder (LLVM's vector body takes 16 at a
 # time; measured 72 ns per case and stage with drag at 8 cases, 47 at 16, 25 at 64)
 MIN_CHUNK = 16
@@ -522,7 +545,7 @@ def case_seconds(steps: int, orbits: int, drag: bool) -> float:
 
 def _costs(steps, drag) -> tuple[float, float]:
     """Estimated cost [ns] of ``steps`` steps of a chunk: per case, and per chunk."""
-    return steps * _CASE_COST[int(drag)], steps * _STEP_COST
+    return steps * _CASE_COST[int(drag)], steps * _STEP_COST[int(drag)]
 
 
 # The largest batch run_batch starts: its outputs in memory, and its work as the cost model
