@@ -69,8 +69,9 @@ def signature(plot: Plot) -> tuple:
 
 
 def _grid(layer: Layer) -> bytes:
-    """A mesh's cell coordinates (a push replaces only its values), else b''."""
-    if layer.kind not in MESHES:
+    """A QuadMesh's cell coordinates (a push replaces only its values), else b'' (an Image's
+    push moves its frame too)."""
+    if layer.kind is not hv.QuadMesh:
         return b""
     return b"".join(np.asarray(v, float).tobytes() for v in layer.data[:2])
 
@@ -151,6 +152,8 @@ def _fit(axes, pads, layers) -> None:
             if layer.kind in LINES:
                 if (axis == 0) == (layer.kind is hv.VLine):
                     ends.append(_extent([layer.data], log))
+            elif layer.kind in MESHES and not np.isfinite(layer.data[2]).any():
+                continue  # (cells that show nothing)
             else:
                 lo, hi = _extent(layer.data[axis], log)
                 ends.append(range_pad(lo, hi, pad[axis], log) if lo < hi and pad[axis] else
@@ -229,7 +232,7 @@ def draw(plot: Plot) -> Drawing:
     for layer in plot.layers:
         push, renderer = _layer(fig, layer)
         if layer.label and layer.kind not in MESHES:
-            item = LegendItem(label=layer.label, renderers=[renderer], visible=layer.drawn)
+            item = LegendItem(label=layer.label, renderers=[renderer], visible=layer.listed)
             items.append(item)
             push = _listed(push, item)
         pushes.append(push)
@@ -246,8 +249,8 @@ def _listed(push, item):
     """``push`` that also lists the layer in the legend only while it draws something."""
     def listed(new: Layer):
         push(new)
-        if item.visible != new.drawn:
-            item.visible = new.drawn
+        if item.visible != new.listed:
+            item.visible = new.listed
     return listed
 
 
@@ -333,9 +336,13 @@ def _image(fig, layer: Layer, s: dict):
             (_label(layer.dims[2]), "@image")]))
 
     def push(new: Layer):
-        z = np.asarray(new.data[2], float)
+        cols = _image_columns(new)
+        frame = {k: v for k, v in cols.items() if k != "image" and source.data[k] != v}
+        z = cols["image"][0]
         if not _same(source.data["image"][0], z):
-            source.data["image"] = [z]
+            frame["image"] = [z]
+        if frame:
+            source.data.update(frame)
         if not fixed:
             _scale(mapper, z.ravel())
     return push, renderer

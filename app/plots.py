@@ -109,6 +109,9 @@ class Layer:
     dims: tuple[str, ...] = ()
     label: str = ""
     style: dict = field(default_factory=dict)
+    # whether the legend lists the layer (None: while it draws something); a legend entry
+    # for what another layer draws (the classes of a rasterised scatter) says so itself
+    legend: bool | None = None
 
     @property
     def drawn(self) -> bool:
@@ -117,6 +120,11 @@ class Layer:
         if self.kind not in (hv.Curve, hv.Scatter):
             return True
         return bool(np.any(np.isfinite(np.asarray(self.data[1], dtype=float))))
+
+    @property
+    def listed(self) -> bool:
+        """Whether the legend lists the layer."""
+        return self.drawn if self.legend is None else self.legend
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,10 +135,11 @@ class Plot:
     opts: dict
 
 
-def _xy(kind: type, x, y, dims: tuple[str, str], label: str = "", **style) -> Layer:
-    """A Curve or Scatter layer of float arrays x, y."""
+def _xy(kind: type, x, y, dims: tuple[str, str], label: str = "", *,
+        legend: bool | None = None, **style) -> Layer:
+    """A Curve or Scatter layer of float arrays x, y (``legend``: :attr:`Layer.legend`)."""
     return Layer(kind, (np.asarray(x, dtype=float), np.asarray(y, dtype=float)), dims, label,
-                 style)
+                 style, legend)
 
 
 def history(curves: dict, j: int, title: str = "") -> Plot:
@@ -210,28 +219,102 @@ def _points(x, y) -> tuple:
     return (x, y) if len(x) else (np.array([np.nan]), np.array([np.nan]))
 
 
-def bifurcation(data: dict, j: int, e: float | None, title: str = "",
-                legend: bool = True, ylim: tuple[float, float] | None = None) -> Plot:
-    """Perigee samples of alpha_{j+1} vs e; data: {drag: (e values, states, irregular)}.
-    With drag as small red dots drawn first, without as blue rings over them (neither hides
-    the other); the chaotic / tumbled samples only when there are some; the current e as a
-    thin line that hides no sample."""
-    dims = (("e", "e [-]"), (f"alpha{j + 1}", f"{ALPHA[j + 1]} at perigee [deg]"))
-    layers = []
-    for drag, (es, st, bad) in sorted(data.items(), key=lambda kv: not kv[0]):
+# Fig. 1's panels with more samples than this are drawn as an image of RASTER_ROWS rows of
+# alpha x a column per e, each cell coloured by the samples in it (RASTER_CLASSES): a
+# browser painted 8 scatters of 40,200 samples (the finest stage of two models) in
+# 1.5-2.2 s, a marker at a time (docs/dashboard.md)
+RASTER_SAMPLES = 10_000
+RASTER_ROWS = 300
+# a cell's colour: the classes of the samples in it, by code (the image's values); the
+# chaotic / tumbled ones over the regular ones, a cell with both drag settings' in its own
+RASTER_CLASSES = (("no drag", "#1f77b4"), ("with drag", "#d62728"),
+                  ("with and without drag", "#9467bd"), ("chaotic / tumbled", "#555555"))
+_NO_DRAG, _DRAG, _BOTH, _IRREGULAR = range(4)
+
+
+def _samples(data: dict, j: int) -> dict:
+    """{drag: (e, alpha_{j+1} [deg] of the regular samples, e, alpha of the chaotic /
+    tumbled ones within 90 deg)} of Fig. 1's data."""
+    out = {}
+    for drag, (es, st, bad) in data.items():
         ee = np.repeat(es, st.shape[1])
         yy = st[:, :, j].ravel() * DEG
         b = np.repeat(bad, st.shape[1])
         ok = ~b & np.isfinite(yy)
         irr = b & np.isfinite(yy) & (np.abs(yy) < 90)
+        out[drag] = (ee[ok], yy[ok], ee[irr], yy[irr])
+    return out
+
+
+def raster(data: dict, j: int, ylim: tuple[float, float]) -> tuple:
+    """Fig. 1's samples of alpha_{j+1} as an image: (e values (the columns), alpha [deg] at
+    the centres of RASTER_ROWS rows over ``ylim``, codes (rows, columns): NaN where no
+    sample falls, else the index in RASTER_CLASSES of what falls there). The e values must
+    be evenly spaced (Fig. 1's are)."""
+    es = np.asarray(next(iter(data.values()))[0], float)
+    lo, hi = ylim
+    rows = np.linspace(lo, hi, RASTER_ROWS + 1)
+    hit = {}
+    for drag, (e_ok, y_ok, e_irr, y_irr) in _samples(data, j).items():
+        for key, ee, yy in (((drag, True), e_ok, y_ok), ((drag, False), e_irr, y_irr)):
+            grid = np.zeros((RASTER_ROWS, es.size), bool)
+            inside = (yy >= lo) & (yy <= hi)
+            col = np.rint((ee[inside] - es[0]) / (es[-1] - es[0]) * (es.size - 1)).astype(int)
+            row = np.minimum(((yy[inside] - lo) / (hi - lo) * RASTER_ROWS).astype(int),
+                             RASTER_ROWS - 1)
+            grid[row, col] = True
+            hit[key] = grid
+    off, on = hit.get((False, True)), hit.get((True, True))
+    off = np.zeros_like(on) if off is None else off
+    on = np.zeros_like(off) if on is None else on
+    irregular = np.logical_or.reduce([g for (_, regular), g in hit.items() if not regular])
+    codes = np.full(off.shape, np.nan)
+    codes[off] = _NO_DRAG
+    codes[on] = _DRAG
+    codes[off & on] = _BOTH
+    codes[irregular] = _IRREGULAR
+    return es, 0.5 * (rows[:-1] + rows[1:]), codes
+
+
+def bifurcation(data: dict, j: int, e: float | None, title: str = "",
+                legend: bool = True, ylim: tuple[float, float] | None = None) -> Plot:
+    """Perigee samples of alpha_{j+1} vs e; data: {drag: (e values, states, irregular)}.
+    With drag as small red dots drawn first, without as blue rings over them (neither hides
+    the other); the chaotic / tumbled samples only when there are some; the current e as a
+    thin line that hides no sample. With more than RASTER_SAMPLES samples of a drag
+    setting, the samples are drawn as an image (:func:`raster`) under the scatters, which
+    are then empty and stay in the legend for the classes the image shows; else the image
+    is one transparent cell. (Both always, so that every stage pushes into one figure.)"""
+    dims = (("e", "e [-]"), (f"alpha{j + 1}", f"{ALPHA[j + 1]} at perigee [deg]"))
+    samples = _samples(data, j)
+    es = next(iter(data.values()))[0]
+    dense = len(es) > 1 and max(st.size // 4 for _, st, _ in data.values()) > RASTER_SAMPLES
+    if dense:
+        limits = ylim or span(np.concatenate([np.r_[s[1], s[3]] for s in samples.values()]))
+        xs, ys, codes = raster(data, j, limits)
+        shown = {c for c in range(len(RASTER_CLASSES)) if np.any(codes == c)}
+    else:  # (transparent cells over the samples' eccentricities)
+        xs, ys = np.array([es[0], es[-1] + (len(es) == 1)]), np.array(ylim or (0.0, 1.0))
+        codes = np.full((2, 2), np.nan)
+    layers = [Layer(hv.Image, (xs, ys, codes), (*dims, ("class", "class")),
+                    style={"cmap": [c for _, c in RASTER_CLASSES],
+                           "clim": (-0.5, len(RASTER_CLASSES) - 0.5)})]
+    none = (np.array([np.nan]), np.array([np.nan]))
+    for drag, (e_ok, y_ok, e_irr, y_irr) in sorted(samples.items(), key=lambda kv: not kv[0]):
         name = "with drag" if drag else "no drag"
         style = ({"color": "#d62728", "size": 2} if drag else
                  {"color": "#1f77b4", "size": 4, "fill_alpha": 0.0})
-        layers.append(_xy(hv.Scatter, *_points(ee[ok], yy[ok]), dims, name, **style))
+        regular = _DRAG if drag else _NO_DRAG
+        layers.append(_xy(hv.Scatter, *(none if dense else _points(e_ok, y_ok)), dims, name,
+                          legend=regular in shown if dense else None, **style))
         # (always a layer, so that a redraw pushes; listed only when it holds samples)
-        layers.append(_xy(hv.Scatter, *_points(ee[irr], yy[irr]), dims,
-                          f"{name}: chaotic / tumbled", color="#aaaaaa" if drag else "#555555",
-                          marker="x", size=3))
+        layers.append(_xy(hv.Scatter, *(none if dense else _points(e_irr, y_irr)), dims,
+                          f"{name}: chaotic / tumbled", legend=False if dense else None,
+                          color="#aaaaaa" if drag else "#555555", marker="x", size=3))
+    both, irregular = RASTER_CLASSES[_BOTH], RASTER_CLASSES[_IRREGULAR]
+    for code, (label, color) in ((_BOTH, both), (_IRREGULAR, irregular)):
+        layers.append(_xy(hv.Scatter, *none, dims, label, legend=dense and code in shown,
+                          color=color, marker="square", size=6))
     if e is not None:
         layers.append(Layer(hv.VLine, float(e), style={"color": "black", "line_dash": "dotted",
                                                         "line_width": 1, "alpha": 0.6}))
@@ -241,6 +324,16 @@ def bifurcation(data: dict, j: int, e: float | None, title: str = "",
     if ylim is not None:  # (the columns of Fig. 1 share it)
         opts["ylim"] = ylim
     return Plot(tuple(layers), opts)
+
+
+def span(y: np.ndarray) -> tuple[float, float]:
+    """The extent of the finite values y, padded by a tenth on each side (a scatter's
+    padding), or (-1, 1)."""
+    y = y[np.isfinite(y)]
+    lo, hi = (float(y.min()), float(y.max())) if y.size else (-1.0, 1.0)
+    if hi - lo < 1e-9:
+        lo, hi = lo - 1.0, hi + 1.0
+    return lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo)
 
 
 def phase(data: dict, j: int, title: str = "") -> Plot:

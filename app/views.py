@@ -347,12 +347,7 @@ class BifurcationView(View):
               for m in ((inputs.model,) if first_stage() else inputs.models)
               for _, st, _ in self.computed(m).values()]
         y = np.concatenate(ys)
-        y = y[np.isfinite(y) & (np.abs(y) < 90)]
-        lo, hi = (float(y.min()), float(y.max())) if y.size else (-1.0, 1.0)
-        if hi - lo < 1e-9:
-            lo, hi = lo - 1.0, hi + 1.0
-        pad = 0.1 * (hi - lo)
-        return lo - pad, hi + pad
+        return plots.span(y[np.abs(y) < 90])
 
     def angle(self, model: str, j: int):
         if first_stage() and model != self.inputs().model:

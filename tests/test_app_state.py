@@ -408,6 +408,96 @@ def test_fig1_legend_lists_only_what_is_drawn():
     assert "with drag: chaotic / tumbled" in listed(figure)
 
 
+def _dense_fig1(seed: int = 0, n_e: int = 60, perigees: int = 200) -> dict:
+    """Fig. 1's data {drag: (e, states, irregular)} with more samples than RASTER_SAMPLES:
+    random angles, a few irregular eccentricities, a few samples past 90 deg or NaN."""
+    rng = np.random.default_rng(seed)
+    es = np.linspace(0, 0.02, n_e)
+    out = {}
+    for drag in (False, True):
+        st = rng.normal(0, 0.05 + 0.05 * drag, (n_e, perigees + 1, 4))
+        st[3, 5:, 0] = np.nan
+        st[7, 9, 0] = 2.0  # (115 deg: not drawn)
+        bad = np.zeros(n_e, bool)
+        bad[[2, 40]] = True
+        out[drag] = (es, st, bad)
+    return out
+
+
+def test_a_dense_fig1_panel_is_an_image_of_its_samples():
+    """Past RASTER_SAMPLES samples a Fig. 1 panel is an image: each cell's class, found
+    here by an independent binning (numpy's histogram2d over the same rows and a column
+    per e), is what falls in it: nothing (NaN), no drag, with drag, both, or chaotic /
+    tumbled over any regular one. The scatters are then empty, and the legend lists the
+    classes the image shows."""
+    from bokeh.models import Legend
+
+    from app import plots
+    from app.compute import DEG
+
+    data = _dense_fig1()
+    assert data[False][1].shape[0] * data[False][1].shape[1] > plots.RASTER_SAMPLES
+    ylim = (-8.0, 8.0)
+    plot = plots.bifurcation(data, 0, 0.01, ylim=ylim)
+    image = plot.layers[0]
+    xs, ys, codes = image.data
+    assert image.kind is hv.Image and codes.shape == (plots.RASTER_ROWS, 60)
+    assert np.array_equal(xs, data[False][0])
+    rows = np.linspace(*ylim, plots.RASTER_ROWS + 1)
+    cols = np.r_[xs[0] - 1e-9, 0.5 * (xs[1:] + xs[:-1]), xs[-1] + 1e-9]
+
+    def cells(drag, irregular):
+        es, st, bad = data[drag]
+        keep = bad == irregular
+        y = st[keep, :, 0].ravel() * DEG
+        e = np.repeat(es[keep], st.shape[1])
+        ok = np.isfinite(y) & (np.abs(y) < 90)
+        return np.histogram2d(y[ok], e[ok], bins=(rows, cols))[0] > 0
+
+    off, on = cells(False, False), cells(True, False)
+    irregular = cells(False, True) | cells(True, True)
+    assert off.any() and on.any() and (off & on).any() and irregular.any()
+    expect = np.full(codes.shape, np.nan)
+    expect[off], expect[on], expect[off & on], expect[irregular] = 0, 1, 2, 3
+    assert np.array_equal(codes, expect, equal_nan=True)
+    scatters = [layer for layer in plot.layers if layer.kind is hv.Scatter]
+    assert not any(layer.drawn for layer in scatters)
+    listed = [item.label["value"] for lg in render(plot).select(type=Legend)
+              for item in lg.items if item.visible]
+    assert listed == ["with drag", "no drag", "with and without drag", "chaotic / tumbled"]
+
+
+def test_a_fig1_panel_pushes_between_scatter_and_image_in_place():
+    """A stage with few samples draws scatters, the finest one an image, into the same
+    figure: the push moves the image's frame to the new eccentricities and empties the
+    scatters; the next coarse stage empties the image again."""
+    from app import plots
+
+    dense = _dense_fig1()
+    es = np.linspace(0, 0.04, 5)
+    sparse = {d: (es, v[1][:5, :4], v[2][:5]) for d, v in dense.items()}
+    drawn = LivePlot(lambda: plots.bifurcation(sparse, 0, 0.01, ylim=(-8.0, 8.0)))
+    drawn.redraw()
+    figure = drawn.pane.object
+    image = figure.renderers[0].data_source
+
+    def points():
+        return sum(np.isfinite(np.asarray(r.data_source.data["alpha1"], float)).sum()
+                   for r in figure.renderers[1:] if "alpha1" in getattr(
+                       getattr(r, "data_source", None), "data", {}))
+
+    assert np.isnan(image.data["image"][0]).all() and points() > 0
+    drawn.show(plots.bifurcation(dense, 0, 0.01, ylim=(-8.0, 8.0)))
+    assert drawn.pane.object is figure
+    assert image.data["image"][0].shape == (plots.RASTER_ROWS, 60)
+    step = 0.02 / 59
+    assert image.data["x"][0] == pytest.approx(-step / 2) and points() == 0
+    assert image.data["dw"][0] == pytest.approx(60 * step)
+    drawn.show(plots.bifurcation(sparse, 0, 0.01, ylim=(-8.0, 8.0)))
+    assert drawn.pane.object is figure
+    assert np.isnan(image.data["image"][0]).all() and points() > 0
+
+
 def test_a_result_is_cached_on_the_inputs_it_reads():
     """Another control's change keeps a cached result: Fig. 1 reads neither the histories'
     orbits nor the models after the first, the drag summary not the eccentricity."""

@@ -641,7 +641,7 @@ def _fig1_drawn(base, title: str) -> tuple[int, bytes]:
     data = compute.bifurcation(inputs.replace(models=(model,)), level=level)
     plot = plots.bifurcation(data, 0, inputs.e)
     y = np.concatenate([np.asarray(layer.data[1], float) for layer in plot.layers
-                        if isinstance(layer.data, tuple)])
+                        if layer.kind.__name__ == "Scatter"])
     return data[False][1].shape[1] - 1, np.sort(y[np.isfinite(y)]).tobytes()
 
 
