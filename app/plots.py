@@ -293,9 +293,8 @@ def bifurcation(data: dict, j: int, e: float | None, title: str = "",
         limits = ylim or span(np.concatenate([np.r_[s[1], s[3]] for s in samples.values()]))
         xs, ys, codes = raster(data, j, limits)
         shown = {c for c in range(len(RASTER_CLASSES)) if np.any(codes == c)}
-    else:  # (transparent cells over the samples' eccentricities)
-        xs, ys = np.array([es[0], es[-1] + (len(es) == 1)]), np.array(ylim or (0.0, 1.0))
-        codes = np.full((2, 2), np.nan)
+    else:  # (transparent cells, where a push of a coarse stage leaves them: it sends none)
+        xs, ys, codes = np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.full((2, 2), np.nan)
     layers = [Layer(hv.Image, (xs, ys, codes), (*dims, ("class", "class")),
                     style={"cmap": [c for _, c in RASTER_CLASSES],
                            "clim": (-0.5, len(RASTER_CLASSES) - 0.5)})]
