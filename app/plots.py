@@ -220,16 +220,16 @@ def _points(x, y) -> tuple:
 
 
 # Fig. 1's panels with more samples than this are drawn as an image of RASTER_ROWS rows of
-# alpha x a column per e, each cell coloured by the samples in it (RASTER_CLASSES): a
-# browser painted 8 scatters of 40,200 samples (the finest stage of two models) in
-# 1.5-2.2 s, a marker at a time (docs/dashboard.md)
+# alpha x a column per e, each cell coloured by the samples in it: a browser painted 8
+# scatters of 40,200 samples (the finest stage of two models) in 1.5-2.2 s, a marker at a
+# time (docs/dashboard.md)
 RASTER_SAMPLES = 10_000
 RASTER_ROWS = 300
-# a cell's colour: the classes of the samples in it, by code (the image's values); the
-# chaotic / tumbled ones over the regular ones, a cell with both drag settings' in its own
-RASTER_CLASSES = (("no drag", "#1f77b4"), ("with drag", "#d62728"),
-                  ("with and without drag", "#9467bd"), ("chaotic / tumbled", "#555555"))
-_NO_DRAG, _DRAG, _BOTH, _IRREGULAR = range(4)
+# a cell's colour, by code (the image's values): the class of the samples in it drawn last,
+# in the scatters' order (with drag, its chaotic / tumbled samples, no drag, its chaotic /
+# tumbled samples), and the scatters' colours
+RASTER_CLASSES = (("with drag", "#d62728"), ("with drag: chaotic / tumbled", "#aaaaaa"),
+                  ("no drag", "#1f77b4"), ("no drag: chaotic / tumbled", "#555555"))
 
 
 def _samples(data: dict, j: int) -> dict:
@@ -249,31 +249,26 @@ def _samples(data: dict, j: int) -> dict:
 def raster(data: dict, j: int, ylim: tuple[float, float]) -> tuple:
     """Fig. 1's samples of alpha_{j+1} as an image: (e values (the columns), alpha [deg] at
     the centres of RASTER_ROWS rows over ``ylim``, codes (rows, columns): NaN where no
-    sample falls, else the index in RASTER_CLASSES of what falls there). The e values must
-    be evenly spaced (Fig. 1's are)."""
+    sample falls, else the index in RASTER_CLASSES of the last class drawn there). The e
+    values must be evenly spaced (Fig. 1's are)."""
     es = np.asarray(next(iter(data.values()))[0], float)
     lo, hi = ylim
-    rows = np.linspace(lo, hi, RASTER_ROWS + 1)
-    hit = {}
-    for drag, (e_ok, y_ok, e_irr, y_irr) in _samples(data, j).items():
-        for key, ee, yy in (((drag, True), e_ok, y_ok), ((drag, False), e_irr, y_irr)):
-            grid = np.zeros((RASTER_ROWS, es.size), bool)
+    codes = np.full((RASTER_ROWS, es.size), np.nan)
+    samples = _samples(data, j)
+    for drag in sorted(samples, key=lambda d: not d):
+        e_ok, y_ok, e_irr, y_irr = samples[drag]
+        for code, ee, yy in ((_code(drag, False), e_ok, y_ok), (_code(drag, True), e_irr, y_irr)):
             inside = (yy >= lo) & (yy <= hi)
             col = np.rint((ee[inside] - es[0]) / (es[-1] - es[0]) * (es.size - 1)).astype(int)
             row = np.minimum(((yy[inside] - lo) / (hi - lo) * RASTER_ROWS).astype(int),
                              RASTER_ROWS - 1)
-            grid[row, col] = True
-            hit[key] = grid
-    off, on = hit.get((False, True)), hit.get((True, True))
-    off = np.zeros_like(on) if off is None else off
-    on = np.zeros_like(off) if on is None else on
-    irregular = np.logical_or.reduce([g for (_, regular), g in hit.items() if not regular])
-    codes = np.full(off.shape, np.nan)
-    codes[off] = _NO_DRAG
-    codes[on] = _DRAG
-    codes[off & on] = _BOTH
-    codes[irregular] = _IRREGULAR
-    return es, 0.5 * (rows[:-1] + rows[1:]), codes
+            codes[row, col] = code
+    return es, np.linspace(lo, hi, 2 * RASTER_ROWS + 1)[1::2], codes
+
+
+def _code(drag: bool, irregular: bool) -> int:
+    """The code in RASTER_CLASSES of a drag setting's regular or irregular samples."""
+    return 2 * (not drag) + irregular
 
 
 def bifurcation(data: dict, j: int, e: float | None, title: str = "",
@@ -282,9 +277,10 @@ def bifurcation(data: dict, j: int, e: float | None, title: str = "",
     With drag as small red dots drawn first, without as blue rings over them (neither hides
     the other); the chaotic / tumbled samples only when there are some; the current e as a
     thin line that hides no sample. With more than RASTER_SAMPLES samples of a drag
-    setting, the samples are drawn as an image (:func:`raster`) under the scatters, which
-    are then empty and stay in the legend for the classes the image shows; else the image
-    is one transparent cell. (Both always, so that every stage pushes into one figure.)"""
+    setting, the samples are drawn as an image (:func:`raster`: a cell shows the class drawn
+    last in it, no drag over with drag) under the scatters, which are then empty and listed
+    while they would hold samples; else the image is transparent. (Both always, so that
+    every stage pushes into one figure.)"""
     dims = (("e", "e [-]"), (f"alpha{j + 1}", f"{ALPHA[j + 1]} at perigee [deg]"))
     samples = _samples(data, j)
     es = next(iter(data.values()))[0]
@@ -292,7 +288,6 @@ def bifurcation(data: dict, j: int, e: float | None, title: str = "",
     if dense:
         limits = ylim or span(np.concatenate([np.r_[s[1], s[3]] for s in samples.values()]))
         xs, ys, codes = raster(data, j, limits)
-        shown = {c for c in range(len(RASTER_CLASSES)) if np.any(codes == c)}
     else:  # (transparent cells, where a push of a coarse stage leaves them: it sends none)
         xs, ys, codes = np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.full((2, 2), np.nan)
     layers = [Layer(hv.Image, (xs, ys, codes), (*dims, ("class", "class")),
@@ -303,17 +298,14 @@ def bifurcation(data: dict, j: int, e: float | None, title: str = "",
         name = "with drag" if drag else "no drag"
         style = ({"color": "#d62728", "size": 2} if drag else
                  {"color": "#1f77b4", "size": 4, "fill_alpha": 0.0})
-        regular = _DRAG if drag else _NO_DRAG
+        # (listed as a scatter would be: while it holds samples, so that the legend, whose
+        # change the browser lays the page out for, changes with the data, not the stage)
         layers.append(_xy(hv.Scatter, *(none if dense else _points(e_ok, y_ok)), dims, name,
-                          legend=regular in shown if dense else None, **style))
+                          legend=bool(len(e_ok)) if dense else None, **style))
         # (always a layer, so that a redraw pushes; listed only when it holds samples)
         layers.append(_xy(hv.Scatter, *(none if dense else _points(e_irr, y_irr)), dims,
-                          f"{name}: chaotic / tumbled", legend=False if dense else None,
+                          f"{name}: chaotic / tumbled", legend=bool(len(e_irr)) if dense else None,
                           color="#aaaaaa" if drag else "#555555", marker="x", size=3))
-    both, irregular = RASTER_CLASSES[_BOTH], RASTER_CLASSES[_IRREGULAR]
-    for code, (label, color) in ((_BOTH, both), (_IRREGULAR, irregular)):
-        layers.append(_xy(hv.Scatter, *none, dims, label, legend=dense and code in shown,
-                          color=color, marker="square", size=6))
     if e is not None:
         layers.append(Layer(hv.VLine, float(e), style={"color": "black", "line_dash": "dotted",
                                                         "line_width": 1, "alpha": 0.6}))

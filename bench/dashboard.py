@@ -187,7 +187,7 @@ def _measure(a, env: dict) -> None:
             for tab, slider in (("Time histories", 0), ("Time histories", 2), ("Eigenmodes", 0),
                                 ("Bifurcation (Fig. 1)", 0), ("Bifurcation (Fig. 1)", 3),
                                 ("Parameter map (Fig. 2)", 0), ("Parameter map (Fig. 2)", 2),
-                                ("Drag", 3)):
+                                ("Drag", 3), ("Beyond the Note", 0), ("Beyond the Note", 3)):
                 if a.only not in tab:
                     continue
                 runs = measure(page, url, tab, slider)

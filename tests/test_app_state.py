@@ -427,9 +427,10 @@ def _dense_fig1(seed: int = 0, n_e: int = 60, perigees: int = 200) -> dict:
 def test_a_dense_fig1_panel_is_an_image_of_its_samples():
     """Past RASTER_SAMPLES samples a Fig. 1 panel is an image: each cell's class, found
     here by an independent binning (numpy's histogram2d over the same rows and a column
-    per e), is what falls in it: nothing (NaN), no drag, with drag, both, or chaotic /
-    tumbled over any regular one. The scatters are then empty, and the legend lists the
-    classes the image shows."""
+    per e), is the last drawn of those that fall in it, in the scatters' order (with drag,
+    its chaotic / tumbled samples, no drag, its chaotic / tumbled samples), or NaN. The
+    scatters are then empty, and the legend lists what the scatters would (the classes
+    with samples: the legend does not change with the stage)."""
     from bokeh.models import Legend
 
     from app import plots
@@ -454,17 +455,26 @@ def test_a_dense_fig1_panel_is_an_image_of_its_samples():
         ok = np.isfinite(y) & (np.abs(y) < 90)
         return np.histogram2d(y[ok], e[ok], bins=(rows, cols))[0] > 0
 
-    off, on = cells(False, False), cells(True, False)
-    irregular = cells(False, True) | cells(True, True)
-    assert off.any() and on.any() and (off & on).any() and irregular.any()
     expect = np.full(codes.shape, np.nan)
-    expect[off], expect[on], expect[off & on], expect[irregular] = 0, 1, 2, 3
+    order = [cells(True, False), cells(True, True), cells(False, False), cells(False, True)]
+    for code, hit in enumerate(order):
+        assert hit.any()
+        expect[hit] = code
+    assert (order[0] & order[2]).any()  # (cells where no drag hides with drag)
     assert np.array_equal(codes, expect, equal_nan=True)
+    assert [label for label, _ in plots.RASTER_CLASSES] == [
+        "with drag", "with drag: chaotic / tumbled", "no drag", "no drag: chaotic / tumbled"]
     scatters = [layer for layer in plot.layers if layer.kind is hv.Scatter]
     assert not any(layer.drawn for layer in scatters)
     listed = [item.label["value"] for lg in render(plot).select(type=Legend)
               for item in lg.items if item.visible]
-    assert listed == ["with drag", "no drag", "with and without drag", "chaotic / tumbled"]
+    sparse = plots.bifurcation({d: (v[0][:40], v[1][:40, :5], v[2][:40])
+                                for d, v in data.items()}, 0, 0.01, ylim=ylim)
+    assert not any(layer.kind is hv.Image and np.isfinite(layer.data[2]).any()
+                   for layer in sparse.layers)
+    assert listed == [item.label["value"] for lg in render(sparse).select(type=Legend)
+                      for item in lg.items if item.visible]
+    assert listed == [label for label, _ in plots.RASTER_CLASSES]
 
 
 def test_a_fig1_panel_pushes_between_scatter_and_image_in_place():
