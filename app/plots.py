@@ -317,6 +317,14 @@ def bifurcation(data: dict, j: int, e: float | None, title: str = "",
     return Plot(tuple(layers), opts)
 
 
+def fig1_ylim(datas: list, j: int) -> tuple[float, float]:
+    """The axis of alpha_{j+1} [deg] that Fig. 1's columns share: the extent of every drawn
+    sample (finite, within 90 deg) of the models' data ``datas`` (each as
+    :func:`bifurcation` takes it), padded as :func:`span` pads."""
+    y = np.concatenate([st[:, :, j].ravel() * DEG for data in datas for _, st, _ in data.values()])
+    return span(y[np.abs(y) < 90])
+
+
 def span(y: np.ndarray) -> tuple[float, float]:
     """The extent of the finite values y, padded by a tenth on each side (a scatter's
     padding), or (-1, 1)."""

@@ -339,15 +339,11 @@ class BifurcationView(View):
                 f"lower probe {s.probe_altitude:g} km")
 
     def _ylim(self, j: int) -> tuple[float, float]:
-        """alpha_{j+1}'s axis [deg], shared by the models' columns: every drawn sample of
-        the models computed at this stage (the first stage: the first model's), padded by
-        a tenth of the span on each side (HoloViews' padding of a scatter)."""
+        """alpha_{j+1}'s axis [deg], shared by the models' columns (:func:`plots.fig1_ylim`)
+        over the models computed at this stage (the first stage: the first model only)."""
         inputs = self.inputs()
-        ys = [st[:, :, j].ravel() * compute.DEG
-              for m in ((inputs.model,) if first_stage() else inputs.models)
-              for _, st, _ in self.computed(m).values()]
-        y = np.concatenate(ys)
-        return plots.span(y[np.abs(y) < 90])
+        return plots.fig1_ylim([self.computed(m) for m in (
+            (inputs.model,) if first_stage() else inputs.models)], j)
 
     def angle(self, model: str, j: int):
         if first_stage() and model != self.inputs().model:

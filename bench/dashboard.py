@@ -5,12 +5,13 @@ ArrowRight on a slider (a release: one value_throttled event). The page itself r
 key press (the keydown event's time stamp) and every change the server makes to a plot's
 data, an axis range or a text pane (a BokehJS document listener), each followed by two
 animation frames and a task, so that the time taken includes BokehJS painting the change.
-Two latencies: from the key press to the end of the first change's paint (the release's
-first stage: the target is 0.3 s on every tab), and to the end of the last change's paint
-(every refinement: once the server's ``/sessions`` reports no job and no change has come
-for QUIET seconds). Nothing polls the page while it
-redraws (the script reads two numbers every 0.1 s), so the measurement leaves the two cores
-to the browser and the server. Five presses per tab, one user.
+Three latencies: from the key press to the end of the first change's paint (the release's
+first stage: the target is 0.3 s on every tab), to that of its first change of a plot's
+data (a text pane of another view, the sidebar's mission card, may change before the tab's
+plots do), and to the end of the last change's paint (every refinement: once the server's
+``/sessions`` reports no job and no change has come for QUIET seconds). Nothing polls the
+page while it redraws (the script reads a few numbers every 0.1 s), so the measurement
+leaves the two cores to the browser and the server. Five presses per tab, one user.
 
 This machine's speed drifts between runs (the same code has timed up to 45% apart), so the
 script also times, before and after the presses, a plain scipy ``solve_ivp`` baseline: what
@@ -47,14 +48,16 @@ IDLE_POLLS = 5  # polls 0.1 s apart with no server job before a redraw counts as
 
 # window.__key: time stamp of the last keydown [ms]; window.__n: changes to plot data, axis
 # ranges or text since; window.__done, window.__first: when the last and the first of them
-# have been painted [ms]
+# have been painted [ms]; window.__plot: when the first change of a plot's data has (a text
+# pane of another view, such as the sidebar's mission card, may change first)
 RECORDER = """() => {
   window.__key = null; window.__n = 0; window.__done = null; window.__first = null;
+  window.__plot = null;
   if (!window.__recording) {
     window.__recording = true;
     document.addEventListener('keydown', (ev) => {
       window.__key = ev.timeStamp; window.__n = 0; window.__done = null;
-      window.__first = null;
+      window.__first = null; window.__plot = null;
     }, true);
     const drawn = (ev) => {
       const m = ev.model;
@@ -66,14 +69,17 @@ RECORDER = """() => {
     for (const doc of Bokeh.documents) doc.on_change((ev) => {
       if (window.__key === null || !drawn(ev)) return;
       window.__n += 1;
+      const data = ev.model.type === 'ColumnDataSource';
       requestAnimationFrame(() => requestAnimationFrame(() => setTimeout(() => {
         window.__done = performance.now();
         if (window.__first === null) window.__first = window.__done;
+        if (data && window.__plot === null) window.__plot = window.__done;
       })));
     });
   }
 }"""
-STATE = "() => [window.__n, window.__done, performance.now(), window.__key, window.__first]"
+STATE = ("() => [window.__n, window.__done, performance.now(), window.__key, window.__first, "
+         "window.__plot]")
 
 
 def _jobs(url: str) -> int:
@@ -82,21 +88,22 @@ def _jobs(url: str) -> int:
         return json.load(r)["jobs"]
 
 
-def redraw_time(page, url: str, timeout: float = 180.0) -> tuple[float, float]:
+def redraw_time(page, url: str, timeout: float = 180.0) -> tuple[float, float, float]:
     """Seconds from the last key press to the end of the paint of the first change it
-    caused (the first stage), and to that of the last (every refinement: once the server
-    has no job left and QUIET seconds have passed without a further change)."""
+    caused (the first stage), to that of its first change of a plot's data, and to that of
+    the last change (every refinement: once the server has no job left and QUIET seconds
+    have passed without a further change)."""
     deadline = time.perf_counter() + timeout
     seen, first, idle = -1, None, 0
     while time.perf_counter() < deadline:
-        n, done, now, key, painted = page.evaluate(STATE)
+        n, done, now, key, painted, plot = page.evaluate(STATE)
         if painted is not None and first is None:
             first = (painted - key) / 1000
         # (idle on IDLE_POLLS polls running: between two stages the server has no job
         # for the moment it takes to apply one and queue the next)
         idle = idle + 1 if not _jobs(url) else 0
         if first is not None and n == seen and now - done > 1000 * QUIET and idle >= IDLE_POLLS:
-            return first, (done - key) / 1000
+            return first, (plot - key) / 1000 if plot else math.inf, (done - key) / 1000
         seen = n if done is not None else -1
         page.wait_for_timeout(100)
     raise TimeoutError("the page did not redraw")
@@ -120,8 +127,8 @@ def baseline() -> float:
 
 
 def measure(page, url: str, tab: str, slider: int, presses: int = 5) -> list[tuple]:
-    """(first paint, every refinement painted) [s] of ``presses`` releases of ``slider`` on
-    ``tab``, shown and drawn in full first."""
+    """(first paint, first plot painted, every refinement painted) [s] of ``presses``
+    releases of ``slider`` on ``tab``, shown and drawn in full first."""
     page.locator(".bk-tab", has_text=tab).first.click()
     deadline = time.time() + 180
     page.wait_for_timeout(1000)
@@ -136,8 +143,9 @@ def measure(page, url: str, tab: str, slider: int, presses: int = 5) -> list[tup
         try:
             out.append(redraw_time(page, url))
         except TimeoutError:  # (printed as not drawn in full: inf)
-            n, done, now, key, painted = page.evaluate(STATE)
-            out.append(((painted - key) / 1000 if painted else math.inf, math.inf))
+            n, done, now, key, painted, plot = page.evaluate(STATE)
+            out.append(((painted - key) / 1000 if painted else math.inf,
+                        (plot - key) / 1000 if plot else math.inf, math.inf))
             break
     return out
 
@@ -192,11 +200,12 @@ def _measure(a, env: dict) -> None:
                     continue
                 runs = measure(page, url, tab, slider)
                 name = f"{tab} [{SLIDERS[slider]}]"
-                first, full = ([r[k] for r in runs] for k in (0, 1))
+                first, plot, full = ([r[k] for r in runs] for k in (0, 1, 2))
                 med = statistics.median(first)
                 print(f"{name:34s} release -> first paint: median {med:.3f} s "
                       f"({med / base:.2f} x baseline), max {max(first):.3f} s (target "
-                      f"{TARGET} s); every refinement painted: median "
+                      f"{TARGET} s); first plot painted: median {statistics.median(plot):.3f}"
+                      f" s, max {max(plot):.3f} s; every refinement painted: median "
                       f"{statistics.median(full):.2f} s, max {max(full):.2f} s", flush=True)
             browser.close()
     print(f"solve_ivp baseline after the presses: {baseline():.3f} s")

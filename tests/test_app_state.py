@@ -230,6 +230,12 @@ def test_plots_draw_on_canvas_and_a_redraw_changes_data_not_layout():
     assert not {"sizing_mode", "width", "height"} & set(changed), changed
 
 
+def _shows(layer: Layer) -> bool:
+    """Whether a layer counts in a free axis's fit: a mesh only while a cell shows a value
+    (Fig. 1's image at its coarse stages shows none)."""
+    return layer.kind not in MESHES or bool(np.isfinite(np.asarray(layer.data[2], float)).any())
+
+
 @pytest.mark.slow
 def test_a_pushed_redraw_draws_what_a_fresh_drawing_draws():
     """A slider redraw pushes new data into the drawn figures (no new Bokeh models), and
@@ -283,8 +289,8 @@ def test_a_pushed_redraw_draws_what_a_fresh_drawing_draws():
             line = (hv.VLine, hv.HLine)[axis]
             values = np.concatenate([np.atleast_1d(np.asarray(
                 layer.data if layer.kind is line else layer.data[axis], dtype=float).ravel())
-                for layer in new.layers if layer.kind not in (hv.VLine, hv.HLine)
-                or layer.kind is line])
+                for layer in new.layers if (layer.kind not in (hv.VLine, hv.HLine)
+                                            or layer.kind is line) and _shows(layer)])
             values = values[np.isfinite(values)]
             log = new.opts.get(("logx", "logy")[axis], False)
             f = np.log10 if log else (lambda v: v)
@@ -292,7 +298,8 @@ def test_a_pushed_redraw_draws_what_a_fresh_drawing_draws():
             span = hi - lo
             # (a mesh's cells reach half a cell beyond its centres)
             cell = max((np.ptp(layer.data[axis]) / max(len(layer.data[axis]) - 1, 1) / 2
-                        for layer in new.layers if layer.kind in MESHES), default=0.0)
+                        for layer in new.layers if layer.kind in MESHES and _shows(layer)),
+                       default=0.0)
             assert f(rng.start) <= lo and f(rng.end) >= hi
             assert f(rng.start) >= lo - 0.1 * span - cell - 1e-12
             assert f(rng.end) <= hi + 0.1 * span + cell + 1e-12

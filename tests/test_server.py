@@ -589,7 +589,8 @@ def test_every_view_draws_data_for_each_chosen_model(server_url, browser):
             assert set(models) <= set(chain["labels"]) and all(chain["glyphs"])
         elif view.title.startswith("Bifurcation"):
             for model in models:  # (its first stage draws the first model, then the others)
-                assert figures(f"Fig. 1, {model} model", 1)[0]["glyphs"][0] > 0
+                # (samples as markers, or at the finest stage as an image's cells)
+                assert sum(figures(f"Fig. 1, {model} model", 1)[0]["glyphs"]) > 0
                 assert figures(f"{model}: perigee states", 1)[0]["glyphs"][0] > 0
         elif view.title.startswith("Parameter map"):
             for f in figures("Fig. 2, exact model", 4):  # every cell a value or tumbled
@@ -609,25 +610,28 @@ def test_every_view_draws_data_for_each_chosen_model(server_url, browser):
 
 
 def _fig1_panels(doc) -> list[tuple[str, bytes]]:
-    """(title, every alpha1 sample it draws) of each Fig. 1 alpha1 panel of ``doc``, the
-    title's line breaks undone and the samples sorted (finite only, as float64 bytes)."""
+    """(title, what it draws) of each Fig. 1 alpha1 panel of ``doc``, the title's line
+    breaks undone: every alpha1 sample of its scatters (finite only, sorted, as float64
+    bytes) and its image's classes (float64 bytes: NaN where no sample falls)."""
     out = []
     for fig in doc.models:
         if type(fig).__name__ != "figure" or fig.title is None:
             continue
         title = str(fig.title.text).replace("\n", " ")
         if title.startswith("Fig. 1,"):
-            y = np.concatenate([np.asarray(r.data_source.data["alpha1"], float)
-                                for r in fig.renderers if "alpha1" in getattr(
-                                    getattr(r, "data_source", None), "data", {})])
-            out.append((title, np.sort(y[np.isfinite(y)]).tobytes()))
+            sources = [getattr(r, "data_source", None) for r in fig.renderers]
+            y = np.concatenate([np.asarray(d.data["alpha1"], float)
+                                for d in sources if "alpha1" in getattr(d, "data", {})])
+            image = next(np.asarray(d.data["image"][0], float) for d in sources
+                         if "image" in getattr(d, "data", {}))
+            out.append((title, np.sort(y[np.isfinite(y)]).tobytes() + image.tobytes()))
     return out
 
 
 def _fig1_drawn(base, title: str) -> tuple[int, bytes]:
-    """What a Fig. 1 alpha1 panel with ``title`` draws, computed here: the perigees per e
-    and the sorted samples of the model, stage (its count of e) and mass ratio the title
-    states, every other input ``base``'s."""
+    """What a Fig. 1 alpha1 panel with ``title`` draws (as :func:`_fig1_panels` reads it),
+    computed here: the perigees per e and the samples and image of the model, stage (its
+    count of e) and mass ratio the title states, every other input ``base``'s."""
     import re
 
     from app import compute, plots
@@ -639,21 +643,29 @@ def _fig1_drawn(base, title: str) -> tuple[int, bytes]:
     level = [n for n, _, _ in compute.BIFURCATION_LEVELS].index(n_e)
     inputs = base.replace(eps_m=eps_m)
     data = compute.bifurcation(inputs.replace(models=(model,)), level=level)
-    plot = plots.bifurcation(data, 0, inputs.e)
+    # (the finest stage's image spans the axis the models share; a coarser stage draws
+    # none, whatever the axis)
+    ylim = plots.fig1_ylim([compute.bifurcation(inputs.replace(models=(k,)), level=level)
+                            for k in base.models], 0)
+    plot = plots.bifurcation(data, 0, inputs.e, ylim=ylim)
     y = np.concatenate([np.asarray(layer.data[1], float) for layer in plot.layers
                         if layer.kind.__name__ == "Scatter"])
-    return data[False][1].shape[1] - 1, np.sort(y[np.isfinite(y)]).tobytes()
+    image = next(np.asarray(layer.data[2], float) for layer in plot.layers
+                 if layer.kind.__name__ == "Image")
+    return (data[False][1].shape[1] - 1,
+            np.sort(y[np.isfinite(y)]).tobytes() + image.tobytes())
 
 
 def test_a_title_states_the_data_it_is_drawn_over_under_load():
     """Issue 30 (item 4): a panel's title and its data change in one push, so that a
     title's stage and values are those of the data drawn. Three users of one server
-    release the mass ratio every 0.1-0.3 s for 10 s on Fig. 1 (two models, 20 perigees;
-    the stages' 17, 50 and 200 e); every 0.2 s each user's document is read between two
-    of the server's messages, and every Fig. 1 panel seen must draw exactly the samples
-    that its title's model, stage and mass ratio give, computed here (with the title and
-    the data pushed apart, this failed). When every job is done, each panel states its
-    user's last mass ratio at the finest stage (every view caught up)."""
+    release the mass ratio every 0.1-0.3 s for 10 s on Fig. 1 (two models, 60 perigees;
+    the stages' 17, 50 and 200 e, the last drawn as images); every 0.2 s each user's
+    document is read between two of the server's messages, and every Fig. 1 panel seen
+    must draw exactly the samples (and image) that its title's model, stage and mass ratio
+    give, computed here (with the title and the data pushed apart, this failed). When
+    every job is done, each panel states its user's last mass ratio at the finest stage
+    (every view caught up)."""
     import random
     import secrets
 
@@ -661,8 +673,9 @@ def test_a_title_states_the_data_it_is_drawn_over_under_load():
     from app.inputs import Inputs
     from tests.serving import User, running_server
 
-    secret, query = secrets.token_urlsafe(32), "strobe_orbits=20&models=tidal,exact"
-    base = Inputs().replace(strobe_orbits=20, models=("tidal", "exact"))
+    # (60 perigees: the finest stage is drawn as images, the coarser ones as scatters)
+    secret, query = secrets.token_urlsafe(32), "strobe_orbits=60&models=tidal,exact"
+    base = Inputs().replace(strobe_orbits=60, models=("tidal", "exact"))
     seen: set[tuple[str, bytes]] = set()
     depth = sys.getrecursionlimit()
     # Bokeh's client handles each message one coroutine deeper than the last
@@ -712,4 +725,4 @@ def test_a_title_states_the_data_it_is_drawn_over_under_load():
     for panels, eps_m in last:
         assert len(panels) == 2, panels  # one alpha1 panel per model
         for title, _ in panels:
-            assert f"{fine} e x 20 perigees" in title and f"= {eps_m:g}," in title, title
+            assert f"{fine} e x 60 perigees" in title and f"= {eps_m:g}," in title, title
