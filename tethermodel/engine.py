@@ -531,8 +531,9 @@ def _run_serial(model, P, Y0, D, lnf, orbits, every, hlen, A, B, C, plan, pairs,
 # a chunk whatever its size, and per case and step, each without / with drag [ns]
 _STEP_COST = (1500.0, 5000.0)
 _CASE_COST = (66.0, 156.0)
-# Chunks of fewer cases run in the loops' scalar remainder (LLVM's vector body takes 16 at a
-# time; measured 72 ns per case and stage with drag at 8 cases, 47 at 16, 25 at 64)
+# The fewest cases of a piece that _plan cuts from a group: a piece of VECTOR cases or fewer
+# runs in the loops' scalar code (measured before the padding, per case and stage with drag:
+# 72 ns at 8 cases, 47 at 16, 25 at 64)
 MIN_CHUNK = 16
 
 
