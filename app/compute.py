@@ -262,10 +262,13 @@ def _drag_summary(inputs: Inputs):
     return h / 1e3, rho, alts, tuple(rows), ratios, H_local, budget
 
 
-def lumped(inputs: Inputs):
+def lumped(inputs: Inputs, orbits: int | None = None):
     """The lumped-mass tether's run (:func:`tethermodel.lumped.simulate`) from the history's
-    start (rest, or the rigid release angles alpha1(0), alpha2(0)) with the initial roll."""
-    return _lumped(inputs.only(*HISTORY, *TETHER))
+    start (rest, or the rigid release angles alpha1(0), alpha2(0)) with the initial roll;
+    with ``orbits``, its first ``orbits`` only (bit for bit the run's first part: it runs
+    in parts of one orbit)."""
+    key = inputs.only(*HISTORY, *TETHER)
+    return _lumped(key if orbits is None else key.replace(orbits=orbits))
 
 
 def _lumped_computed(inputs: Inputs):

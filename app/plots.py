@@ -548,31 +548,40 @@ def ladder(omega, kind, rigid) -> Plot:
                                 "title": "lumped tether modes (dashed: rigid exact model)"})
 
 
+COMPUTING = "(computing)"  # a table's value still to come
+
+
 def lumped_table(r, mission, modes, steady, resolution=None) -> str:
     """Markdown summary of a lumped run: the steady drag state with its resolution
     estimates (:class:`tethermodel.lumped.SteadyFigures`), the run's envelope peaks and
     largest samples, tensions and stretch (:func:`tethermodel.lumped.run_figures` for
-    ``mission``) with theirs when ``resolution`` gives them (in that order; None: still to
-    be computed), slack, the slowest modes of each kind."""
+    ``mission``) with theirs when ``resolution`` gives them (in that order), slack, the
+    slowest modes of each kind. None for the run ``r``, ``steady`` or ``resolution``: still
+    to be computed (the table says so)."""
     def kinds(k: str) -> str:
         return ", ".join(f"{w:.3g}" for w in modes.omega[modes.kind == k][:3])
 
-    f = tm.lumped.run_figures(r, mission)
     scale = np.array([DEG] * 10 + [1.0] * 3)  # [rad] -> [deg]; [N], [m] as they are
-    f = f * scale
+    f = None if r is None else tm.lumped.run_figures(r, mission) * scale
     res = None if resolution is None else np.asarray(resolution) * scale
 
     def pm(i: int, fmt: str) -> str:
+        if f is None:
+            return COMPUTING
         if res is None:
-            return f"{f[i]:{fmt}} ± (computing)"
+            return f"{f[i]:{fmt}} ± {COMPUTING}"
         return f"{f[i]:{fmt}} ± " + ("?" if not np.isfinite(res[i]) else f"{res[i]:{fmt}}")
 
-    dr = np.degrees(steady.resolution)
-    rows = [(f"steady drag pitch alpha1, alpha2, circular orbit [deg] ({steady.beads} beads)",
-             f"{np.degrees(steady.alpha1):.3f} ± {dr[0]:.3f}, "
-             f"{np.degrees(steady.alpha2):.3f} ± {dr[1]:.3f}"),
-            ("steady bow at probe 1 (tangent against chord) [deg]",
-             f"{np.degrees(steady.bow):.2f} ± {dr[2]:.2f}"),
+    if steady is None:
+        pitch = bow = COMPUTING
+    else:
+        dr = np.degrees(steady.resolution)
+        pitch = (f"{np.degrees(steady.alpha1):.3f} ± {dr[0]:.3f}, "
+                 f"{np.degrees(steady.alpha2):.3f} ± {dr[1]:.3f}")
+        bow = f"{np.degrees(steady.bow):.2f} ± {dr[2]:.2f}"
+    beads = "" if steady is None else f" ({steady.beads} beads)"
+    rows = [(f"steady drag pitch alpha1, alpha2, circular orbit [deg]{beads}", pitch),
+            ("steady bow at probe 1 (tangent against chord) [deg]", bow),
             ("peak |alpha1|, |alpha2| of the run: orbital band's peak + fast amplitude [deg]",
              f"{pm(0, '.3f')}, {pm(1, '.3f')}"),
             ("peak roll |beta1|, |beta2|: orbital band's peak + fast amplitude [deg]",
@@ -584,7 +593,7 @@ def lumped_table(r, mission, modes, steady, resolution=None) -> str:
             ("largest sample of the bow at probe 1 [deg]", pm(9, ".2f")),
             ("top tension, min / max [N]", f"{pm(10, '.1f')} / {pm(11, '.1f')}"),
             ("static stretch now [m]", pm(12, ".1f")),
-            ("slack segment", "yes" if r.slack else "no"),
+            ("slack segment", COMPUTING if r is None else "yes" if r.slack else "no"),
             ("pendulum modes [n]", kinds("pendulum")), ("roll modes [n]", kinds("roll")),
             ("string modes [n]", kinds("string")), ("axial (bounce) modes [n]", kinds("axial"))]
     return ("| lumped tether (± a resolution estimate: the larger change at half and at twice "

@@ -72,17 +72,17 @@ def at_level(lv: int):
     return _thread_values(level=lv)
 
 
-def later_stage() -> bool:
-    """Whether the current thread computes a redraw's later stage (a refinement: a view
-    may keep what its first stage drew, :data:`app.live.KEEP`); False outside a redraw (the
-    exported figures, the report, the time player's frames)."""
-    return getattr(_LEVEL, "first", True) is False
+def stage() -> int | None:
+    """The index of the redraw's stage the current thread computes (a view may keep what an
+    earlier stage drew, :data:`app.live.KEEP`); None outside a redraw (the exported figures,
+    the report, the time player's frames)."""
+    return getattr(_LEVEL, "stage", None)
 
 
 def first_stage() -> bool:
     """Whether the current thread computes a redraw's first stage (the one a release waits
     for: a view may leave some plots to its next stage, :data:`app.live.KEEP`)."""
-    return getattr(_LEVEL, "first", False)
+    return stage() == 0
 
 
 class View(pn.viewable.Viewer):
@@ -102,8 +102,9 @@ class View(pn.viewable.Viewer):
     data: tuple = ()
     levels: tuple[int, ...] = (compute.FINE,)  # the stages of a redraw
     # whether the first stage holds a core for most of a second (app.work.Pool keeps such a
-    # stage off one thread, so that it delays no other view's first paint)
-    heavy = False
+    # stage off one thread, so that it delays no other view's first paint); a tuple: that
+    # flag for each of the leading stages a release waits for (app.work.Session.run)
+    heavy: bool | tuple[bool, ...] = False
     title = ""  # the tab's title
     figure: str | None = None  # the view's name as an exported figure (app.report.figure)
     columns = 1  # of the exported figure
@@ -140,19 +141,18 @@ class View(pn.viewable.Viewer):
         inputs = getattr(_LEVEL, "inputs", None)
         return self.state.inputs() if inputs is None else inputs
 
-    def _stage(self, lv: int, inputs: Inputs, first: bool = False):
-        """The redraw's stage at resolution ``lv`` for ``inputs`` (``first``: the first
-        stage)."""
-        def stage() -> list:
-            with _thread_values(level=lv, first=first, inputs=inputs):
+    def _stage(self, lv: int, inputs: Inputs, i: int):
+        """The redraw's stage ``i``, at resolution ``lv``, for ``inputs``."""
+        def computed() -> list:
+            with _thread_values(level=lv, stage=i, inputs=inputs):
                 return self._compute()
-        return stage
+        return computed
 
     def _redraw(self) -> None:
         """Compute every plot and text off the loop and push them, stage by stage."""
         self._stale = False
         inputs = self.state.inputs()
-        self.session.run(id(self), [self._stage(lv, inputs, i == 0)
+        self.session.run(id(self), [self._stage(lv, inputs, i)
                                     for i, lv in enumerate(self.levels)],
                          self._apply, heavy=self.heavy)
 
@@ -521,50 +521,71 @@ class LumpedView(View):
     structure = ("models",)
     data = compute.LUMPED
     title = "Beyond the Note"
-    heavy = True  # the lumped run: about half a second of one core
-    # the first stage draws the run; the second adds the resolution of its figures (runs at
+    # the first stage draws the run's first orbit (the run computes in parts of one orbit:
+    # it is the run's own beginning, about a tenth of it), with the frequency ladder; the
+    # second the whole run (about half a second of one core: heavy), both waited for by a
+    # release; the third, a refinement, adds the resolution of the run's figures (runs at
     # half and at twice the beads) to the table, every plot kept as it is
-    levels = (compute.FINE, compute.FINE)
+    heavy = (False, True)
+    levels = (compute.FINE, compute.FINE, compute.FINE)
+    PREFIX = 1  # [orbits] of the first stage's run
     figure = "lumped"
     FRAMES = 200  # positions of the time player
 
+    def _prefix(self) -> bool:
+        """Whether this stage draws the run's first PREFIX orbits only."""
+        return stage() == 0 and self.inputs().orbits > self.PREFIX
+
     def run(self):
-        return compute.lumped(self.inputs())
+        return compute.lumped(self.inputs(), self.PREFIX if self._prefix() else None)
 
     def _orbits(self, r):
-        return r.theta / (2 * np.pi)
+        """The run's samples in orbits [-]; while the first stage draws its beginning, with
+        a last one at the run's end (its values NaN: nothing is drawn there), so that the
+        axes span the whole run from the first paint on."""
+        x = r.theta / (2 * np.pi)
+        return np.append(x, self.inputs().orbits) if self._prefix() else x
+
+    def _values(self, y):
+        """A run's samples ``y`` against :meth:`_orbits`."""
+        return np.append(y, np.nan) if self._prefix() else y
 
     def angle(self, j: int):
         inputs = self.inputs()
         r = self.run()
         curves = {m: compute.history(inputs, m) for m in inputs.models}
-        curves["lumped"] = (self._orbits(r), r.alpha1 * compute.DEG, r.alpha2 * compute.DEG)
+        curves["lumped"] = (self._orbits(r), self._values(r.alpha1 * compute.DEG),
+                            self._values(r.alpha2 * compute.DEG))
         return plots.history(curves, j, self._title(plots.ANGLES[j][1].split(" [")[0]))
 
     def _title(self, what: str) -> str:
         i = self.inputs()
+        orbits = (f"orbit {self.PREFIX} of {i.orbits} (the rest computing)" if self._prefix()
+                  else f"{i.orbits} orbits")
         return (f"{what}: lumped tether ({i.beads} beads per link, E = {i.youngs_modulus:g} "
                 f"GPa, {i.tether_density:g} kg/m³) and " + plots.caption(
-                    i, f"{i.orbits} orbits", f"{'with' if i.drag else 'no'} drag"))
+                    i, orbits, f"{'with' if i.drag else 'no'} drag"))
 
     def roll(self):
         r = self.run()
         return plots.series(self._orbits(r), {
-            "β₁": (r.beta1 * compute.DEG, plots.COLORS["lumped"]),
-            "β₂": (r.beta2 * compute.DEG, plots.COLORS["note"])},
+            "β₁": (self._values(r.beta1 * compute.DEG), plots.COLORS["lumped"]),
+            "β₂": (self._values(r.beta2 * compute.DEG), plots.COLORS["note"])},
             plots.ORBITS, ("beta", "β, out of plane [deg]"), self._title("roll β"))
 
     def stretch(self):
         r = self.run()
-        return plots.series(self._orbits(r), {"link 1": (r.stretch1, plots.COLORS["lumped"]),
-                                              "link 2": (r.stretch2, plots.COLORS["note"])},
+        return plots.series(self._orbits(r), {
+            "link 1": (self._values(r.stretch1), plots.COLORS["lumped"]),
+            "link 2": (self._values(r.stretch2), plots.COLORS["note"])},
                             plots.ORBITS, ("stretch", "stretch [m]"), self._title("stretch"))
 
     def tension(self):
         r = self.run()
         return plots.series(self._orbits(r), {
-            "top of link 1": (r.tension1, plots.COLORS["lumped"]),
-            "top of link 2": (r.tension2, plots.COLORS["note"])}, "orbits", "tension [N]")
+            "top of link 1": (self._values(r.tension1), plots.COLORS["lumped"]),
+            "top of link 2": (self._values(r.tension2), plots.COLORS["note"])},
+            "orbits", "tension [N]")
 
     def along(self):
         r = self.run()
@@ -592,10 +613,16 @@ class LumpedView(View):
         return plots.ladder(md.omega, md.kind, rigid)
 
     def table(self) -> str:
+        """The lumped run's figures with their resolution, the steady state's and the
+        slowest modes; what is still to come says so (the first stage: the modes alone,
+        the second: the resolution of the run's figures to come)."""
         inputs = self.inputs()
-        return plots.lumped_table(self.run(), inputs.mission(),
-                                  compute.lumped_modes(inputs)[0], compute.lumped_steady(inputs),
-                                  None if first_stage() else compute.lumped_resolution(inputs))
+        early = stage() in (0, 1)
+        return plots.lumped_table(
+            None if stage() == 0 else self.run(), inputs.mission(),
+            compute.lumped_modes(inputs)[0],
+            None if stage() == 0 else compute.lumped_steady(inputs),
+            None if early else compute.lumped_resolution(inputs))
 
     def caption(self) -> str:
         r = self.run()
@@ -604,10 +631,10 @@ class LumpedView(View):
                 "the axes are not to the same scale.")
 
     @staticmethod
-    def _drawn(plot):
-        """``plot`` as the first stage draws it; in the second stage, which changes the
-        table alone, :data:`app.live.KEEP` (the plot stays as drawn)."""
-        return lambda: KEEP if later_stage() else plot()
+    def _drawn(plot, stages: int = 2):
+        """``plot`` as the first ``stages`` stages draw it; in a later one :data:`app.live.KEEP`
+        (the plot stays as drawn: the third stage changes the table alone)."""
+        return lambda: KEEP if (stage() or 0) >= stages else plot()
 
     def _animate(self, *_) -> None:
         for item in self._frames:
@@ -629,7 +656,7 @@ class LumpedView(View):
             self.live(drawn(lambda: self.angle(2))), self.live(drawn(self.roll)),
             self.live(drawn(self.stretch)), self.live(drawn(self.tension)),
             self.live(drawn(self.along)), self.player, caption, chains,
-            self.live(drawn(self.ladder), export=False), sizing_mode="stretch_width")
+            self.live(drawn(self.ladder, 1), export=False), sizing_mode="stretch_width")
 
 
 class DesignView(View):

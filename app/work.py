@@ -22,7 +22,9 @@ and a queue of one session's releases held up everyone (issue 14). Here:
   starts at once, and the stale refinement stops at its next :func:`check` (a long
   refinement computes in parts and checks between them); a first stage superseded while
   it runs stops at its next check too (the lumped run checks once per orbit) and runs
-  again for the newest values;
+  again for the newest values; a job may count more than one leading stage as a first
+  stage (the lumped tab: its run's first orbit, then the whole run), each computed as a
+  first stage is;
 - results are applied on the session's own document (``add_next_tick_callback``, Bokeh's
   thread-safe entry), and the session's busy flag counts only its own jobs;
 - a closed session (its page gone) queues nothing more on its document: a stage stopped
@@ -265,7 +267,9 @@ class Session:
         self._lock = threading.Lock()
         self._closed = False
         self._spin: set = set()  # keys whose every stage counts as waiting (run(spin=True))
-        self._heavy: dict = {}  # key -> whether its first stage is heavy (run(heavy=True))
+        # key -> whether each of its leading stages that a release waits for is heavy
+        # (run(heavy=...), one flag per such stage)
+        self._heavy: dict = {}
         self._told = False  # what on_busy was last told
 
     @property
@@ -285,19 +289,24 @@ class Session:
         self._closed = True
 
     def run(self, key, stages: Sequence[Callable[[], object]],
-            apply: Callable[[object], None], spin: bool = False, heavy: bool = False) -> None:
+            apply: Callable[[object], None], spin: bool = False,
+            heavy: bool | tuple[bool, ...] = False) -> None:
         """Compute ``stages`` in turn off the loop, applying each result with ``apply`` on
         the document (a stage's exception is passed to ``apply`` as the result). With
         ``spin`` every stage counts as :attr:`waiting` (a download the user waits for);
         ``heavy``: the first stage holds a core for most of a second (:class:`Pool`
-        schedules it so that it delays no cheap one).
+        schedules it so that it delays no cheap one). A tuple instead gives that flag for
+        each of the leading stages that a release waits for: each computes as a first
+        stage does (at the normal priority, counted as :attr:`waiting`), the rest as
+        refinements (the lumped tab: its run's first orbit, cheap, then the whole run,
+        heavy).
 
         Called on the document's thread (a param watcher); a newer call with the same
         ``key`` supersedes this one.
         """
         self._gen[key] = self._gen.get(key, 0) + 1
         self._jobs[key] = (tuple(stages), apply)
-        self._heavy[key] = heavy
+        self._heavy[key] = heavy if isinstance(heavy, tuple) else (bool(heavy),)
         if spin:
             self._spin.add(key)
         if self._doc is None:
@@ -314,19 +323,21 @@ class Session:
 
     def _submit(self, key, i: int) -> None:
         """Document thread: queue stage ``i`` as the key's one job."""
+        first = i < len(self._heavy[key])  # a stage the release waits for
         with self._lock:
             ticket = self._ticket[key] = next(self._count)
-            self._state[key] = "first" if i == 0 else "later"
+            self._state[key] = "first" if first else "later"
         self._notify()
-        POOL.submit(min(i, 1), lambda: self._stage(key, ticket, i), owner=self,
-                    heavy=i == 0 and self._heavy[key])
+        POOL.submit(0 if first else 1, lambda: self._stage(key, ticket, i), owner=self,
+                    heavy=first and self._heavy[key][i])
 
     def _stage(self, key, ticket: int, i: int) -> None:
         """Worker thread: stage ``i`` of the key's newest request, unless revoked."""
         with self._lock:
             if self._closed or ticket != self._ticket[key]:
                 return
-            self._state[key] = "running" if i == 0 else "refining"
+            first = i < len(self._heavy[key])
+            self._state[key] = "running" if first else "refining"
             gen = self._gen[key]
             stages, _ = self._jobs[key]
         # stale: the session closed, a newer job took the key (a release while it refines)
@@ -334,7 +345,7 @@ class Session:
         # check(), and _done runs it for the newest values)
         _RUNNING.stale = lambda: (self._closed or self._ticket.get(key) != ticket
                                   or self._gen.get(key) != gen)
-        _RUNNING.refining = i > 0
+        _RUNNING.refining = not first
         try:
             result = attempt(stages[i])
         except Cancelled:  # nothing to apply

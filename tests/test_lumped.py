@@ -566,6 +566,51 @@ def test_dashboard_view_draws_the_lumped_tether_beside_each_chosen_model():
     assert np.all(after[0] == 0) and not np.all(before[0] == 0)
 
 
+def test_the_lumped_tab_draws_its_run_s_first_orbit_first_and_says_so():
+    """Issue 27 item 1: a release's first paint on the Beyond the Note tab draws the run's
+    first orbit (the run's own beginning, bit for bit: it runs in parts of one orbit) over
+    axes that span the whole run, each title saying so, and the table says that its run's
+    figures are still to come; the second stage draws the whole run with titles that no
+    longer say it; the ladder is drawn once."""
+    from app import compute
+    from app.live import KEEP
+    from app.state import DashboardState
+    from app.views import LumpedView, _thread_values
+
+    state = DashboardState(orbits=3, beads=2)
+    view = LumpedView(state=state)
+    view.build()
+    inputs = state.inputs()
+    whole = compute.lumped(inputs)
+    with _thread_values(stage=0, inputs=inputs):
+        part = view.run()
+        first = [item.compute() for item in view._items]
+        table = view.table()
+    with _thread_values(stage=1, inputs=inputs):
+        second = [item.compute() for item in view._items]
+    n = len(part.t)
+    assert part.t[-1] == pytest.approx(whole.t[-1] / 3) and n < len(whole.t)
+    np.testing.assert_array_equal(part.positions, whole.positions[:n])
+    np.testing.assert_array_equal(part.tension, whole.tension[:n])
+    def titled(drawn):  # the plots whose title names the run: [(title, plot)]
+        return [(" ".join(p.opts["title"].split()), p) for p in drawn
+                if hasattr(p, "layers") and "lumped tether (" in p.opts.get("title", "")]
+
+    plots = titled(first)
+    assert len(plots) == 5  # alpha1, alpha2, roll, stretch, tension along the tether
+    for title, p in plots:
+        assert "orbit 1 of 3 (the rest computing)" in title
+        if "along" not in title:  # (its axis: the depth along the tether)
+            assert all(np.nanmax(layer.data[0]) == 3 for layer in p.layers)  # the whole run
+    lumped_curve = next(layer for layer in plots[0][1].layers if layer.label == "lumped")
+    assert np.isnan(lumped_curve.data[1][-1]) and len(lumped_curve.data[1]) == n + 1
+    assert "(computing)" in table and "pendulum modes [n] | 1" in table.replace("\\", "")
+    assert "± (computing)" not in table  # no figure of the part is given as the run's
+    later = titled(second)
+    assert len(later) == 5 and all("3 orbits" in title for title, _ in later)
+    assert second[-1] is KEEP and first[-1] is not KEEP  # the ladder
+
+
 def test_neighbours_and_larger_change():
     """The bead counts of a resolution estimate and its largest change (issue 26 item 2)."""
     assert lumped.neighbours(10) == [5, 20]
@@ -590,12 +635,12 @@ def test_the_lumped_tab_states_the_resolution_of_every_figure_of_its_run():
     view = LumpedView(state=state)
     view.build()
     inputs = state.inputs()
-    with _thread_values(first=True, inputs=inputs):
+    with _thread_values(stage=1, inputs=inputs):
         first = view.table()
-    with _thread_values(first=False, inputs=inputs):
+    with _thread_values(stage=2, inputs=inputs):
         later = view.table()
         kept = [item.compute() is KEEP for item in view._items]
-    assert kept.count(False) == 1  # the table alone: the plots as the first stage drew them
+    assert kept.count(False) == 1  # the table alone: the plots as the run's stages drew them
     assert first.count("± (computing)") == len(lumped.RUN_FIGURES)
     # the header, the steady figures, the run's
     assert "computing" not in later and later.count("±") == 1 + 3 + len(lumped.RUN_FIGURES)

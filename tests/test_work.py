@@ -428,3 +428,48 @@ def test_a_refinement_waits_for_first_stages_but_not_for_ever(monkeypatch):
     assert not returned.is_set()
     release.set()
     assert returned.wait(10)
+
+
+def test_leading_stages_a_release_waits_for_compute_as_first_stages():
+    """Issue 27 item 1: with ``heavy`` a tuple, each of that many leading stages runs on a
+    first-stage thread and keeps the session waiting (the lumped tab: its run's first orbit,
+    then the whole run, heavy); the rest refine on the refining thread."""
+    doc, applied, flags = FakeDoc(), [], []
+    s = Session(doc, flags.append)
+
+    def where(tag):
+        return lambda: (tag, threading.current_thread().name, s.waiting)
+
+    s.run("lumped", [where("part"), where("whole"), where("resolution")], applied.append,
+          heavy=(False, True))
+    doc.run_pending(until=lambda: not s.busy)
+    assert [a[0] for a in applied] == ["part", "whole", "resolution"]
+    assert applied[0][1].startswith("tether-work") and applied[1][1].startswith("tether-work")
+    assert applied[2][1] == "tether-refine"
+    assert applied[0][2] and applied[1][2] and not applied[2][2]
+    assert flags == [True, False]  # one spinner, on until the whole run is drawn
+
+
+def test_a_heavy_leading_stage_takes_the_heavy_slot():
+    """The second of two leading stages, flagged heavy, is scheduled as a heavy first
+    stage: while another owner's heavy stage holds the one heavy slot (of two threads), it
+    waits, and a cheap one still starts."""
+    from app import work
+
+    doc, applied, gate = FakeDoc(), [], threading.Event()
+    saved = work.POOL
+    work.POOL = pool = Pool(threads=2)
+    try:
+        pool.submit(0, lambda: gate.wait(10), owner=Owner(), heavy=True)
+        s = Session(doc)
+        s.run("lumped", [lambda: "part", lambda: "whole"], applied.append,
+              heavy=(False, True))
+        doc.run_pending(until=lambda: applied == ["part"])
+        time.sleep(0.1)
+        doc.run_pending(timeout=0.2, until=lambda: True)
+        assert applied == ["part"]  # the whole run waits for the heavy slot
+        gate.set()
+        doc.run_pending(until=lambda: not s.busy)
+        assert applied == ["part", "whole"]
+    finally:
+        work.POOL = saved
