@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from collections.abc import Callable
 
 import numpy as np
 
@@ -310,6 +311,14 @@ def lumped_resolution(inputs: Inputs) -> np.ndarray:
         return _lumped(key.replace(beads=n))
 
     return tm.lumped.run_resolution(run, key.mission(), key.beads)[1]
+
+
+def lumped_ahead(inputs: Inputs) -> list[Callable[[], object]]:
+    """The runs :func:`lumped_resolution` reads, the longest first, as work a redraw
+    computes ahead (:meth:`app.work.Session.run`)."""
+    key = inputs.only(*HISTORY, *TETHER)
+    return [functools.partial(_lumped, key.replace(beads=n))
+            for n in reversed(tm.lumped.neighbours(key.beads))]
 
 
 def lumped_steady(inputs: Inputs):

@@ -148,13 +148,19 @@ class View(pn.viewable.Viewer):
                 return self._compute()
         return computed
 
+    def ahead(self, inputs: Inputs) -> list:
+        """Work that a later stage of a redraw for ``inputs`` reads from a cache, computed
+        beside the last stage a release waits for (:meth:`app.work.Session.run`); none by
+        default."""
+        return []
+
     def _redraw(self) -> None:
         """Compute every plot and text off the loop and push them, stage by stage."""
         self._stale = False
         inputs = self.state.inputs()
         self.session.run(id(self), [self._stage(lv, inputs, i)
                                     for i, lv in enumerate(self.levels)],
-                         self._apply, heavy=self.heavy)
+                         self._apply, heavy=self.heavy, ahead=self.ahead(inputs))
 
     def _apply(self, result) -> None:
         """Push computed plots and texts, the changes sent to the browser as one message
@@ -538,6 +544,11 @@ class LumpedView(View):
 
     def run(self):
         return compute.lumped(self.inputs(), self.PREFIX if self._prefix() else None)
+
+    def ahead(self, inputs: Inputs) -> list:
+        """The runs at half and at twice the beads that the third stage reads, computed
+        beside the second stage's whole run."""
+        return compute.lumped_ahead(inputs)
 
     def _orbits(self, r):
         """The run's samples in orbits [-]; while the first stage draws its beginning, with

@@ -67,7 +67,7 @@ def check() -> None:
     gives its thread up within a part; a refinement also waits there while first stages
     are queued or running, up to YIELD_LIMIT (:meth:`Pool.yield_to_first_stages`)."""
     if getattr(_RUNNING, "refining", False):
-        POOL.yield_to_first_stages()
+        POOL.yield_to_first_stages(idle_core=getattr(_RUNNING, "ahead", False))
     stale = getattr(_RUNNING, "stale", None)
     if stale is not None and stale():
         raise Cancelled
@@ -166,14 +166,22 @@ class Pool:
         """Jobs queued or running (the server's ``/sessions`` reports it)."""
         return sum(self._pending)
 
-    def yield_to_first_stages(self) -> None:
+    def yield_to_first_stages(self, idle_core: bool = False) -> None:
         """Wait until no first stage is queued or running, or YIELD_LIMIT has passed (a
         refinement between its parts: under load it would take CPU and the interpreter's
         lock from the first stages, but it must not wait for ever under a stream of
-        them)."""
+        them). With ``idle_core`` (work computed ahead, :meth:`Session.run`: one core's
+        serial run) wait only while a first stage is queued or one runs on every
+        first-stage thread: beside one first stage, a core is idle."""
         deadline = time.monotonic() + YIELD_LIMIT
+
+        def crowded() -> bool:
+            if not idle_core:
+                return bool(self._pending[0])
+            return bool(self._first) or self._cheap + len(self._heavy) >= self._threads
+
         with self._ready:
-            while self._pending[0] and (left := deadline - time.monotonic()) > 0:
+            while crowded() and (left := deadline - time.monotonic()) > 0:
                 self._ready.wait(left)
 
     def _pick(self) -> int | None:
@@ -270,6 +278,7 @@ class Session:
         # key -> whether each of its leading stages that a release waits for is heavy
         # (run(heavy=...), one flag per such stage)
         self._heavy: dict = {}
+        self._ahead: dict = {}  # key -> the work ahead of its newest request (run(ahead=...))
         self._told = False  # what on_busy was last told
 
     @property
@@ -290,7 +299,8 @@ class Session:
 
     def run(self, key, stages: Sequence[Callable[[], object]],
             apply: Callable[[object], None], spin: bool = False,
-            heavy: bool | tuple[bool, ...] = False) -> None:
+            heavy: bool | tuple[bool, ...] = False,
+            ahead: Sequence[Callable[[], object]] = ()) -> None:
         """Compute ``stages`` in turn off the loop, applying each result with ``apply`` on
         the document (a stage's exception is passed to ``apply`` as the result). With
         ``spin`` every stage counts as :attr:`waiting` (a download the user waits for);
@@ -299,7 +309,12 @@ class Session:
         each of the leading stages that a release waits for: each computes as a first
         stage does (at the normal priority, counted as :attr:`waiting`), the rest as
         refinements (the lumped tab: its run's first orbit, cheap, then the whole run,
-        heavy).
+        heavy). ``ahead``: work a later stage reads from a cache (the lumped tab's runs at
+        other beads), computed in turn on the refining thread from the start of the last
+        stage a release waits for on, beside it, its results dropped; between its parts it
+        waits only while no core is idle (:meth:`Pool.yield_to_first_stages`), and a newer
+        call stops it at its next :func:`check`. (Without a document it is not run: the
+        stages compute what they read.)
 
         Called on the document's thread (a param watcher); a newer call with the same
         ``key`` supersedes this one.
@@ -307,6 +322,7 @@ class Session:
         self._gen[key] = self._gen.get(key, 0) + 1
         self._jobs[key] = (tuple(stages), apply)
         self._heavy[key] = heavy if isinstance(heavy, tuple) else (bool(heavy),)
+        self._ahead[key] = tuple(ahead)
         if spin:
             self._spin.add(key)
         if self._doc is None:
@@ -330,6 +346,10 @@ class Session:
         self._notify()
         POOL.submit(0 if first else 1, lambda: self._stage(key, ticket, i), owner=self,
                     heavy=first and self._heavy[key][i])
+        if i == len(self._heavy[key]) - 1:  # the last stage a release waits for
+            gen = self._gen[key]
+            for work in self._ahead[key]:
+                POOL.submit(1, lambda work=work: self._work_ahead(key, gen, work), owner=self)
 
     def _stage(self, key, ticket: int, i: int) -> None:
         """Worker thread: stage ``i`` of the key's newest request, unless revoked."""
@@ -355,6 +375,21 @@ class Session:
         finally:
             _RUNNING.stale, _RUNNING.refining = None, False
         self._later(lambda: self._done(key, ticket, gen, i, result))
+
+    def _work_ahead(self, key, gen: int, work: Callable[[], object]) -> None:
+        """Refining thread: ``work`` for request ``gen`` of ``key``, unless superseded."""
+        def stale() -> bool:
+            return self._closed or self._gen.get(key) != gen
+
+        if stale():
+            return
+        _RUNNING.stale, _RUNNING.refining, _RUNNING.ahead = stale, True, True
+        try:
+            attempt(work)
+        except Cancelled:
+            pass
+        finally:
+            _RUNNING.stale, _RUNNING.refining, _RUNNING.ahead = None, False, False
 
     def _done(self, key, ticket: int, gen: int, i: int, result) -> None:
         """Document thread: apply a stage's result, then queue what is left."""

@@ -611,6 +611,28 @@ def test_the_lumped_tab_draws_its_run_s_first_orbit_first_and_says_so():
     assert second[-1] is KEEP and first[-1] is not KEEP  # the ladder
 
 
+def test_the_lumped_tab_computes_ahead_the_runs_its_resolution_reads():
+    """The work the Beyond the Note tab computes ahead (beside its whole run) is the runs at
+    half and at twice the beads that the resolution stage then reads from the cache: after
+    it, the resolution computes only the run itself (the one run it misses), the longest
+    neighbour first."""
+    from app import compute
+    from app.state import DashboardState
+    from app.views import LumpedView
+
+    state = DashboardState(orbits=1, beads=2)
+    inputs = state.inputs()
+    work = LumpedView(state=state).ahead(inputs)
+    assert [w.args[0].beads for w in work] == [4, 1]
+    compute._lumped.cache_clear()
+    for w in work:
+        w()
+    before = compute._lumped.cache_info()
+    compute.lumped_resolution(inputs)
+    after = compute._lumped.cache_info()
+    assert (after.misses - before.misses, after.hits - before.hits) == (1, 2)
+
+
 def test_neighbours_and_larger_change():
     """The bead counts of a resolution estimate and its largest change (issue 26 item 2)."""
     assert lumped.neighbours(10) == [5, 20]

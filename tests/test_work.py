@@ -473,3 +473,71 @@ def test_a_heavy_leading_stage_takes_the_heavy_slot():
         assert applied == ["part", "whole"]
     finally:
         work.POOL = saved
+
+
+def test_work_ahead_computes_beside_the_last_stage_a_release_waits_for(monkeypatch):
+    """Issue 27 item 1: work given as ``ahead`` (the lumped tab's runs at other beads)
+    starts on the refining thread with the last leading stage (the whole run), not before
+    (the first paint has the cores to itself), and runs while that stage still does: beside
+    one first stage a core is idle, so it does not wait as a refinement would (YIELD_LIMIT
+    here 60 s)."""
+    from app import work
+
+    monkeypatch.setattr(work, "YIELD_LIMIT", 60.0)
+    doc, applied, ahead_ran = FakeDoc(), [], threading.Event()
+
+    def ahead():
+        check()  # a refinement's check: it yields only while no core is idle
+        ahead_ran.set()
+
+    s = Session(doc)
+    s.run("lumped", [lambda: ahead_ran.is_set(), lambda: ahead_ran.wait(10),
+                     lambda: "resolution"], applied.append, heavy=(False, True),
+          ahead=[ahead])
+    doc.run_pending(until=lambda: not s.busy)
+    assert applied == [False, True, "resolution"]
+
+
+def test_work_ahead_stops_when_superseded_and_needs_a_server():
+    doc, applied, turns, started = FakeDoc(), [], [], threading.Event()
+
+    def ahead():
+        started.set()
+        for _ in range(1000):  # 10 s unless stopped
+            turns.append(1)
+            check()
+            time.sleep(0.01)
+
+    s = Session(doc)
+    s.run("lumped", [lambda: "old"], applied.append, ahead=[ahead])
+    assert started.wait(10)
+    s.run("lumped", [lambda: "new"], applied.append)
+    doc.run_pending(until=lambda: not s.busy)
+    assert _wait(lambda: POOL.pending == 0, timeout=10)
+    assert len(turns) < 1000 and applied[-1] == "new"
+    never = []
+    Session().run("k", [lambda: 1], applied.append, ahead=[lambda: never.append(1)])
+    assert never == []  # without a document the stages compute what they read
+
+
+def test_work_ahead_yields_while_every_first_stage_thread_is_busy(monkeypatch):
+    """With one first-stage thread, a running first stage leaves no core idle: work ahead
+    waits there (up to YIELD_LIMIT, here 0.2 s); with two, it goes on at once."""
+    from app import work
+
+    monkeypatch.setattr(work, "YIELD_LIMIT", 0.2)
+    for threads in (1, 2):
+        pool, held, release = Pool(threads=threads), threading.Event(), threading.Event()
+        pool.submit(0, lambda h=held, r=release: (h.set(), r.wait(60)))
+        assert held.wait(10)
+        if threads == 1:
+            t = time.monotonic()
+            pool.yield_to_first_stages(idle_core=True)
+            assert time.monotonic() - t >= 0.2 and not release.is_set()
+        else:
+            work.YIELD_LIMIT = 60.0
+            returned = threading.Event()
+            threading.Thread(target=lambda p=pool, r=returned: (
+                p.yield_to_first_stages(idle_core=True), r.set()), daemon=True).start()
+            assert returned.wait(10) and not release.is_set()
+        release.set()

@@ -464,8 +464,10 @@ def margins(outputs: dict, requirements: Requirements, mission: Mission) -> dict
         else:
             scale = limit if limit > 0 else 1.0
         out[f"margin_{name}"] = margin
-        out[f"relative_{name}"] = margin / scale
-        rel.append(margin / scale)
+        with np.errstate(over="ignore"):  # a limit near zero: an infinite relative margin
+            relative = margin / scale
+        out[f"relative_{name}"] = relative
+        rel.append(relative)
     ran = outputs["equilibrium"] & ~outputs["tumbled"]
     binding = np.where(outputs["equilibrium"], "tumbled", "no drag equilibrium").astype(object)
     if rel:
