@@ -529,10 +529,13 @@ class LumpedView(View):
     title = "Beyond the Note"
     # the first stage draws the run's first orbit (the run computes in parts of one orbit:
     # it is the run's own beginning, about a tenth of it), with the frequency ladder; the
-    # second the whole run (about half a second of one core: heavy), both waited for by a
+    # second the whole run (about half a second of one core), both waited for by a
     # release; the third, a refinement, adds the resolution of the run's figures (runs at
-    # half and at twice the beads) to the table, every plot kept as it is
-    heavy = (False, True)
+    # half and at twice the beads) to the table, every plot kept as it is. Both leading
+    # stages are heavy, the first one too: ten users on this tab make even the first
+    # orbits a core's whole work, and as cheap stages they held up another tab's first
+    # paint (docs/performance.md); as heavy ones they leave the other thread to it
+    heavy = (True, True)
     levels = (compute.FINE, compute.FINE, compute.FINE)
     PREFIX = 1  # [orbits] of the first stage's run
     figure = "lumped"
