@@ -101,9 +101,10 @@ class View(pn.viewable.Viewer):
     structure: tuple = ()
     data: tuple = ()
     levels: tuple[int, ...] = (compute.FINE,)  # the stages of a redraw
-    # whether the first stage holds a core for most of a second (app.work.Pool keeps such a
-    # stage off one thread, so that it delays no other view's first paint); a tuple: that
-    # flag for each of the leading stages a release waits for (app.work.Session.run)
+    # whether the first stage holds a core for most of a second, or is one of a tab whose
+    # stages under many users do (app.work.Pool keeps such a stage off one thread, so that
+    # it delays no other view's first paint); a tuple: that flag for each of the leading
+    # stages a release waits for (app.work.Session.run)
     heavy: bool | tuple[bool, ...] = False
     title = ""  # the tab's title
     figure: str | None = None  # the view's name as an exported figure (app.report.figure)
@@ -528,7 +529,7 @@ class LumpedView(View):
     data = compute.LUMPED
     title = "Beyond the Note"
     # the first stage draws the run's first orbit (the run computes in parts of one orbit:
-    # it is the run's own beginning, about a tenth of it), with the frequency ladder; the
+    # it is the run's own beginning, a sixth of its cost), with the frequency ladder; the
     # second the whole run (about half a second of one core), both waited for by a
     # release; the third, a refinement, adds the resolution of the run's figures (runs at
     # half and at twice the beads) to the table, every plot kept as it is. Both leading

@@ -24,7 +24,9 @@ and a queue of one session's releases held up everyone (issue 14). Here:
   it runs stops at its next check too (the lumped run checks once per orbit) and runs
   again for the newest values; a job may count more than one leading stage as a first
   stage (the lumped tab: its run's first orbit, then the whole run), each computed as a
-  first stage is;
+  first stage is, and may give work *ahead* that a later stage reads from a cache (the
+  lumped tab's runs at other beads), computed on the refining thread beside its last
+  leading stage and waiting between parts only while no core is idle;
 - results are applied on the session's own document (``add_next_tick_callback``, Bokeh's
   thread-safe entry), and the session's busy flag counts only its own jobs;
 - a closed session (its page gone) queues nothing more on its document: a stage stopped
@@ -105,7 +107,8 @@ class Pool:
     First stages are taken fairly, not oldest first (issue 30 item 1):
 
     - by cost: a *heavy* first stage (one that holds a core for most of a second, the
-      lumped tether's run, a design search) runs on at most ``threads - 1`` threads at
+      lumped tether's run, a design search, or a stage of a tab whose stages do under many
+      users, the lumped run's first orbit) runs on at most ``threads - 1`` threads at
       once (one, if there is one thread), so a cheap one never waits behind heavy ones on
       every thread; cheap ones go first, except that a heavy one takes a thread while
       another thread serves the cheap ones (so heavy ones progress under a stream of cheap
