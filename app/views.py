@@ -547,7 +547,15 @@ class LumpedView(View):
         return stage() == 0 and self.inputs().orbits > self.PREFIX
 
     def run(self):
-        return compute.lumped(self.inputs(), self.PREFIX if self._prefix() else None)
+        """The run this stage draws; for the time player's frames, the run drawn last (a
+        frame only indexes a run: computed on the event loop, the whole run would hold
+        every session for half a second, and until the second stage it is not computed)."""
+        if getattr(_LEVEL, "player", False) and self._shown is not None:
+            return self._shown
+        r = compute.lumped(self.inputs(), self.PREFIX if self._prefix() else None)
+        if stage() is not None:
+            self._shown = r
+        return r
 
     def ahead(self, inputs: Inputs) -> list:
         """The runs at half and at twice the beads that the third stage reads, computed
@@ -652,10 +660,12 @@ class LumpedView(View):
         return lambda: KEEP if (stage() or 0) >= stages else plot()
 
     def _animate(self, *_) -> None:
-        for item in self._frames:
-            item.show(item.compute())
+        with _thread_values(player=True):
+            for item in self._frames:
+                item.show(item.compute())
 
     def build(self):
+        self._shown = None  # the run drawn last (run())
         self.player = pn.widgets.Player(start=0, end=self.FRAMES, value=self.FRAMES,
                                         interval=150, loop_policy="loop", width=360,
                                         label="time (the chain drawn below)")

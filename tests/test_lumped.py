@@ -611,6 +611,33 @@ def test_the_lumped_tab_draws_its_run_s_first_orbit_first_and_says_so():
     assert second[-1] is KEEP and first[-1] is not KEEP  # the ladder
 
 
+def test_the_time_player_indexes_the_run_drawn_last_and_never_computes_one():
+    """The time player's frames are pushed on the event loop: while the first stage's
+    first orbit is what is drawn (the whole run not yet computed), a frame indexes that
+    part and computes nothing; once the whole run is drawn, the whole run."""
+    from app import compute
+    from app.state import DashboardState
+    from app.views import LumpedView, _thread_values
+
+    state = DashboardState(orbits=3, beads=2)
+    view = LumpedView(state=state)
+    view.build()
+    inputs = state.inputs()
+    compute._lumped.cache_clear()
+    with _thread_values(stage=0, inputs=inputs):
+        part = view.run()
+    before = compute._lumped.cache_info()
+    with _thread_values(player=True):
+        caption = view.caption()
+        view.chain(1)
+    assert compute._lumped.cache_info().misses == before.misses  # nothing computed
+    assert f"orbit {part.theta[-1] / (2 * np.pi):.2f}" in caption
+    with _thread_values(stage=1, inputs=inputs):
+        whole = view.run()
+    with _thread_values(player=True):
+        assert f"orbit {whole.theta[-1] / (2 * np.pi):.2f}" in view.caption()
+
+
 def test_the_lumped_tab_computes_ahead_the_runs_its_resolution_reads():
     """The work the Beyond the Note tab computes ahead (beside its whole run) is the runs at
     half and at twice the beads that the resolution stage then reads from the cache: after
