@@ -550,12 +550,18 @@ class LumpedView(View):
         """The run this stage draws; for the time player's frames, the run drawn last (a
         frame only indexes a run: computed on the event loop, the whole run would hold
         every session for half a second, and until the second stage it is not computed)."""
-        if getattr(_LEVEL, "player", False) and self._shown is not None:
-            return self._shown
+        if getattr(_LEVEL, "player", False) and self._run_drawn is not None:
+            return self._run_drawn
         r = compute.lumped(self.inputs(), self.PREFIX if self._prefix() else None)
         if stage() is not None:
-            self._shown = r
+            self._run_computed = r  # (a stage's plots all draw the one run)
         return r
+
+    def _apply(self, result) -> None:
+        """Push a stage's results; its run is the player's from now on (not from when it
+        was computed: a frame never shows a run the other plots do not)."""
+        super()._apply(result)
+        self._run_drawn = self._run_computed
 
     def ahead(self, inputs: Inputs) -> list:
         """The runs at half and at twice the beads that the third stage reads, computed
@@ -665,7 +671,7 @@ class LumpedView(View):
                 item.show(item.compute())
 
     def build(self):
-        self._shown = None  # the run drawn last (run())
+        self._run_drawn = self._run_computed = None  # (run())
         self.player = pn.widgets.Player(start=0, end=self.FRAMES, value=self.FRAMES,
                                         interval=150, loop_policy="loop", width=360,
                                         label="time (the chain drawn below)")

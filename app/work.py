@@ -311,13 +311,13 @@ class Session:
         schedules it so that it delays no cheap one). A tuple instead gives that flag for
         each of the leading stages that a release waits for: each computes as a first
         stage does (at the normal priority, counted as :attr:`waiting`), the rest as
-        refinements (the lumped tab: its run's first orbit, cheap, then the whole run,
-        heavy). ``ahead``: work a later stage reads from a cache (the lumped tab's runs at
-        other beads), computed in turn on the refining thread from the start of the last
-        stage a release waits for on, beside it, its results dropped; between its parts it
-        waits only while no core is idle (:meth:`Pool.yield_to_first_stages`), and a newer
-        call stops it at its next :func:`check`. (Without a document it is not run: the
-        stages compute what they read.)
+        refinements (the lumped tab: its run's first orbit, then the whole run).
+        ``ahead``: work a later stage reads from a cache (the lumped tab's runs at other
+        beads), computed in turn on the refining thread from the start of the last stage a
+        release waits for on, beside it, its results dropped; between its parts it waits
+        only while no core is idle (:meth:`Pool.yield_to_first_stages`), and a newer call
+        stops it at its next :func:`check`. (Without a document it is not run: the stages
+        compute what they read.)
 
         Called on the document's thread (a param watcher); a newer call with the same
         ``key`` supersedes this one.

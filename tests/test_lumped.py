@@ -614,7 +614,8 @@ def test_the_lumped_tab_draws_its_run_s_first_orbit_first_and_says_so():
 def test_the_time_player_indexes_the_run_drawn_last_and_never_computes_one():
     """The time player's frames are pushed on the event loop: while the first stage's
     first orbit is what is drawn (the whole run not yet computed), a frame indexes that
-    part and computes nothing; once the whole run is drawn, the whole run."""
+    part and computes nothing; a stage computed but not yet pushed does not change what a
+    frame shows; once the whole run is pushed, a frame shows the whole run."""
     from app import compute
     from app.state import DashboardState
     from app.views import LumpedView, _thread_values
@@ -624,18 +625,22 @@ def test_the_time_player_indexes_the_run_drawn_last_and_never_computes_one():
     view.build()
     inputs = state.inputs()
     compute._lumped.cache_clear()
-    with _thread_values(stage=0, inputs=inputs):
-        part = view.run()
+
+    def frame_orbit() -> str:
+        with _thread_values(player=True):
+            view.chain(1)
+            return view.caption()
+
+    view._apply(view._stage(compute.FINE, inputs, 0)())
+    part = compute.lumped(inputs, view.PREFIX)
     before = compute._lumped.cache_info()
-    with _thread_values(player=True):
-        caption = view.caption()
-        view.chain(1)
+    assert f"orbit {part.theta[-1] / (2 * np.pi):.2f}" in frame_orbit()
     assert compute._lumped.cache_info().misses == before.misses  # nothing computed
-    assert f"orbit {part.theta[-1] / (2 * np.pi):.2f}" in caption
-    with _thread_values(stage=1, inputs=inputs):
-        whole = view.run()
-    with _thread_values(player=True):
-        assert f"orbit {whole.theta[-1] / (2 * np.pi):.2f}" in view.caption()
+    second = view._stage(compute.FINE, inputs, 1)()
+    assert f"orbit {part.theta[-1] / (2 * np.pi):.2f}" in frame_orbit()  # not yet pushed
+    view._apply(second)
+    whole = compute.lumped(inputs)
+    assert f"orbit {whole.theta[-1] / (2 * np.pi):.2f}" in frame_orbit()
 
 
 def test_the_lumped_tab_computes_ahead_the_runs_its_resolution_reads():
