@@ -213,6 +213,8 @@ class Pool:
                 self._heavy.append(owner)
             else:
                 self._cheap += 1
+            # work ahead waiting while this one was queued may go on if a core is idle
+            self._ready.notify_all()
 
         def run() -> None:
             try:
