@@ -4,7 +4,9 @@ A :class:`LivePlot` draws a :class:`app.plots.Plot` (curves, scatters, a mesh an
 plain arrays) as a Bokeh figure once (:func:`draw`). A redraw takes the new plot and, when
 it has the same layers as the drawn one, only writes their arrays into the figure's
 existing glyph sources (and moves the lines): no new or moved Bokeh models, so the browser
-gets the new columns and repaints. A plot with other layers is drawn afresh. Axes without
+gets the new columns and repaints. A plot with other layers is drawn afresh, in the thread
+that computed it where it can (:meth:`LivePlot.drawn`): the event loop only attaches the
+figure. Axes without
 fixed limits are fitted to the new data with HoloViews' padding (as its ``framewise``
 option does).
 
@@ -401,15 +403,27 @@ class LivePlot:
         """The current ``plot()`` (or :data:`KEEP`), or the exception it raised."""
         return attempt(self._plot)
 
+    def drawn(self, plot) -> Drawing | None:
+        """The figure :meth:`show` would draw afresh for ``plot`` (a :meth:`compute`
+        result), drawn now; None if it would push into the drawn one. A stage calls this
+        in its worker thread, so that building a figure's Bokeh models (25-35 ms each; a
+        tab's first paint draws 3-6) is not the work of the event loop that serves every
+        session."""
+        if not self.attaches(plot) or isinstance(plot, Exception):
+            return None
+        drawing = attempt(lambda: draw(plot))
+        return None if isinstance(drawing, Exception) else drawing
+
     def attaches(self, plot) -> bool:
         """Whether :meth:`show` of ``plot`` attaches new Bokeh models (a figure drawn afresh,
         a message in its place) rather than pushing into the drawn ones."""
         return plot is not KEEP and (isinstance(plot, Exception) or not self._pushes(plot))
 
-    def show(self, plot: Plot | Exception) -> None:
+    def show(self, plot: Plot | Exception, drawn: Drawing | None = None) -> None:
         """Draw ``plot``: push its arrays, or render it when its layers differ from the
-        drawn ones. An exception is shown as text instead of the plot (the next plot is
-        rendered afresh). :data:`KEEP` keeps the drawn plot."""
+        drawn ones (as ``drawn``, if given: :meth:`drawn`'s figure for it). An exception is
+        shown as text instead of the plot (the next plot is rendered afresh). :data:`KEEP`
+        keeps the drawn plot."""
         if plot is KEEP:
             return
         if isinstance(plot, Exception):
@@ -417,7 +431,7 @@ class LivePlot:
             self.pane.object = text_div(f"Could not compute this plot: {plot}")
             return
         if not self._pushes(plot):
-            self._drawing = draw(plot)
+            self._drawing = drawn or draw(plot)
             self.pane.object = self._drawing.figure
             return
         for push, layer in zip(self._drawing.pushes, plot.layers, strict=True):
@@ -453,14 +467,18 @@ class LiveText:
         """The current ``text()``, or the exception it raised."""
         return attempt(self._text)
 
+    def drawn(self, text) -> None:
+        """None: nothing to draw beforehand (:meth:`LivePlot.drawn`)."""
+        return None
+
     def attaches(self, text) -> bool:
         """Whether :meth:`show` attaches new Bokeh models: never (the Markdown and the
         message are changed in place)."""
         return False
 
-    def show(self, text: str | Exception) -> None:
+    def show(self, text: str | Exception, drawn: None = None) -> None:
         """Show the Markdown ``text``, or an exception as plain text (:data:`KEEP`: keep
-        what is shown)."""
+        what is shown); ``drawn`` as :meth:`LivePlot.show`'s (always None here)."""
         if text is KEEP:
             return
         failed = isinstance(text, Exception)

@@ -132,8 +132,11 @@ class View(pn.viewable.Viewer):
             self._redraw()
 
     def _compute(self) -> list:
+        """[the items, their results, the figures to be drawn afresh for them] (a stage:
+        those figures are drawn here, in the worker thread: :meth:`app.live.LivePlot.drawn`)."""
         items = list(self._items)
-        return [items, [item.compute() for item in items]]
+        values = [item.compute() for item in items]
+        return [items, values, [item.drawn(v) for item, v in zip(items, values, strict=True)]]
 
     def inputs(self) -> Inputs:
         """The controls drawn: in a redraw's stage those of the release that queued it (one
@@ -161,7 +164,17 @@ class View(pn.viewable.Viewer):
         inputs = self.state.inputs()
         self.session.run(id(self), [self._stage(lv, inputs, i)
                                     for i, lv in enumerate(self.levels)],
-                         self._apply, heavy=self.heavy, ahead=self.ahead(inputs))
+                         self._apply, heavy=self.heavy, ahead=self.ahead(inputs),
+                         costly=self._attaches)
+
+    def _attaches(self, result) -> bool:
+        """Whether applying ``result`` attaches new Bokeh models (a plot drawn afresh:
+        the costly apply of a tab's first paint)."""
+        if isinstance(result, Exception):
+            return True
+        items, values = result[:2]
+        return items == self._items and any(item.attaches(value) for item, value
+                                            in zip(items, values, strict=True))
 
     def _apply(self, result) -> None:
         """Push computed plots and texts, the changes sent to the browser as one message
@@ -170,7 +183,8 @@ class View(pn.viewable.Viewer):
         document's model graph. Results for the items of an earlier build are dropped."""
         if isinstance(result, Exception):
             result = [list(self._items), [result] * len(self._items)]
-        items, values = result
+        items, values = result[:2]
+        drawn = result[2] if len(result) > 2 else [None] * len(items)  # (_compute)
         if items != self._items:
             return
         doc = pn.state.curdoc
@@ -178,11 +192,10 @@ class View(pn.viewable.Viewer):
         # graph once, not once per figure (per figure it took a third of a tab's first paint);
         # a push attaches none, and is not frozen (leaving a freeze recomputes the whole
         # graph: under 10 users that was most of the event loop's time, docs/performance.md)
-        fresh = doc is not None and any(item.attaches(value)
-                                        for item, value in zip(items, values, strict=True))
+        fresh = doc is not None and self._attaches(result)
         with pn.io.hold(), (doc.models.freeze() if fresh else nullcontext()):
-            for item, value in zip(items, values, strict=True):
-                item.show(value)
+            for item, value, figure in zip(items, values, drawn, strict=True):
+                item.show(value, figure)
 
     def _build(self, **_):
         self._items, self._exported = [], []  # the plots of an earlier build are gone

@@ -28,7 +28,10 @@ and a queue of one session's releases held up everyone (issue 14). Here:
   lumped tab's runs at other beads), computed on the refining thread beside its last
   leading stage and waiting between parts only while no core is idle;
 - results are applied on the session's own document (``add_next_tick_callback``, Bokeh's
-  thread-safe entry), and the session's busy flag counts only its own jobs;
+  thread-safe entry), and the session's busy flag counts only its own jobs; an apply that
+  attaches new models (a tab's first paint: 0.2-0.4 s of the one event loop) waits while
+  cheaper applies of any session are queued, and two such are spaced, so that ten tabs
+  opening at once do not hold up a release's push behind them (issue 30 item 2);
 - a closed session (its page gone) queues nothing more on its document: a stage stopped
   by the close (its :class:`Cancelled` passes through every :func:`attempt`) or finishing
   after it is dropped in its thread. A callback queued on a destroyed document never runs,
@@ -43,6 +46,7 @@ from __future__ import annotations
 import collections
 import contextlib
 import itertools
+import math
 import os
 import sys
 import threading
@@ -82,6 +86,19 @@ def check() -> None:
 # At nice 19 (weight 15) it got 1.4 %, and a host's unrelated load starved it for minutes
 # (issue 27 item 3).
 REFINE_NICE = 10
+# Applies that attach new models (a tab's first paint: 0.2-0.4 s of the one event loop,
+# :meth:`Session.run`'s ``costly``) give way to cheaper ones: one waits while a cheap
+# apply of any session is queued, up to APPLY_DEFER [s] after its result was ready, and
+# two of them are APPLY_GAP [s] apart at least, so that the loop reads the releases that
+# arrived meanwhile between them (ten tabs opening at once ran back to back for seconds)
+APPLY_DEFER = 0.5
+APPLY_GAP = 0.02
+# the cheap applies queued on the event loop and not yet run, as tokens their callbacks
+# hold (a callback of a destroyed document is dropped unrun, and its token with it), and
+# when the last costly apply ended [time.monotonic() s]
+_CHEAP: weakref.WeakSet = weakref.WeakSet()
+_CHEAP_LOCK = threading.Lock()
+_COSTLY_END = [-math.inf]
 # [s] the longest a refinement waits between two of its parts while first stages are
 # queued or running: under a stream of releases it still computes a part at least this
 # often (at REFINE_NICE), so every view catches up (issue 30 item 3)
@@ -284,6 +301,7 @@ class Session:
         # (run(heavy=...), one flag per such stage)
         self._heavy: dict = {}
         self._ahead: dict = {}  # key -> the work ahead of its newest request (run(ahead=...))
+        self._costly: dict = {}  # key -> its run(costly=...)
         self._told = False  # what on_busy was last told
 
     @property
@@ -305,7 +323,8 @@ class Session:
     def run(self, key, stages: Sequence[Callable[[], object]],
             apply: Callable[[object], None], spin: bool = False,
             heavy: bool | tuple[bool, ...] = False,
-            ahead: Sequence[Callable[[], object]] = ()) -> None:
+            ahead: Sequence[Callable[[], object]] = (),
+            costly: Callable[[object], bool] | None = None) -> None:
         """Compute ``stages`` in turn off the loop, applying each result with ``apply`` on
         the document (a stage's exception is passed to ``apply`` as the result). With
         ``spin`` every stage counts as :attr:`waiting` (a download the user waits for);
@@ -319,7 +338,9 @@ class Session:
         release waits for on, beside it, its results dropped; between its parts it waits
         only while no core is idle (:meth:`Pool.yield_to_first_stages`), and a newer call
         stops it at its next :func:`check`. (Without a document it is not run: the stages
-        compute what they read.)
+        compute what they read.) ``costly(result)``, asked in the worker thread: whether
+        applying ``result`` attaches new models (a first paint); such an apply lets the
+        cheaper ones queued on the loop go first (APPLY_DEFER, APPLY_GAP).
 
         Called on the document's thread (a param watcher); a newer call with the same
         ``key`` supersedes this one.
@@ -328,6 +349,7 @@ class Session:
         self._jobs[key] = (tuple(stages), apply)
         self._heavy[key] = heavy if isinstance(heavy, tuple) else (bool(heavy),)
         self._ahead[key] = tuple(ahead)
+        self._costly[key] = costly
         if spin:
             self._spin.add(key)
         if self._doc is None:
@@ -365,6 +387,7 @@ class Session:
             self._state[key] = "running" if first else "refining"
             gen = self._gen[key]
             stages, _ = self._jobs[key]
+            costly = self._costly[key]
         # stale: the session closed, a newer job took the key (a release while it refines)
         # or a newer release came while this first stage runs (it stops at its next
         # check(), and _done runs it for the newest values)
@@ -379,7 +402,9 @@ class Session:
             return
         finally:
             _RUNNING.stale, _RUNNING.refining = None, False
-        self._later(lambda: self._done(key, ticket, gen, i, result))
+        asked = attempt(lambda: costly(result)) if costly is not None else False
+        self._later(lambda: self._done(key, ticket, gen, i, result),
+                    costly=not isinstance(asked, Exception) and bool(asked))
 
     def _work_ahead(self, key, gen: int, work: Callable[[], object]) -> None:
         """Refining thread: ``work`` for request ``gen`` of ``key``, unless superseded."""
@@ -423,20 +448,51 @@ class Session:
             self._told = waiting
             self._on_busy(waiting)
 
-    def _later(self, fn: Callable[[], None]) -> None:
-        """Run ``fn`` on the document's thread (with it as Panel's current document)."""
+    def _later(self, fn: Callable[[], None], costly: bool = False) -> None:
+        """Run ``fn`` on the document's thread (with it as Panel's current document); if
+        ``costly``, after the cheap applies queued meanwhile by any session (for up to
+        APPLY_DEFER) and APPLY_GAP after the last costly one at least (the event loop
+        serves every session, one callback at a time)."""
         from panel.io.state import set_curdoc
 
         doc = self._doc
         if self._closed:  # a callback queued on a destroyed document is never run, and
             return  # what it holds (the session's views and state) is never freed
+        until = time.monotonic() + APPLY_DEFER
+        token = None if costly else _Own()
 
         def callback() -> None:
-            with set_curdoc(doc):
-                fn()
+            if costly:
+                now = time.monotonic()
+                with _CHEAP_LOCK:
+                    cheap = len(_CHEAP) > 0 and now < until
+                gap = _COSTLY_END[0] + APPLY_GAP - now
+                if cheap or gap > 0:  # behind the cheap ones: they are queued already
+                    self._queue(callback, 0.0 if cheap else gap)
+                    return
+            else:
+                with _CHEAP_LOCK:
+                    _CHEAP.discard(token)
+            try:
+                with set_curdoc(doc):
+                    fn()
+            finally:
+                if costly:
+                    _COSTLY_END[0] = time.monotonic()
 
+        if token is not None:
+            with _CHEAP_LOCK:
+                _CHEAP.add(token)
+        self._queue(callback)
+
+    def _queue(self, callback: Callable[[], None], delay: float = 0.0) -> None:
+        """Queue ``callback`` on the document's thread (any thread), ``delay`` [s] from
+        now at the earliest (a delay only from the document's thread)."""
         try:
-            doc.add_next_tick_callback(callback)
+            if delay > 0:
+                self._doc.add_timeout_callback(callback, max(1, math.ceil(delay * 1e3)))
+            else:
+                self._doc.add_next_tick_callback(callback)
         except Exception:  # noqa: BLE001 - the session was destroyed meanwhile
             self._closed = True
 

@@ -345,6 +345,50 @@ def test_a_plot_with_other_layers_is_rendered_afresh():
             if isinstance(r, GlyphRenderer)] == [[1, 2]]
 
 
+def test_a_first_paint_is_a_costly_apply_and_a_push_is_not():
+    """Issue 30 item 2: what a view tells its Session of a result (``costly``: whether its
+    apply attaches new models, and so waits for the cheaper applies queued on the loop):
+    its first paint does, a redraw of the same layers does not, an error does."""
+    s = DashboardState()
+    view, fresh = HistoryView(state=s), HistoryView(state=s)
+    view._build()  # (without a server the first paint is applied at once)
+    fresh.build()  # its plots, not drawn yet
+    assert fresh._attaches(fresh._compute())
+    assert not view._attaches(view._compute())
+    assert view._attaches(RuntimeError("x"))
+
+
+def test_a_first_paint_s_figures_are_drawn_in_the_worker_thread(monkeypatch):
+    """Issue 30 item 2: a stage draws the figures its first paint attaches in the thread
+    that computes it (``LivePlot.drawn``: 25-35 ms each), and the apply attaches those very
+    figures: it draws none itself; a redraw of the same layers draws none at all."""
+    import threading
+
+    from app import live
+
+    drawn, made = [], live.draw
+
+    def draw(plot):
+        figure = made(plot)
+        drawn.append((threading.current_thread(), figure.figure))
+        return figure
+
+    monkeypatch.setattr(live, "draw", draw)
+    view = HistoryView(state=DashboardState())
+    view.build()  # its plots, not drawn yet
+    results = []
+    worker = threading.Thread(target=lambda: results.append(view._compute()))
+    worker.start()
+    worker.join()
+    view._apply(results[0])
+    plots = [item for item in view._items if isinstance(item, LivePlot)]
+    assert len(drawn) == len(plots) > 0
+    assert all(thread is worker for thread, _ in drawn)
+    assert [item.pane.object for item in plots] == [figure for _, figure in drawn]
+    view.state.eps_m = 0.61  # (computed and applied here: no server)
+    assert len(drawn) == len(plots)
+
+
 def test_a_plot_whose_data_fails_shows_the_error_and_recovers():
     """A redraw that raises shows the message in place of the plot (the session goes on);
     the next good redraw draws the plot again."""

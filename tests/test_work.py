@@ -23,6 +23,9 @@ class FakeDoc:
         with self.lock:
             self.callbacks.append(cb)
 
+    def add_timeout_callback(self, cb, milliseconds):
+        threading.Timer(milliseconds / 1e3, self.add_next_tick_callback, (cb,)).start()
+
     def run_pending(self, timeout=10.0, until=None):
         """Run queued callbacks until ``until()`` holds (default: one batch ran)."""
         deadline = time.time() + timeout
@@ -309,6 +312,51 @@ def _wait(cond, timeout=5.0) -> bool:
     while not cond() and time.time() < deadline:
         time.sleep(0.005)
     return cond()
+
+
+def test_a_costly_apply_lets_the_cheap_ones_queued_go_first(monkeypatch):
+    """Issue 30 item 2: an apply that attaches new models (``costly``: a tab's first paint,
+    0.2-0.4 s of the one event loop) waits while cheap applies of any session are queued:
+    another session's push queued after it is applied before it. It waits APPLY_DEFER at
+    most (here 0.3 s), though a cheap one is never run (its document gone), and that one's
+    token goes with its callback. Two costly applies ready at once are APPLY_GAP apart (here
+    0.2 s), so that the loop reads what arrived meanwhile."""
+    import gc
+
+    from app import work
+
+    monkeypatch.setattr(work, "APPLY_DEFER", 0.3)
+    monkeypatch.setattr(work, "APPLY_GAP", 0.2)
+    doc, applied = FakeDoc(), []
+
+    def paint(tag):
+        return lambda: (tag, time.monotonic())
+
+    def costly(result):
+        return result[0].startswith("paint")
+
+    first, second, pushing = Session(doc), Session(doc), Session(doc)
+    first.run("fig", [paint("paint 1")], applied.append, costly=costly)
+    second.run("fig", [paint("paint 2")], applied.append, costly=costly)
+    assert _wait(lambda: len(doc.callbacks) == 2)
+    pushing.run("fig", [paint("push")], applied.append, costly=costly)
+    assert _wait(lambda: len(doc.callbacks) == 3)
+    t = time.monotonic()
+    doc.run_pending(until=lambda: len(applied) == 3)
+    assert [a[0] for a in applied] == ["push", "paint 1", "paint 2"]
+    assert time.monotonic() - t >= 0.2  # (the second paint's result was ready 0.2 s before)
+    gone = [FakeDoc()]  # its callbacks never run
+    Session(gone[0]).run("fig", [paint("push")], applied.append)
+    assert _wait(lambda: len(gone[0].callbacks) == 1)
+    time.sleep(0.2)  # (past APPLY_GAP)
+    first.run("fig", [paint("paint 3")], applied.append, costly=costly)
+    t = time.monotonic()
+    doc.run_pending(until=lambda: len(applied) == 4)
+    assert applied[3][0] == "paint 3" and 0.3 <= time.monotonic() - t < 5
+    assert len(work._CHEAP) == 1
+    gone.clear()
+    gc.collect()
+    assert len(work._CHEAP) == 0
 
 
 def test_a_cheap_first_stage_never_waits_behind_heavy_ones():
