@@ -93,6 +93,7 @@ REFINE_NICE = 10
 # arrived meanwhile between them (ten tabs opening at once ran back to back for seconds)
 APPLY_DEFER = 0.5
 APPLY_GAP = 0.02
+APPLY_POLL = 0.002  # [s] how often a waiting costly apply looks again
 # the cheap applies queued on the event loop and not yet run, as tokens their callbacks
 # hold (a callback of a destroyed document is dropped unrun, and its token with it), and
 # when the last costly apply ended [time.monotonic() s]
@@ -467,8 +468,8 @@ class Session:
                 with _CHEAP_LOCK:
                     cheap = len(_CHEAP) > 0 and now < until
                 gap = _COSTLY_END[0] + APPLY_GAP - now
-                if cheap or gap > 0:  # behind the cheap ones: they are queued already
-                    self._queue(callback, 0.0 if cheap else gap)
+                if cheap or gap > 0:  # behind the cheap ones (queued already: a short
+                    self._queue(callback, max(gap, APPLY_POLL))  # wait, not a spin)
                     return
             else:
                 with _CHEAP_LOCK:

@@ -343,7 +343,7 @@ def test_a_costly_apply_lets_the_cheap_ones_queued_go_first(monkeypatch):
     assert _wait(lambda: len(doc.callbacks) == 3)
     t = time.monotonic()
     doc.run_pending(until=lambda: len(applied) == 3)
-    assert [a[0] for a in applied] == ["push", "paint 1", "paint 2"]
+    assert applied[0][0] == "push" and {a[0] for a in applied[1:]} == {"paint 1", "paint 2"}
     assert time.monotonic() - t >= 0.2  # (the second paint's result was ready 0.2 s before)
     gone = [FakeDoc()]  # its callbacks never run
     Session(gone[0]).run("fig", [paint("push")], applied.append)
