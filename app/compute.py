@@ -14,7 +14,7 @@ from tethermodel.asymptotics import approximation, approximation_error
 from tethermodel.maps import bifurcation_drag_pair
 from tethermodel.studies import on_one_core
 
-from .inputs import PHYSICS, TETHER, Inputs
+from .inputs import DEFAULT, PHYSICS, TETHER, Inputs
 from .work import check
 
 DEG = 180 / np.pi
@@ -28,9 +28,15 @@ DRAG = ("eps_m", "eps_L", "H", "atmosphere", "probe_altitude")
 LUMPED = HISTORY + TETHER + ("models",)  # the lumped tether beside the chosen rigid models
 
 
+def _dragless(key: Inputs, drag: bool) -> Inputs:
+    """``key`` with the atmosphere's inputs (H, atmosphere) at their defaults if ``drag`` is
+    off: a result without drag does not read them, so that an H release keeps it."""
+    return key if drag else key.replace(H=DEFAULT.H, atmosphere=DEFAULT.atmosphere)
+
+
 def history(inputs: Inputs, model: str):
     """(orbits axis, alpha1 [deg], alpha2 [deg]) of ``model`` on the fast engine."""
-    return _history(inputs.only(*HISTORY), model)
+    return _history(_dragless(inputs.only(*HISTORY), inputs.drag), model)
 
 
 @functools.lru_cache(maxsize=256)
@@ -100,9 +106,10 @@ RESOLUTIONS = {"coarse": COARSE, "medium": MEDIUM, "fine": FINE}
 # Fig. 1 at each stage: (eccentricities, most perigees (None: as many as asked), whether
 # shadow trajectories flag chaos)
 BIFURCATION_LEVELS = ((17, 20, False), (50, 60, True), (200, None, True))
-# the work of a part of a stage, in eccentricities x perigees: 100 e at 200 perigees (the
-# longest a stale refinement holds the refining thread: about 0.8 s on two idle cores for
-# the tidal model), the COARSE and MEDIUM stages in one. Parts this large keep the engine's
+# the work of a part of a stage, of one drag setting, in eccentricities x perigees: 100 e at
+# 200 perigees (the longest a stale refinement holds the refining thread: about 0.5 s on
+# two idle cores for the tidal model with drag, 0.2 s without), the COARSE and MEDIUM
+# stages in one per drag setting. Parts this large keep the engine's
 # groups (one step count, with or without drag) large: the FINE stage of the default
 # mission took 2.5-2.8 s in parts of 40 e, 1.5-1.7 s in parts of 100 e (docs/performance.md)
 BIFURCATION_PART = 20000
@@ -112,24 +119,25 @@ def bifurcation(inputs: Inputs, model: str | None = None, *, level: int = FINE):
     """{drag: (e values in [0, e_max(e)], perigee states, tumbled | chaotic flags)} for drag
     False and True (the Note's Fig. 1) of ``model`` (default: the first chosen), at the
     resolution of stage ``level`` (:data:`BIFURCATION_LEVELS`; the COARSE stage flags only
-    tumbling), computed in parts of BIFURCATION_PART eccentricities x perigees."""
+    tumbling), each drag setting computed and cached on its own (the one without drag reads
+    no atmosphere) in parts of BIFURCATION_PART eccentricities x perigees."""
     n_e, most, chaos = BIFURCATION_LEVELS[level]
     key = inputs.only(*BIFURCATION).replace(e=0.0, models=(model or inputs.model,))
     if most is not None:
         key = key.replace(strobe_orbits=min(inputs.strobe_orbits, most))
-    return _bifurcation(key, e_max(inputs.e), n_e, chaos)
+    return {drag: _bifurcation(_dragless(key, drag), e_max(inputs.e), n_e, chaos, drag)
+            for drag in (False, True)}
 
 
-@functools.lru_cache(maxsize=32)
-def _bifurcation(inputs: Inputs, emax: float, n_e: int, flag_chaos: bool):
+@functools.lru_cache(maxsize=64)
+def _bifurcation(inputs: Inputs, emax: float, n_e: int, flag_chaos: bool, drag: bool):
     es = np.linspace(0.0, emax, n_e)
     size = max(1, BIFURCATION_PART // inputs.strobe_orbits)
     parts = []
     for i in range(0, n_e, size):
         check()  # (a newer release stops a stale refinement here)
-        parts.append(_bifurcation_part(inputs, tuple(es[i:i + size]), flag_chaos))
-    return {drag: (es, np.concatenate([p[drag][0] for p in parts]),
-                   np.concatenate([p[drag][1] for p in parts])) for drag in (False, True)}
+        parts.append(_bifurcation_part(inputs, tuple(es[i:i + size]), flag_chaos, drag))
+    return es, np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
 
 def phase(inputs: Inputs, model: str, *, level: int = FINE):
@@ -139,13 +147,12 @@ def phase(inputs: Inputs, model: str, *, level: int = FINE):
     key = inputs.only(*BIFURCATION).replace(models=(model,))
     if level == COARSE:
         key = key.replace(strobe_orbits=min(inputs.strobe_orbits, BIFURCATION_LEVELS[COARSE][1]))
-    return _phase(key)
+    return {drag: _phase(_dragless(key, drag), drag) for drag in (False, True)}
 
 
-@functools.lru_cache(maxsize=64)
-def _phase(inputs: Inputs):
-    part = _bifurcation_part(inputs.replace(e=0.0), (inputs.e,), False)
-    return {drag: part[drag][0][0] for drag in (False, True)}
+@functools.lru_cache(maxsize=128)
+def _phase(inputs: Inputs, drag: bool):
+    return _bifurcation_part(inputs.replace(e=0.0), (inputs.e,), False, drag)[0][0]
 
 
 class Cluster:
@@ -170,14 +177,14 @@ def _offloaded(fn):
     return run
 
 
-def _bifurcation_computed(inputs: Inputs, es: tuple, flag_chaos: bool):
-    """{drag: (perigee states, tumbled | chaotic flags)} of Fig. 1 at the eccentricities
-    ``es`` (a part of :func:`bifurcation`; each case is integrated on its own, so the parts
-    make the whole bit for bit)."""
+def _bifurcation_computed(inputs: Inputs, es: tuple, flag_chaos: bool, drag: bool):
+    """(perigee states, tumbled | chaotic flags) of Fig. 1 at the eccentricities ``es``
+    without or with ``drag`` (a part of :func:`bifurcation`; each case is integrated on its
+    own, so the parts make the whole bit for bit)."""
     m = inputs.mission()  # (e = 0: each case's e is set by the batch)
-    off, on = bifurcation_drag_pair(m.params(), np.asarray(es), inputs.strobe_orbits, m,
-                                    model=inputs.model, flag_chaos=flag_chaos)
-    return {False: (off.states, ~off.regular), True: (on.states, ~on.regular)}
+    res, = bifurcation_drag_pair(m.params(), np.asarray(es), inputs.strobe_orbits, m,
+                                 model=inputs.model, flag_chaos=flag_chaos, settings=(drag,))
+    return res.states, ~res.regular
 
 
 _bifurcation_part = _offloaded(_bifurcation_computed)
@@ -203,8 +210,8 @@ def parameter_map(inputs: Inputs, drag: bool | None = None, *, level: int = FINE
     on the FINE grid of MAP_LEVELS[FINE] points per axis, computed at the resolution of
     stage ``level`` in parts of MAP_PART eps_m values. The maxima are over ``orbits``
     from rest; a tumbled cell's maxima are NaN."""
-    drag = inputs.drag if drag is None else drag
-    key = inputs.only(*MAP).replace(models=(inputs.model,), drag=bool(drag))
+    drag = bool(inputs.drag if drag is None else drag)
+    key = _dragless(inputs.only(*MAP).replace(models=(inputs.model,), drag=drag), drag)
     return _parameter_map(key, MAP_LEVELS[level], MAP_LEVELS[FINE], orbits)
 
 

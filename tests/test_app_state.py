@@ -561,16 +561,53 @@ def test_a_fig1_panel_pushes_between_scatter_and_image_in_place():
 
 def test_a_result_is_cached_on_the_inputs_it_reads():
     """Another control's change keeps a cached result: Fig. 1 reads neither the histories'
-    orbits nor the models after the first, the drag summary not the eccentricity."""
+    orbits nor the models after the first, its part without drag (and the phase portrait's,
+    the map's, a history's) not the atmosphere, the drag summary not the eccentricity."""
     from app import compute
     from app.inputs import DEFAULT
 
     a = DEFAULT.replace(strobe_orbits=10)
     first = compute.bifurcation(a, level=compute.COARSE)
-    assert compute.bifurcation(a.replace(orbits=3, models=("tidal", "exact")),
-                               level=compute.COARSE) is first
-    assert compute.bifurcation(a.replace(models=("note",)), level=compute.COARSE) is not first
+    again = compute.bifurcation(a.replace(orbits=3, models=("tidal", "exact")),
+                                level=compute.COARSE)
+    assert all(again[drag] is first[drag] for drag in (False, True))
+    other = compute.bifurcation(a.replace(models=("note",)), level=compute.COARSE)
+    assert not any(other[drag] is first[drag] for drag in (False, True))
+    for h, atmosphere in ((DEFAULT.H * 1.5, DEFAULT.atmosphere), (DEFAULT.H, "ussa1976")):
+        b = a.replace(H=h, atmosphere=atmosphere)
+        airless = compute.bifurcation(b, level=compute.COARSE)
+        assert airless[False] is first[False] and airless[True] is not first[True]
+        for result in (lambda x, drag: compute.phase(x, x.model, level=compute.COARSE)[drag],
+                       lambda x, drag: compute.parameter_map(x, drag, level=compute.COARSE)):
+            assert result(b, False) is result(a, False)
+            assert result(b, True) is not result(a, True)
+        kept = {drag: compute.history(b.replace(orbits=2, drag=drag), "note")
+                is compute.history(a.replace(orbits=2, drag=drag), "note")
+                for drag in (False, True)}
+        assert kept == {False: True, True: False}
     assert compute.drag_summary(DEFAULT.replace(e=0.05)) is compute.drag_summary(DEFAULT)
+
+
+def test_a_result_without_drag_is_the_same_in_any_atmosphere():
+    """What lets an atmosphere's change keep the results without drag: Fig. 1's part without
+    drag computed in another atmosphere is bit for bit the cached one (and the part with
+    drag is not), and so is the pair's own part without drag."""
+    from app import compute
+    from app.inputs import DEFAULT
+
+    key = DEFAULT.only(*compute.BIFURCATION).replace(e=0.0, strobe_orbits=8)
+    es = (0.0, 0.004, 0.011)
+    for model in ("note", "exact"):
+        k = key.replace(models=(model,))
+        off = compute._bifurcation_computed(k, es, True, False)
+        thin = k.replace(H=DEFAULT.H * 0.7, atmosphere="ussa1976")
+        assert all(np.array_equal(x, y) for x, y in zip(
+            compute._bifurcation_computed(thin, es, True, False), off, strict=True))
+        on = compute._bifurcation_computed(k, es, True, True)[0]
+        assert not np.array_equal(compute._bifurcation_computed(thin, es, True, True)[0], on)
+        m = k.mission()
+        pair = tm.maps.bifurcation_drag_pair(m.params(), es, 8, m, model=model)
+        assert np.array_equal(pair[0].states, off[0]) and np.array_equal(pair[1].states, on)
 
 
 def test_eigenmode_plots_read_at_the_design_values():

@@ -62,6 +62,12 @@ def test_drag_pair_equals_separate_runs():
     assert np.array_equal(off.states, bifurcation(m.params(), es, 5).states)
     assert np.array_equal(on.states, bifurcation(m.params(), es, 5, drag=m).states)
     assert np.array_equal(on.lyapunov, bifurcation(m.params(), es, 5, drag=m).lyapunov)
+    alone, = bifurcation_drag_pair(m.params(), es, 5, m, settings=(True,))
+    assert np.array_equal(alone.states, on.states)
+    assert np.array_equal(alone.lyapunov, on.lyapunov)
+    for bad in ((), [True], (1,), "on"):
+        with pytest.raises(TypeError, match="settings"):
+            bifurcation_drag_pair(m.params(), es, 5, m, settings=bad)
 
 
 def test_batch_equals_alone():

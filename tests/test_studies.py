@@ -141,9 +141,10 @@ def _dashboard_offload_is_local(client):
     # locally, each as one batch
     es = tuple(remote_fig1[False][0])
     fig1_key = inputs.only(*compute.BIFURCATION).replace(e=0.0, models=(inputs.model,))
-    local_fig1 = compute._bifurcation_computed(fig1_key.replace(strobe_orbits=15), es, True)
     for drag in (False, True):
-        for a, b in zip(remote_fig1[drag][1:], local_fig1[drag], strict=True):
+        local_fig1 = compute._bifurcation_computed(fig1_key.replace(strobe_orbits=15), es,
+                                                   True, drag)
+        for a, b in zip(remote_fig1[drag][1:], local_fig1, strict=True):
             assert np.array_equal(a, b, equal_nan=True)
     xs, ys = (tuple(np.linspace(*ends, n)) for ends in (compute.MAP_EPS_M, compute.MAP_EPS_L))
     local_map = compute._parameter_map_computed(key, xs, ys, compute.MAP_ORBITS)

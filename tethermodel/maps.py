@@ -72,24 +72,30 @@ def bifurcation(params: Params, e_values, orbits: int, *, model: str = "tidal", 
 
 
 def bifurcation_drag_pair(params: Params, e_values, orbits: int, drag, *, model: str = "tidal",
-                          y0=(0.0, 0.0, 0.0, 0.0), flag_chaos: bool = True
-                          ) -> tuple[BatchResult, BatchResult]:
+                          y0=(0.0, 0.0, 0.0, 0.0), flag_chaos: bool = True,
+                          settings: tuple[bool, ...] = (False, True)
+                          ) -> tuple[BatchResult, ...]:
     """The Note's Fig. 1 without and with drag, integrated as one batch.
 
-    Parameters and returns as :func:`bifurcation` (``drag`` required), for
-    (no drag, with drag). Without drag, lam is taken from the drag's Mission too.
+    Parameters and returns as :func:`bifurcation` (``drag`` required), for each of
+    ``settings`` (drag off: False, on: True; by default (no drag, with drag)). Without drag,
+    lam is taken from the drag's Mission too. Each case is integrated on its own, so a
+    setting alone is bit for bit that setting in the pair.
     """
     es = check_values("e_values", e_values, 0.0, 1.0, lo_open=False)
     check_y0(y0)
-    _check_size(params, 2 * np.size(es), orbits, model, drag, flag_chaos)
+    if (not isinstance(settings, tuple) or not settings
+            or any(not isinstance(s, bool) for s in settings)):
+        raise TypeError(f"settings must be a non-empty tuple of bools, got {settings!r:.60}")
+    _check_size(params, len(settings) * np.size(es), orbits, model, drag, flag_chaos)
     cases, drags = _batch(drag, [params.replace(e=float(e)) for e in es])
-    res, _ = run_batch(cases + cases, check_orbits(orbits), model=model,
-                       drags=[None] * len(cases) + drags, y0=y0, shadow=flag_chaos)
+    res, _ = run_batch(cases * len(settings), check_orbits(orbits), model=model,
+                       drags=[d if on else None for on in settings for d in drags], y0=y0,
+                       shadow=flag_chaos)
     n = len(cases)
-    parts = [BatchResult(res.states[s], res.amax[s], res.tumbled[s], res.chaotic[s],
-                         res.lyapunov[s], res.steps_per_orbit[s])
-             for s in (slice(0, n), slice(n, None))]
-    return parts[0], parts[1]
+    return tuple(BatchResult(res.states[s], res.amax[s], res.tumbled[s], res.chaotic[s],
+                             res.lyapunov[s], res.steps_per_orbit[s])
+                 for s in (slice(i * n, (i + 1) * n) for i in range(len(settings))))
 
 
 def parameter_map(params: Params, x: tuple[str, np.ndarray], y: tuple[str, np.ndarray],
