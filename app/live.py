@@ -403,15 +403,25 @@ class LivePlot:
         """The current ``plot()`` (or :data:`KEEP`), or the exception it raised."""
         return attempt(self._plot)
 
-    def drawn(self, plot) -> Drawing | None:
+    def drawn(self, plot, theme=None) -> Drawing | None:
         """The figure :meth:`show` would draw afresh for ``plot`` (a :meth:`compute`
-        result), drawn now; None if it would push into the drawn one. A stage calls this
-        in its worker thread, so that building a figure's Bokeh models (25-35 ms each; a
-        tab's first paint draws 3-6) is not the work of the event loop that serves every
-        session."""
+        result), drawn now, each of its models themed with ``theme`` (a Bokeh theme: the
+        document's, which the pane and the document apply again as it attaches, a no-op on
+        a model that holds that theme's values); None if it would push into the drawn one.
+        A stage calls this in its worker thread, so that building a figure's Bokeh models
+        (25-35 ms each; a tab's first paint draws 3-6) and theming them are not the work of
+        the event loop that serves every session."""
         if not self.attaches(plot) or isinstance(plot, Exception):
             return None
-        drawing = attempt(lambda: draw(plot))
+
+        def themed() -> Drawing:
+            drawing = draw(plot)
+            if theme is not None:
+                for model in drawing.figure.references():
+                    theme.apply_to_model(model)
+            return drawing
+
+        drawing = attempt(themed)
         return None if isinstance(drawing, Exception) else drawing
 
     def attaches(self, plot) -> bool:
@@ -467,7 +477,7 @@ class LiveText:
         """The current ``text()``, or the exception it raised."""
         return attempt(self._text)
 
-    def drawn(self, text) -> None:
+    def drawn(self, text, theme=None) -> None:
         """None: nothing to draw beforehand (:meth:`LivePlot.drawn`)."""
         return None
 

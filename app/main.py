@@ -10,7 +10,9 @@ import urllib.parse
 import panel as pn
 import panel.io.location
 import param
+from bokeh.themes import Theme as BokehTheme
 from panel.io.resources import LOCAL_DIST
+from panel.theme.fast import FastDefaultTheme
 
 from .collect import COLLECTOR
 from .inputs import GROUPED, GROUPS
@@ -144,11 +146,29 @@ def _location(state: DashboardState) -> list[str]:
 # the page's fonts: the system's (the template's default font comes from Google's servers,
 # which an air-gapped review room cannot reach: a browser test counts external requests)
 SYSTEM_FONTS = "system-ui, -apple-system, 'Segoe UI', Roboto, 'Helvetica Neue', Arial, sans-serif"
-# Panel's Fast design without that web font: a subclass of the same name, as Panel derives
-# the paths of a design's own files from its class name
+
+
+class FastLight(FastDefaultTheme):
+    """Panel's Fast light theme with one Bokeh theme for the process (:data:`BOKEH_THEME`).
+    Panel's builds a new one at every read, and Bokeh re-themes a model unless it is given
+    the very dictionaries it holds: each figure a first paint attached was themed twice on
+    the event loop (by the pane, then by the document it joins), every model of it anew.
+    With one theme, a figure themed where it is drawn (:meth:`app.live.LivePlot.drawn`, in
+    a worker thread) is left as it is by both (docs/dashboard.md)."""
+
+    @property
+    def bokeh_theme(self) -> BokehTheme:
+        return BOKEH_THEME
+
+
+BOKEH_THEME = BokehTheme(json=FastDefaultTheme().style.create_bokeh_theme())
+# Panel's Fast design without that web font, with that theme: a subclass of the same name,
+# as Panel derives the paths of a design's own files from its class name
 OFFLINE_FAST = type("Fast", (pn.theme.Fast,), {
     "_resources": {k: v for k, v in pn.theme.Fast._resources.items() if k != "font"},
-    "__doc__": "Panel's Fast design without its web font (Open Sans from Google's servers)."})
+    "_themes": {**pn.theme.Fast._themes, "default": FastLight},
+    "__doc__": "Panel's Fast design without its web font (Open Sans from Google's servers), "
+               "its light theme's Bokeh theme one object (:class:`FastLight`)."})
 
 
 def busy_spinner() -> pn.indicators.LoadingSpinner:

@@ -136,7 +136,9 @@ class View(pn.viewable.Viewer):
         those figures are drawn here, in the worker thread: :meth:`app.live.LivePlot.drawn`)."""
         items = list(self._items)
         values = [item.compute() for item in items]
-        return [items, values, [item.drawn(v) for item, v in zip(items, values, strict=True)]]
+        theme = self.session.theme
+        return [items, values,
+                [item.drawn(v, theme) for item, v in zip(items, values, strict=True)]]
 
     def inputs(self) -> Inputs:
         """The controls drawn: in a redraw's stage those of the release that queued it (one

@@ -306,6 +306,12 @@ class Session:
         self._told = False  # what on_busy was last told
 
     @property
+    def theme(self):
+        """The document's Bokeh theme, or None without a document: a stage themes the
+        figures it draws with it (:meth:`app.live.LivePlot.drawn`)."""
+        return None if self._doc is None else self._doc.theme
+
+    @property
     def busy(self) -> bool:
         """Whether a job of this session is queued or running."""
         return bool(self._state)

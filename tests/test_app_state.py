@@ -389,6 +389,51 @@ def test_a_first_paint_s_figures_are_drawn_in_the_worker_thread(monkeypatch):
     assert len(drawn) == len(plots)
 
 
+def test_a_figure_is_themed_where_it_is_drawn_and_not_again_as_it_attaches(monkeypatch):
+    """Issue 30 item 2: the design's Bokeh theme is one object with Panel's Fast values
+    (Panel's builds a new one at every read, so each model of a figure a first paint
+    attached was themed twice more on the event loop); a stage themes the figures it draws
+    with its document's theme, and the pane's theming and the document's as the figure
+    attaches then change no model. Without the stage's theming they would (the control)."""
+    from bokeh.core.has_props import HasProps
+    from bokeh.document import Document
+    from panel.theme.fast import FastDefaultTheme
+
+    from app.main import BOKEH_THEME, OFFLINE_FAST
+    from app.work import Session
+
+    design = OFFLINE_FAST()
+    assert design.theme.bokeh_theme is OFFLINE_FAST().theme.bokeh_theme is BOKEH_THEME
+    assert BOKEH_THEME._json == FastDefaultTheme().bokeh_theme._json
+    rethemed, apply_theme = [], HasProps.apply_theme
+
+    def counted(model, values):
+        if values and model.themed_values() is not values:  # (Bokeh's own no-op test)
+            rethemed.append(model)
+        apply_theme(model, values)
+
+    monkeypatch.setattr(HasProps, "apply_theme", counted)
+    doc = Document()
+    doc.theme = BOKEH_THEME
+    view = HistoryView(state=DashboardState(), session=Session(doc))
+    view.build()
+    assert view.session.theme is BOKEH_THEME
+    items, values, drawings = view._compute()
+    figures = [d.figure for d in drawings if d is not None]
+    assert len(figures) == sum(isinstance(item, LivePlot) for item in items) > 0
+    rethemed.clear()
+    for fig in figures:  # as the pane attaches it (panel.pane.Bokeh), then the document
+        design.apply_bokeh_theme_to_model(fig)
+        doc.add_root(fig)
+    assert rethemed == []
+    bare = items[0].drawn(values[0]).figure  # drawn without the theme
+    design.apply_bokeh_theme_to_model(bare)
+    assert rethemed
+    rethemed.clear()  # Panel's own theme, a new one at every read, themes it again
+    pn.theme.Fast().apply_bokeh_theme_to_model(bare)
+    assert rethemed
+
+
 def test_a_plot_whose_data_fails_shows_the_error_and_recovers():
     """A redraw that raises shows the message in place of the plot (the session goes on);
     the next good redraw draws the plot again."""

@@ -18,6 +18,7 @@ class FakeDoc:
     def __init__(self):
         self.callbacks = []
         self.lock = threading.Lock()
+        self.theme = None  # (a Bokeh document's theme, which a stage themes its figures with)
 
     def add_next_tick_callback(self, cb):
         with self.lock:
