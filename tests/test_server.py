@@ -243,7 +243,9 @@ def test_closed_sessions_free_their_memory(server_url, browser):
         for p in pages:  # eps_m: releases whose stages still run when the pages close
             nudge_slider(p, 0)
         pages[0].wait_for_timeout(1500)
-        assert _live_states(server_url) == len(views)
+        # one state per page (a page the browser loaded twice under load leaves its first
+        # session alive for a few seconds more, until Bokeh destroys it)
+        assert _wait_live_states(server_url, len(views), timeout=20) == len(views)
         ctx.close()
         # Bokeh destroys a session SESSION_CLEANUP_MS after its connection closed, checked
         # as often (4 s at most); a stage stops at its next check()
@@ -307,15 +309,17 @@ def test_every_title_fits_its_figure_at_1280_px(server_url, browser):
     seen = 0
     for view in VIEWS:
         page.locator(".bk-tab", has_text=view.title).first.click()
-        # the tab drawn and its titles settled (its refinements restate their grid):
-        # the same titles in two looks 1.5 s apart, however long the stages take
-        titles, deadline = None, time.time() + 180
+        # the tab drawn in full, its finest stage's titles (the longest: they state their
+        # grid) shown: the same titles in two looks 1.5 s apart and no job on the server at
+        # either (between two stages there is no job only while the first's result waits
+        # for the event loop, under a second), however long the stages take
+        titles, idle, deadline = None, False, time.time() + 300
         while True:
             page.wait_for_timeout(1500)
-            now = page.evaluate(TITLES)
-            if now and now == titles:
+            now, was_idle, idle = page.evaluate(TITLES), idle, not _sessions(server_url)["jobs"]
+            if now and now == titles and idle and was_idle:
                 break
-            assert time.time() < deadline, f"the titles of {view.title} never settled"
+            assert time.time() < deadline, f"{view.title} was never drawn in full"
             titles = now
         for text, width, room in titles:
             assert width <= room, f"{view.title}: {text!r} is {width:.0f} px in {room:.0f}"
