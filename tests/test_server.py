@@ -243,8 +243,9 @@ def test_closed_sessions_free_their_memory(server_url, browser):
         for p in pages:  # eps_m: releases whose stages still run when the pages close
             nudge_slider(p, 0)
         pages[0].wait_for_timeout(1500)
-        # one state per page (a page the browser loaded twice under load leaves its first
-        # session alive for a few seconds more, until Bokeh destroys it)
+        # one state per page, waited for: in one whole-suite run on a slower machine one
+        # more state was alive at the first look (not reproduced alone, cause not found; a
+        # state that stays alive still fails here)
         assert _wait_live_states(server_url, len(views), timeout=20) == len(views)
         ctx.close()
         # Bokeh destroys a session SESSION_CLEANUP_MS after its connection closed, checked
