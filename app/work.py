@@ -104,6 +104,11 @@ _COSTLY_END = [-math.inf]
 # queued or running: under a stream of releases it still computes a part at least this
 # often (at REFINE_NICE), so every view catches up (issue 30 item 3)
 YIELD_LIMIT = 1.0
+# [s] the longest a leading stage that follows another of its release's (the lumped tab's
+# whole run, after its first orbit) gives way to stages that open a release: queued this
+# long, it goes in turn with them (Pool._pick), so that under a stream of releases it is
+# still drawn (issue 30 item 3)
+FOLLOW_LIMIT = 2.0
 
 
 class _Own:
@@ -131,13 +136,20 @@ class Pool:
       every thread; cheap ones go first, except that a heavy one takes a thread while
       another thread serves the cheap ones (so heavy ones progress under a stream of cheap
       ones);
-    - by owner (a session): among the jobs of one kind, the owner served longest ago goes
-      first (its oldest job), so one session's queue cannot hold up another's; and an
-      owner has at most one heavy job running.
+    - by what a user sees first: of one kind, a stage that opens a release (its first
+      result) goes before one that follows another of its release's (the lumped tab's
+      whole run after its first orbit: ten users' whole runs in the one heavy slot held
+      every first orbit behind them for seconds), unless that one has been queued
+      FOLLOW_LIMIT or longer;
+    - by owner (a session): among the jobs of one kind and rank, the owner served longest
+      ago goes first (its oldest job), so one session's queue cannot hold up another's;
+      and an owner has at most one heavy job running.
     """
 
     def __init__(self, threads: int = THREADS):
-        self._first: list = []  # queued first stages: (heavy, owner, job), oldest first
+        # queued first stages: (heavy, owner, job, follows, when queued [time.monotonic()
+        # s]), oldest first
+        self._first: list = []
         self._later: collections.deque = collections.deque()
         self._ready = threading.Condition()
         self._threads = threads
@@ -151,11 +163,11 @@ class Pool:
         self._cheap = 0  # cheap first stages running
 
     def submit(self, priority: int, job: Callable[[], None], *, owner=None,
-               heavy: bool = False) -> None:
+               heavy: bool = False, follows: bool = False) -> None:
         """Queue ``job`` (it must not raise) at ``priority`` 0 or 1, for ``owner`` (a
         session, or any object that takes a weak reference; None: a job of its own),
-        ``heavy`` if it holds a core for most of a second (first stages only: see the class
-        docstring)."""
+        ``heavy`` if it holds a core for most of a second, ``follows`` if it follows
+        another stage of its release's (first stages only: see the class docstring)."""
         with self._ready:
             if not self._started:
                 for i in range(self._threads + 1):
@@ -168,7 +180,8 @@ class Pool:
             if later:
                 self._later.append(self._counted(job, 1))
             else:
-                self._first.append((bool(heavy), _Own() if owner is None else owner, job))
+                self._first.append((bool(heavy), _Own() if owner is None else owner, job,
+                                    bool(follows), time.monotonic()))
             self._pending[later] += 1
             self._ready.notify_all()
 
@@ -208,9 +221,15 @@ class Pool:
     def _pick(self) -> int | None:
         """(Under the lock) the index in the queue of the first stage to start now, or
         None to wait (see the class docstring)."""
+        now = time.monotonic()
+
         def first(kind: bool) -> int | None:
-            found = [i for i, (h, owner, _) in enumerate(self._first)
+            found = [i for i, (h, owner, *_) in enumerate(self._first)
                      if h == kind and not (h and owner in self._heavy)]
+            # those that open a release, and those that follow one queued FOLLOW_LIMIT
+            # or longer; the others only if there are none of these
+            found = [i for i in found if not self._first[i][3]
+                     or now - self._first[i][4] >= FOLLOW_LIMIT] or found
             # the owner served longest ago, its oldest job (min keeps the first of ties)
             return min(found, key=lambda i: self._served.get(self._first[i][1], -1),
                        default=None)
@@ -225,7 +244,7 @@ class Pool:
         with self._ready:
             while (i := self._pick()) is None:
                 self._ready.wait()
-            heavy, owner, job = self._first.pop(i)
+            heavy, owner, job, *_ = self._first.pop(i)
             self._served[owner] = next(self._clock)
             if heavy:
                 self._heavy.append(owner)
@@ -379,7 +398,7 @@ class Session:
             self._state[key] = "first" if first else "later"
         self._notify()
         POOL.submit(0 if first else 1, lambda: self._stage(key, ticket, i), owner=self,
-                    heavy=first and self._heavy[key][i])
+                    heavy=first and self._heavy[key][i], follows=first and i > 0)
         if i == len(self._heavy[key]) - 1:  # the last stage a release waits for
             gen = self._gen[key]
             for work in self._ahead[key]:

@@ -423,6 +423,57 @@ def test_an_owner_has_one_heavy_stage_running_at_a_time():
     assert _wait(lambda: len(started) == 3)
 
 
+
+@pytest.mark.parametrize("aged", [False, True])
+def test_a_stage_that_opens_a_release_goes_before_one_that_follows(monkeypatch, aged):
+    """Issue 30 item 2: in the heavy slot, another user's first orbit (a stage that opens a
+    release) goes before a whole run (a stage that follows another of its release's), even
+    when the whole run's owner was served longer ago; a whole run queued FOLLOW_LIMIT or
+    longer goes by the owners' turns again (issue 30 item 3)."""
+    from app import work
+
+    monkeypatch.setattr(work, "FOLLOW_LIMIT", 0.3)
+    pool, order, block = Pool(threads=2), [], threading.Event()
+    a, c = Owner(), Owner()
+    for owner in (a, c):  # a served, then c
+        pool.submit(0, lambda: None, owner=owner)
+        assert _wait(lambda: pool.pending == 0)
+    pool.submit(0, lambda: block.wait(10), owner=Owner(), heavy=True)  # the heavy slot
+    assert _wait(lambda: len(pool._heavy) == 1)
+    pool.submit(0, lambda: order.append("a: whole run"), owner=a, heavy=True, follows=True)
+    if aged:
+        time.sleep(0.4)
+    pool.submit(0, lambda: order.append("c: first orbit"), owner=c, heavy=True)
+    block.set()
+    assert _wait(lambda: len(order) == 2)
+    # aged, the whole run goes first: its owner was served longer ago
+    assert order == (["a: whole run", "c: first orbit"] if aged
+                     else ["c: first orbit", "a: whole run"])
+
+
+def test_a_sessions_later_leading_stages_are_submitted_as_following(monkeypatch):
+    """The stages after a release's first (the lumped tab's whole run) are queued as
+    following it; its first stage and its refinements are not."""
+    from app import work
+
+    doc, applied, asked = FakeDoc(), [], []
+    pool = Pool(threads=2)
+    submit = pool.submit
+
+    def recording(priority, job, **kw):
+        asked.append((priority, kw.get("follows", False)))
+        submit(priority, job, **kw)
+
+    monkeypatch.setattr(pool, "submit", recording)
+    monkeypatch.setattr(work, "POOL", pool)
+    s = Session(doc)
+    s.run("lumped", [lambda: "part", lambda: "whole", lambda: "fine"], applied.append,
+          heavy=(True, True))
+    doc.run_pending(until=lambda: not s.busy)
+    assert applied == ["part", "whole", "fine"]
+    assert asked == [(0, False), (0, True), (1, False)]
+
+
 def test_a_first_stage_superseded_while_it_runs_stops_at_its_next_check():
     """Issue 30 item 1: a release that arrives while its view's first stage runs (a lumped
     run, which checks once per orbit) stops that stage at its next check(), and the stage
