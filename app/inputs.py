@@ -298,8 +298,13 @@ class Inputs:
     def only(self, *names: str) -> Inputs:
         """These inputs with every field but ``names`` at its default: the key of a
         computation that reads only ``names`` (so that another control's change keeps
-        its cached result)."""
-        return dataclasses.replace(Inputs(), **{n: getattr(self, n) for n in names})
+        its cached result). H is at its default too where the atmosphere does not read
+        it (:func:`tethermodel.review.reads_H`: an H release with the standard
+        atmosphere keeps every result)."""
+        values = {n: getattr(self, n) for n in names}
+        if not review.reads_H(values.get("atmosphere", REVIEW["atmosphere"])):
+            values.pop("H", None)
+        return dataclasses.replace(Inputs(), **values)
 
     def replace(self, **changes) -> Inputs:
         """A copy with ``changes``."""

@@ -633,6 +633,24 @@ def test_a_result_is_cached_on_the_inputs_it_reads():
     assert compute.drag_summary(DEFAULT.replace(e=0.05)) is compute.drag_summary(DEFAULT)
 
 
+def test_an_atmosphere_that_does_not_read_H_keeps_its_results_on_an_H_release():
+    """H is the exponential air's alone: with the standard atmosphere an H change makes
+    the same mission, and keeps every cached result with drag (Fig. 1's, the map's, a
+    history's, the drag summary); with the exponential air it changes them."""
+    from app import compute
+    from app.inputs import DEFAULT
+
+    for atmosphere, kept in (("ussa1976", True), ("exponential", False)):
+        a = DEFAULT.replace(strobe_orbits=10, atmosphere=atmosphere)
+        b = a.replace(H=DEFAULT.H * 1.5)
+        assert (a.mission() == b.mission()) is kept
+        results = (lambda x: compute.bifurcation(x, level=compute.COARSE)[True],
+                   lambda x: compute.parameter_map(x, True, level=compute.COARSE),
+                   lambda x: compute.history(x.replace(orbits=2), "note"),
+                   compute.drag_summary)
+        assert [(r(b) is r(a)) for r in results] == [kept] * len(results)
+
+
 def test_a_result_without_drag_is_the_same_in_any_atmosphere():
     """What lets an atmosphere's change keep the results without drag: Fig. 1's part without
     drag computed in another atmosphere is bit for bit the cached one (and the part with

@@ -9,7 +9,7 @@ inputs for both.
 
 from __future__ import annotations
 
-from .atmosphere import ATMOSPHERES
+from .atmosphere import ATMOSPHERES, Exponential
 from .mission import Mission
 
 _NOTE = Mission()  # the Note's typical mission (Sec. II), on a circular orbit
@@ -54,6 +54,13 @@ def mission(eps_m: float, eps_L: float, e: float, H: float, atmosphere: str,
         raise ValueError(f"atmosphere must be one of {', '.join(ATMOSPHERES)}, "
                          f"got {atmosphere!r}")
     kind = ATMOSPHERES[atmosphere]
-    air = kind(H=H * 1e3) if atmosphere == "exponential" else kind()
+    air = kind(H=H * 1e3) if reads_H(atmosphere) else kind()
     return Mission(eps_m=eps_m, eps_L=eps_L, e=e, atmosphere=air,
                    perigee_altitude=probe_altitude * 1e3 + TETHER_LENGTH, **fields)
+
+
+def reads_H(atmosphere: str) -> bool:
+    """Whether :func:`mission` reads the scale height H with ``atmosphere`` (a name of
+    :data:`tethermodel.atmosphere.ATMOSPHERES`): the exponential air's alone, the others
+    have their own."""
+    return atmosphere == Exponential.name
