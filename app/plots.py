@@ -20,6 +20,7 @@ import numpy as np
 
 import tethermodel as tm
 from tethermodel.linear import resonance_eps_L
+from tethermodel.review import reads_H
 
 from .compute import DEG
 
@@ -47,12 +48,22 @@ EPS_L_AXIS = ("eps_L", f"{EPS_L} = L₂/L₁ [-]")
 
 
 def caption(inputs, *extra: str) -> str:
-    """A title's parameters: model(s), the ratios, e, H, the lower probe's altitude and
-    ``extra`` (the orbits, a grid) of ``inputs`` (an :class:`app.inputs.Inputs`)."""
+    """A title's parameters: model(s), the ratios, e, the air (:func:`air`), the lower
+    probe's altitude and ``extra`` (the orbits, a grid) of ``inputs`` (an
+    :class:`app.inputs.Inputs`)."""
     parts = [f"{', '.join(inputs.models)}", f"{EPS_M} = {inputs.eps_m:g}",
-             f"{EPS_L} = {inputs.eps_L:g}", f"e = {inputs.e:g}", f"H = {inputs.H:g} km",
+             f"{EPS_L} = {inputs.eps_L:g}", f"e = {inputs.e:g}", air(inputs),
              f"lower probe {inputs.probe_altitude:g} km", *extra]
     return ", ".join(parts)
+
+
+def air(inputs, named: bool = False) -> str:
+    """A title's atmosphere: its scale height where it reads one (the exponential air;
+    ``named``: its name too), else its name (the standard atmospheres have their own
+    scale heights)."""
+    if not reads_H(inputs.atmosphere):
+        return f"{inputs.atmosphere} air"
+    return f"{inputs.atmosphere} air, " * named + f"H = {inputs.H:g} km"
 
 
 # A title's line lengths [characters]: a plot of a two-column row and a full-width one. At a

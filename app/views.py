@@ -357,7 +357,7 @@ class BifurcationView(View):
         s = self.inputs()
         es, states, _ = data[False]
         return (f"Fig. 1, {model} model, from rest: {len(es)} e x {states.shape[1] - 1} perigees, "
-                f"{plots.EPS_M} = {s.eps_m:g}, {plots.EPS_L} = {s.eps_L:g}, H = {s.H:g} km, "
+                f"{plots.EPS_M} = {s.eps_m:g}, {plots.EPS_L} = {s.eps_L:g}, {plots.air(s)}, "
                 f"lower probe {s.probe_altitude:g} km")
 
     def _ylim(self, j: int) -> tuple[float, float]:
@@ -431,7 +431,7 @@ class MapView(View):
         s = self.inputs()
         n = compute.MAP_LEVELS[level()]
         title = (f"Fig. 2, {s.model} model, max |{plots.ALPHA[j]}|, "
-                 f"{'with' if drag else 'no'} drag, e = {s.e:g}, H = {s.H:g} km, lower probe "
+                 f"{'with' if drag else 'no'} drag, e = {s.e:g}, {plots.air(s)}, lower probe "
                  f"{s.probe_altitude:g} km, {n} x {n} grid, {compute.MAP_ORBITS} orbits")
         return plots.parameter_map(xs, ys, a1 if j == 1 else a2, s.model, title,
                                    (s.eps_m, s.eps_L), tumbled, j)
@@ -468,7 +468,7 @@ class DragView(View):
         h, rho, alts, *_ = self.summary()
         plot = plots.density(h, rho, alts)
         s = self.inputs()
-        title = (f"{plot.opts['title']}: {s.atmosphere}, H = {s.H:g} km, lower probe "
+        title = (f"{plot.opts['title']}: {plots.air(s, named=True)}, lower probe "
                  f"{s.probe_altitude:g} km")
         return dataclasses.replace(plot, opts={**plot.opts, "title": title})
 

@@ -651,6 +651,31 @@ def test_an_atmosphere_that_does_not_read_H_keeps_its_results_on_an_H_release():
         assert [(r(b) is r(a)) for r in results] == [kept] * len(results)
 
 
+@pytest.mark.parametrize("atmosphere", ["exponential", "ussa1976"])
+def test_a_title_names_the_air_its_data_were_computed_in(atmosphere):
+    """Issue 30 item 4: the titles of the time histories, Fig. 1, the map and the density
+    profile state the scale height where the air reads one (the exponential), and the
+    atmosphere's name where it does not (a standard atmosphere has its own: "H = 9 km"
+    over a USSA1976 result named an air it was not computed in)."""
+    from app import compute
+    from app.views import MapView
+
+    s = DashboardState(atmosphere=atmosphere, H=9.0, strobe_orbits=10, orbits=2)
+    titles = []
+    for kind in (HistoryView, BifurcationView, MapView, DragView):
+        view = kind(state=s)
+        view._build()
+        with at_level(compute.COARSE):
+            titles += [item.compute().opts["title"].replace("\n", " ")
+                       for item in view._items if isinstance(item, LivePlot)]
+    stating = [t for t in titles if t.startswith(("α", "Fig. 1", "Fig. 2", "probe 1"))]
+    assert len(stating) == 3 + 2 + 4 + 1  # histories, Fig. 1's models, the maps, the air
+    said = {("H = 9 km" in t, "ussa1976 air" in t, "exponential air" in t) for t in stating}
+    exponential = atmosphere == "exponential"
+    assert said <= {(exponential, not exponential, False), (exponential, False, True)}
+    assert ("exponential air" in stating[-1]) is exponential  # the profile names it
+
+
 def test_a_result_without_drag_is_the_same_in_any_atmosphere():
     """What lets an atmosphere's change keep the results without drag: Fig. 1's part without
     drag computed in another atmosphere is bit for bit the cached one (and the part with
