@@ -25,8 +25,10 @@ and a queue of one session's releases held up everyone (issue 14). Here:
   again for the newest values; a job may count more than one leading stage as a first
   stage (the lumped tab: its run's first orbit, then the whole run), each computed as a
   first stage is, and may give work *ahead* that a later stage reads from a cache (the
-  lumped tab's runs at other beads), computed on the refining thread beside its last
-  leading stage and waiting between parts only while no core is idle;
+  lumped tab's runs at other beads), computed on the refining threads beside its last
+  leading stage (a second one takes work ahead while a core is idle, and a later stage
+  waits for its request's work ahead) and waiting between parts only while no core is
+  idle;
 - results are applied on the session's own document (``add_next_tick_callback``, Bokeh's
   thread-safe entry), and the session's busy flag counts only its own jobs; an apply that
   attaches new models (a tab's first paint: 0.2-0.4 s of the one event loop) waits while
@@ -45,6 +47,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import functools
 import itertools
 import math
 import os
@@ -104,6 +107,7 @@ _COSTLY_END = [-math.inf]
 # queued or running: under a stream of releases it still computes a part at least this
 # often (at REFINE_NICE), so every view catches up (issue 30 item 3)
 YIELD_LIMIT = 1.0
+STALE_POLL = 0.05  # [s] how often a later stage waiting for its work ahead asks if it is stale
 # [s] the longest a leading stage that follows another of its release's (the lumped tab's
 # whole run, after its first orbit) gives way to stages that open a release: queued this
 # long, it goes in turn with them (Pool._pick), so that under a stream of releases it is
@@ -118,9 +122,13 @@ class _Own:
 class Pool:
     """Worker threads for jobs of two priorities: 0 (a release's first stage) and 1 (a later
     stage, a refinement). ``threads`` threads take the first stages; one more thread takes
-    the refinements, one at a time in submission order, at a low CPU priority
+    the refinements and work ahead, one at a time in submission order, and a second
+    refining thread takes work ahead only (the oldest), while a core is idle (no first
+    stage queued, fewer first stages and refining jobs running than first-stage threads:
+    the lumped tab's run at half the beads beside the one at twice, once the whole run
+    is drawn); both at a low CPU priority
     (niceness REFINE_NICE, Linux's per-thread nice value), its kernels on numba's whole
-    team (every core the first stages leave idle: the team is the refining thread's own,
+    team (every core the first stages leave idle: the team is a refining thread's own,
     started by it, so every thread of it is as nice): a first stage never waits for a
     refinement, and a refinement gets little more CPU than the first stages and the event
     loop leave. Measured under 10 users (docs/performance.md): a refining thread at the
@@ -150,7 +158,9 @@ class Pool:
         # queued first stages: (heavy, owner, job, follows, when queued [time.monotonic()
         # s]), oldest first
         self._first: list = []
+        # queued later stages and work ahead: (job, ahead), oldest first
         self._later: collections.deque = collections.deque()
+        self._refining = 0  # later stages and work ahead running
         self._ready = threading.Condition()
         self._threads = threads
         self._started = False
@@ -163,22 +173,23 @@ class Pool:
         self._cheap = 0  # cheap first stages running
 
     def submit(self, priority: int, job: Callable[[], None], *, owner=None,
-               heavy: bool = False, follows: bool = False) -> None:
+               heavy: bool = False, follows: bool = False, ahead: bool = False) -> None:
         """Queue ``job`` (it must not raise) at ``priority`` 0 or 1, for ``owner`` (a
         session, or any object that takes a weak reference; None: a job of its own),
         ``heavy`` if it holds a core for most of a second, ``follows`` if it follows
-        another stage of its release's (first stages only: see the class docstring)."""
+        another stage of its release's (first stages only), ``ahead`` if it is work
+        ahead (priority 1 only: it may run beside the refinement on an idle core; see the
+        class docstring)."""
         with self._ready:
             if not self._started:
-                for i in range(self._threads + 1):
-                    refines = i == self._threads
-                    threading.Thread(target=self._work, args=(refines,), daemon=True,
-                                     name="tether-refine" if refines else f"tether-work-{i}"
-                                     ).start()
+                names = [f"tether-work-{i}" for i in range(self._threads)]
+                for name in (*names, "tether-refine", "tether-ahead"):
+                    threading.Thread(target=self._work, args=(name,), daemon=True,
+                                     name=name).start()
                 self._started = True
             later = min(int(priority), 1)
             if later:
-                self._later.append(self._counted(job, 1))
+                self._later.append((self._counted(job, 1), bool(ahead)))
             else:
                 self._first.append((bool(heavy), _Own() if owner is None else owner, job,
                                     bool(follows), time.monotonic()))
@@ -266,22 +277,57 @@ class Pool:
                     self._ready.notify_all()
         return run
 
-    def _take_later(self) -> Callable[[], None]:
-        with self._ready:
-            while not self._later:
-                self._ready.wait()
-            return self._later.popleft()
+    def _pick_later(self, helper: bool) -> int | None:
+        """(Under the lock) the index in ``_later`` of the job the refining thread
+        (the oldest), or the helper (the oldest work ahead, while a core is idle: no first
+        stage queued, fewer first stages and later jobs running than cores), starts now;
+        None to wait."""
+        if not helper:
+            return 0 if self._later else None
+        if self._first or self._cheap + len(self._heavy) + self._refining >= self._threads:
+            return None
+        return next((i for i, (_, ahead) in enumerate(self._later) if ahead), None)
 
-    def _work(self, refines: bool) -> None:
+    def _take_later(self, helper: bool) -> Callable[[], None]:
+        with self._ready:
+            while (i := self._pick_later(helper)) is None:
+                self._ready.wait()
+            job, _ = self._later[i]
+            del self._later[i]
+            self._refining += 1
+
+        def run() -> None:
+            try:
+                job()
+            finally:
+                with self._ready:
+                    self._refining -= 1
+                    self._ready.notify_all()
+        return run
+
+    def wait_until(self, done: Callable[[], bool], stale: Callable[[], bool]) -> None:
+        """Wait until ``done()`` (a later stage for its work ahead running on the other
+        refining thread); raise :class:`Cancelled` once ``stale()``."""
+        while True:
+            with self._ready:
+                if done():
+                    return
+                self._ready.wait(STALE_POLL)
+            if stale():
+                raise Cancelled
+
+    def _work(self, name: str) -> None:
         # numba's thread count is the calling thread's: every kernel runs on the whole
         # team, the refinement's too. (First, so that numba's worker threads, which the
         # first call may start and which inherit their creator's niceness, are not started
         # nice; the refinement's own team starts at its first kernel, after the renice.)
         numba.set_num_threads(numba.get_num_threads())
+        refines = name in ("tether-refine", "tether-ahead")
         if refines:
             with contextlib.suppress(OSError, AttributeError):  # (not Linux: as it is)
                 os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), REFINE_NICE)
-        take = self._take_later if refines else self._take_first
+        take = (functools.partial(self._take_later, name == "tether-ahead") if refines
+                else self._take_first)
         while True:  # (no name keeps the last job, and its session, alive)
             job = take()
             job()
@@ -321,6 +367,7 @@ class Session:
         # (run(heavy=...), one flag per such stage)
         self._heavy: dict = {}
         self._ahead: dict = {}  # key -> the work ahead of its newest request (run(ahead=...))
+        self._ahead_left: dict = {}  # (key, generation) -> its work ahead not yet done
         self._costly: dict = {}  # key -> its run(costly=...)
         self._told = False  # what on_busy was last told
 
@@ -401,8 +448,12 @@ class Session:
                     heavy=first and self._heavy[key][i], follows=first and i > 0)
         if i == len(self._heavy[key]) - 1:  # the last stage a release waits for
             gen = self._gen[key]
+            with self._lock:
+                if self._ahead[key]:
+                    self._ahead_left[key, gen] = len(self._ahead[key])
             for work in self._ahead[key]:
-                POOL.submit(1, lambda work=work: self._work_ahead(key, gen, work), owner=self)
+                POOL.submit(1, lambda work=work: self._work_ahead(key, gen, work), owner=self,
+                            ahead=True)
 
     def _stage(self, key, ticket: int, i: int) -> None:
         """Worker thread: stage ``i`` of the key's newest request, unless revoked."""
@@ -421,6 +472,8 @@ class Session:
                                   or self._gen.get(key) != gen)
         _RUNNING.refining = not first
         try:
+            if not first:  # its work ahead done first (the other refining thread's too)
+                POOL.wait_until(lambda: (key, gen) not in self._ahead_left, _RUNNING.stale)
             result = attempt(stages[i])
         except Cancelled:  # nothing to apply
             if not self._closed and self._ticket.get(key) == ticket:  # (a newer release)
@@ -433,19 +486,24 @@ class Session:
                     costly=not isinstance(asked, Exception) and bool(asked))
 
     def _work_ahead(self, key, gen: int, work: Callable[[], object]) -> None:
-        """Refining thread: ``work`` for request ``gen`` of ``key``, unless superseded."""
+        """A refining thread: ``work`` for request ``gen`` of ``key``, unless superseded;
+        then one work ahead fewer for the key's later stages to wait for."""
         def stale() -> bool:
             return self._closed or self._gen.get(key) != gen
 
-        if stale():
-            return
-        _RUNNING.stale, _RUNNING.refining, _RUNNING.ahead = stale, True, True
         try:
+            if stale():
+                return
+            _RUNNING.stale, _RUNNING.refining, _RUNNING.ahead = stale, True, True
             attempt(work)
         except Cancelled:
             pass
         finally:
             _RUNNING.stale, _RUNNING.refining, _RUNNING.ahead = None, False, False
+            with self._lock:
+                left = self._ahead_left.pop((key, gen), 1) - 1
+                if left:
+                    self._ahead_left[key, gen] = left
 
     def _done(self, key, ticket: int, gen: int, i: int, result) -> None:
         """Document thread: apply a stage's result, then queue what is left."""

@@ -199,10 +199,11 @@ def test_a_refinement_computes_on_every_core_at_low_priority():
     assert done.wait(60)
     after = _niceness_of_threads()
     assert first == later == [numba.config.NUMBA_NUM_THREADS]
-    # the pool's two threads and the first stage's team, at the normal priority
+    # the pool's three threads (a first stage's, the two refining ones at REFINE_NICE)
+    # and the first stage's team, at the normal priority
     started = {t: n for t, n in middle.items() if t not in before}
-    assert len(started) == 2 + first[0] - 1
-    assert sorted(started.values()) == [0] * (len(started) - 1) + [REFINE_NICE]
+    assert len(started) == 3 + first[0] - 1
+    assert sorted(started.values()) == [0] * (len(started) - 2) + [REFINE_NICE] * 2
     team = {t: n for t, n in after.items() if t not in middle}  # the refinement's team
     assert len(team) == later[0] - 1 and set(team.values()) == {REFINE_NICE}
 
@@ -641,3 +642,82 @@ def test_work_ahead_yields_while_every_first_stage_thread_is_busy(monkeypatch):
                 p.yield_to_first_stages(idle_core=True), r.set()), daemon=True).start()
             assert returned.wait(10) and not release.is_set()
         release.set()
+
+
+def test_work_ahead_takes_an_idle_core_beside_the_refinement():
+    """Issue 27 item 1: the second refining thread takes work ahead (never a later stage),
+    and only while a core is idle: with a first stage and the refinement running on the
+    two cores it waits; once the first stage ends it starts beside the refinement."""
+    pool, started = Pool(threads=2), []
+    first, refinement = threading.Event(), threading.Event()
+    pool.submit(0, lambda: started.append("first") or first.wait(10), owner=Owner(),
+                heavy=True)
+    pool.submit(1, lambda: started.append("refinement") or refinement.wait(10))
+    assert _wait(lambda: len(started) == 2)
+    pool.submit(1, lambda: started.append("later stage"))
+    pool.submit(1, lambda: started.append(("ahead", threading.current_thread().name)),
+                ahead=True)
+    time.sleep(0.2)
+    assert len(started) == 2  # no core idle: the work ahead waits
+    first.set()
+    assert _wait(lambda: len(started) == 3)
+    assert started[2] == ("ahead", "tether-ahead")  # beside the running refinement
+    time.sleep(0.1)
+    assert len(started) == 3  # the later stage waits for the refining thread
+    refinement.set()
+    assert _wait(lambda: len(started) == 4) and started[3] == "later stage"
+
+
+def test_a_later_stage_waits_for_its_work_ahead_on_both_refining_threads(monkeypatch):
+    """The lumped tab's runs at half and at twice the beads, computed ahead, run at once
+    on the two refining threads (each waits for the other at a barrier), and the
+    resolution stage that reads them starts only when both are done."""
+    from app import work
+
+    doc, applied, done = FakeDoc(), [], []
+    monkeypatch.setattr(work, "POOL", Pool(threads=2))
+    both = threading.Barrier(2, timeout=10)
+
+    def ahead(n):
+        def run():
+            both.wait()  # (broken, and the stage fails, unless both run at once)
+            name = threading.current_thread().name
+            time.sleep(0.3 if name == "tether-ahead" else 0.0)  # the refining thread free
+            done.append((n, name))
+        return run
+
+    s = Session(doc)
+    s.run("lumped", [lambda: "whole", lambda: len(done)], applied.append, heavy=(False,),
+          ahead=[ahead(1), ahead(2)])
+    doc.run_pending(until=lambda: not s.busy)
+    assert applied == ["whole", 2]
+    assert sorted(name for _, name in done) == ["tether-ahead", "tether-refine"]
+
+
+def test_a_later_stage_waiting_for_work_ahead_stops_once_superseded(monkeypatch):
+    """A newer release frees the refining thread from a later stage that waits for work
+    ahead (here one that never checks): that stage stops within STALE_POLL, computing
+    nothing, and the next refinement runs while the old work ahead still does."""
+    from app import work
+
+    doc, applied, release = FakeDoc(), [], threading.Event()
+    monkeypatch.setattr(work, "POOL", Pool(threads=2))
+    both = threading.Barrier(2, timeout=10)
+
+    def ahead():  # one on each refining thread; the second one's holds on
+        both.wait()
+        if threading.current_thread().name == "tether-ahead":
+            release.wait(20)
+
+    s = Session(doc)
+    ran = []
+    s.run("lumped", [lambda: "old", lambda: ran.append("old resolution")], applied.append,
+          heavy=(False,), ahead=[ahead, ahead])
+    doc.run_pending(until=lambda: applied == ["old"])
+    assert _wait(lambda: s._state.get("lumped") == "refining")  # waiting for the work
+    s.run("lumped", [lambda: "new", lambda: "new resolution"], applied.append,
+          heavy=(False,))
+    doc.run_pending(timeout=5, until=lambda: not s.busy)
+    assert applied == ["old", "new", "new resolution"] and not release.is_set()
+    assert ran == []  # the stale stage did not compute
+    release.set()
