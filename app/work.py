@@ -189,22 +189,12 @@ class Pool:
                 self._started = True
             later = min(int(priority), 1)
             if later:
-                self._later.append((self._counted(job, 1), bool(ahead)))
+                self._later.append((job, bool(ahead)))
             else:
                 self._first.append((bool(heavy), _Own() if owner is None else owner, job,
                                     bool(follows), time.monotonic()))
             self._pending[later] += 1
             self._ready.notify_all()
-
-    def _counted(self, job: Callable[[], None], later: int) -> Callable[[], None]:
-        def run() -> None:
-            try:
-                job()
-            finally:
-                with self._ready:
-                    self._pending[later] -= 1
-                    self._ready.notify_all()
-        return run
 
     @property
     def pending(self) -> int:
@@ -302,6 +292,7 @@ class Pool:
             finally:
                 with self._ready:
                     self._refining -= 1
+                    self._pending[1] -= 1
                     self._ready.notify_all()
         return run
 

@@ -424,7 +424,6 @@ def test_an_owner_has_one_heavy_stage_running_at_a_time():
     assert _wait(lambda: len(started) == 3)
 
 
-
 @pytest.mark.parametrize("aged", [False, True])
 def test_a_stage_that_opens_a_release_goes_before_one_that_follows(monkeypatch, aged):
     """Issue 30 item 2: in the heavy slot, another user's first orbit (a stage that opens a
@@ -433,7 +432,8 @@ def test_a_stage_that_opens_a_release_goes_before_one_that_follows(monkeypatch, 
     longer goes by the owners' turns again (issue 30 item 3)."""
     from app import work
 
-    monkeypatch.setattr(work, "FOLLOW_LIMIT", 0.3)
+    # (not aged: a limit no pause of a loaded machine between two lines reaches)
+    monkeypatch.setattr(work, "FOLLOW_LIMIT", 0.3 if aged else 60.0)
     pool, order, block = Pool(threads=2), [], threading.Event()
     a, c = Owner(), Owner()
     for owner in (a, c):  # a served, then c
