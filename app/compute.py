@@ -270,6 +270,11 @@ def _drag_summary(inputs: Inputs):
     return h / 1e3, rho, alts, tuple(rows), ratios, H_local, budget
 
 
+# [orbits] of a lumped run's first part: the Beyond the Note tab's first stage draws it
+# (views.LumpedView), and the whole run continues it (tethermodel.lumped.resume)
+LUMPED_PREFIX = 1
+
+
 def lumped(inputs: Inputs, orbits: int | None = None):
     """The lumped-mass tether's run (:func:`tethermodel.lumped.simulate`) from the history's
     start (rest, or the rigid release angles alpha1(0), alpha2(0)) with the initial roll;
@@ -279,16 +284,19 @@ def lumped(inputs: Inputs, orbits: int | None = None):
     return _lumped(key if orbits is None else key.replace(orbits=orbits))
 
 
-def _lumped_computed(inputs: Inputs):
-    """The lumped run of :func:`lumped` (on the cluster when there is one; in a redraw's
-    stage it stops at the next orbit once a newer release supersedes it). Where the
+def _lumped_computed(inputs: Inputs, first=None):
+    """The lumped run of :func:`lumped`, continued from ``first`` (its first part, a
+    LumpedResult) if given (on the cluster when there is one; in a redraw's stage it
+    stops at the next orbit once a newer release supersedes it). Where the
     lumped model cannot follow the chain (dense air, a soft tether going slack: more steps
     did not help at the sliders' ends, docs/lumped.md) it says so in the dashboard's words,
     with no option the dashboard does not have."""
-    m = inputs.mission()
-    y0 = (inputs.alpha1_0 / DEG, inputs.alpha2_0 / DEG, 0.0, 0.0)
-    rigid = any(y0)
     try:
+        if first is not None:
+            return tm.lumped.resume(first, inputs.orbits, between=check)
+        m = inputs.mission()
+        y0 = (inputs.alpha1_0 / DEG, inputs.alpha2_0 / DEG, 0.0, 0.0)
+        rigid = any(y0)
         return tm.lumped.simulate(m, inputs.orbits, beads=inputs.beads,
                                   start="rigid" if rigid else "rest",
                                   y0=y0 if rigid else (0.0, 0.0, 0.0, 0.0),
@@ -303,7 +311,15 @@ def _lumped_computed(inputs: Inputs):
             "rigid models of the other tabs have no such limit.") from None
 
 
-_lumped = functools.lru_cache(maxsize=8)(_offloaded(_lumped_computed))
+@functools.lru_cache(maxsize=16)
+def _lumped(inputs: Inputs):
+    """A run of :func:`lumped`; one of more than LUMPED_PREFIX orbits continues the run of
+    its first LUMPED_PREFIX (cached: the first stage drew it), so that the whole run costs
+    only its remaining orbits (16 runs kept: each release of the Beyond the Note tab makes
+    six, three first parts and three whole runs)."""
+    first = (_lumped(inputs.replace(orbits=LUMPED_PREFIX)) if inputs.orbits > LUMPED_PREFIX
+             else None)
+    return _offloaded(_lumped_computed)(inputs, first)
 
 
 def lumped_resolution(inputs: Inputs) -> np.ndarray:

@@ -553,7 +553,7 @@ class LumpedView(View):
     # paint (docs/performance.md); as heavy ones they leave the other thread to it
     heavy = (True, True)
     levels = (compute.FINE, compute.FINE, compute.FINE)
-    PREFIX = 1  # [orbits] of the first stage's run
+    PREFIX = compute.LUMPED_PREFIX  # [orbits] of the first stage's run
     figure = "lumped"
     FRAMES = 200  # positions of the time player
 

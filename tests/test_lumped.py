@@ -423,11 +423,7 @@ def test_a_run_in_parts_of_an_orbit_is_the_run_in_one_and_stops_when_told():
     whole = lumped.simulate(m, 2.5, **kw)
     parts = lumped.simulate(m, 2.5, between=lambda: calls.append(1), **kw)
     assert len(calls) == 3  # orbits 1, 2 and the half
-    for f in dataclasses.fields(whole):
-        if f.name == "chain":  # (the input: built the same way)
-            continue
-        a, b = getattr(whole, f.name), getattr(parts, f.name)
-        assert np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b, f.name
+    assert_same_run(whole, parts)
 
     class Stop(Exception):
         pass
@@ -440,6 +436,62 @@ def test_a_run_in_parts_of_an_orbit_is_the_run_in_one_and_stops_when_told():
     with pytest.raises(Stop):
         lumped.simulate(m, 10, between=stop_at_second, **kw)
     assert calls.count(2) == 2  # (no orbit after it)
+
+
+def assert_same_run(a: lumped.LumpedResult, b: lumped.LumpedResult) -> None:
+    """Every output of two runs, and where each stopped, equal bit for bit (the chain is
+    the input, built the same way)."""
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if f.name == "continuation":
+            assert (x is None) == (y is None)
+            if x is not None:
+                assert_same_run_state(x, y)
+        elif f.name != "chain":
+            assert np.array_equal(x, y) if isinstance(x, np.ndarray) else x == y, f.name
+
+
+def assert_same_run_state(x: lumped.Continuation, y: lumped.Continuation) -> None:
+    for f in dataclasses.fields(x):
+        u, v = getattr(x, f.name), getattr(y, f.name)
+        assert np.array_equal(u, v) if isinstance(u, np.ndarray) else u == v, f.name
+
+
+def test_a_resumed_run_is_the_run_in_one_at_the_cost_of_its_remaining_steps(monkeypatch):
+    """lumped.resume continues a run from where it stopped (the dashboard's whole run from
+    its first stage's first orbit): the run of 2.5 orbits resumed from its first orbit, or
+    from 1 and then 2 orbits, is the run in one bit for bit (drag, rotating air, a roll,
+    e = 0.01), and takes only the steps after the part it resumes; a run that did not
+    stop on an output, fewer orbits than it ran and anything but a run are refused."""
+    import tethermodel.lumped.run as run
+
+    m = dataclasses.replace(MISSION, e=0.01, inclination=math.radians(51.6))
+    kw = dict(drag=True, rotating_air=True, beta0=(0.01, 0.0))
+    whole = lumped.simulate(m, 2.5, **kw)
+    first = lumped.simulate(m, 1, **kw)
+    taken = []
+
+    def counted(*args):
+        taken.append(args[6])  # (run_steps' nsteps)
+        return kernel(*args)
+
+    kernel = run.run_steps
+    monkeypatch.setattr(run, "run_steps", counted)
+    assert_same_run(whole, lumped.resume(first, 2.5))
+    assert sum(taken) == 1.5 * lumped.STEPS_PER_ORBIT
+    calls = []
+    assert_same_run(whole, lumped.resume(lumped.resume(first, 2, between=lambda: calls.append(1)),
+                                         2.5))
+    assert len(calls) == 1  # (the resumed part's one orbit)
+    assert_same_run(first, lumped.resume(first, 1))
+    with pytest.raises(ValueError, match="at least the 1 orbits"):
+        lumped.resume(first, 0.5)
+    odd = lumped.simulate(m, 3 / lumped.STEPS_PER_ORBIT, **kw)  # 3 steps: no output at its end
+    assert odd.continuation is None
+    with pytest.raises(ValueError, match="cannot be resumed"):
+        lumped.resume(odd, 1)
+    with pytest.raises(TypeError, match="result"):
+        lumped.resume(whole.continuation, 3)
 
 
 def test_bad_arguments_are_refused():
@@ -641,6 +693,36 @@ def test_the_time_player_indexes_the_run_drawn_last_and_never_computes_one():
     view._apply(second)
     whole = compute.lumped(inputs)
     assert f"orbit {whole.theta[-1] / (2 * np.pi):.2f}" in frame_orbit()
+
+
+def test_the_lumped_tabs_whole_run_continues_the_first_orbit_its_first_stage_drew(monkeypatch):
+    """The Beyond the Note tab's second stage continues the first orbit that its first
+    stage computed (lumped.resume), taking only the remaining orbits' steps, and its run
+    is the run made in one, bit for bit."""
+    import tethermodel.lumped.run as run
+    from app import compute
+    from app.state import DashboardState
+    from app.views import LumpedView
+
+    state = DashboardState(orbits=3, beads=2)
+    view = LumpedView(state=state)
+    view.build()
+    inputs = state.inputs()
+    compute._lumped.cache_clear()
+    view._stage(compute.FINE, inputs, 0)()
+    taken = []
+
+    def counted(*args):
+        taken.append((args[4], args[6]))  # (run_steps' first step and steps)
+        return kernel(*args)
+
+    kernel = run.run_steps
+    monkeypatch.setattr(run, "run_steps", counted)
+    view._stage(compute.FINE, inputs, 1)()
+    spo = lumped.STEPS_PER_ORBIT  # (the steady figures' short runs are not whole orbits)
+    assert [(n0, n) for n0, n in taken if n % spo == 0] == [(spo, spo), (2 * spo, spo)]
+    key = inputs.only(*compute.HISTORY, *compute.TETHER)
+    assert_same_run(compute.lumped(inputs), compute._lumped_computed(key))  # (in one)
 
 
 def test_the_lumped_tab_computes_ahead_the_runs_its_resolution_reads():

@@ -12,7 +12,8 @@ along-track, z along the orbit normal). :func:`simulate` converts to SI at the e
 The package along its concerns: :mod:`.discretise` (building a chain, the orbit record),
 :mod:`.physics` (the compiled forces and their tangent), :mod:`.solver` (the
 block-tridiagonal solve), :mod:`.stepper` (the implicit step, the statics), :mod:`.results`
-(SI outputs), :mod:`.run` (starts and :func:`simulate`), :mod:`.modes`, :mod:`.figures`.
+(SI outputs), :mod:`.run` (starts, :func:`simulate` and :func:`resume`), :mod:`.modes`,
+:mod:`.figures`.
 The study beside the rigid models is :func:`tethermodel.release.release`.
 
 Integrator (docs/lumped.md Sec. 4): the trapezoidal rule for second-order systems
@@ -49,13 +50,14 @@ from .figures import (
     steady_figures,
 )
 from .modes import ChainModes, modes
-from .results import LumpedResult, jacobi
+from .results import Continuation, LumpedResult, jacobi
 from .run import (
     DRAG_INERTIA_LIMIT,
     POINTS_PER_ORBIT,
     STEPS_PER_ORBIT,
     drag_inertia_ratio,
     integrate,
+    resume,
     simulate,
     steady_state,
     steps_for_drag,
@@ -65,11 +67,11 @@ from .stepper import NEWTON_TOL
 
 __all__ = ["BEADS", "DRAG_INERTIA_LIMIT", "GRADING", "MAX_BEADS", "MAX_GRADING", "NEWTON_TOL",
            "OMEGA_EARTH", "POINTS_PER_ORBIT", "ROLL_INCLINATIONS", "RUN_FIGURES",
-           "STEPS_PER_ORBIT", "Chain", "ChainModes", "ChainRefused", "LumpedResult",
-           "SteadyFigures", "build", "chain", "drag_inertia_ratio", "forced_roll", "integrate",
-           "jacobi", "larger_change", "modes", "neighbours", "roll_closed_form", "run_figures",
-           "run_resolution", "simulate", "steady_figures", "steady_state", "steps_for_drag",
-           "straight", "warm"]
+           "STEPS_PER_ORBIT", "Chain", "ChainModes", "ChainRefused", "Continuation",
+           "LumpedResult", "SteadyFigures", "build", "chain", "drag_inertia_ratio",
+           "forced_roll", "integrate", "jacobi", "larger_change", "modes", "neighbours",
+           "resume", "roll_closed_form", "run_figures", "run_resolution", "simulate",
+           "steady_figures", "steady_state", "steps_for_drag", "straight", "warm"]
 
 
 def warm() -> None:

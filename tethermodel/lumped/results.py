@@ -2,12 +2,45 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .discretise import O_E, O_LAM, O_MEAN_MOTION, O_R_EARTH, Chain
 from .physics import anomaly
+
+
+@dataclass(frozen=True, eq=False)
+class Continuation:
+    """Where a run stopped, in the chain's units (docs/lumped.md Sec. 1): what
+    :func:`tethermodel.lumped.resume` continues it from.
+
+    Attributes
+    ----------
+    X, V : ndarray (n, bodies - 1, 3)
+        Positions [L1] and velocities [L1/tau] of the beads and probes every ``stride``
+        steps from the start, the last ones the run's end.
+    T : ndarray (n, segments)
+        The segments' tensions at the same steps [m1 L1/tau^2].
+    A : ndarray (bodies - 1, 3)
+        The accelerations at the run's end [L1/tau^2] (the next step's start).
+    steps, steps_per_orbit, stride : int
+        Steps taken, steps per orbit, steps per output [-].
+    slack_t : float
+        First time a segment was slack [tau], or -1.
+    counts : ndarray (2,)
+        Newton iterations and retried steps so far [-].
+    """
+
+    X: np.ndarray
+    V: np.ndarray
+    T: np.ndarray
+    A: np.ndarray
+    steps: int
+    steps_per_orbit: int
+    stride: int
+    slack_t: float
+    counts: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -49,6 +82,9 @@ class LumpedResult:
     chain : Chain
     newton : (float, int)
         Mean Newton iterations per step, and the steps retried in substeps.
+    continuation : Continuation or None
+        Where the run stopped, for :func:`tethermodel.lumped.resume` (None: a run that did
+        not stop on an output).
     """
 
     t: np.ndarray
@@ -75,6 +111,7 @@ class LumpedResult:
     tumbled: bool
     chain: Chain
     newton: tuple
+    continuation: Continuation | None = field(default=None, repr=False, compare=False)
 
     @property
     def slack_elements(self) -> np.ndarray:
@@ -82,7 +119,8 @@ class LumpedResult:
         return self.tension <= 0
 
 
-def result_of(ch: Chain, Xs, Vs, Ts, dt, slack_t, newton) -> LumpedResult:
+def result_of(ch: Chain, Xs, Vs, Ts, dt, slack_t, newton,
+              continuation: Continuation | None = None) -> LumpedResult:
     """SI outputs of a run (lumped.md Sec. 5)."""
     L, tau = ch.length_unit, ch.time_unit
     t = np.arange(len(Xs)) * dt
@@ -137,7 +175,7 @@ def result_of(ch: Chain, Xs, Vs, Ts, dt, slack_t, newton) -> LumpedResult:
         velocities=np.concatenate([np.zeros((len(Xs), 1, 3)), Vs], axis=1) * L / tau,
         slack=slack_t >= 0, slack_time=float(slack_t * tau) if slack_t >= 0 else None,
         tumbled=bool(np.any(np.abs(a1) > np.pi / 2) or np.any(np.abs(a2) > np.pi / 2)),
-        chain=ch, newton=newton)
+        chain=ch, newton=newton, continuation=continuation)
 
 
 def jacobi(result: LumpedResult) -> np.ndarray:

@@ -24,7 +24,7 @@ from .discretise import (
     chain,
 )
 from .physics import accelerations, density_at, frame
-from .results import LumpedResult, result_of
+from .results import Continuation, LumpedResult, result_of
 from .stepper import MAX_SUBSTEPS, run_steps, statics
 
 STEPS_PER_ORBIT = 2000  # default time steps per orbit (docs/lumped.md Sec. 4: error order 2)
@@ -235,10 +235,7 @@ def integrate(ch: Chain, orbits: float, X0, V0, *, steps_per_orbit: int = STEPS_
         Newton's method failed in a step even in MAX_SUBSTEPS parts.
     """
     spo, ppo = steps_per_orbit, points_per_orbit
-    nsteps = int(round(orbits * spo))
-    if nsteps > MAX_STEPS or (nsteps // (spo // ppo) + 1) * ch.bodies * 7 > MAX_OUTPUT_VALUES:
-        raise ValueError(f"{orbits:g} orbits at {spo} steps and {ppo} points per orbit with "
-                         f"{ch.bodies} bodies is beyond one run's bounds; use fewer")
+    nsteps = _bounded(ch, orbits, spo, ppo)
     ratio = drag_inertia_ratio(ch, np.asarray(X0, dtype=float), spo)
     if ratio > DRAG_INERTIA_LIMIT:
         raise ChainRefused(f"the tether is too light for its drag: over one time step the air "
@@ -246,50 +243,108 @@ def integrate(ch: Chain, orbits: float, X0, V0, *, steps_per_orbit: int = STEPS_
                          f"the lumped model's implicit steps cannot converge (the limit is "
                          f"{DRAG_INERTIA_LIMIT:g}; a denser tether lowers it); the rigid "
                          f"models (tidal, exact), whose tether is massless, have no such limit")
-    period = 2 * math.pi / ch.orbit[O_MEAN_MOTION]  # [tau]
-    Xs, Vs, Ts, status, slack_t, counts = _steps(ch, X0, V0, period / spo, nsteps, spo // ppo,
-                                                 spo if between is not None else nsteps,
-                                                 between)
-    if status:
-        failed = IntegrationError(f"the lumped model's implicit steps failed near orbit "
-                                  f"{(len(Xs) - 1) / ppo:.2f}, even in {MAX_SUBSTEPS} parts: "
-                                  f"the chain changed faster than a step resolves (dense air "
-                                  f"at the probes, or a soft tether going slack); more steps "
-                                  f"per orbit may help, and the rigid models (tidal, exact) "
-                                  f"have no such limit")
-        failed.orbit = (len(Xs) - 1) / ppo  # [orbits], where it failed
-        raise failed
-    return result_of(ch, Xs, Vs, Ts, period / spo * (spo // ppo), slack_t,
-                   (counts[0] / max(nsteps, 1), int(counts[1])))
-
-
-def _steps(ch: Chain, X0, V0, h: float, nsteps: int, stride: int, part: int,
-           between: Callable[[], None] | None) -> tuple:
-    """:func:`run_steps` of ``nsteps`` steps from t = 0 in parts of ``part`` steps (a
-    multiple of ``stride``), ``between`` called before each, the parts' outputs joined:
-    (X, V, T every ``stride`` steps, status, first slack time, counts)."""
     X = np.ascontiguousarray(X0, dtype=float)
     V = np.ascontiguousarray(V0, dtype=float)
     A, T = np.empty_like(X), np.empty(ch.bodies)
     accelerations(0.0, X, V, ch.mass, ch.rest, ch.stiffness, ch.damping, ch.cd_tether,
                   ch.cd_probe, ch.orbit, ch.lnf, A, T)
-    out, slack_t, counts, done, status = [], -1.0, np.zeros(2, dtype=np.int64), 0, 0
-    while True:
+    start = Continuation(X=X[None], V=V[None], T=T[None], A=A, steps=0, steps_per_orbit=spo,
+                         stride=spo // ppo, slack_t=-1.0, counts=np.zeros(2, dtype=np.int64))
+    return _continued(ch, start, nsteps, between)
+
+
+def resume(result: LumpedResult, orbits: float, *,
+           between: Callable[[], None] | None = None) -> LumpedResult:
+    """The run of ``result`` continued to ``orbits`` orbits in all: bit for bit the run of
+    ``orbits`` that :func:`simulate` (or :func:`integrate`) makes with the same arguments,
+    at the cost of the steps after ``result``'s end only.
+
+    Parameters
+    ----------
+    result : LumpedResult
+        A run that stopped on an output (its ``continuation`` is not None: a whole number
+        of orbits, or of outputs).
+    orbits : float
+        Orbits of the continued run from its start [-], at least ``result``'s own.
+    between : callable, optional
+        Called before each orbit's steps, as :func:`integrate`'s.
+
+    Raises
+    ------
+    ValueError
+        ``result`` cannot be continued, ``orbits`` is fewer than it ran, or the run is
+        beyond one run's bounds (TypeError: ``result`` is not a LumpedResult).
+    IntegrationError
+        Newton's method failed in a step even in MAX_SUBSTEPS parts.
+    """
+    check_type("result", result, LumpedResult)
+    c = result.continuation
+    if c is None:
+        raise ValueError("result cannot be resumed: its run did not stop on an output")
+    spo = c.steps_per_orbit
+    nsteps = _bounded(result.chain, orbits, spo, spo // c.stride)
+    if nsteps < c.steps:
+        raise ValueError(f"orbits must be at least the {c.steps / spo:g} orbits result ran, "
+                         f"got {orbits!r}")
+    return _continued(result.chain, c, nsteps, between)
+
+
+def _bounded(ch: Chain, orbits: float, spo: int, ppo: int) -> int:
+    """The steps of a run of ``orbits``, or ValueError beyond one run's bounds."""
+    orbits = check_range("orbits", orbits, 0.0, 1000.0, hi_open=False)
+    nsteps = int(round(orbits * spo))
+    if nsteps > MAX_STEPS or (nsteps // (spo // ppo) + 1) * ch.bodies * 7 > MAX_OUTPUT_VALUES:
+        raise ValueError(f"{orbits:g} orbits at {spo} steps and {ppo} points per orbit with "
+                         f"{ch.bodies} bodies is beyond one run's bounds; use fewer")
+    return nsteps
+
+
+def _continued(ch: Chain, c: Continuation, nsteps: int,
+               between: Callable[[], None] | None) -> LumpedResult:
+    """The run from ``c`` to step ``nsteps`` (:func:`_steps`) and its SI outputs."""
+    spo, stride = c.steps_per_orbit, c.stride
+    h = 2 * math.pi / ch.orbit[O_MEAN_MOTION] / spo  # [tau]
+    end = _steps(ch, c, h, nsteps, spo if between is not None else nsteps - c.steps, between)
+    if end.steps < nsteps:
+        orbit = (len(end.X) - 1) * stride / spo
+        failed = IntegrationError(f"the lumped model's implicit steps failed near orbit "
+                                  f"{orbit:.2f}, even in {MAX_SUBSTEPS} parts: "
+                                  f"the chain changed faster than a step resolves (dense air "
+                                  f"at the probes, or a soft tether going slack); more steps "
+                                  f"per orbit may help, and the rigid models (tidal, exact) "
+                                  f"have no such limit")
+        failed.orbit = orbit  # [orbits], where it failed
+        raise failed
+    return result_of(ch, end.X, end.V, end.T, h * stride, end.slack_t,
+                     (end.counts[0] / max(nsteps, 1), int(end.counts[1])),
+                     end if nsteps % stride == 0 else None)
+
+
+def _steps(ch: Chain, c: Continuation, h: float, nsteps: int, part: int,
+           between: Callable[[], None] | None) -> Continuation:
+    """:func:`run_steps` from ``c`` to step ``nsteps`` in parts of ``part`` steps (a
+    multiple of the stride, or the rest), ``between`` called before each, the parts'
+    outputs joined to ``c``'s; its steps fewer than ``nsteps`` where a step failed."""
+    out = [(c.X, c.V, c.T)]
+    X, V, A, T = c.X[-1], c.V[-1], c.A, c.T[-1]
+    slack_t, counts, done = c.slack_t, c.counts.copy(), c.steps
+    while done < nsteps:
         n = min(part, nsteps - done)
         if between is not None:
             between()
-        Xs, Vs, Ts, status, slack, c, A = run_steps(
-            X, V, A, T, done, h, n, stride, ch.mass, ch.rest, ch.stiffness, ch.damping,
+        Xs, Vs, Ts, status, slack, k, A = run_steps(
+            X, V, A, T, done, h, n, c.stride, ch.mass, ch.rest, ch.stiffness, ch.damping,
             ch.cd_tether, ch.cd_probe, ch.orbit, ch.lnf)
-        out.append((Xs, Vs, Ts) if not out else (Xs[1:], Vs[1:], Ts[1:]))  # (the seam once)
+        out.append((Xs[1:], Vs[1:], Ts[1:]))  # (the seam once)
         slack_t = slack_t if slack_t >= 0 else slack
-        counts += c
-        done += n
-        if status or done >= nsteps:
+        counts += k
+        if status:
             break
+        done += n
         X, V, T = Xs[-1], Vs[-1], Ts[-1]
     Xs, Vs, Ts = (np.concatenate(parts) for parts in zip(*out, strict=True))
-    return Xs, Vs, Ts, status, slack_t, counts
+    return Continuation(X=Xs, V=Vs, T=Ts, A=A, steps=done, steps_per_orbit=c.steps_per_orbit,
+                        stride=c.stride, slack_t=slack_t, counts=counts)
 
 
 def _pair(name: str, value) -> tuple:
