@@ -271,33 +271,35 @@ def _drag_summary(inputs: Inputs):
 
 
 # [orbits] of a lumped run's first part: the Beyond the Note tab's first stage draws it
-# (views.LumpedView), and the whole run continues it (tethermodel.lumped.resume)
-LUMPED_PREFIX = 1
+# (views.LumpedView), and the whole run continues it (tethermodel.lumped.resume). A quarter
+# orbit costs 0.05 s of the default chain's 0.12 s for an orbit (the start's statics
+# included): under ten users the first stages were most of a core's work (docs/performance.md)
+LUMPED_PREFIX = 0.25
 
 
-def lumped(inputs: Inputs, orbits: int | None = None):
+def lumped(inputs: Inputs, orbits: float | None = None):
     """The lumped-mass tether's run (:func:`tethermodel.lumped.simulate`) from the history's
     start (rest, or the rigid release angles alpha1(0), alpha2(0)) with the initial roll;
-    with ``orbits``, its first ``orbits`` only (bit for bit the run's first part: it runs
-    in parts of one orbit)."""
-    key = inputs.only(*HISTORY, *TETHER)
-    return _lumped(key if orbits is None else key.replace(orbits=orbits))
+    with ``orbits``, its first ``orbits`` only (bit for bit the run's first part: the run
+    continues it, :func:`_lumped`)."""
+    return _lumped(inputs.only(*HISTORY, *TETHER), orbits)
 
 
-def _lumped_computed(inputs: Inputs, first=None):
-    """The lumped run of :func:`lumped`, continued from ``first`` (its first part, a
-    LumpedResult) if given (on the cluster when there is one; in a redraw's stage it
+def _lumped_computed(inputs: Inputs, orbits: float, first=None):
+    """The first ``orbits`` of the lumped run of :func:`lumped`, continued from ``first``
+    (a first part of it, a LumpedResult) if given (on the cluster when there is one; in a
+    redraw's stage it
     stops at the next orbit once a newer release supersedes it). Where the
     lumped model cannot follow the chain (dense air, a soft tether going slack: more steps
     did not help at the sliders' ends, docs/lumped.md) it says so in the dashboard's words,
     with no option the dashboard does not have."""
     try:
         if first is not None:
-            return tm.lumped.resume(first, inputs.orbits, between=check)
+            return tm.lumped.resume(first, orbits, between=check)
         m = inputs.mission()
         y0 = (inputs.alpha1_0 / DEG, inputs.alpha2_0 / DEG, 0.0, 0.0)
         rigid = any(y0)
-        return tm.lumped.simulate(m, inputs.orbits, beads=inputs.beads,
+        return tm.lumped.simulate(m, orbits, beads=inputs.beads,
                                   start="rigid" if rigid else "rest",
                                   y0=y0 if rigid else (0.0, 0.0, 0.0, 0.0),
                                   beta0=(inputs.beta0 / DEG,) * 2, drag=inputs.drag,
@@ -312,14 +314,13 @@ def _lumped_computed(inputs: Inputs, first=None):
 
 
 @functools.lru_cache(maxsize=16)
-def _lumped(inputs: Inputs):
-    """A run of :func:`lumped`; one of more than LUMPED_PREFIX orbits continues the run of
-    its first LUMPED_PREFIX (cached: the first stage drew it), so that the whole run costs
-    only its remaining orbits (16 runs kept: each release of the Beyond the Note tab makes
-    six, three first parts and three whole runs)."""
-    first = (_lumped(inputs.replace(orbits=LUMPED_PREFIX)) if inputs.orbits > LUMPED_PREFIX
-             else None)
-    return _offloaded(_lumped_computed)(inputs, first)
+def _lumped(inputs: Inputs, part: float | None):
+    """The run of :func:`lumped`, its first ``part`` orbits if not None; the whole run
+    continues the run's first LUMPED_PREFIX orbits (cached: the first stage drew them), so
+    that it costs only its remaining orbits (16 runs kept: each release of the Beyond the
+    Note tab makes six, three first parts and three whole runs)."""
+    first = _lumped(inputs, LUMPED_PREFIX) if part is None else None
+    return _offloaded(_lumped_computed)(inputs, inputs.orbits if part is None else part, first)
 
 
 def lumped_resolution(inputs: Inputs) -> np.ndarray:
@@ -331,7 +332,7 @@ def lumped_resolution(inputs: Inputs) -> np.ndarray:
 
     def run(n: int):
         check()  # (a newer release stops a stale refinement here)
-        return _lumped(key.replace(beads=n))
+        return _lumped(key.replace(beads=n), None)
 
     return tm.lumped.run_resolution(run, key.mission(), key.beads)[1]
 
@@ -340,7 +341,7 @@ def lumped_ahead(inputs: Inputs) -> list[Callable[[], object]]:
     """The runs :func:`lumped_resolution` reads, the longest first, as work a redraw
     computes ahead (:meth:`app.work.Session.run`)."""
     key = inputs.only(*HISTORY, *TETHER)
-    return [functools.partial(_lumped, key.replace(beads=n))
+    return [functools.partial(_lumped, key.replace(beads=n), None)
             for n in reversed(tm.lumped.neighbours(key.beads))]
 
 

@@ -543,14 +543,14 @@ class LumpedView(View):
     structure = ("models",)
     data = compute.LUMPED
     title = "Beyond the Note"
-    # the first stage draws the run's first orbit (the run computes in parts of one orbit:
-    # it is the run's own beginning, a sixth of its cost), with the frequency ladder; the
-    # second the whole run (about half a second of one core), both waited for by a
-    # release; the third, a refinement, adds the resolution of the run's figures (runs at
-    # half and at twice the beads) to the table, every plot kept as it is. Both leading
-    # stages are heavy, the first one too: ten users on this tab make even the first
-    # orbits a core's whole work, and as cheap stages they held up another tab's first
-    # paint (docs/performance.md); as heavy ones they leave the other thread to it
+    # the first stage draws the run's first PREFIX orbits (the run's own beginning, which
+    # the whole run continues), with the frequency ladder; the second the whole run (about
+    # 1.5 s of one core on the default chain), both waited for by a release; the third, a
+    # refinement, adds the resolution of the run's figures (runs at half and at twice the
+    # beads) to the table, every plot kept as it is. Both leading stages are heavy, the
+    # first one too: ten users on this tab make even the first orbits a core's whole work,
+    # and as cheap stages they held up another tab's first paint (docs/performance.md); as
+    # heavy ones they leave the other thread to it
     heavy = (True, True)
     levels = (compute.FINE, compute.FINE, compute.FINE)
     PREFIX = compute.LUMPED_PREFIX  # [orbits] of the first stage's run
@@ -558,8 +558,8 @@ class LumpedView(View):
     FRAMES = 200  # positions of the time player
 
     def _prefix(self) -> bool:
-        """Whether this stage draws the run's first PREFIX orbits only."""
-        return stage() == 0 and self.inputs().orbits > self.PREFIX
+        """Whether this stage draws the run's first PREFIX orbits only (the first stage)."""
+        return stage() == 0
 
     def run(self):
         """The run this stage draws; for the time player's frames, the run drawn last (a
@@ -604,8 +604,8 @@ class LumpedView(View):
 
     def _title(self, what: str) -> str:
         i = self.inputs()
-        orbits = (f"orbit {self.PREFIX} of {i.orbits} (the rest computing)" if self._prefix()
-                  else f"{i.orbits} orbits")
+        orbits = (f"{self.PREFIX:g} of {i.orbits} orbits (the rest computing)"
+                  if self._prefix() else f"{i.orbits} orbits")
         return (f"{what}: lumped tether ({i.beads} beads per link, E = {i.youngs_modulus:g} "
                 f"GPa, {i.tether_density:g} kg/m³) and " + plots.caption(
                     i, orbits, f"{'with' if i.drag else 'no'} drag"))

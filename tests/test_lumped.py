@@ -618,9 +618,9 @@ def test_dashboard_view_draws_the_lumped_tether_beside_each_chosen_model():
     assert np.all(after[0] == 0) and not np.all(before[0] == 0)
 
 
-def test_the_lumped_tab_draws_its_run_s_first_orbit_first_and_says_so():
+def test_the_lumped_tab_draws_its_run_s_beginning_first_and_says_so():
     """Issue 27 item 1: a release's first paint on the Beyond the Note tab draws the run's
-    first orbit (the run's own beginning, bit for bit: it runs in parts of one orbit) over
+    first PREFIX orbits (the run's own beginning, bit for bit: the run continues it) over
     axes that span the whole run, each title saying so, and the table says that its run's
     figures are still to come; the second stage draws the whole run with titles that no
     longer say it; the ladder is drawn once."""
@@ -641,7 +641,7 @@ def test_the_lumped_tab_draws_its_run_s_first_orbit_first_and_says_so():
     with _thread_values(stage=1, inputs=inputs):
         second = [item.compute() for item in view._items]
     n = len(part.t)
-    assert part.t[-1] == pytest.approx(whole.t[-1] / 3) and n < len(whole.t)
+    assert part.t[-1] == pytest.approx(whole.t[-1] * view.PREFIX / 3) and n < len(whole.t)
     np.testing.assert_array_equal(part.positions, whole.positions[:n])
     np.testing.assert_array_equal(part.tension, whole.tension[:n])
     def titled(drawn):  # the plots whose title names the run: [(title, plot)]
@@ -651,7 +651,7 @@ def test_the_lumped_tab_draws_its_run_s_first_orbit_first_and_says_so():
     plots = titled(first)
     assert len(plots) == 5  # alpha1, alpha2, roll, stretch, tension along the tether
     for title, p in plots:
-        assert "orbit 1 of 3 (the rest computing)" in title
+        assert f"{view.PREFIX:g} of 3 orbits (the rest computing)" in title
         if "along" not in title:  # (its axis: the depth along the tether)
             assert all(np.nanmax(layer.data[0]) == 3 for layer in p.layers)  # the whole run
     lumped_curve = next(layer for layer in plots[0][1].layers if layer.label == "lumped")
@@ -695,10 +695,10 @@ def test_the_time_player_indexes_the_run_drawn_last_and_never_computes_one():
     assert f"orbit {whole.theta[-1] / (2 * np.pi):.2f}" in frame_orbit()
 
 
-def test_the_lumped_tabs_whole_run_continues_the_first_orbit_its_first_stage_drew(monkeypatch):
-    """The Beyond the Note tab's second stage continues the first orbit that its first
-    stage computed (lumped.resume), taking only the remaining orbits' steps, and its run
-    is the run made in one, bit for bit."""
+def test_the_lumped_tabs_whole_run_continues_the_beginning_its_first_stage_drew(monkeypatch):
+    """The Beyond the Note tab's second stage continues the run's beginning that its first
+    stage computed (lumped.resume), taking only the remaining steps, and its run is the
+    run made in one, bit for bit."""
     import tethermodel.lumped.run as run
     from app import compute
     from app.state import DashboardState
@@ -719,17 +719,19 @@ def test_the_lumped_tabs_whole_run_continues_the_first_orbit_its_first_stage_dre
     kernel = run.run_steps
     monkeypatch.setattr(run, "run_steps", counted)
     view._stage(compute.FINE, inputs, 1)()
-    spo = lumped.STEPS_PER_ORBIT  # (the steady figures' short runs are not whole orbits)
-    assert [(n0, n) for n0, n in taken if n % spo == 0] == [(spo, spo), (2 * spo, spo)]
+    spo = lumped.STEPS_PER_ORBIT  # (the steady figures' short runs start at rest)
+    start = round(view.PREFIX * spo)
+    assert [n0 for n0, _ in taken if n0] == [start, start + spo, start + 2 * spo]
+    assert sum(n for n0, n in taken if n0) == 3 * spo - start
     key = inputs.only(*compute.HISTORY, *compute.TETHER)
-    assert_same_run(compute.lumped(inputs), compute._lumped_computed(key))  # (in one)
+    assert_same_run(compute.lumped(inputs), compute._lumped_computed(key, 3))  # (in one)
 
 
 def test_the_lumped_tab_computes_ahead_the_runs_its_resolution_reads():
     """The work the Beyond the Note tab computes ahead (beside its whole run) is the runs at
     half and at twice the beads that the resolution stage then reads from the cache: after
-    it, the resolution computes only the run itself (the one run it misses), the longest
-    neighbour first."""
+    it, the resolution computes only the run itself (the one run it misses, through its
+    beginning), the longest neighbour first."""
     from app import compute
     from app.state import DashboardState
     from app.views import LumpedView
@@ -744,7 +746,8 @@ def test_the_lumped_tab_computes_ahead_the_runs_its_resolution_reads():
     before = compute._lumped.cache_info()
     compute.lumped_resolution(inputs)
     after = compute._lumped.cache_info()
-    assert (after.misses - before.misses, after.hits - before.hits) == (1, 2)
+    # the one run it misses: the run itself, and its beginning that the run continues
+    assert (after.misses - before.misses, after.hits - before.hits) == (2, 2)
 
 
 def test_neighbours_and_larger_change():
