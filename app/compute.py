@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import threading
 from collections.abc import Callable
 
 import numpy as np
@@ -202,6 +203,47 @@ MAP_PART = 25
 MAP_EPS_M, MAP_EPS_L = tm.maps.FIG2_EPS_M, tm.maps.FIG2_EPS_L  # the map's axes
 
 
+class _NotCached(Exception):
+    """Raised at the start of a cached function's body while :func:`_cached` looks: the
+    result is not in the function's cache."""
+
+
+_LOOKING = threading.local()  # .on: whether a cached function's body is to refuse to run
+
+
+def _cached(fn, *args):
+    """``fn(*args)`` if ``fn``'s lru cache holds it, else None, computing nothing (``fn``'s
+    body begins with :func:`_refuse_if_looking`)."""
+    _LOOKING.on = True
+    try:
+        return fn(*args)
+    except _NotCached:
+        return None
+    finally:
+        _LOOKING.on = False
+
+
+def _refuse_if_looking() -> None:
+    """The first line of a function that :func:`_cached` may look up."""
+    if getattr(_LOOKING, "on", False):
+        raise _NotCached
+
+
+def parameter_map_drawn(inputs: Inputs, drag: bool | None = None, *, level: int = FINE,
+                        orbits: int = MAP_ORBITS) -> tuple[int, tuple]:
+    """(stage level, :func:`parameter_map` at it): at the finest level from ``level`` on
+    whose map is cached, else at ``level``; so that a release the maps do not read (the
+    current-point marker's eps_m, eps_L) redraws them as finely as they are drawn already,
+    no coarser stage between."""
+    drag = bool(inputs.drag if drag is None else drag)
+    key = _dragless(inputs.only(*MAP).replace(models=(inputs.model,), drag=drag), drag)
+    for lv in range(FINE, level, -1):
+        found = _cached(_parameter_map, key, MAP_LEVELS[lv], MAP_LEVELS[FINE], orbits)
+        if found is not None:
+            return lv, found
+    return level, parameter_map(inputs, drag, level=level, orbits=orbits)
+
+
 def parameter_map(inputs: Inputs, drag: bool | None = None, *, level: int = FINE,
                   orbits: int = MAP_ORBITS):
     """(eps_m grid, eps_L grid, max |alpha1|, max |alpha2| [deg], tumbled cells; the last
@@ -217,6 +259,7 @@ def parameter_map(inputs: Inputs, drag: bool | None = None, *, level: int = FINE
 
 @functools.lru_cache(maxsize=32)
 def _parameter_map(inputs: Inputs, n: int, drawn: int, orbits: int):
+    _refuse_if_looking()
     xs, ys = np.linspace(*MAP_EPS_M, n), np.linspace(*MAP_EPS_L, n)
     parts = []
     for i in range(0, n, MAP_PART):
@@ -288,11 +331,10 @@ def lumped(inputs: Inputs, orbits: float | None = None):
 def _lumped_computed(inputs: Inputs, orbits: float, first=None):
     """The first ``orbits`` of the lumped run of :func:`lumped`, continued from ``first``
     (a first part of it, a LumpedResult) if given (on the cluster when there is one; in a
-    redraw's stage it
-    stops at the next orbit once a newer release supersedes it). Where the
-    lumped model cannot follow the chain (dense air, a soft tether going slack: more steps
-    did not help at the sliders' ends, docs/lumped.md) it says so in the dashboard's words,
-    with no option the dashboard does not have."""
+    redraw's stage it stops at the next orbit once a newer release supersedes it). Where
+    the lumped model cannot follow the chain (dense air, a soft tether going slack: more
+    steps did not help at the sliders' ends, docs/lumped.md) it says so in the dashboard's
+    words, with no option the dashboard does not have."""
     try:
         if first is not None:
             return tm.lumped.resume(first, orbits, between=check)

@@ -421,15 +421,17 @@ class MapView(View):
     levels = (compute.COARSE, compute.COARSE, compute.MEDIUM, compute.FINE)
     title, figure, columns = "Parameter map (Fig. 2)", "fig2", 2
 
-    def computed(self, drag: bool):
-        return compute.parameter_map(self.inputs(), drag, level=level())
+    def computed(self, drag: bool) -> tuple[int, tuple]:
+        """(the level drawn, the map): this stage's, or a finer one cached already (a
+        marker move draws no coarser map than the one drawn)."""
+        return compute.parameter_map_drawn(self.inputs(), drag, level=level())
 
     def plot(self, j: int, drag: bool):
         if first_stage() and drag != self.inputs().drag:
             return KEEP
-        xs, ys, a1, a2, tumbled = self.computed(drag)
+        lv, (xs, ys, a1, a2, tumbled) = self.computed(drag)
         s = self.inputs()
-        n = compute.MAP_LEVELS[level()]
+        n = compute.MAP_LEVELS[lv]
         title = (f"Fig. 2, {s.model} model, max |{plots.ALPHA[j]}|, "
                  f"{'with' if drag else 'no'} drag, e = {s.e:g}, {plots.air(s)}, lower probe "
                  f"{s.probe_altitude:g} km, {n} x {n} grid, {compute.MAP_ORBITS} orbits")
@@ -440,7 +442,7 @@ class MapView(View):
         if first_stage():  # (it counts both drag settings' tumbled cells)
             return KEEP
         s = self.inputs()
-        tumbled = [int(self.computed(d)[4].sum()) for d in (False, True)]
+        tumbled = [int(self.computed(d)[1][4].sum()) for d in (False, True)]
         lo, hi = plots.MAP_CLIM
         return (f"**{s.model} model, e = {s.e:g}**: max over {compute.MAP_ORBITS} "
                 f"orbits from rest, without drag (top) and with it (bottom); one log colour "

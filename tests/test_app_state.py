@@ -676,6 +676,41 @@ def test_a_title_names_the_air_its_data_were_computed_in(atmosphere):
     assert ("exponential air" in stating[-1]) is exponential  # the profile names it
 
 
+def test_a_marker_move_redraws_the_map_as_finely_as_it_is_drawn(monkeypatch):
+    """A release the maps do not read (eps_m, eps_L: the current-point marker only) draws,
+    from its first stage on, the finest maps already computed, their titles saying that
+    grid, and computes nothing: before, each such release flashed the coarse stage's blocks
+    over a finished map and its title claimed the coarse grid. A release the maps read (e)
+    still starts at the coarse stage. (The levels' grids made small: 2, 3 and 4 points.)"""
+    from app import compute
+    from app.views import MapView, _thread_values
+
+    monkeypatch.setattr(compute, "MAP_LEVELS", (2, 3, 4))
+    s = DashboardState()
+    view = MapView(state=s)
+    view._build()
+    inputs = s.inputs()
+    for i, lv in enumerate(view.levels):  # drawn in full
+        view._stage(lv, inputs, i)()
+    parts = []
+    part = compute._map_part
+    monkeypatch.setattr(compute, "_map_part", lambda *a: parts.append(a) or part(*a))
+
+    def first_stage(inputs) -> list:  # [(title, plot)] of the first stage's maps
+        with _thread_values(level=view.levels[0], stage=0, inputs=inputs):
+            drawn = [item.compute() for item in view._items if isinstance(item, LivePlot)]
+        return [(" ".join(p.opts["title"].split()), p) for p in drawn if isinstance(p, Plot)]
+
+    moved = first_stage(inputs.replace(eps_m=0.8, eps_L=0.2))
+    assert len(moved) == 2 and not parts  # the chosen drag setting's two maps, no work
+    fine = compute.parameter_map(inputs, inputs.drag)
+    for (title, plot), values in zip(moved, fine[2:4], strict=True):
+        assert "4 x 4 grid" in title
+        mesh = next(layer for layer in plot.layers if layer.kind in MESHES)
+        assert np.array_equal(np.asarray(mesh.data[2], float), values, equal_nan=True)
+    assert all("2 x 2 grid" in t for t, _ in first_stage(inputs.replace(e=0.004))) and parts
+
+
 def test_a_result_without_drag_is_the_same_in_any_atmosphere():
     """What lets an atmosphere's change keep the results without drag: Fig. 1's part without
     drag computed in another atmosphere is bit for bit the cached one (and the part with

@@ -125,19 +125,25 @@ def test_a_cluster_study_is_the_local_one_bit_for_bit_even_when_a_worker_dies(lo
 
 def _dashboard_offload_is_local(client):
     """tether-dashboard --scheduler: Fig. 1's and the map's data computed on the cluster
-    are the local data, bit for bit."""
+    are the local data, bit for bit; so is the lumped run, which a worker continues from
+    its beginning shipped to it (lumped.resume)."""
     from app import compute
     from app.inputs import DEFAULT
 
     inputs = DEFAULT.replace(eps_m=0.71, e=0.013, strobe_orbits=15)  # in no cache yet
     key = inputs.only(*compute.MAP).replace(models=(inputs.model,))
     n = compute.MAP_LEVELS[compute.MEDIUM]
+    chain = inputs.replace(orbits=2, beads=2).only(*compute.HISTORY, *compute.TETHER)
     compute.Cluster.client = client
     try:  # (in parts: 50 e in 0.5 x 15 / 2000 of their work each, 16 eps_m in 4)
         remote_fig1 = compute.bifurcation(inputs, level=compute.MEDIUM)
         remote_map = compute._parameter_map.__wrapped__(key, n, n, compute.MAP_ORBITS)
+        remote_run = compute._lumped.__wrapped__(chain, None)
     finally:
         compute.Cluster.client = None
+    local_run = compute._lumped_computed(chain, 2)  # (in one)
+    for name in ("alpha1", "alpha2", "beta1", "tension", "positions"):
+        assert np.array_equal(getattr(remote_run, name), getattr(local_run, name)), name
     # locally, each as one batch
     es = tuple(remote_fig1[False][0])
     fig1_key = inputs.only(*compute.BIFURCATION).replace(e=0.0, models=(inputs.model,))

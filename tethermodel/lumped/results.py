@@ -17,12 +17,13 @@ class Continuation:
 
     Attributes
     ----------
-    X, V : ndarray (n, bodies - 1, 3)
-        Positions [L1] and velocities [L1/tau] of the beads and probes every ``stride``
-        steps from the start, the last ones the run's end.
-    T : ndarray (n, segments)
-        The segments' tensions at the same steps [m1 L1/tau^2].
-    A : ndarray (bodies - 1, 3)
+    X, V : ndarray (n, bodies, 3)
+        Positions [L1] and velocities [L1/tau] of the bodies (beads and probes, the orbiter
+        not among them) every ``stride`` steps from the start, the last ones the run's end.
+    T : ndarray (n, bodies)
+        The tensions of the segments (one above each body) at the same steps
+        [m1 L1/tau^2].
+    A : ndarray (bodies, 3)
         The accelerations at the run's end [L1/tau^2] (the next step's start).
     steps, steps_per_orbit, stride : int
         Steps taken, steps per orbit, steps per output [-].
