@@ -229,19 +229,28 @@ def _refuse_if_looking() -> None:
         raise _NotCached
 
 
-def parameter_map_drawn(inputs: Inputs, drag: bool | None = None, *, level: int = FINE,
-                        orbits: int = MAP_ORBITS) -> tuple[int, tuple]:
-    """(stage level, :func:`parameter_map` at it): at the finest level from ``level`` on
-    whose map is cached, else at ``level``; so that a release the maps do not read (the
-    current-point marker's eps_m, eps_L) redraws them as finely as they are drawn already,
-    no coarser stage between."""
-    drag = bool(inputs.drag if drag is None else drag)
-    key = _dragless(inputs.only(*MAP).replace(models=(inputs.model,), drag=drag), drag)
+def _finest_cached(level: int, fn, args) -> tuple[int, object] | None:
+    """(lv, fn(*args(lv))) at the finest stage level lv above ``level`` whose result
+    ``fn``'s cache holds (:func:`_cached`), or None: a release that a view's results do
+    not read redraws them as finely as they are drawn already, no coarser stage between."""
     for lv in range(FINE, level, -1):
-        found = _cached(_parameter_map, key, MAP_LEVELS[lv], MAP_LEVELS[FINE], orbits)
+        found = _cached(fn, *args(lv))
         if found is not None:
             return lv, found
-    return level, parameter_map(inputs, drag, level=level, orbits=orbits)
+    return None
+
+
+def parameter_map_drawn(inputs: Inputs, drag: bool | None = None, *, level: int = FINE,
+                        finer: bool = True, orbits: int = MAP_ORBITS) -> tuple[int, tuple]:
+    """(stage level, :func:`parameter_map` at it): with ``finer`` (a redraw's stage) at the
+    finest level from ``level`` on whose map is cached (:func:`_finest_cached`: the
+    current-point marker's eps_m, eps_L are not read by the maps), else at ``level`` (an
+    exported figure draws the level it asks, whatever the cache holds)."""
+    drag = bool(inputs.drag if drag is None else drag)
+    key = _dragless(inputs.only(*MAP).replace(models=(inputs.model,), drag=drag), drag)
+    return ((finer and _finest_cached(level, _parameter_map, lambda lv: (
+                key, MAP_LEVELS[lv], MAP_LEVELS[FINE], orbits)))
+            or (level, parameter_map(inputs, drag, level=level, orbits=orbits)))
 
 
 def parameter_map(inputs: Inputs, drag: bool | None = None, *, level: int = FINE,
@@ -528,8 +537,18 @@ def design(inputs: Inputs, *, level: int = FINE, verify: bool = False):
     return _design(inputs.only(*DESIGN).replace(models=(inputs.model,)), level, verify)
 
 
+def design_drawn(inputs: Inputs, level: int = FINE, finer: bool = True) -> tuple[int, object]:
+    """(stage level, :func:`design` at it): with ``finer`` (a redraw's stage) at the finest
+    level from ``level`` on whose verdicts are cached (:func:`_finest_cached`: the axes
+    drawn are not read by the search), else at ``level`` (an export: the level it asks)."""
+    key = inputs.only(*DESIGN).replace(models=(inputs.model,))
+    return ((finer and _finest_cached(level, _design, lambda lv: (key, lv, False)))
+            or (level, design(inputs, level=level)))
+
+
 @functools.lru_cache(maxsize=32)
 def _design(inputs: Inputs, level: int, verify: bool):
+    _refuse_if_looking()
     import json
 
     from tethermodel import selection

@@ -422,9 +422,10 @@ class MapView(View):
     title, figure, columns = "Parameter map (Fig. 2)", "fig2", 2
 
     def computed(self, drag: bool) -> tuple[int, tuple]:
-        """(the level drawn, the map): this stage's, or a finer one cached already (a
-        marker move draws no coarser map than the one drawn)."""
-        return compute.parameter_map_drawn(self.inputs(), drag, level=level())
+        """(the level drawn, the map): this stage's, or in a redraw a finer one cached
+        already (a marker move draws no coarser map than the one drawn)."""
+        return compute.parameter_map_drawn(self.inputs(), drag, level=level(),
+                                           finer=stage() is not None)
 
     def plot(self, j: int, drag: bool):
         if first_stage() and drag != self.inputs().drag:
@@ -718,8 +719,10 @@ class DesignView(View):
     levels = (compute.COARSE, compute.MEDIUM, compute.FINE)
     title, figure = "Design", "design"
 
-    def computed(self):
-        return compute.design(self.inputs(), level=level())
+    def computed(self) -> tuple[int, object]:
+        """(the level drawn, the verdicts): this stage's, or in a redraw a finer one cached
+        already (a change of the axes drawn draws no coarser search than the one drawn)."""
+        return compute.design_drawn(self.inputs(), level=level(), finer=stage() is not None)
 
     def _grid(self, ds) -> str:
         counts = " x ".join(str(ds.sizes[n]) for n in ds.peak1.dims)
@@ -728,7 +731,7 @@ class DesignView(View):
                 f"orbits, {ds.attrs['model']} model")
 
     def region(self):
-        ds = self.computed()
+        lv, ds = self.computed()
         a, b = self.inputs().design_axes.split(",")
         third = next(n for n in ds.peak1.dims if n not in (a, b))
         rec = json.loads(ds.attrs["recommended"])
@@ -746,10 +749,10 @@ class DesignView(View):
         unit = " km" if third == "probe_altitude" else ""
         title = f"Design region at {third} = {held * scale:g}{unit}: {self._grid(ds)}"
         return plots.design_region(x.ravel(), y.ravel(), verdict.ravel(), (a, b), boundary,
-                                   point, title, compute.DESIGN_LEVELS[level()][3])
+                                   point, title, compute.DESIGN_LEVELS[lv][3])
 
     def front(self):
-        ds = self.computed()
+        ds = self.computed()[1]
         rec = json.loads(ds.attrs["recommended"])
         point = (rec["outputs"]["altitude"], rec["outputs"]["delta_v"]) if rec else None
         return plots.design_front(ds.altitude.values.ravel(), ds.delta_v.values.ravel(),
@@ -757,7 +760,7 @@ class DesignView(View):
                                   f"Pareto front of the feasible designs: {self._grid(ds)}")
 
     def table(self) -> str:
-        ds = self.computed()
+        ds = self.computed()[1]
         self._recommended = json.loads(ds.attrs["recommended"])
         return plots.design_table(self._recommended, json.loads(ds.attrs["requirements"]),
                                   int(ds.feasible.sum()), int(ds.feasible.size))

@@ -709,6 +709,9 @@ def test_a_marker_move_redraws_the_map_as_finely_as_it_is_drawn(monkeypatch):
         mesh = next(layer for layer in plot.layers if layer.kind in MESHES)
         assert np.array_equal(np.asarray(mesh.data[2], float), values, equal_nan=True)
     assert all("2 x 2 grid" in t for t, _ in first_stage(inputs.replace(e=0.004))) and parts
+    with at_level(compute.COARSE):  # an exported figure: the level it asks, cached or not
+        exported = [p.opts["title"] for p in view.figures()]
+    assert len(exported) == 4 and all("2 x 2 grid" in " ".join(t.split()) for t in exported)
 
 
 def test_a_result_without_drag_is_the_same_in_any_atmosphere():

@@ -358,23 +358,59 @@ def test_a_cluster_search_is_the_local_one_bit_for_bit():
     assert remote.identical(local)
 
 
+def test_a_change_of_the_design_axes_draws_the_finest_search_computed(monkeypatch):
+    """The Design tab's axes are not read by the search: a change of them draws, from its
+    first stage on, the finest search already computed (its titles saying that grid) and
+    runs nothing, where each stage drew its own level's grid before (a flash of the coarse
+    grid over a finished one); new requirements still start at the coarse stage. (The
+    stages' grids made small, and the searches made with them forgotten after.)"""
+    from unittest import mock
+
+    from app import compute
+    from app.live import LivePlot
+    from app.state import DashboardState
+    from app.views import DesignView, _thread_values
+
+    monkeypatch.setattr(compute, "DESIGN_LEVELS", ((2, 2, 2, 0), (3, 3, 2, 0), (4, 4, 2, 0)))
+    s = DashboardState()
+    view = DesignView(state=s, visible=False)
+    view.build()  # (its items; nothing drawn)
+    inputs = s.inputs()
+
+    def titles(inputs) -> list[str]:
+        with _thread_values(level=compute.COARSE, stage=0, inputs=inputs):
+            return [" ".join(item.compute().opts["title"].split()) for item in view._items
+                    if isinstance(item, LivePlot)]
+
+    try:
+        with _thread_values(level=compute.MEDIUM, stage=1, inputs=inputs):
+            view.computed()  # the medium stage's search computed
+        with mock.patch.object(engine, "run_batch", side_effect=AssertionError("a run")):
+            turned = titles(inputs.replace(design_axes="eps_m,probe_altitude"))
+        assert len(turned) == 2 and all("3 x 3 x 2 designs" in t for t in turned)
+        assert all("2 x 2 x 2 designs" in t for t in titles(inputs.replace(max_pitch=9.0)))
+    finally:
+        compute._design.cache_clear()  # (searches on these grids under the levels' keys)
+
+
 def test_the_design_tab_redraws_a_changed_limit_from_the_cached_search():
     """The Design tab: a stricter limit redraws from the cached search (no new run: the
     engine is not called) and never enlarges the region; the button opens the recommended
     design in the state (and so in the URL and every view)."""
     from unittest import mock
 
+    from app import compute
     from app.state import DashboardState
     from app.views import DesignView, at_level
 
     s = DashboardState()
     view = DesignView(state=s, visible=False)  # (redrawn here, not by the state's watcher)
     with at_level(0):
-        loose = view.computed()
+        loose = compute.design(s.inputs(), level=0)
         view.table()
         s.max_pitch = 8.0
         with mock.patch.object(engine, "run_batch", side_effect=AssertionError("a run")):
-            strict = view.computed()
+            strict = compute.design(s.inputs(), level=0)
             figures = view.figures()
     assert not np.any(strict.feasible.values & ~loose.feasible.values)
     title = figures[0].opts["title"].replace("\n", " ")
