@@ -452,6 +452,8 @@ def assert_same_run(a: lumped.LumpedResult, b: lumped.LumpedResult) -> None:
 
 
 def assert_same_run_state(x: lumped.Continuation, y: lumped.Continuation) -> None:
+    """Where two runs stopped (their outputs in the chain's units, end accelerations and
+    counts) equal bit for bit."""
     for f in dataclasses.fields(x):
         u, v = getattr(x, f.name), getattr(y, f.name)
         assert np.array_equal(u, v) if isinstance(u, np.ndarray) else u == v, f.name
