@@ -229,28 +229,34 @@ def _refuse_if_looking() -> None:
         raise _NotCached
 
 
-def _finest_cached(level: int, fn, args) -> tuple[int, object] | None:
-    """(lv, fn(*args(lv))) at the finest stage level lv above ``level`` whose result
-    ``fn``'s cache holds (:func:`_cached`), or None: a release that a view's results do
-    not read redraws them as finely as they are drawn already, no coarser stage between."""
-    for lv in range(FINE, level, -1):
+def _finest(level: int, finer: bool, fn, args) -> tuple[int, object]:
+    """(lv, fn(*args(lv))): with ``finer``, at the finest stage level lv above ``level``
+    whose result ``fn``'s cache holds (:func:`_cached`), else at ``level`` (computed if
+    need be). In a redraw, a release that a view's results do not read redraws them as
+    finely as they are drawn already, no coarser stage between; an exported figure
+    (``finer`` False) draws the level it asks, whatever the cache holds."""
+    for lv in range(FINE, level, -1) if finer else ():
         found = _cached(fn, *args(lv))
         if found is not None:
             return lv, found
-    return None
+    return level, fn(*args(level))
+
+
+def _map_key(inputs: Inputs, drag: bool | None) -> Inputs:
+    """The cache key of the map of the first chosen model without or with ``drag``
+    (default: the inputs')."""
+    drag = bool(inputs.drag if drag is None else drag)
+    return _dragless(inputs.only(*MAP).replace(models=(inputs.model,), drag=drag), drag)
 
 
 def parameter_map_drawn(inputs: Inputs, drag: bool | None = None, *, level: int = FINE,
                         finer: bool = True, orbits: int = MAP_ORBITS) -> tuple[int, tuple]:
     """(stage level, :func:`parameter_map` at it): with ``finer`` (a redraw's stage) at the
-    finest level from ``level`` on whose map is cached (:func:`_finest_cached`: the
-    current-point marker's eps_m, eps_L are not read by the maps), else at ``level`` (an
-    exported figure draws the level it asks, whatever the cache holds)."""
-    drag = bool(inputs.drag if drag is None else drag)
-    key = _dragless(inputs.only(*MAP).replace(models=(inputs.model,), drag=drag), drag)
-    return ((finer and _finest_cached(level, _parameter_map, lambda lv: (
-                key, MAP_LEVELS[lv], MAP_LEVELS[FINE], orbits)))
-            or (level, parameter_map(inputs, drag, level=level, orbits=orbits)))
+    finest level from ``level`` on whose map is cached (:func:`_finest`: the current-point
+    marker's eps_m, eps_L are not read by the maps), else at ``level``."""
+    key = _map_key(inputs, drag)
+    return _finest(level, finer, _parameter_map,
+                   lambda lv: (key, MAP_LEVELS[lv], MAP_LEVELS[FINE], orbits))
 
 
 def parameter_map(inputs: Inputs, drag: bool | None = None, *, level: int = FINE,
@@ -261,9 +267,7 @@ def parameter_map(inputs: Inputs, drag: bool | None = None, *, level: int = FINE
     on the FINE grid of MAP_LEVELS[FINE] points per axis, computed at the resolution of
     stage ``level`` in parts of MAP_PART eps_m values. The maxima are over ``orbits``
     from rest; a tumbled cell's maxima are NaN."""
-    drag = bool(inputs.drag if drag is None else drag)
-    key = _dragless(inputs.only(*MAP).replace(models=(inputs.model,), drag=drag), drag)
-    return _parameter_map(key, MAP_LEVELS[level], MAP_LEVELS[FINE], orbits)
+    return _parameter_map(_map_key(inputs, drag), MAP_LEVELS[level], MAP_LEVELS[FINE], orbits)
 
 
 @functools.lru_cache(maxsize=32)
@@ -534,16 +538,20 @@ def design(inputs: Inputs, *, level: int = FINE, verify: bool = False):
     """The design search's verdicts (``tethermodel.design``'s Dataset) for the inputs'
     requirements at the resolution of stage ``level``; ``verify``: the recommended design
     checked by the scipy reference and the lumped tether too (tens of seconds)."""
-    return _design(inputs.only(*DESIGN).replace(models=(inputs.model,)), level, verify)
+    return _design(_design_key(inputs), level, verify)
+
+
+def _design_key(inputs: Inputs) -> Inputs:
+    """The cache key of the design search's verdicts: the requirements, the first model."""
+    return inputs.only(*DESIGN).replace(models=(inputs.model,))
 
 
 def design_drawn(inputs: Inputs, level: int = FINE, finer: bool = True) -> tuple[int, object]:
     """(stage level, :func:`design` at it): with ``finer`` (a redraw's stage) at the finest
-    level from ``level`` on whose verdicts are cached (:func:`_finest_cached`: the axes
-    drawn are not read by the search), else at ``level`` (an export: the level it asks)."""
-    key = inputs.only(*DESIGN).replace(models=(inputs.model,))
-    return ((finer and _finest_cached(level, _design, lambda lv: (key, lv, False)))
-            or (level, design(inputs, level=level)))
+    level from ``level`` on whose verdicts are cached (:func:`_finest`: the axes drawn are
+    not read by the search), else at ``level``."""
+    key = _design_key(inputs)
+    return _finest(level, finer, _design, lambda lv: (key, lv, False))
 
 
 @functools.lru_cache(maxsize=32)
